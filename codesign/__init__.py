@@ -1,0 +1,26 @@
+"""codesign: co-design the body of a tendon-driven neck with what that body computes."""
+
+from codesign.exceptions import CodesignError, ModelError, SimulationDiverged, SpecError
+from codesign.model import BuiltModel, build, build_spec, export_mjcf
+from codesign.simulate import Recording, acquire, simulate_reference, summarize
+from codesign.spec import JOINT_NAMES, Morphology, load_morphology, morphology_from_dict
+
+__all__ = [
+    "CodesignError",
+    "ModelError",
+    "SimulationDiverged",
+    "SpecError",
+    "BuiltModel",
+    "build",
+    "build_spec",
+    "export_mjcf",
+    "Recording",
+    "acquire",
+    "simulate_reference",
+    "summarize",
+    "JOINT_NAMES",
+    "Morphology",
+    "load_morphology",
+    "morphology_from_dict",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,193 @@
+"""The ``codesign`` command line: a registry of small commands that parse and delegate.
+
+Every command turns a :class:`~codesign.exceptions.CodesignError` into one line on stderr and
+exit status 2 (bad input) or 1 (a simulation that diverged), and writes nothing on error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from codesign.exceptions import CodesignError, SimulationDiverged, SpecError
+from codesign.spec import Morphology, default_morphology, load_morphology
+
+__all__ = ["main"]
+
+DEFAULT_MORPHOLOGY = "the embedded default, identical to morphologies/paper_best.toml"
+
+
+def _load(spec: str | None) -> Morphology:
+    if spec is None:
+        return default_morphology()
+    return load_morphology(spec)
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+class Command:
+    name = ""
+    help = ""
+    example = ""
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        raise NotImplementedError
+
+    def run(self, args: argparse.Namespace) -> int:
+        raise NotImplementedError
+
+
+class Simulate(Command):
+    name = "simulate"
+    help = "record every plate class x initial state of a design and summarize the physics"
+    example = "codesign simulate morphologies/paper_best.toml --classes 3 --out runs/sim --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("spec", nargs="?", help=f"morphology TOML (default: {DEFAULT_MORPHOLOGY})")
+        parser.add_argument("--classes", type=_positive_int, help="use the first N plate classes")
+        parser.add_argument("--initial-states", type=_positive_int, help="number of initial neck states")
+        parser.add_argument("--periods", type=_positive_int, help="pecking periods, washout included")
+        parser.add_argument("--out", type=Path, help="write recording.npz and summary.json here")
+        parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.simulate import acquire, summarize
+
+        morph = _load(args.spec)
+        if args.classes is not None and args.classes > morph.environment.n_classes:
+            raise SpecError(
+                "--classes",
+                "classes",
+                args.classes,
+                f"the spec defines {morph.environment.n_classes} plate classes",
+            )
+        rec = acquire(
+            morph, n_classes=args.classes, n_initial_states=args.initial_states, n_periods=args.periods
+        )
+        summary = summarize(rec)
+        if args.out is not None:
+            _write_recording(args.out, rec, summary)
+            summary["out"] = str(args.out)
+        if args.json:
+            print(json.dumps(summary))
+        else:
+            for key, value in summary.items():
+                if key != "channels":
+                    print(f"{key:>30}: {value}")
+        return 0
+
+
+def _write_recording(out: Path, rec: object, summary: dict[str, object]) -> None:
+    """Write atomically: into a temporary folder beside ``out``, then move the files in."""
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=out) as tmp:
+        npz = Path(tmp) / "recording.npz"
+        np.savez_compressed(
+            npz,
+            data=rec.data,  # type: ignore[attr-defined]
+            time_s=rec.time_s,  # type: ignore[attr-defined]
+            channels=np.array(rec.channels),  # type: ignore[attr-defined]
+            labels=rec.labels,  # type: ignore[attr-defined]
+            contact_damping_per_s=np.array(
+                rec.morphology.environment.contact_damping_per_s[: rec.data.shape[0]]
+            ),  # type: ignore[attr-defined]
+            initial_qpos_rad=rec.initial_qpos_rad,  # type: ignore[attr-defined]
+            **{f"diag_{k}": v for k, v in rec.diagnostics.items()},  # type: ignore[attr-defined]
+        )
+        js = Path(tmp) / "summary.json"
+        js.write_text(json.dumps(summary, indent=2))
+        npz.replace(out / "recording.npz")
+        js.replace(out / "summary.json")
+
+
+class ExportMjcf(Command):
+    name = "export-mjcf"
+    help = "write robot.xml and scene.xml of a design (open with: python -m mujoco.viewer)"
+    example = "codesign export-mjcf morphologies/uniform.toml -o runs/uniform_mjcf"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("spec", help="morphology TOML")
+        parser.add_argument("-o", "--out", type=Path, required=True, help="output folder")
+        parser.add_argument("--plate-class", type=int, default=0, help="plate class of scene.xml (default 0)")
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.model import export_mjcf
+
+        morph = _load(args.spec)
+        if not 0 <= args.plate_class < morph.environment.n_classes:
+            raise SpecError(
+                "--plate-class",
+                "plate_class",
+                args.plate_class,
+                f"expected 0 ... {morph.environment.n_classes - 1}",
+            )
+        for path in export_mjcf(morph, args.out, args.plate_class):
+            print(path)
+        return 0
+
+
+class Bench(Command):
+    name = "bench"
+    help = "steps per second: acquisition vs a Python mj_step loop vs a bare mujoco.rollout"
+    example = "codesign bench --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("spec", nargs="?", help=f"morphology TOML (default: {DEFAULT_MORPHOLOGY})")
+        parser.add_argument("--repeat", type=_positive_int, default=3, help="best of N runs (default 3)")
+        parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.bench import bench_simulation
+
+        result = bench_simulation(_load(args.spec), repeat=args.repeat)
+        if args.json:
+            print(json.dumps(result))
+        else:
+            for key, value in result.items():
+                print(f"{key:>36}: {value:,.3f}" if isinstance(value, float) else f"{key:>36}: {value}")
+        return 0
+
+
+COMMANDS: tuple[Command, ...] = (Simulate(), ExportMjcf(), Bench())
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="codesign", description="Co-design a tendon-driven neck and its physical reservoir."
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for cmd in COMMANDS:
+        p = sub.add_parser(cmd.name, help=cmd.help, description=cmd.help, epilog=f"example: {cmd.example}")
+        cmd.add_arguments(p)
+        p.set_defaults(handler=cmd)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler.run(args)
+    except SimulationDiverged as exc:
+        print(f"codesign: error: {exc}", file=sys.stderr)
+        return 1
+    except CodesignError as exc:
+        print(f"codesign: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,351 @@
+"""Acquisition: every plate class x initial neck state in one batched :func:`mujoco.rollout`.
+
+The hot path has no Python loop per time step: the control u(t) of eq. 1 is precomputed, the
+rollout runs in chunks of whole periods (to bound memory) on a thread pool with one
+:class:`mujoco.MjData` per core, and the sensors are subsampled to f_s and quantized with numpy.
+Models disable the solver warmstart, so chunking changes no number: the result equals a plain
+``mj_step`` loop (:func:`simulate_reference`) to round-off.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field, replace
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from codesign.exceptions import SimulationDiverged
+from codesign.model import SENSOR_LAYOUT, BuiltModel, build
+from codesign.spec import JOINT_NAMES, Acquisition, Morphology
+
+__all__ = [
+    "Recording",
+    "acquire",
+    "control_signal",
+    "initial_states",
+    "simulate_reference",
+    "quantize",
+    "raw_channels",
+    "summarize",
+    "MAX_JOINT_SPEED_RAD_S",
+]
+
+#: A joint faster than this [rad/s] is a runaway simulation, not a neck.
+MAX_JOINT_SPEED_RAD_S = 500.0
+_CHUNK_BYTES = 64 * 2**20  # rollout state buffer per chunk
+_STRIKE_GAP_S = 0.05  # contacts closer than this belong to one strike (bounces)
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Sensor data of one design.
+
+    ``data`` has shape ``(n_class, n_initial_state, n_period, n_sample, n_channel)``: washout
+    periods removed, ``n_sample = T f_s``, channels named by ``channels`` (joint angles [rad],
+    beak force [N]), quantized to ``bits``. ``time_s`` (n_sample,) is the time within a period.
+    ``diagnostics`` holds unquantized extras of the same leading shape: ``contact`` (beak-plate
+    contacts, count), ``tendon_slack`` (bool), ``penetration_m``, ``beak_tip_m`` (x, z)."""
+
+    morphology: Morphology
+    data: np.ndarray
+    time_s: np.ndarray
+    channels: tuple[str, ...]
+    initial_qpos_rad: np.ndarray  # (n_initial_state, 17), cranial first
+    diagnostics: dict[str, np.ndarray] = field(repr=False)
+    seconds: float = 0.0
+
+    @property
+    def labels(self) -> np.ndarray:
+        """Class index of every period, shape (n_class, n_initial_state, n_period)."""
+        c, n, p = self.data.shape[:3]
+        return np.broadcast_to(np.arange(c)[:, None, None], (c, n, p))
+
+
+def control_signal(morph: Morphology, t: np.ndarray) -> np.ndarray:
+    """u(t) = A R cos(2 pi t / T) + Dr [m] (eq. 1), A converted from deg to rad."""
+    inp = morph.input
+    a_rad = np.radians(inp.amplitude_deg)
+    return a_rad * morph.tendon.pulley_radius_m * np.cos(2 * np.pi * t / inp.period_s) + inp.drift_m
+
+
+def initial_states(
+    built: BuiltModel, acquisition: Acquisition | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reproducible initial neck states: joint angles uniform in +-spread (inside the joint
+    ranges), at rest; the spool where the tendon is taut or at u(0), whichever is less.
+
+    ``acquisition`` overrides the design's (count, spread, seed).
+    Returns (full physics states (N x nstate), joint angles (N x 17) [rad])."""
+    morph = built.morphology
+    acq = morph.acquisition if acquisition is None else acquisition
+    rng = np.random.default_rng(acq.seed)
+    spread = np.radians(acq.initial_angle_spread_deg)
+    ranges = np.radians(np.array(morph.geometry.joint_range_deg))
+    q = rng.uniform(-spread, spread, size=(acq.n_initial_states, len(JOINT_NAMES)))
+    q = np.clip(q, ranges[:, 0], ranges[:, 1])
+    model = built.models[0]
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    states = np.empty((len(q), mujoco.mj_stateSize(model, spec)))
+    jadr, sadr = built.joint_qpos_adr, built.spool_qpos_adr
+    u0 = float(control_signal(morph, np.zeros(1))[0])
+    tid = model.tendon("tendon").id
+    for n, qn in enumerate(q):
+        mujoco.mj_resetData(model, data)
+        data.qpos[jadr] = qn
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_tendon(model, data)
+        # The spool site moves straight away from the base bush: length grows by exactly s.
+        taut = built.tendon_rest_length_m - data.ten_length[tid]
+        data.qpos[sadr] = min(u0, taut)
+        data.ctrl[:] = data.qpos[sadr]
+        mujoco.mj_getState(model, data, states[n], spec)
+    return states, q
+
+
+def quantize(x: np.ndarray, low: np.ndarray, high: np.ndarray, bits: int) -> np.ndarray:
+    """Uniform ``bits``-bit quantization over [low, high] per channel (last axis); values out
+    of range saturate, like an ADC. Returns the reconstructed values (same units)."""
+    levels = 2**bits - 1
+    step = (high - low) / levels
+    codes = np.clip(np.rint((x - low) / step), 0, levels)
+    return low + codes * step
+
+
+def _channel_ranges(morph: Morphology) -> tuple[np.ndarray, np.ndarray]:
+    s = morph.sensors
+    lo, hi = [], []
+    if "joint_angles" in s.channels:
+        lo += [np.radians(s.joint_angle_range_deg[0])] * len(JOINT_NAMES)
+        hi += [np.radians(s.joint_angle_range_deg[1])] * len(JOINT_NAMES)
+    if "beak_force" in s.channels:
+        lo += [s.force_tangential_range_N[0], s.force_vertical_range_N[0]]
+        hi += [s.force_tangential_range_N[1], s.force_vertical_range_N[1]]
+    return np.array(lo), np.array(hi)
+
+
+def raw_channels(morph: Morphology, sensordata: np.ndarray) -> np.ndarray:
+    """Select the recorded channels from MuJoCo sensordata (..., nsensordata): joint angles
+    [rad] and the force of the plate on the beak, tangential (world x) and vertical (world z)
+    [N]."""
+    parts = []
+    if "joint_angles" in morph.sensors.channels:
+        parts.append(sensordata[..., : len(JOINT_NAMES)])
+    if "beak_force" in morph.sensors.channels:
+        c0 = SENSOR_LAYOUT["contact"][0]
+        # With geom1 = plate, geom2 = beak, the net-force contact sensor gives the force that
+        # the plate exerts on the beak, in the world frame (checked in tests: +z at rest).
+        parts.append(sensordata[..., [c0, c0 + 2]])
+    return np.concatenate(parts, axis=-1)
+
+
+def _diagnostics(built: BuiltModel, sensordata: np.ndarray) -> dict[str, np.ndarray]:
+    f, p = SENSOR_LAYOUT["contact_found"][0], SENSOR_LAYOUT["penetration"][0]
+    t, b = SENSOR_LAYOUT["tendon_length"][0], SENSOR_LAYOUT["beak_tip"][0]
+    return {
+        "contact": sensordata[..., f].astype(np.int8),
+        "tendon_slack": sensordata[..., t] < built.tendon_rest_length_m - 1e-4,
+        "penetration_m": sensordata[..., p].astype(np.float32),
+        "beak_tip_m": sensordata[..., [b, b + 2]].astype(np.float32),
+    }
+
+
+def _check(
+    built: BuiltModel, state: np.ndarray, t0: float, step0: int, n_states: int, datas: list[mujoco.MjData]
+) -> None:
+    """Raise SimulationDiverged on NaN, an automatic reset (time jumps back) or runaway speed."""
+    model = built.models[0]
+    dt = model.opt.timestep
+    nv = model.nv
+    qvel = state[:, :, 1 + model.nq : 1 + model.nq + nv]
+    times = state[:, :, 0]
+    expected = t0 + dt * np.arange(1, state.shape[1] + 1)
+    bad_time = np.abs(times - expected) > 1e-6 * max(1.0, expected[-1])
+    bad_nan = ~np.isfinite(state).all(axis=2)
+    bad_speed = np.abs(qvel).max(axis=2) > MAX_JOINT_SPEED_RAD_S
+    for mask, reason in (
+        (bad_nan, "NaN or Inf in the state"),
+        (bad_time, "MuJoCo reset the simulation (bad QACC: unstable accelerations)"),
+        (bad_speed, f"runaway: a joint moved faster than {MAX_JOINT_SPEED_RAD_S:g} rad/s"),
+    ):
+        if mask.any():
+            b = int(np.flatnonzero(mask.any(axis=1))[0])
+            k = int(np.flatnonzero(mask[b])[0])
+            raise SimulationDiverged(built.morphology.name, reason, step0 + k, b // n_states, b % n_states)
+    for d in datas:
+        for w in (
+            mujoco.mjtWarning.mjWARN_BADQACC,
+            mujoco.mjtWarning.mjWARN_CONTACTFULL,
+            mujoco.mjtWarning.mjWARN_CNSTRFULL,
+        ):
+            if d.warning[w].number:
+                raise SimulationDiverged(built.morphology.name, f"MuJoCo warning {w.name}", step0, -1, -1)
+
+
+def acquire(
+    morph: Morphology,
+    *,
+    n_classes: int | None = None,
+    n_initial_states: int | None = None,
+    n_periods: int | None = None,
+    nthread: int | None = None,
+    quantized: bool = True,
+    built: BuiltModel | None = None,
+) -> Recording:
+    """Record C plate classes x N initial states x P periods of a design in batched rollouts.
+
+    Args:
+      morph: the design.
+      n_classes: use the first ``n_classes`` plate classes (default: all of the spec).
+      n_initial_states, n_periods: override the spec's acquisition (P includes the washout).
+      nthread: rollout threads (default: one per core).
+      quantized: quantize to the spec's bits (False gives raw float64 channels).
+
+    Returns:
+      A :class:`Recording` whose data is (C, N, P - P_washout, T f_s, channels).
+
+    Raises:
+      SimulationDiverged: NaN, a MuJoCo reset (bad QACC) or runaway speed, naming the step.
+    """
+    t_start = time.perf_counter()
+    acq = morph.acquisition
+    if n_initial_states is not None or n_periods is not None:
+        acq = replace(
+            acq,
+            n_initial_states=n_initial_states or acq.n_initial_states,
+            n_periods=n_periods or acq.n_periods,
+        )
+        if acq.n_washout >= acq.n_periods:
+            acq = replace(acq, n_washout=acq.n_periods - 1)
+        morph = replace(morph, acquisition=acq)
+    # The model does not depend on the acquisition settings: reuse a given build when only those differ.
+    if built is None or replace(built.morphology, acquisition=acq) != morph:
+        built = build(morph)
+    n_cls = morph.environment.n_classes if n_classes is None else n_classes
+    if not 1 <= n_cls <= morph.environment.n_classes:
+        raise ValueError(f"n_classes must be in 1 ... {morph.environment.n_classes}, got {n_cls}")
+    states0, q0 = initial_states(built, acq)
+    n_states = len(states0)
+    nbatch = n_cls * n_states
+    models = [built.models[c] for c in range(n_cls) for _ in range(n_states)]
+    init = np.tile(states0, (n_cls, 1))
+
+    sub = acq.substeps
+    spp = morph.samples_per_period
+    steps_per_period = spp * sub
+    model = built.models[0]
+    nstate = init.shape[1]
+    periods_per_chunk = max(1, min(acq.n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * nstate)))
+    nthread = os.cpu_count() or 1 if nthread is None else nthread
+    datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+
+    n_keep = acq.n_periods - acq.n_washout
+    n_ch = len(morph.sensors.channel_names)
+    out = np.empty((nbatch, n_keep, spp, n_ch))
+    diag_parts: list[dict[str, np.ndarray]] = []
+    dt = model.opt.timestep
+    chunk_steps = periods_per_chunk * steps_per_period
+    state_buf = np.empty((nbatch, chunk_steps, nstate))
+    sens_buf = np.empty((nbatch, chunk_steps, model.nsensordata))
+    steps_idx = np.arange(chunk_steps)
+    with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
+        period = 0
+        state = init
+        while period < acq.n_periods:
+            n_p = min(periods_per_chunk, acq.n_periods - period)
+            n_steps = n_p * steps_per_period
+            step0 = period * steps_per_period
+            t0 = step0 * dt
+            control = control_signal(morph, (step0 + steps_idx[:n_steps]) * dt).reshape(1, n_steps, 1)
+            st, sd = state_buf[:, :n_steps], sens_buf[:, :n_steps]
+            if n_steps != chunk_steps:
+                st, sd = np.empty_like(st), np.empty_like(sd)
+            runner.rollout(models, datas, state, control, state=st, sensordata=sd, nstep=n_steps)
+            _check(built, st, t0, step0, n_states, datas)
+            state = st[:, -1].copy()
+            # Sample k of a period is the sensor reading at physics step k * substeps.
+            samples = sd[:, ::sub].reshape(nbatch, n_p, spp, -1)
+            first = max(0, acq.n_washout - period)
+            if first < n_p:
+                dst = period + first - acq.n_washout
+                out[:, dst : dst + n_p - first] = raw_channels(morph, samples[:, first:])
+                diag_parts.append(_diagnostics(built, samples[:, first:]))
+            period += n_p
+    if quantized:
+        lo, hi = _channel_ranges(morph)
+        out = quantize(out, lo, hi, morph.sensors.bits)
+    shape = (n_cls, n_states, n_keep, spp)
+    diagnostics = {
+        k: np.concatenate([d[k] for d in diag_parts], axis=1).reshape(*shape, *diag_parts[0][k].shape[3:])
+        for k in diag_parts[0]
+    }
+    return Recording(
+        morphology=morph,
+        data=out.reshape(*shape, n_ch),
+        time_s=np.arange(spp) / morph.sensors.sampling_rate_Hz,
+        channels=morph.sensors.channel_names,
+        initial_qpos_rad=q0,
+        diagnostics=diagnostics,
+        seconds=time.perf_counter() - t_start,
+    )
+
+
+def simulate_reference(
+    built: BuiltModel, plate_class: int, initial_state: np.ndarray, n_steps: int
+) -> np.ndarray:
+    """The slow, obvious path: a Python ``mj_step`` loop from a full physics state.
+
+    Returns the sensordata after every step, (n_steps x nsensordata), like rollout's output."""
+    morph = built.morphology
+    model = built.models[plate_class]
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, initial_state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    out = np.empty((n_steps, model.nsensordata))
+    dt = model.opt.timestep
+    for k in range(n_steps):
+        data.ctrl[0] = control_signal(morph, np.array([k * dt]))[0]
+        mujoco.mj_step(model, data)
+        out[k] = data.sensordata
+    return out
+
+
+def _strikes(contact: np.ndarray, f_s: float) -> np.ndarray:
+    """Strikes per period: contact onsets after at least ``_STRIKE_GAP_S`` without contact.
+
+    contact: (..., n_period, n_sample) contact counts. Returns (..., n_period)."""
+    gap = max(1, int(round(_STRIKE_GAP_S * f_s)))
+    flat = contact.reshape(*contact.shape[:-2], -1) > 0
+    # Free samples before each sample (run length of no-contact), computed without a Python loop.
+    idx = np.arange(flat.shape[-1])
+    last_contact = np.maximum.accumulate(np.where(flat, idx, -(10**9)), axis=-1)
+    prev = np.concatenate([np.full(flat.shape[:-1] + (1,), -(10**9)), last_contact[..., :-1]], axis=-1)
+    onset = flat & (idx - prev > gap)
+    return onset.reshape(contact.shape).sum(axis=-1)
+
+
+def summarize(rec: Recording) -> dict[str, object]:
+    """Physics summary of a recording: strikes per period, tendon slack fraction, peak beak
+    force per class [N], deepest penetration [m], quantizer saturation, wall time [s]."""
+    diag = rec.diagnostics
+    morph = rec.morphology
+    strikes = _strikes(diag["contact"], morph.sensors.sampling_rate_Hz)
+    names = rec.channels
+    summary: dict[str, object] = {
+        "design": morph.name,
+        "shape": list(rec.data.shape),
+        "channels": list(names),
+        "contacts_per_period": float(strikes.mean()),
+        "contacts_per_period_per_class": strikes.mean(axis=(1, 2)).round(3).tolist(),
+        "slack_fraction": float(diag["tendon_slack"].mean()),
+        "max_penetration_m": float(max(0.0, -diag["penetration_m"].min())),
+        "seconds": round(rec.seconds, 3),
+    }
+    if "force_vertical" in names:
+        fz = rec.data[..., names.index("force_vertical")]
+        summary["peak_force_per_class"] = fz.max(axis=(1, 2, 3)).round(3).tolist()
+    lo, hi = _channel_ranges(morph)
+    summary["saturated_fraction"] = float(((rec.data <= lo) | (rec.data >= hi)).mean())
+    return summary

@@ -1,0 +1,141 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from codesign.exceptions import SimulationDiverged
+from codesign.model import SENSOR_LAYOUT, build
+from codesign.simulate import acquire, initial_states, quantize, raw_channels, simulate_reference, summarize
+from codesign.spec import default_morphology, morphology_from_dict
+
+
+@pytest.fixture(scope="module")
+def default_recording():
+    return acquire(default_morphology(), n_classes=3, n_initial_states=2, n_periods=4, quantized=False)
+
+
+def test_shape_time_axis_and_channels(default_recording) -> None:
+    rec = default_recording
+    assert rec.data.shape == (3, 2, 2, 700, 19)  # 4 periods - 2 washout
+    assert rec.time_s[1] == pytest.approx(1 / 700) and len(rec.time_s) == 700
+    assert rec.channels[0] == "C2" and rec.channels[-2:] == ("force_tangential", "force_vertical")
+    assert rec.labels.shape == (3, 2, 2) and rec.labels[2, 1, 0] == 2
+
+
+def test_default_design_pecks_once_per_period_with_a_slack_fall(default_recording) -> None:
+    rec = default_recording
+    s = summarize(rec)
+    assert s["contacts_per_period"] == pytest.approx(1.0, abs=0.25)
+    contact = rec.diagnostics["contact"] > 0
+    slack = rec.diagnostics["tendon_slack"]
+    # The beak leaves the plate: most of each period is contact-free.
+    assert contact.mean() < 0.3
+    # The tendon slacks during the fall: in the 50 ms before each first contact it is slack.
+    for c in range(3):
+        first = np.argmax(contact[c, 0, 0])
+        assert first > 35 and slack[c, 0, 0, first - 35 : first].mean() > 0.9
+    assert 0.2 < s["slack_fraction"] < 0.9
+    # The beak never passes through the plate (a few mm of soft-contact penetration at most).
+    assert s["max_penetration_m"] < 0.005
+    tip_z = rec.diagnostics["beak_tip_m"][..., 1]
+    assert tip_z.min() > default_morphology().environment.plate_z_m - 0.005
+
+
+def test_beak_force_points_up_while_pressing_on_the_plate(default_recording) -> None:
+    rec = default_recording
+    contact = rec.diagnostics["contact"] > 0
+    fz = rec.data[..., -1]
+    assert fz[contact].mean() > 1.0 and np.abs(fz[~contact]).max() < 1e-9
+
+
+def test_plate_classes_differ_after_impact(default_recording) -> None:
+    fz = default_recording.data[:, 0, 0, :, -1]
+    first = np.argmax(fz[0] > 0.5)
+    window = slice(first, first + 70)  # 100 ms after the impact
+    assert np.abs(fz[0, window] - fz[2, window]).max() > 1.0
+    # ... but the static stiffness is the same for all classes.
+    m = build(default_morphology()).models
+    assert {mm.pair_solref[0][0] for mm in m} == {-default_morphology().environment.contact_stiffness_per_s2}
+
+
+def test_stiff_and_soft_bodies_behave_differently() -> None:
+    soft = morphology_from_dict({"joints": {"stiffness_Nm_per_rad": 0.2, "damping_Nms_per_rad": 0.05}})
+    stiff = morphology_from_dict({"joints": {"stiffness_Nm_per_rad": 10.0, "damping_Nms_per_rad": 1.0}})
+    a = acquire(soft, n_classes=1, n_initial_states=1, n_periods=2, quantized=False).data
+    b = acquire(stiff, n_classes=1, n_initial_states=1, n_periods=2, quantized=False).data
+    range_soft = np.ptp(a[..., :17], axis=3).mean()
+    range_stiff = np.ptp(b[..., :17], axis=3).mean()
+    assert range_soft > 1.5 * range_stiff
+
+
+def test_rollout_path_equals_plain_mj_step_loop() -> None:
+    morph = morphology_from_dict({"acquisition": {"n_initial_states": 2, "n_periods": 2, "n_washout": 0}})
+    built = build(morph)
+    rec = acquire(morph, n_classes=2, quantized=False, built=built)
+    states, _ = initial_states(built)
+    steps = 2 * 700 * morph.acquisition.substeps
+    for c, n in ((0, 1), (1, 0)):
+        ref = simulate_reference(built, c, states[n], steps)[:: morph.acquisition.substeps]
+        np.testing.assert_allclose(
+            rec.data[c, n].reshape(-1, 19), raw_channels(morph, ref), rtol=0, atol=1e-10
+        )
+
+
+def test_chunking_changes_nothing(monkeypatch) -> None:
+    import codesign.simulate as sim
+
+    morph = morphology_from_dict({"acquisition": {"n_initial_states": 1, "n_periods": 3, "n_washout": 1}})
+    whole = acquire(morph, n_classes=1, quantized=False).data
+    monkeypatch.setattr(sim, "_CHUNK_BYTES", 1)  # one period per chunk
+    chunked = acquire(morph, n_classes=1, quantized=False).data
+    np.testing.assert_array_equal(whole, chunked)
+
+
+def test_same_seed_same_numbers_other_seed_other_states() -> None:
+    morph = morphology_from_dict({"acquisition": {"n_initial_states": 2, "n_periods": 2, "n_washout": 1}})
+    a = acquire(morph, n_classes=1).data
+    b = acquire(morph, n_classes=1).data
+    np.testing.assert_array_equal(a, b)
+    other = morphology_from_dict(
+        {"acquisition": {"n_initial_states": 2, "n_periods": 2, "n_washout": 1, "seed": 7}}
+    )
+    assert not np.array_equal(
+        acquire(other, n_classes=1).initial_qpos_rad, acquire(morph, n_classes=1).initial_qpos_rad
+    )
+
+
+def test_quantization_is_12_bit_over_the_declared_range() -> None:
+    x = np.linspace(-2.0, 2.0, 10001)[:, None]
+    q = quantize(x, np.array([-1.0]), np.array([1.0]), 12)
+    assert len(np.unique(q)) == 4096
+    assert q.min() == -1.0 and q.max() == 1.0
+    assert np.abs(q - np.clip(x, -1, 1)).max() <= 1.0 / 4095 + 1e-12
+    rec = acquire(default_morphology(), n_classes=1, n_initial_states=1, n_periods=2)
+    step = np.radians(60.0) / 4095
+    codes = (rec.data[..., :17] - np.radians(-30.0)) / step
+    np.testing.assert_allclose(codes, np.rint(codes), atol=1e-6)
+
+
+def test_divergence_raises_a_typed_error_naming_design_and_step() -> None:
+    bad = morphology_from_dict(
+        {
+            "name": "unstable",
+            "joints": {"stiffness_Nm_per_rad": 1.0e6, "damping_Nms_per_rad": 1e-6},
+            "acquisition": {
+                "substeps": 1,
+                "integrator": "Euler",
+                "n_initial_states": 1,
+                "n_periods": 2,
+                "n_washout": 0,
+            },
+        }
+    )
+    with pytest.raises(SimulationDiverged) as info:
+        acquire(bad, n_classes=1)
+    err = info.value
+    assert err.design == "unstable" and err.step >= 0 and err.plate_class == 0
+    assert "diverged at step" in str(err)
+
+
+def test_sensor_layout_matches_the_channels() -> None:
+    assert SENSOR_LAYOUT["contact"] == (17, 3)

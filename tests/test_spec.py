@@ -1,0 +1,188 @@
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from codesign.exceptions import SpecError
+from codesign.spec import (
+    DEFAULTS,
+    JOINT_NAMES,
+    PAPER_BEST,
+    default_morphology,
+    load_morphology,
+    morphology_from_dict,
+)
+from tests.conftest import MORPHOLOGIES, ROOT
+
+
+def test_shipped_morphologies_are_there_and_load() -> None:
+    names = {p.stem for p in MORPHOLOGIES}
+    assert {"uniform", "cranial_caudal", "cranial_middle_caudal", "ligaments", "paper_best"} <= names
+    for path in MORPHOLOGIES:
+        m = load_morphology(path)
+        assert len(m.joints.stiffness_Nm_per_rad) == 17
+        assert m.name == path.stem
+
+
+def test_uniform_file_spells_out_the_defaults() -> None:
+    assert load_morphology(ROOT / "morphologies/uniform.toml") == morphology_from_dict({"name": "uniform"})
+    assert set(load_morphology(ROOT / "morphologies/uniform.toml").raw) >= set(DEFAULTS)
+
+
+def test_paper_best_file_is_the_embedded_default() -> None:
+    from_file = load_morphology(ROOT / "morphologies/paper_best.toml")
+    assert from_file == default_morphology()
+    assert PAPER_BEST["name"] == "paper_best"
+
+
+def test_joint_names_and_regions() -> None:
+    assert JOINT_NAMES[0] == "C2" and JOINT_NAMES[-1] == "C18" and len(JOINT_NAMES) == 17
+    m = load_morphology(ROOT / "morphologies/cranial_caudal.toml")
+    assert m.joints.regions["cranial"] == ("C2", "C3", "C4", "C5")
+    assert m.joints.stiffness_Nm_per_rad[:4] == (0.633 * 0.5,) * 4
+    assert m.joints.stiffness_Nm_per_rad[4:] == (0.633,) * 13
+    m3 = load_morphology(ROOT / "morphologies/cranial_middle_caudal.toml")
+    assert m3.joints.regions["middle"] == tuple(f"C{k}" for k in range(6, 14))
+    assert m3.joints.damping_Nms_per_rad[-1] == pytest.approx(0.0935 * 2)
+
+
+def test_custom_regions_and_per_joint() -> None:
+    per = morphology_from_dict(
+        {
+            "joints": {
+                "layout": "per_joint",
+                "stiffness_Nm_per_rad": [float(k + 1) for k in range(17)],
+                "damping_Nms_per_rad": 0.1,
+            }
+        }
+    )
+    assert per.joints.stiffness_Nm_per_rad[16] == 17.0
+    custom = morphology_from_dict(
+        {
+            "joints": {
+                "layout": "custom",
+                "regions": {
+                    "head": {"joints": "C2-C8", "stiffness_Nm_per_rad": 0.2, "damping_Nms_per_rad": 0.05},
+                    "base": {
+                        "joints": "C9-C18",
+                        "relative_to": "head",
+                        "stiffness_ratio": 10.0,
+                        "damping_Nms_per_rad": 0.3,
+                    },
+                },
+            }
+        }
+    )
+    assert custom.joints.stiffness_Nm_per_rad[8] == pytest.approx(2.0)
+    assert custom.joints.damping_Nms_per_rad[8] == 0.3
+
+
+def test_ligament_stiffness_rises_geometrically() -> None:
+    m = load_morphology(ROOT / "morphologies/ligaments.toml")
+    k = m.ligaments.stiffness_N_per_m
+    assert k[0] == 200.0 and k[1] == pytest.approx(240.0) and k[16] == pytest.approx(200.0 * 1.2**16)
+
+
+def _error(write_toml, text: str) -> str:
+    path = write_toml(text)
+    with pytest.raises(SpecError) as info:
+        load_morphology(path)
+    message = str(info.value)
+    assert "\n" not in message
+    return message.replace(str(path), "FILE")
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (
+            "[joints]\nstifness_Nm_per_rad = 1.0\n",
+            "FILE: joints.stifness_Nm_per_rad = 1.0: unknown key; allowed: layout, stiffness_Nm_per_rad, damping_Nms_per_rad, regions",
+        ),
+        (
+            '[geometry]\nlink_mass_kg = "heavy"\n',
+            "FILE: geometry.link_mass_kg = 'heavy': expected a finite number",
+        ),
+        (
+            "[joints]\nstiffness_Nm_per_rad = -0.5\n",
+            "FILE: joints.stiffness_Nm_per_rad = -0.5: expected a number > 0",
+        ),
+        (
+            "[joints]\ndamping_Nms_per_rad = 0\n",
+            "FILE: joints.damping_Nms_per_rad = 0: expected a number > 0",
+        ),
+        ("[input]\nperiod_s = 0.0\n", "FILE: input.period_s = 0.0: expected a number > 0"),
+        (
+            "[geometry]\njoint_range_deg = [20.0, -20.0]\n",
+            "FILE: geometry.joint_range_deg = [20.0, -20.0]: expected min < max",
+        ),
+        (
+            "[sensors]\nforce_vertical_range_N = [5.0, 5.0]\n",
+            "FILE: sensors.force_vertical_range_N = [5.0, 5.0]: expected min < max",
+        ),
+        (
+            "colour = 1\n",
+            "FILE: colour = 1: unknown key; allowed: name, description, geometry, tendon, joints, ligaments, input, environment, sensors, acquisition",
+        ),
+        ("[ligaments]\nenabled = 1\n", "FILE: ligaments.enabled = 1: expected true or false"),
+        (
+            "[acquisition]\nn_periods = 3\nn_washout = 3\n",
+            "FILE: acquisition.n_washout = 3: expected fewer washout periods than n_periods = 3",
+        ),
+        (
+            '[tendon]\nend_vertebra = "C1"\n',
+            "FILE: tendon.end_vertebra = 'C1': expected one of: C2, C3, C4, C5, C6, C7, C8, C9, C10, C11, C12, C13, C14, C15, C16, C17, C18",
+        ),
+        (
+            '[joints]\nlayout = "two_region"\n[joints.regions.cranial]\nstiffness_Nm_per_rad = 1.0\ndamping_Nms_per_rad = 0.1\n',
+            "FILE: joints.regions.caudal = None: layout 'two_region' needs region 'caudal'",
+        ),
+        (
+            '[joints]\nlayout = "custom"\n[joints.regions.a]\njoints = "C2-C9"\nstiffness_Nm_per_rad = 1.0\ndamping_Nms_per_rad = 0.1\n'
+            '[joints.regions.b]\njoints = "C11-C18"\nstiffness_Nm_per_rad = 1.0\ndamping_Nms_per_rad = 0.1\n',
+            "FILE: joints.regions = ['a', 'b']: regions must partition C2 ... C18; no region holds C10",
+        ),
+        (
+            '[joints]\nlayout = "custom"\n[joints.regions.a]\njoints = "C2-C9"\nstiffness_Nm_per_rad = 1.0\ndamping_Nms_per_rad = 0.1\n'
+            '[joints.regions.b]\njoints = "C9-C18"\nstiffness_Nm_per_rad = 1.0\ndamping_Nms_per_rad = 0.1\n',
+            "FILE: joints.regions.b.joints = ['C9', 'C10', 'C11', 'C12', 'C13', 'C14', 'C15', 'C16', 'C17', 'C18']: joint C9 is also in region 'a'; regions must partition C2 ... C18",
+        ),
+        (
+            '[joints]\nlayout = "two_region"\n[joints.regions.caudal]\nstiffness_Nm_per_rad = 1.0\ndamping_Nms_per_rad = 0.1\n'
+            "[joints.regions.cranial]\nstiffness_ratio = 0.5\ndamping_Nms_per_rad = 0.1\n",
+            "FILE: joints.regions.cranial.stiffness_ratio = 0.5: a ratio needs relative_to = <a region with an absolute value>",
+        ),
+        (
+            '[joints]\nlayout = "two_region"\n[joints.regions.caudal]\nrelative_to = "cranial"\nstiffness_ratio = 2.0\ndamping_Nms_per_rad = 0.1\n'
+            '[joints.regions.cranial]\nrelative_to = "caudal"\nstiffness_ratio = 0.5\ndamping_Nms_per_rad = 0.1\n',
+            "FILE: joints.regions.caudal.relative_to = 'cranial': region 'cranial' must give stiffness_Nm_per_rad itself (ratios do not chain)",
+        ),
+        (
+            "[joints]\nstiffness_Nm_per_rad = [1.0, 2.0]\n",
+            "FILE: joints.stiffness_Nm_per_rad = [1.0, 2.0]: expected a number or a list of 17 numbers (C2 ... C18)",
+        ),
+        (
+            '[environment]\nclass_set = "five"\n',
+            "FILE: environment.class_set = 'five': expected one of: nine, three, custom",
+        ),
+        ("[joints\n", None),
+    ],
+)
+def test_bad_specs_give_one_line_naming_file_field_value(write_toml, text: str, expected: str | None) -> None:
+    message = _error(write_toml, text)
+    if expected is None:
+        assert message.startswith("FILE: <file> = ") and message.endswith("expected valid TOML")
+    else:
+        assert message == expected
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(SpecError, match="file not found"):
+        load_morphology(tmp_path / "nope.toml")
+
+
+def test_specs_are_immutable() -> None:
+    m = default_morphology()
+    with pytest.raises(AttributeError):
+        m.name = "x"  # type: ignore[misc]
