@@ -36,6 +36,11 @@ __all__ = [
 #: A joint faster than this [rad/s] is a runaway simulation, not a neck.
 MAX_JOINT_SPEED_RAD_S = 500.0
 _CHUNK_BYTES = 64 * 2**20  # rollout state buffer per chunk
+_FATAL_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    mujoco.mjtWarning.mjWARN_CNSTRFULL,
+)
 _STRIKE_GAP_S = 0.05  # contacts closer than this belong to one strike (bounces)
 
 
@@ -163,7 +168,17 @@ def _check(
     qvel = state[:, :, 1 + model.nq : 1 + model.nq + nv]
     times = state[:, :, 0]
     expected = t0 + dt * np.arange(1, state.shape[1] + 1)
-    bad_time = np.abs(times - expected) > 1e-6 * max(1.0, expected[-1])
+    tol = 1e-6 * max(1.0, expected[-1])
+    # Fast path, one pass each: NaN propagates through a sum, and a reset anywhere in the chunk
+    # leaves the final time short of the expected one.
+    if (
+        np.isfinite(state.sum())
+        and np.abs(times[:, -1] - expected[-1]).max() <= tol
+        and np.abs(qvel).max() <= MAX_JOINT_SPEED_RAD_S
+        and not any(d.warning[w].number for d in datas for w in _FATAL_WARNINGS)
+    ):
+        return
+    bad_time = np.abs(times - expected) > tol
     bad_nan = ~np.isfinite(state).all(axis=2)
     bad_speed = np.abs(qvel).max(axis=2) > MAX_JOINT_SPEED_RAD_S
     for mask, reason in (
@@ -176,12 +191,9 @@ def _check(
             k = int(np.flatnonzero(mask[b])[0])
             raise SimulationDiverged(built.morphology.name, reason, step0 + k, b // n_states, b % n_states)
     for d in datas:
-        for w in (
-            mujoco.mjtWarning.mjWARN_BADQACC,
-            mujoco.mjtWarning.mjWARN_CONTACTFULL,
-            mujoco.mjtWarning.mjWARN_CNSTRFULL,
-        ):
+        for w in _FATAL_WARNINGS:
             if d.warning[w].number:
+                # The thread's data does not tell which trajectory warned: -1 marks "unknown".
                 raise SimulationDiverged(built.morphology.name, f"MuJoCo warning {w.name}", step0, -1, -1)
 
 
