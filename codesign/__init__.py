@@ -3,7 +3,7 @@
 from codesign.exceptions import CodesignError, ModelError, SimulationDiverged, SpecError
 from codesign.model import BuiltModel, build, build_spec, export_mjcf
 from codesign.simulate import Recording, acquire, simulate_reference, summarize
-from codesign.spec import JOINT_NAMES, Morphology, load_morphology, morphology_from_dict
+from codesign.spec import JOINT_NAMES, Morphology, default_morphology, load_morphology, morphology_from_dict
 
 __all__ = [
     "CodesignError",
@@ -21,6 +21,7 @@ __all__ = [
     "JOINT_NAMES",
     "Morphology",
     "load_morphology",
+    "default_morphology",
     "morphology_from_dict",
 ]
 __version__ = "0.1.0"

@@ -251,7 +251,7 @@ def acquire(
     model = built.models[0]
     nstate = init.shape[1]
     periods_per_chunk = max(1, min(acq.n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * nstate)))
-    nthread = os.cpu_count() or 1 if nthread is None else nthread
+    nthread = (os.cpu_count() or 1) if nthread is None else nthread
     datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
 
     n_keep = acq.n_periods - acq.n_washout

@@ -768,6 +768,14 @@ def morphology_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Mor
 
 def _check_consistency(m: Morphology) -> None:
     """Cross-section checks."""
+    samples = m.input.period_s * m.sensors.sampling_rate_Hz
+    if abs(samples - round(samples)) > 1e-6:
+        raise SpecError(
+            m.source,
+            "input.period_s",
+            m.input.period_s,
+            f"expected a whole number of samples per period at {m.sensors.sampling_rate_Hz:g} Hz",
+        )
     if m.samples_per_period < 4:
         raise SpecError(
             m.source,

@@ -166,6 +166,10 @@ def _error(write_toml, text: str) -> str:
             '[environment]\nclass_set = "five"\n',
             "FILE: environment.class_set = 'five': expected one of: nine, three, custom",
         ),
+        (
+            "[input]\nperiod_s = 0.3333\n",
+            "FILE: input.period_s = 0.3333: expected a whole number of samples per period at 700 Hz",
+        ),
         ("[joints\n", None),
     ],
 )
