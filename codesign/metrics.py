@@ -1,0 +1,399 @@
+"""Metrics of the reservoir: pure functions from arrays to numbers or arrays.
+
+Paper: eq. ``max_pi`` (learning performance), eq. ``memory`` (haptic memory), eq.
+``esp_index`` (echo state property), section "Silhouette Coefficient" (separability), the
+accuracy distribution over the body (section "Haptic Memory") and the supporting
+information's combined objective LP x HM. No I/O, no global state; every random piece takes a
+seed.
+
+Shapes: accuracy curves are ``(..., L)`` with entry ``i`` at ``t_i = i Delta t / f_s`` [s]
+(see :mod:`codesign.readout`); recordings are ``(n_class, n_initial_state, n_period,
+n_sample, n_channel)`` with the 17 joint angles [rad] first, then the 2 beak force
+components [N].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from codesign import readout
+
+__all__ = [
+    "FORCE_CHANNELS",
+    "JOINT_CHANNELS",
+    "ChannelSilhouette",
+    "JointAccuracy",
+    "SilhouetteSeries",
+    "accuracy_by_joint",
+    "chance_level",
+    "esp_index",
+    "esp_sigma",
+    "haptic_memory",
+    "haptic_memory_indices",
+    "learning_performance",
+    "objective",
+    "silhouette_by_channel",
+    "silhouette_series",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+JOINT_CHANNELS: tuple[int, ...] = tuple(range(17))  # x_c2 ... x_c18, head to base
+FORCE_CHANNELS: tuple[int, ...] = (17, 18)  # beak force: tangential, vertical
+
+
+# ---------------------------------------------------------------------------------------------
+# Accuracy curve summaries
+
+
+def chance_level(n_class: int) -> float:
+    """Accuracy of guessing, ``1 / n_class``."""
+    if n_class < 1:
+        raise ValueError(f"n_class = {n_class}: must be >= 1")
+    return 1.0 / n_class
+
+
+def learning_performance(p: ArrayLike) -> FloatArray | float:
+    """Learning performance, the maximum of the accuracy curve.
+
+    ``p``: ``(..., L)`` accuracy curve(s) p(i), dimensionless in [0, 1]. Returns ``(...)``
+    (a float for one curve).
+    """
+    # eq. max_pi: Accuracy = max_{0 <= i <= L} p(i)
+    arr = np.asarray(p, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] == 0:
+        raise ValueError(f"p has shape {arr.shape}: expected (..., L) with L >= 1")
+    out = arr.max(axis=-1)
+    return float(out) if out.ndim == 0 else out
+
+
+def haptic_memory_indices(period_s: float, delta_t: int, f_s: float) -> IntArray:
+    """Intervals ``i`` of the accuracy curve before the collision, ``0 <= t_i <= T / 4``.
+
+    ``t_i = i Delta t / f_s`` [s], ``T = period_s`` [s], ``Delta t`` [samples], ``f_s`` [Hz].
+    ``T f_s`` must be a whole number of samples; the test ``4 i Delta t <= T f_s`` is done in
+    integers, so ``t_i = T / 4`` exactly is included. For T = 1 s, f_s = 700 Hz and
+    Delta t = 10: i = 0 .. 17 (t_17 = 0.243 s; t_18 = 0.257 s is after T / 4).
+    """
+    n_sample = _samples_per_period(period_s, f_s)
+    if not (isinstance(delta_t, int | np.integer) and delta_t >= 1):
+        raise ValueError(f"delta_t = {delta_t!r}: must be an integer >= 1 (samples)")
+    return np.arange(n_sample // (4 * int(delta_t)) + 1, dtype=np.int64)
+
+
+def haptic_memory(p: ArrayLike, period_s: float, delta_t: int, f_s: float) -> FloatArray | float:
+    """Haptic memory, the mean accuracy over the data before the collision (0 <= t <= T/4).
+
+    ``p``: ``(..., L)`` accuracy curve(s); ``period_s`` T [s]; ``delta_t`` [samples];
+    ``f_s`` [Hz]. Averages ``p(i)`` over :func:`haptic_memory_indices`. Returns ``(...)``.
+    """
+    # eq. memory: Accuracy = (1/L) sum_{i=0}^{L} p(i), L = T f_s / (4 Delta t). The paper's
+    # sum has L + 1 terms over 1/L; its text says "the average value", so this is the mean
+    # over the L + 1 intervals i = 0 .. floor(T f_s / (4 Delta t)).
+    arr = np.asarray(p, dtype=float)
+    idx = haptic_memory_indices(period_s, delta_t, f_s)
+    if arr.ndim == 0 or arr.shape[-1] <= idx[-1]:
+        raise ValueError(
+            f"p has shape {arr.shape}: the first quarter needs at least {idx[-1] + 1} intervals",
+        )
+    out = arr[..., idx].mean(axis=-1)
+    return float(out) if out.ndim == 0 else out
+
+
+def objective(lp: ArrayLike, hm: ArrayLike) -> FloatArray | float:
+    """Combined objective of the supporting information, element-wise ``LP x HM``."""
+    out = np.asarray(lp, dtype=float) * np.asarray(hm, dtype=float)
+    return float(out) if out.ndim == 0 else out
+
+
+def _samples_per_period(period_s: float, f_s: float) -> int:
+    if not (period_s > 0 and f_s > 0):
+        raise ValueError(f"period_s = {period_s}, f_s = {f_s}: both must be > 0")
+    n = period_s * f_s
+    if abs(n - round(n)) > 1e-6 * max(1.0, n):
+        raise ValueError(f"period_s * f_s = {n}: must be a whole number of samples")
+    return int(round(n))
+
+
+# ---------------------------------------------------------------------------------------------
+# Echo state property
+
+
+def esp_sigma(x: ArrayLike) -> FloatArray:
+    """Deviation between initial states at each time, per joint.
+
+    ``x``: ``(n_initial_state, n_time, n_joint)`` joint angles [rad] from N initial states under
+    the same input. Returns sigma ``(n_time, n_joint)`` [rad]: the mean over states of the
+    distance of each state's angle to the mean over states (for one joint the norm is the
+    absolute value).
+    """
+    # eq. esp_index: sigma(t) = (1/N) sum_n || x^n(t) - (1/N) sum_n x^n(t) ||
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 3 or arr.shape[0] < 1:
+        raise ValueError(f"x has shape {arr.shape}: expected (n_initial_state, n_time, n_joint)")
+    dev = arr - arr[:1]  # relative to one state: exactly 0 for identical trajectories
+    return np.abs(dev - dev.mean(axis=0)).mean(axis=0)
+
+
+def esp_index(x: ArrayLike) -> float:
+    """ESP index I: time average of the joint average of sigma(t) [rad]; 0 when the echo state
+    property holds exactly. ``x``: ``(n_initial_state, n_time, n_joint)``."""
+    # eq. esp_index: I = < overline{sigma(t)} >
+    return float(esp_sigma(x).mean())
+
+
+# ---------------------------------------------------------------------------------------------
+# Silhouette coefficient
+
+
+class SilhouetteSeries(NamedTuple):
+    """Silhouette coefficient at each time step and where it peaks.
+
+    ``values``: ``(n_time,)`` in [-1, 1]; ``index_of_max``: time step of the maximum;
+    ``time_of_max``: ``index_of_max / f_s`` [s]; ``value_of_max``: the maximum.
+    """
+
+    values: FloatArray
+    index_of_max: int
+    time_of_max: float
+    value_of_max: float
+
+
+def _silhouette_1d(v: FloatArray, labels: IntArray, n_cluster: int) -> FloatArray:
+    """Mean silhouette of 1-D points at each time, ``v (n_point, n_time)`` -> ``(n_time,)``.
+
+    Sums of distances to each cluster by sorting and prefix sums: O(n log n) per time step
+    instead of the O(n^2) distance matrix.
+    """
+    vt = (v - v.mean(axis=0)).T  # (T, n); centered: smaller cancellation in the prefix sums
+    order = np.argsort(vt, axis=1)
+    vs = np.take_along_axis(vt, order, axis=1)
+    lab = labels[order]  # (T, n) labels in sorted order
+    size = np.bincount(labels, minlength=n_cluster).astype(float)
+    own_sum = np.zeros_like(vs)
+    nearest = np.full_like(vs, np.inf)  # mean distance to the nearest other cluster
+    for c in range(n_cluster):
+        member = lab == c
+        count_le = np.cumsum(member, axis=1)
+        sum_le = np.cumsum(np.where(member, vs, 0.0), axis=1)
+        # sum_{j in c} |v - v_j| = v n_le - s_le + (s_tot - s_le) - v (n_c - n_le)
+        dist = vs * (2 * count_le - size[c]) + sum_le[:, -1:] - 2 * sum_le
+        own_sum = np.where(member, dist, own_sum)
+        if size[c] > 0:
+            nearest = np.where(member, nearest, np.minimum(nearest, dist / size[c]))
+    own_size = size[lab]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = own_sum / (own_size - 1)
+        sil = (nearest - a) / np.maximum(a, nearest)
+    sil = np.where(own_size > 1, np.nan_to_num(sil), 0.0)  # scikit-learn's conventions
+    return sil.mean(axis=1)
+
+
+def _silhouette_from_sums(dist: FloatArray, onehot: FloatArray, size: FloatArray) -> FloatArray:
+    """Mean silhouette from ``dist (n, T, C)``, the summed distance of each point to each
+    cluster, ``onehot (n, T, C)`` of each point's own cluster and cluster ``size (C,)``;
+    scikit-learn's conventions (0 for a point alone in its cluster)."""
+    own = (dist * onehot).sum(axis=-1)
+    own_size = (onehot * size).sum(axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = own / (own_size - 1)
+        mean_other = np.where(onehot > 0, np.inf, dist / size)
+        b = mean_other.min(axis=-1)
+        s = (b - a) / np.maximum(a, b)
+    s = np.where(own_size > 1, np.nan_to_num(s), 0.0)
+    return s.mean(axis=0)
+
+
+def _silhouette_nd(x: FloatArray, labels: IntArray, n_cluster: int) -> FloatArray:
+    """Mean silhouette of points ``x (n_point, n_time, n_feature)`` at each time (Euclidean)."""
+    from scipy.spatial.distance import cdist
+
+    n, n_time, _ = x.shape
+    onehot = np.zeros((n, n_cluster))
+    onehot[np.arange(n), labels] = 1.0
+    size = onehot.sum(axis=0)
+    out = np.empty(n_time)
+    for t in range(n_time):
+        dist = cdist(x[:, t], x[:, t]) @ onehot  # (n, C)
+        out[t] = _silhouette_from_sums(dist[:, None], onehot[:, None], size)[0]
+    return out
+
+
+def silhouette_series(
+    x: ArrayLike,
+    labels: ArrayLike,
+    noise_scale: float,
+    seed: int,
+    f_s: float = 1.0,
+) -> SilhouetteSeries:
+    """Silhouette coefficient of the trials at each time step, clusters = plate classes.
+
+    ``x``: ``(n_trial, n_time)`` or ``(n_trial, n_time, n_feature)`` (e.g. one joint [rad] or
+    the two force components [N]); ``labels``: ``(n_trial,)`` class of each trial. Gaussian
+    noise of standard deviation ``noise_scale`` (units of ``x``) is added to every value, as
+    the paper does so that quantized, identical values do not give an undefined coefficient;
+    ``seed`` fixes it. At each time the coefficient is scikit-learn's ``silhouette_score`` of
+    the ``n_trial`` points (Euclidean). ``f_s`` [Hz] converts the time of the maximum to
+    seconds (default 1: in samples).
+    """
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 2:
+        arr = arr[..., None]
+    if arr.ndim != 3:
+        raise ValueError(f"x has shape {arr.shape}: expected (n_trial, n_time[, n_feature])")
+    classes, y = np.unique(np.asarray(labels), return_inverse=True)
+    if y.shape != (arr.shape[0],):
+        raise ValueError(f"labels have shape {np.shape(labels)}: expected ({arr.shape[0]},)")
+    if not 2 <= classes.size <= arr.shape[0] - 1:
+        raise ValueError(
+            f"{classes.size} classes for {arr.shape[0]} trials: need 2 <= n_class <= n_trial - 1"
+        )
+    if not noise_scale >= 0:
+        raise ValueError(f"noise_scale = {noise_scale}: must be >= 0")
+    if noise_scale > 0:
+        arr = arr + noise_scale * np.random.default_rng(seed).standard_normal(arr.shape)
+    if arr.shape[2] == 1:
+        chunk = max(1, 2_000_000 // arr.shape[0])  # bounded memory
+        starts = range(0, arr.shape[1], chunk)
+        pieces = [_silhouette_1d(arr[:, t : t + chunk, 0], y, classes.size) for t in starts]
+        values = np.concatenate(pieces)
+    else:
+        values = _silhouette_nd(arr, y, classes.size)
+    i_max = int(np.argmax(values))
+    return SilhouetteSeries(values, i_max, i_max / f_s, float(values[i_max]))
+
+
+class ChannelSilhouette(NamedTuple):
+    """Silhouette series of the force (both components together) and of each joint alone.
+
+    ``force``: a :class:`SilhouetteSeries`; ``joints``: ``(n_joint, n_time)``;
+    ``joints_index_of_max``, ``joints_time_of_max`` [s], ``joints_value_of_max``: ``(n_joint,)``.
+    """
+
+    force: SilhouetteSeries
+    joints: FloatArray
+    joints_index_of_max: IntArray
+    joints_time_of_max: FloatArray
+    joints_value_of_max: FloatArray
+
+
+def silhouette_by_channel(
+    recordings: ArrayLike,
+    joint_noise: float,
+    force_noise: float,
+    seed: int,
+    f_s: float = 1.0,
+    joint_channels: Sequence[int] = JOINT_CHANNELS,
+    force_channels: Sequence[int] = FORCE_CHANNELS,
+) -> ChannelSilhouette:
+    """Silhouette series over one period of the force and of each joint.
+
+    ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``; every
+    (initial state, period) is a trial of its class. Noise std ``joint_noise`` [rad] and
+    ``force_noise`` [N]; each series draws its own noise from ``seed``. Times in s for ``f_s``
+    [Hz] (default 1: samples).
+    """
+    arr = np.asarray(recordings, dtype=float)
+    if arr.ndim != 5:
+        raise ValueError(
+            f"recordings have shape {arr.shape}: expected "
+            "(n_class, n_initial_state, n_period, n_sample, n_channel)"
+        )
+    trials = arr.reshape(-1, *arr.shape[3:])
+    labels = np.repeat(np.arange(arr.shape[0]), arr.shape[1] * arr.shape[2])
+    seeds = np.random.SeedSequence(seed).spawn(len(joint_channels) + 1)
+    force_seed = int(seeds[0].generate_state(1)[0])
+    force = silhouette_series(
+        trials[..., list(force_channels)],
+        labels,
+        force_noise,
+        force_seed,
+        f_s,
+    )
+    joints = [
+        silhouette_series(trials[..., j], labels, joint_noise, int(s.generate_state(1)[0]), f_s)
+        for j, s in zip(joint_channels, seeds[1:], strict=True)
+    ]
+    return ChannelSilhouette(
+        force,
+        np.stack([s.values for s in joints]),
+        np.array([s.index_of_max for s in joints], dtype=np.int64),
+        np.array([s.time_of_max for s in joints]),
+        np.array([s.value_of_max for s in joints]),
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Accuracy distribution over the body
+
+
+class JointAccuracy(NamedTuple):
+    """Accuracy curves from each joint's series alone and from all joints together.
+
+    ``per_joint_mean``, ``per_joint_std``: ``(n_joint, L)``; ``all_joints_mean``,
+    ``all_joints_std``: ``(L,)``; ``per_joint_lp``: ``(n_joint,)`` and ``all_joints_lp``:
+    learning performance (eq. ``max_pi``) of the mean curves.
+    """
+
+    per_joint_mean: FloatArray
+    per_joint_std: FloatArray
+    all_joints_mean: FloatArray
+    all_joints_std: FloatArray
+    per_joint_lp: FloatArray
+    all_joints_lp: float
+
+
+def accuracy_by_joint(
+    recordings: ArrayLike,
+    delta_t: int = readout.DEFAULT_DELTA_T,
+    n_train: int | None = None,
+    n_combinations: int = readout.DEFAULT_N_COMBINATIONS,
+    seed: int = 0,
+    joint_channels: Sequence[int] = JOINT_CHANNELS,
+    *,
+    C: float = readout.DEFAULT_C,
+    tol: float = readout.DEFAULT_TOL,
+    max_iter: int = readout.DEFAULT_MAX_ITER,
+    max_nodes: int | None = None,
+    n_jobs: int | None = 1,
+) -> JointAccuracy:
+    """Accuracy distribution over the body (section "Haptic Memory").
+
+    The readout of :func:`codesign.readout.accuracy_curve` trained on ``x_cj([0, i Delta t])``
+    of each joint alone, and on ``(x_c2, ..., x_c18)`` together (the joint angles only, no
+    force), with the same held-out combinations. ``recordings``: ``(n_class, n_initial_state,
+    n_period, n_sample, n_channel)``; the other arguments are those of ``accuracy_curve``.
+    """
+    arr = np.asarray(recordings, dtype=float)
+    joints = list(joint_channels)
+
+    def curve(channels: list[int]) -> readout.AccuracyCurve:
+        return readout.accuracy_curve(
+            arr[..., channels],
+            delta_t,
+            n_train,
+            n_combinations,
+            seed,
+            C=C,
+            tol=tol,
+            max_iter=max_iter,
+            max_nodes=max_nodes,
+            n_jobs=n_jobs,
+        )
+
+    curves = [curve([j]) for j in joints]
+    together = curve(joints)
+    per_mean = np.stack([c.mean for c in curves])
+    return JointAccuracy(
+        per_mean,
+        np.stack([c.std for c in curves]),
+        together.mean,
+        together.std,
+        per_mean.max(axis=1),
+        float(together.mean.max()),
+    )

@@ -1,0 +1,241 @@
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from sklearn.exceptions import ConvergenceWarning, NotFittedError
+from sklearn.linear_model import LogisticRegression
+
+from codesign.readout import (
+    SoftmaxReadout,
+    accuracy_curve,
+    held_out_combinations,
+    multiplex_features,
+    node_indices,
+    reference_accuracy_curve,
+)
+from codesign.readout_bench import benchmark_readout, synthetic_recordings
+
+
+def _blobs(n: int, d: int, n_class: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    y = np.arange(n) % n_class
+    centers = rng.normal(size=(n_class, d))
+    return centers[y] + 1.5 * rng.normal(size=(n, d)), y
+
+
+# ---------------------------------------------------------------------------------------------
+# SoftmaxReadout against scikit-learn
+
+
+def _objective(
+    coef: np.ndarray,
+    intercept: np.ndarray,
+    x: np.ndarray,
+    y: np.ndarray,
+    c: float,
+) -> float:
+    """scikit-learn's multinomial objective: mean cross-entropy + ||W||^2 / (2 C n)."""
+    s = x @ coef.T + intercept
+    s = s - s.max(axis=1, keepdims=True)
+    log_p = s - np.log(np.exp(s).sum(axis=1, keepdims=True))
+    return float(-log_p[np.arange(y.size), y].mean() + (coef**2).sum() / (2 * c * y.size))
+
+
+@pytest.mark.parametrize(("n", "d"), [(120, 8), (40, 90)])  # primal and kernel route
+def test_softmax_readout_matches_sklearn_logistic_regression(n: int, d: int) -> None:
+    x, y = _blobs(n, d, 4, seed=1)
+    x = x + 3.0  # uncentered: the intercept must come out right
+    ours = SoftmaxReadout(C=0.7, tol=1e-10, max_iter=10_000).fit(x, y)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        ref = LogisticRegression(C=0.7, tol=1e-10, max_iter=10_000).fit(x, y)
+    # The same optimum: scikit-learn stops on its ftol a little before it (~1e-12 higher).
+    assert (
+        _objective(ours.coef_, ours.intercept_, x, y, 0.7)
+        <= _objective(ref.coef_, ref.intercept_, x, y, 0.7) + 1e-13
+    )
+    np.testing.assert_allclose(ours.predict_proba(x), ref.predict_proba(x), atol=1e-5)
+    np.testing.assert_allclose(ours.coef_, ref.coef_, atol=1e-3)
+    assert ours.score(x, y) == ref.score(x, y)
+
+
+def test_softmax_readout_estimator_contract() -> None:
+    x, y = _blobs(60, 5, 3, seed=2)
+    labels = np.array(["soft", "mid", "hard"])[y]
+    model = SoftmaxReadout()
+    assert model.get_params() == {"C": 1.0, "tol": 1e-4, "max_iter": 1000}
+    with pytest.raises(NotFittedError):
+        model.predict(x)
+    assert model.fit(x, labels) is model
+    assert list(model.classes_) == ["hard", "mid", "soft"]
+    assert model.coef_.shape == (3, 5) and model.intercept_.shape == (3,)
+    assert model.n_features_in_ == 5
+    proba = model.predict_proba(x)
+    np.testing.assert_allclose(proba.sum(axis=1), 1.0)
+    assert set(model.predict(x)) <= set(labels)
+    np.testing.assert_array_equal(model.predict(x), model.classes_[proba.argmax(axis=1)])
+
+
+def test_warm_start_from_the_solution_needs_few_iterations() -> None:
+    x, y = _blobs(80, 30, 4, seed=3)
+    cold = SoftmaxReadout(tol=1e-8).fit(x, y)
+    warm = SoftmaxReadout(tol=1e-8).fit(x, y, coef_init=cold.coef_, intercept_init=cold.intercept_)
+    assert warm.n_iter_ <= 3 < cold.n_iter_
+    np.testing.assert_allclose(warm.predict_proba(x), cold.predict_proba(x), atol=1e-6)
+
+
+def test_softmax_readout_refuses_bad_input_with_clear_messages() -> None:
+    x, y = _blobs(20, 3, 2, seed=4)
+    with pytest.raises(ValueError, match=r"X has shape \(20,\): expected \(n_sample, n_feature\)"):
+        SoftmaxReadout().fit(x[:, 0], y)
+    with pytest.raises(ValueError, match="y has 1 class: at least 2 are needed"):
+        SoftmaxReadout().fit(x, np.zeros(20))
+    with pytest.raises(ValueError, match="C = -1.0: must be a positive finite number"):
+        SoftmaxReadout(C=-1.0).fit(x, y)
+    with pytest.raises(ValueError, match=r"coef_init has shape \(2, 4\): expected \(2, 3\)"):
+        SoftmaxReadout().fit(x, y, coef_init=np.zeros((2, 4)))
+    model = SoftmaxReadout().fit(x, y)
+    with pytest.raises(ValueError, match=r"X has shape \(5, 4\): expected \(n_sample, 3\)"):
+        model.predict(np.zeros((5, 4)))
+
+
+# ---------------------------------------------------------------------------------------------
+# Time multiplexing
+
+
+def test_multiplex_features_concatenates_the_boundary_samples_node_major() -> None:
+    t = np.arange(35)[:, None]
+    ch = np.arange(3)[None, :]
+    x = (100 * t + ch).astype(float)  # value = 100 * sample + channel
+    np.testing.assert_array_equal(node_indices(35, 10), [0, 10, 20, 30])
+    np.testing.assert_array_equal(multiplex_features(x, 0, 10), [0, 1, 2])
+    np.testing.assert_array_equal(
+        multiplex_features(x, 2, 10),
+        [0, 1, 2, 1000, 1001, 1002, 2000, 2001, 2002],
+    )
+    np.testing.assert_array_equal(
+        multiplex_features(x, 3, 10, max_nodes=2), [2000, 2001, 2002, 3000, 3001, 3002]
+    )
+    batch = np.stack([x, x + 1])
+    assert multiplex_features(batch, 3, 10).shape == (2, 12)
+    with pytest.raises(ValueError, match=r"i = 4: must be in \[0, 3\] for 35 samples"):
+        multiplex_features(x, 4, 10)
+
+
+def test_held_out_combinations_are_distinct_seeded_and_complete_when_asked() -> None:
+    a = held_out_combinations(10, 2, 5, seed=7)
+    assert a.shape == (5, 2) and len({tuple(r) for r in a}) == 5
+    np.testing.assert_array_equal(a, held_out_combinations(10, 2, 5, seed=7))
+    every = held_out_combinations(5, 2, 100, seed=0)
+    assert every.shape == (math.comb(5, 2), 2)
+
+
+# ---------------------------------------------------------------------------------------------
+# Accuracy curve: known answers
+
+
+def _separable(n_class: int = 3, n_state: int = 4, n_period: int = 3, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    shape = (n_class, n_state, n_period, 40, 5)
+    level = np.arange(n_class)[:, None, None, None, None]
+    return level + 0.05 * rng.normal(size=shape)
+
+
+def test_perfectly_separable_classes_are_always_recognised() -> None:
+    curve = accuracy_curve(_separable(), delta_t=10, n_combinations=10)
+    np.testing.assert_array_equal(curve.mean, 1.0)
+    np.testing.assert_array_equal(curve.std, 0.0)
+    assert curve.per_combination.shape == (4, 4)  # all comb(4, 1) held-out states, L = 4
+    assert curve.held_out.shape == (4, 1)
+
+
+def test_identical_classes_give_exactly_chance() -> None:
+    # Every class has the same trials: any classifier is right for exactly 1 of the n copies.
+    one = np.random.default_rng(0).normal(size=(1, 4, 3, 30, 4))
+    rec = np.repeat(one, 3, axis=0)
+    curve = accuracy_curve(rec, delta_t=10, n_combinations=4)
+    np.testing.assert_allclose(curve.mean, 1 / 3)
+
+
+def test_class_independent_noise_gives_accuracy_near_chance() -> None:
+    rec = np.random.default_rng(1).normal(size=(4, 6, 5, 40, 3))
+    curve = accuracy_curve(rec, delta_t=10, n_combinations=15)
+    assert abs(curve.mean.mean() - 0.25) < 0.06
+
+
+def test_same_seed_same_curve_and_parallel_equals_serial() -> None:
+    rec = synthetic_recordings(3, 4, 3, 60, 6, f_s=60.0, seed=2)
+    a = accuracy_curve(rec, n_combinations=3, seed=5)
+    b = accuracy_curve(rec, n_combinations=3, seed=5, n_jobs=2)
+    np.testing.assert_array_equal(a.per_combination, b.per_combination)
+    np.testing.assert_array_equal(a.held_out, b.held_out)
+
+
+# ---------------------------------------------------------------------------------------------
+# Fast path against the slow, obvious reference
+
+
+def test_fast_curve_equals_sklearn_reference_when_both_converge() -> None:
+    rec = synthetic_recordings(4, 4, 4, 60, 19, f_s=60.0, seed=3)  # d up to 114 > n = 48
+    kw = {"delta_t": 10, "n_combinations": 4, "seed": 0, "tol": 1e-8, "max_iter": 20_000}
+    fast = accuracy_curve(rec, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ConvergenceWarning)
+        slow = reference_accuracy_curve(rec, **kw)
+    np.testing.assert_array_equal(fast.per_combination, slow.per_combination)
+
+
+def test_fast_curve_within_0_01_of_sklearn_reference_at_default_settings() -> None:
+    rec = synthetic_recordings(5, 5, 6, 100, 19, f_s=100.0, seed=0)
+    fast = accuracy_curve(rec, n_combinations=5)
+    slow = reference_accuracy_curve(rec, n_combinations=5)
+    assert np.max(np.abs(fast.mean - slow.mean)) <= 0.01
+    assert fast.mean.max() > 0.8  # a meaningful comparison, far above chance (0.2)
+
+
+def test_max_nodes_limits_the_features_like_the_reference() -> None:
+    rec = synthetic_recordings(3, 3, 3, 50, 4, f_s=50.0, seed=4)
+    kw = {"delta_t": 10, "n_combinations": 3, "tol": 1e-9, "max_iter": 20_000, "max_nodes": 2}
+    fast = accuracy_curve(rec, **kw)
+    slow = reference_accuracy_curve(rec, **kw)
+    np.testing.assert_array_equal(fast.per_combination, slow.per_combination)
+
+
+def test_benchmark_reports_times_and_difference() -> None:
+    rec = synthetic_recordings(3, 3, 2, 40, 4, f_s=40.0, seed=5)
+    out = benchmark_readout(rec, n_combinations=2, n_jobs=1)
+    assert set(out) >= {
+        "seconds_readout",
+        "seconds_readout_reference",
+        "accuracy_difference_vs_reference",
+    }
+    assert out["seconds_readout"] > 0 and out["seconds_readout_reference"] > 0
+    assert 0 <= out["accuracy_difference_vs_reference"] <= 1
+    quick = benchmark_readout(rec, n_combinations=2, n_jobs=1, reference=False)
+    assert math.isnan(quick["seconds_readout_reference"])
+
+
+def test_accuracy_curve_refuses_bad_recordings() -> None:
+    with pytest.raises(ValueError, match="expected \\(n_class, n_initial_state, n_period"):
+        accuracy_curve(np.zeros((2, 3, 40, 5)))
+    with pytest.raises(ValueError, match=r"n_train = 3: must be in \[1, 2\]"):
+        accuracy_curve(_separable(n_state=3), n_train=3)
+    bad = _separable()
+    bad[0, 0, 0, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="recordings contain NaN or infinity"):
+        accuracy_curve(bad)
+
+
+def test_fits_that_stop_at_max_iter_are_reported_once() -> None:
+    rec = synthetic_recordings(3, 3, 2, 40, 4, f_s=40.0, seed=6)
+    with pytest.warns(ConvergenceWarning, match=r"of 12 softmax fits stopped at max_iter = 1 "):
+        accuracy_curve(rec, n_combinations=3, max_iter=1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        reference_accuracy_curve(rec, n_combinations=3, max_iter=1)
+    assert [str(w.message) for w in caught] == [
+        "12 of 12 softmax fits stopped at max_iter = 1 before reaching tol; raise max_iter"
+    ]

@@ -1,0 +1,76 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from sklearn.exceptions import NotFittedError
+
+from codesign.readout_bench import synthetic_recordings
+from codesign.realtime import (
+    RealtimeReadout,
+    _window_bank,
+    accuracy_vs_window,
+    plate_switching,
+    realtime_accuracy_curve,
+    switching_labels,
+    window_nodes,
+)
+
+
+def test_window_nodes_and_the_window_reaching_into_the_previous_period() -> None:
+    assert window_nodes(1, 10) == 1 and window_nodes(10, 10) == 1 and window_nodes(50, 10) == 5
+    # value = global sample index of the continuous recording, 2 periods of 40 samples
+    rec = np.arange(80.0).reshape(1, 1, 2, 40, 1).repeat(2, axis=0)
+    bank, node_sets = _window_bank(rec, n_node_window=3, delta_t=10, first_period=1)
+    assert len(node_sets) == 4  # phases 0, 10, 20, 30
+    trial = bank[0, 0, 0, :, 0]
+    # phase 0 of period 1 (sample 40): the window holds samples 20, 30 (previous period), 40
+    np.testing.assert_array_equal(trial[node_sets[0]], [20, 30, 40])
+    np.testing.assert_array_equal(trial[node_sets[3]], [50, 60, 70])
+
+
+def test_realtime_curve_with_a_full_period_window_sees_at_least_the_period_so_far() -> None:
+    rec = synthetic_recordings(4, 4, 4, 60, 6, f_s=60.0, seed=1)
+    curve = realtime_accuracy_curve(rec, window=60, n_combinations=4)
+    assert curve.mean.shape == (6,) and curve.per_combination.shape == (4, 6)
+    assert curve.mean.min() > 0.25  # above chance at every phase
+
+
+def test_accuracy_vs_window_uses_the_same_trials_for_every_window() -> None:
+    rec = synthetic_recordings(3, 4, 4, 50, 5, f_s=50.0, seed=2)
+    out = accuracy_vs_window(rec, [1, 20, 50], n_combinations=2)
+    assert out.mean.shape == (3,) and out.per_combination.shape == (2, 3)
+    np.testing.assert_array_equal(out.windows, [1, 20, 50])
+    alone = realtime_accuracy_curve(rec, 20, n_combinations=2, first_period=1)
+    assert out.per_combination[:, 1] == pytest.approx(alone.per_combination.mean(axis=1))
+
+
+def test_plate_switching_with_a_level_code_is_inferred_exactly() -> None:
+    # The class sets a constant level: the current sample alone (window 1) tells the plate.
+    rng = np.random.default_rng(3)
+    n_sample = 40
+    rec = np.arange(3)[:, None, None, None, None] + 0.05 * rng.normal(size=(3, 3, 3, n_sample, 2))
+    model = RealtimeReadout(window=1, delta_t=10).fit(rec)
+    sequence = [0, 2, 1, 0]
+    labels = switching_labels(sequence, k=2, n_sample=n_sample)
+    stream = np.concatenate([c + 0.05 * rng.normal(size=(2 * n_sample, 2)) for c in sequence])
+    result = plate_switching(model, stream, labels)
+    np.testing.assert_array_equal(result.sample_index, np.arange(0, 8 * n_sample, 10))
+    np.testing.assert_array_equal(result.inferred, result.actual)
+    assert result.accuracy == 1.0
+    half = np.zeros(labels.size, dtype=bool)
+    half[: labels.size // 2] = True
+    assert plate_switching(model, stream, labels, exclude=half).accuracy == 1.0
+
+
+def test_predict_stream_skips_steps_whose_window_starts_before_the_stream() -> None:
+    rec = synthetic_recordings(3, 2, 3, 40, 4, f_s=40.0, seed=4)
+    model = RealtimeReadout(window=25, delta_t=10)
+    with pytest.raises(NotFittedError):
+        model.predict_stream(np.zeros((80, 4)))
+    model.fit(rec)
+    assert model.coef_.shape == (4, 3 * 4, 3) and model.n_node_ == 3
+    out = model.predict_stream(rec[0, 0].reshape(-1, 4))
+    assert out.sample_index[0] == 20  # 2 nodes of look-back at 10 samples each
+    np.testing.assert_array_equal(out.phase, (out.sample_index % 40) // 10)
+    with pytest.raises(ValueError, match=r"stream has shape \(80, 3\): expected \(n_time, 4\)"):
+        model.predict_stream(np.zeros((80, 3)))
