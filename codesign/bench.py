@@ -83,3 +83,44 @@ def bench_simulation(
         "n_steps": total,
         "n_threads": nthread,
     }
+
+
+def bench_readout(
+    morph: Morphology, fidelity: str = "paper", n_reference_combinations: int = 1
+) -> dict[str, float]:
+    """Readout time vs simulation time of one evaluation, and vs a plain scikit-learn reference.
+
+    The simulation and the fast readout run exactly as :func:`codesign.evaluate.evaluate` does.
+    The reference (a ``StandardScaler`` + ``LogisticRegression`` pipeline fitted per interval)
+    runs ``n_reference_combinations`` held-out combinations; its time is scaled to the full count,
+    and the accuracy difference is the largest gap between its mean curve and the fast readout's
+    on the same combinations."""
+    from codesign import readout
+    from codesign.evaluate import apply_fidelity, resolve_fidelity
+
+    fid = resolve_fidelity(fidelity)
+    m = apply_fidelity(morph, fid)
+    t = time.perf_counter()
+    rec = acquire(m)
+    seconds_simulation = time.perf_counter() - t
+    t = time.perf_counter()
+    readout.accuracy_curve(  # timed only: the full evaluation readout
+        rec.data, fid.delta_t, fid.n_train, fid.n_combinations, fid.seed, n_jobs=fid.n_jobs
+    )
+    seconds_readout = time.perf_counter() - t
+    k = min(n_reference_combinations, fid.n_combinations)
+    t = time.perf_counter()
+    ref = readout.reference_accuracy_curve(rec.data, fid.delta_t, fid.n_train, k, fid.seed)
+    seconds_reference = (time.perf_counter() - t) * fid.n_combinations / k
+    # Same k combinations for both (the seeded draw depends on the count, so draw k for both).
+    fast_k = readout.accuracy_curve(rec.data, fid.delta_t, fid.n_train, k, fid.seed, n_jobs=fid.n_jobs)
+    diff = float(np.abs(fast_k.mean - ref.mean).max())
+    return {
+        "readout_fidelity": fid.name,  # type: ignore[dict-item]
+        "seconds_simulation": seconds_simulation,
+        "seconds_readout": seconds_readout,
+        "seconds_readout_reference": seconds_reference,
+        "ratio_readout_vs_simulation": seconds_readout / seconds_simulation,
+        "accuracy_difference_vs_reference": diff,
+        "reference_combinations_run": k,
+    }

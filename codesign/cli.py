@@ -140,6 +140,59 @@ class ExportMjcf(Command):
         return 0
 
 
+def _override(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    import tomllib
+
+    try:
+        parsed = tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        parsed = value  # a bare word is a string
+    return key, parsed
+
+
+class Evaluate(Command):
+    name = "evaluate"
+    help = "simulate a design, train the readout and score LP, HM, LP x HM, ESP index, separability"
+    example = "codesign evaluate morphologies/uniform.toml --fidelity quick --json --plots runs/uniform_plots"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("spec", nargs="?", help=f"morphology TOML (default: {DEFAULT_MORPHOLOGY})")
+        parser.add_argument("--fidelity", default="quick", help="preset: quick (default) or paper")
+        parser.add_argument(
+            "--set",
+            dest="overrides",
+            action="append",
+            type=_override,
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a fidelity field, e.g. --set n_initial_states=6 (repeatable)",
+        )
+        parser.add_argument("--json", action="store_true", help="print one JSON object")
+        parser.add_argument("--plots", type=Path, help="write PNG figures into this folder")
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.evaluate import evaluate, resolve_fidelity
+
+        morph = _load(args.spec)
+        fidelity = resolve_fidelity(args.fidelity, dict(args.overrides))  # validate before simulating
+        ev = evaluate(morph, fidelity)
+        result = ev.to_json()
+        if args.plots is not None:
+            from codesign.plotting import write_evaluation_plots
+
+            result["plots"] = [str(p) for p in write_evaluation_plots(ev, args.plots)]
+        if args.json:
+            print(json.dumps(result))
+        else:
+            for key, value in result.items():
+                if key not in ("accuracy_curve", "fidelity"):
+                    print(f"{key:>24}: {value}")
+        return 0
+
+
 class Bench(Command):
     name = "bench"
     help = "steps per second: acquisition vs a Python mj_step loop vs a bare mujoco.rollout"
@@ -148,21 +201,31 @@ class Bench(Command):
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("spec", nargs="?", help=f"morphology TOML (default: {DEFAULT_MORPHOLOGY})")
         parser.add_argument("--repeat", type=_positive_int, default=3, help="best of N runs (default 3)")
+        parser.add_argument(
+            "--readout",
+            choices=("none", "quick", "paper"),
+            default="paper",
+            help="also time the readout against a plain scikit-learn reference at this fidelity "
+            "(default paper; the reference alone takes minutes)",
+        )
         parser.add_argument("--json", action="store_true", help="print one JSON object")
 
     def run(self, args: argparse.Namespace) -> int:
-        from codesign.bench import bench_simulation
+        from codesign.bench import bench_readout, bench_simulation
 
-        result = bench_simulation(_load(args.spec), repeat=args.repeat)
+        morph = _load(args.spec)
+        result: dict[str, object] = dict(bench_simulation(morph, repeat=args.repeat))
+        if args.readout != "none":
+            result.update(bench_readout(morph, args.readout))
         if args.json:
             print(json.dumps(result))
         else:
             for key, value in result.items():
-                print(f"{key:>36}: {value:,.3f}" if isinstance(value, float) else f"{key:>36}: {value}")
+                print(f"{key:>40}: {value:,.3f}" if isinstance(value, float) else f"{key:>40}: {value}")
         return 0
 
 
-COMMANDS: tuple[Command, ...] = (Simulate(), ExportMjcf(), Bench())
+COMMANDS: tuple[Command, ...] = (Simulate(), Evaluate(), ExportMjcf(), Bench())
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -73,7 +73,7 @@ def test_export_mjcf_command(tmp_path: Path, capsys) -> None:
 
 
 def test_every_command_has_help_with_an_example() -> None:
-    for cmd in ("simulate", "export-mjcf", "bench"):
+    for cmd in ("simulate", "evaluate", "export-mjcf", "bench"):
         result = run_cli(cmd, "--help")
         assert result.returncode == 0 and "example: codesign " + cmd in result.stdout
 
@@ -85,7 +85,7 @@ def test_bench_json_keys(capsys, monkeypatch) -> None:
     monkeypatch.setattr(
         bench, "bench_simulation", lambda m, repeat: real(m, n_classes=1, n_periods=1, repeat=1)
     )
-    assert main(["bench", "--json", "--repeat", "1"]) == 0
+    assert main(["bench", "--json", "--repeat", "1", "--readout", "none"]) == 0
     result = json.loads(capsys.readouterr().out)
     for key in (
         "steps_per_second_acquisition",
@@ -93,3 +93,13 @@ def test_bench_json_keys(capsys, monkeypatch) -> None:
         "steps_per_second_bare_rollout",
     ):
         assert result[key] > 0
+
+
+def test_bench_readout_keys_at_quick_fidelity() -> None:
+    from codesign.bench import bench_readout
+    from codesign.spec import default_morphology
+
+    result = bench_readout(default_morphology(), "quick")
+    for key in ("seconds_simulation", "seconds_readout", "seconds_readout_reference"):
+        assert result[key] > 0
+    assert 0 <= result["accuracy_difference_vs_reference"] <= 0.05

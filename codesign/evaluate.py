@@ -1,0 +1,290 @@
+"""Evaluate a design: acquisition, then the readout and every score a search optimizes.
+
+:func:`evaluate` composes :func:`codesign.simulate.acquire`, the readout
+(:func:`codesign.readout.accuracy_curve`) and the metrics of :mod:`codesign.metrics` at a
+fidelity preset (:data:`FIDELITIES`), any field of which can be overridden. It returns an
+:class:`Evaluation`: plain numbers and arrays that plotting and studies read without simulating.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from codesign import metrics, readout
+from codesign.exceptions import SpecError
+from codesign.model import build
+from codesign.simulate import Recording, acquire
+from codesign.spec import JOINT_NAMES, Morphology, deep_merge, morphology_from_dict
+
+__all__ = ["Fidelity", "FIDELITIES", "Evaluation", "evaluate", "resolve_fidelity"]
+
+
+@dataclass(frozen=True)
+class Fidelity:
+    """How much to simulate and how to read it out.
+
+    ``class_set`` picks the plate classes (see :data:`codesign.spec.CLASS_SETS`), the
+    acquisition fields override the design's, ``delta_t`` [samples] is the interval of time
+    multiplexing, ``n_train`` initial states train (the rest are held out) over
+    ``n_combinations`` seeded combinations; ``joint_noise_rad`` / ``force_noise_N`` is the
+    Gaussian noise added for the silhouette coefficient."""
+
+    name: str
+    class_set: str
+    sampling_rate_Hz: float
+    bits: int
+    n_initial_states: int
+    n_periods: int
+    n_washout: int
+    delta_t: int
+    n_train: int
+    n_combinations: int
+    seed: int = 0
+    joint_noise_rad: float = 1e-3
+    force_noise_N: float = 0.05
+    n_jobs: int = -1
+
+
+FIDELITIES: dict[str, Fidelity] = {
+    # For tests and the quickstart: 3 plate classes (the robot's set), a few seconds.
+    "quick": Fidelity("quick", "three", 700.0, 12, 4, 5, 2, 10, 3, 4),
+    # The paper's simulation setup: 9 classes, f_s 700 Hz, Delta t 10, 12 bits. N and P are not
+    # given in the paper; 10 initial states (8 train, 2 held out) and 8 kept periods.
+    "paper": Fidelity("paper", "nine", 700.0, 12, 10, 10, 2, 10, 8, 5),
+}
+
+
+def resolve_fidelity(fidelity: str | Fidelity, overrides: Mapping[str, Any] | None = None) -> Fidelity:
+    """A preset by name (or a Fidelity) with ``overrides`` applied and validated.
+
+    Raises:
+      SpecError: unknown preset, unknown field or a value of the wrong type.
+    """
+    if isinstance(fidelity, str):
+        if fidelity not in FIDELITIES:
+            raise SpecError("--fidelity", "fidelity", fidelity, f"expected one of: {', '.join(FIDELITIES)}")
+        fidelity = FIDELITIES[fidelity]
+    if not overrides:
+        return fidelity
+    fields = {f.name: f for f in dataclasses.fields(Fidelity)}
+    clean: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key not in fields or key == "name":
+            allowed = ", ".join(k for k in fields if k != "name")
+            raise SpecError("fidelity", key, value, f"unknown field; allowed: {allowed}")
+        kind = type(getattr(fidelity, key))
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if type(value) is not kind:
+            raise SpecError("fidelity", key, value, f"expected {kind.__name__}")
+        clean[key] = value
+    out = dataclasses.replace(fidelity, **clean)
+    if not 1 <= out.n_train < out.n_initial_states:
+        raise SpecError(
+            "fidelity",
+            "n_train",
+            out.n_train,
+            f"expected 1 <= n_train < n_initial_states = {out.n_initial_states}",
+        )
+    if out.delta_t < 1 or out.n_combinations < 1:
+        raise SpecError("fidelity", "delta_t", out.delta_t, "expected delta_t >= 1 and n_combinations >= 1")
+    return out
+
+
+def apply_fidelity(morph: Morphology, fid: Fidelity) -> Morphology:
+    """The design with the fidelity's plate classes, sensors and acquisition."""
+    raw = deep_merge(
+        morph.raw,
+        {
+            "environment": {"class_set": fid.class_set},
+            "sensors": {"sampling_rate_Hz": fid.sampling_rate_Hz, "bits": fid.bits},
+            "acquisition": {
+                "n_initial_states": fid.n_initial_states,
+                "n_periods": fid.n_periods,
+                "n_washout": fid.n_washout,
+            },
+        },
+    )
+    if fid.class_set != "custom":
+        raw["environment"].pop("contact_damping_per_s", None)
+    return morphology_from_dict(raw, morph.source)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Scores of one design at one fidelity (eqs. named in :mod:`codesign.metrics`).
+
+    Arrays: ``accuracy_mean`` / ``accuracy_std`` (L,), ``time_s`` (L,) the time of each
+    interval's last sample within the period; ``esp_sigma`` (n_sample, 17) [rad];
+    ``silhouette_force`` (n_sample,), ``silhouette_joints`` (17, n_sample); ``posture_xz``
+    (n_frame, n_point, 2) [m], the neck's points over one period of class 0, initial state 0;
+    ``beak_tip_xz`` (n_class, n_sample, 2) [m]; ``mean_trace`` (n_class, n_sample, n_channel)
+    the class means of the recorded channels."""
+
+    design: str
+    fidelity: Fidelity
+    n_classes: int
+    channels: tuple[str, ...]
+    learning_performance: float
+    haptic_memory: float
+    objective: float
+    esp_index: float
+    silhouette_max: float
+    silhouette_max_time_s: float
+    chance: float
+    collision_time_s: float
+    period_s: float
+    seconds_simulation: float
+    seconds_readout: float
+    accuracy_mean: np.ndarray
+    accuracy_std: np.ndarray
+    time_s: np.ndarray
+    sample_time_s: np.ndarray
+    esp_sigma: np.ndarray
+    silhouette_force: np.ndarray
+    silhouette_joints: np.ndarray
+    posture_xz: np.ndarray
+    beak_tip_xz: np.ndarray
+    mean_trace: np.ndarray
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready summary: every scalar plus the accuracy curve."""
+        return {
+            "design": self.design,
+            "fidelity": dataclasses.asdict(self.fidelity),
+            "n_classes": self.n_classes,
+            "learning_performance": self.learning_performance,
+            "haptic_memory": self.haptic_memory,
+            "objective": self.objective,
+            "esp_index": self.esp_index,
+            "silhouette_max": self.silhouette_max,
+            "silhouette_max_time_s": self.silhouette_max_time_s,
+            "chance": self.chance,
+            "collision_time_s": self.collision_time_s,
+            "accuracy_curve": {
+                "mean": self.accuracy_mean.round(6).tolist(),
+                "std": self.accuracy_std.round(6).tolist(),
+                "time_s": self.time_s.round(6).tolist(),
+            },
+            "seconds_simulation": round(self.seconds_simulation, 3),
+            "seconds_readout": round(self.seconds_readout, 3),
+        }
+
+
+def _collision_time(rec: Recording) -> float:
+    """Mean time [s] of the first beak-plate contact within a period (NaN if none)."""
+    contact = rec.diagnostics["contact"] > 0  # (C, N, P, S)
+    hit = contact.any(axis=-1)
+    if not hit.any():
+        return float("nan")
+    first = contact.argmax(axis=-1)[hit]
+    return float(first.mean() / rec.morphology.sensors.sampling_rate_Hz)
+
+
+def _posture(morph: Morphology, rec: Recording, n_frame: int = 24) -> np.ndarray:
+    """Positions (x, z) [m] of the base, every vertebra, head and beak tip over one period,
+    by forward kinematics of the recorded joint angles (no simulation)."""
+    if "joint_angles" not in morph.sensors.channels:
+        return np.zeros((0, 0, 2))
+    model = build(morph).models[0]
+    data = mujoco.MjData(model)
+    names = ["base", *reversed(JOINT_NAMES), "head"]
+    bodies = [model.body(n).id for n in names]
+    tip = model.site("beak_tip").id
+    adr = [model.jnt_qposadr[model.joint(j).id] for j in JOINT_NAMES]
+    angles = rec.data[0, 0, 0, :, : len(JOINT_NAMES)]
+    frames = np.linspace(0, len(angles) - 1, n_frame).astype(int)
+    out = np.empty((n_frame, len(bodies) + 1, 2))
+    for f, k in enumerate(frames):
+        data.qpos[adr] = angles[k]
+        mujoco.mj_kinematics(model, data)
+        out[f, :-1] = data.xpos[bodies][:, [0, 2]]
+        out[f, -1] = data.site_xpos[tip][[0, 2]]
+    return out
+
+
+def evaluate(
+    morph: Morphology,
+    fidelity: str | Fidelity = "quick",
+    overrides: Mapping[str, Any] | None = None,
+) -> Evaluation:
+    """Simulate ``morph`` at ``fidelity`` and score it.
+
+    Learning performance LP = max_i p(i) (eq. ``max_pi``), haptic memory HM = mean p(i) over
+    0 <= t <= T/4 (eq. ``memory``), objective LP x HM, ESP index (eq. ``esp_index``, joint
+    angles of the same input from every initial state, averaged over plate classes) and the
+    maximum of the force's silhouette coefficient over a period.
+
+    Raises:
+      SpecError: bad fidelity overrides. SimulationDiverged: the simulation blew up.
+    """
+    fid = resolve_fidelity(fidelity, overrides)
+    morph = apply_fidelity(morph, fid)
+    rec = acquire(morph)
+    t0 = time.perf_counter()
+    data = rec.data
+    f_s = morph.sensors.sampling_rate_Hz
+    period = morph.input.period_s
+    curve = readout.accuracy_curve(
+        data, fid.delta_t, fid.n_train, fid.n_combinations, fid.seed, n_jobs=fid.n_jobs
+    )
+    lp = float(metrics.learning_performance(curve.mean))
+    hm = float(metrics.haptic_memory(curve.mean, period, fid.delta_t, f_s))
+    n_class, n_state, n_period, n_sample, _ = data.shape
+    joints = [rec.channels.index(j) for j in JOINT_NAMES if j in rec.channels]
+    sigma = np.zeros((n_sample, len(joints)))
+    esp = float("nan")
+    if joints and n_state > 1:
+        # Same input from every initial state: one continuous series per state and class.
+        per_class = [
+            data[c][..., joints].reshape(n_state, n_period * n_sample, len(joints)) for c in range(n_class)
+        ]
+        esp = float(np.mean([metrics.esp_index(x) for x in per_class]))
+        sigma = np.mean([metrics.esp_sigma(x) for x in per_class], axis=0)
+        sigma = sigma.reshape(n_period, n_sample, -1).mean(axis=0)
+    forces = [i for i, c in enumerate(rec.channels) if c.startswith("force")]
+    sil = metrics.silhouette_by_channel(
+        data,
+        fid.joint_noise_rad,
+        fid.force_noise_N,
+        fid.seed,
+        f_s,
+        joint_channels=joints,
+        force_channels=forces,
+    )
+    seconds_readout = time.perf_counter() - t0
+    nodes = readout.node_indices(n_sample, fid.delta_t)
+    return Evaluation(
+        design=morph.name,
+        fidelity=fid,
+        n_classes=n_class,
+        channels=rec.channels,
+        learning_performance=lp,
+        haptic_memory=hm,
+        objective=float(metrics.objective(lp, hm)),
+        esp_index=esp,
+        silhouette_max=sil.force.value_of_max,
+        silhouette_max_time_s=sil.force.time_of_max,
+        chance=metrics.chance_level(n_class),
+        collision_time_s=_collision_time(rec),
+        period_s=period,
+        seconds_simulation=rec.seconds,
+        seconds_readout=seconds_readout,
+        accuracy_mean=curve.mean,
+        accuracy_std=curve.std,
+        time_s=nodes / f_s,
+        sample_time_s=rec.time_s,
+        esp_sigma=sigma,
+        silhouette_force=sil.force.values,
+        silhouette_joints=sil.joints,
+        posture_xz=_posture(morph, rec),
+        beak_tip_xz=rec.diagnostics["beak_tip_m"][:, 0, 0],
+        mean_trace=data.mean(axis=(1, 2)),
+    )
