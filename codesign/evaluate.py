@@ -155,8 +155,8 @@ class Evaluation:
     mean_trace: np.ndarray
 
     def to_json(self) -> dict[str, Any]:
-        """A JSON-ready summary: every scalar plus the accuracy curve."""
-        return {
+        """A JSON-ready summary: every scalar plus the accuracy curve (NaN becomes null)."""
+        out = {
             "design": self.design,
             "fidelity": dataclasses.asdict(self.fidelity),
             "n_classes": self.n_classes,
@@ -176,6 +176,7 @@ class Evaluation:
             "seconds_simulation": round(self.seconds_simulation, 3),
             "seconds_readout": round(self.seconds_readout, 3),
         }
+        return {k: None if isinstance(v, float) and not np.isfinite(v) else v for k, v in out.items()}
 
 
 def _collision_time(rec: Recording) -> float:

@@ -124,3 +124,15 @@ def test_cli_bad_fidelity_exits_2() -> None:
     )
     assert result.returncode == 2
     assert result.stderr == "codesign: error: --fidelity: fidelity = 'fast': expected one of: quick, paper\n"
+
+
+def test_a_design_that_never_touches_the_plate_scores_at_chance_and_gives_valid_json() -> None:
+    from codesign.spec import morphology_from_dict
+
+    far = morphology_from_dict({"name": "far", "environment": {"plate_x_m": 5.0}})
+    ev = evaluate(far, "quick", TINY)
+    out = ev.to_json()
+    assert out["collision_time_s"] is None
+    json.dumps(out, allow_nan=False)
+    # Plate classes differ only in contact damping: with no contact nothing tells them apart.
+    np.testing.assert_allclose(ev.accuracy_mean, ev.chance)
