@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 
 import mujoco
@@ -23,7 +24,9 @@ from codesign.spec import JOINT_NAMES, Acquisition, Morphology
 
 __all__ = [
     "Recording",
+    "SwitchingRun",
     "acquire",
+    "acquire_switching",
     "control_signal",
     "initial_states",
     "simulate_reference",
@@ -241,59 +244,19 @@ def acquire(
         raise ValueError(f"n_classes must be in 1 ... {morph.environment.n_classes}, got {n_cls}")
     states0, q0 = initial_states(built, acq)
     n_states = len(states0)
-    nbatch = n_cls * n_states
     models = [built.models[c] for c in range(n_cls) for _ in range(n_states)]
     init = np.tile(states0, (n_cls, 1))
 
-    sub = acq.substeps
-    spp = morph.samples_per_period
-    steps_per_period = spp * sub
-    model = built.models[0]
-    nstate = init.shape[1]
-    periods_per_chunk = max(1, min(acq.n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * nstate)))
     nthread = (os.cpu_count() or 1) if nthread is None else nthread
-    datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
-
+    out, diag = _run_periods(built, morph, lambda period: models, init, acq.n_periods, acq.n_washout, nthread)
+    spp = morph.samples_per_period
     n_keep = acq.n_periods - acq.n_washout
-    n_ch = len(morph.sensors.channel_names)
-    out = np.empty((nbatch, n_keep, spp, n_ch))
-    diag_parts: list[dict[str, np.ndarray]] = []
-    dt = model.opt.timestep
-    chunk_steps = periods_per_chunk * steps_per_period
-    state_buf = np.empty((nbatch, chunk_steps, nstate))
-    sens_buf = np.empty((nbatch, chunk_steps, model.nsensordata))
-    steps_idx = np.arange(chunk_steps)
-    with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
-        period = 0
-        state = init
-        while period < acq.n_periods:
-            n_p = min(periods_per_chunk, acq.n_periods - period)
-            n_steps = n_p * steps_per_period
-            step0 = period * steps_per_period
-            t0 = step0 * dt
-            control = control_signal(morph, (step0 + steps_idx[:n_steps]) * dt).reshape(1, n_steps, 1)
-            st, sd = state_buf[:, :n_steps], sens_buf[:, :n_steps]
-            if n_steps != chunk_steps:
-                st, sd = np.empty_like(st), np.empty_like(sd)
-            runner.rollout(models, datas, state, control, state=st, sensordata=sd, nstep=n_steps)
-            _check(built, st, t0, step0, n_states, datas)
-            state = st[:, -1].copy()
-            # Sample k of a period is the sensor reading at physics step k * substeps.
-            samples = sd[:, ::sub].reshape(nbatch, n_p, spp, -1)
-            first = max(0, acq.n_washout - period)
-            if first < n_p:
-                dst = period + first - acq.n_washout
-                out[:, dst : dst + n_p - first] = raw_channels(morph, samples[:, first:])
-                diag_parts.append(_diagnostics(built, samples[:, first:]))
-            period += n_p
+    n_ch = out.shape[-1]
     if quantized:
         lo, hi = _channel_ranges(morph)
         out = quantize(out, lo, hi, morph.sensors.bits)
     shape = (n_cls, n_states, n_keep, spp)
-    diagnostics = {
-        k: np.concatenate([d[k] for d in diag_parts], axis=1).reshape(*shape, *diag_parts[0][k].shape[3:])
-        for k in diag_parts[0]
-    }
+    diagnostics = {k: v.reshape(*shape, *v.shape[3:]) for k, v in diag.items()}
     return Recording(
         morphology=morph,
         data=out.reshape(*shape, n_ch),
@@ -302,6 +265,127 @@ def acquire(
         initial_qpos_rad=q0,
         diagnostics=diagnostics,
         seconds=time.perf_counter() - t_start,
+    )
+
+
+def _run_periods(
+    built: BuiltModel,
+    morph: Morphology,
+    models_at: Callable[[int], list[mujoco.MjModel]],
+    init: np.ndarray,
+    n_periods: int,
+    n_washout: int,
+    nthread: int,
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Roll ``init`` (nbatch x nstate) forward ``n_periods`` periods in chunks of whole periods.
+
+    ``models_at(period)`` gives the batch's models for a period; a chunk never spans a change of
+    models (the state carries over: all models have the same sizes). Returns the raw channels
+    (nbatch, n_periods - n_washout, T f_s, n_channel) and the diagnostics of the kept periods."""
+    nbatch, nstate = init.shape
+    sub = morph.acquisition.substeps
+    spp = morph.samples_per_period
+    steps_per_period = spp * sub
+    model = built.models[0]
+    periods_per_chunk = max(1, min(n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * nstate)))
+    datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+    n_keep = n_periods - n_washout
+    out = np.empty((nbatch, n_keep, spp, len(morph.sensors.channel_names)))
+    diag_parts: list[dict[str, np.ndarray]] = []
+    dt = model.opt.timestep
+    chunk_steps = periods_per_chunk * steps_per_period
+    state_buf = np.empty((nbatch, chunk_steps, nstate))
+    sens_buf = np.empty((nbatch, chunk_steps, model.nsensordata))
+    steps_idx = np.arange(chunk_steps)
+    n_states = morph.acquisition.n_initial_states
+    with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
+        period = 0
+        state = init
+        while period < n_periods:
+            models = models_at(period)
+            n_p = 1
+            while n_p < min(periods_per_chunk, n_periods - period) and models_at(period + n_p) == models:
+                n_p += 1
+            n_steps = n_p * steps_per_period
+            step0 = period * steps_per_period
+            control = control_signal(morph, (step0 + steps_idx[:n_steps]) * dt).reshape(1, n_steps, 1)
+            st, sd = state_buf[:, :n_steps], sens_buf[:, :n_steps]
+            if n_steps != chunk_steps:  # a sliced buffer is not contiguous: rollout needs whole arrays
+                st, sd = np.empty_like(st), np.empty_like(sd)
+            runner.rollout(models, datas, state, control, state=st, sensordata=sd, nstep=n_steps)
+            _check(built, st, step0 * dt, step0, n_states, datas)
+            state = st[:, -1].copy()
+            # Sample k of a period is the sensor reading at physics step k * substeps.
+            samples = sd[:, ::sub].reshape(nbatch, n_p, spp, -1)
+            first = max(0, n_washout - period)
+            if first < n_p:
+                dst = period + first - n_washout
+                out[:, dst : dst + n_p - first] = raw_channels(morph, samples[:, first:])
+                diag_parts.append(_diagnostics(built, samples[:, first:]))
+            period += n_p
+    diag = {k: np.concatenate([d[k] for d in diag_parts], axis=1) for k in diag_parts[0]}
+    return out, diag
+
+
+@dataclass(frozen=True)
+class SwitchingRun:
+    """A plate-switching run (the robot's turntable): the plate takes ``class_sequence`` in
+    turn for ``periods_per_class`` periods each, without stopping the neck.
+
+    ``stream`` (n_initial_state, n_time, n_channel) quantized channels after the washout (sample
+    0 starts a period); ``labels`` (n_time,) the plate's class at each sample."""
+
+    stream: np.ndarray
+    labels: np.ndarray
+    class_sequence: tuple[int, ...]
+    periods_per_class: int
+    channels: tuple[str, ...]
+
+
+def acquire_switching(
+    morph: Morphology,
+    class_sequence: Sequence[int],
+    periods_per_class: int,
+    *,
+    nthread: int | None = None,
+    built: BuiltModel | None = None,
+) -> SwitchingRun:
+    """Simulate every initial state of ``morph`` through a plate-switching run.
+
+    The spec's ``n_washout`` periods run first on ``class_sequence[0]`` and are discarded.
+    Raises SimulationDiverged like :func:`acquire`."""
+    if periods_per_class < 1 or not class_sequence:
+        raise ValueError("need periods_per_class >= 1 and a non-empty class_sequence")
+    n_cls = morph.environment.n_classes
+    if any(not 0 <= c < n_cls for c in class_sequence):
+        raise ValueError(f"classes must be in 0 ... {n_cls - 1}, got {list(class_sequence)}")
+    built = build(morph) if built is None else built
+    acq = morph.acquisition
+    init, _ = initial_states(built, acq)
+    n_states = len(init)
+    schedule = [class_sequence[0]] * acq.n_washout + [
+        c for c in class_sequence for _ in range(periods_per_class)
+    ]
+    nthread = (os.cpu_count() or 1) if nthread is None else nthread
+    out, _ = _run_periods(
+        built,
+        morph,
+        lambda p: [built.models[schedule[p]]] * n_states,
+        init,
+        len(schedule),
+        acq.n_washout,
+        nthread,
+    )
+    lo, hi = _channel_ranges(morph)
+    out = quantize(out, lo, hi, morph.sensors.bits)
+    spp = morph.samples_per_period
+    labels = np.repeat(np.asarray(class_sequence, dtype=np.int64), periods_per_class * spp)
+    return SwitchingRun(
+        out.reshape(n_states, -1, out.shape[-1]),
+        labels,
+        tuple(class_sequence),
+        periods_per_class,
+        morph.sensors.channel_names,
     )
 
 

@@ -139,3 +139,26 @@ def test_divergence_raises_a_typed_error_naming_design_and_step() -> None:
 
 def test_sensor_layout_matches_the_channels() -> None:
     assert SENSOR_LAYOUT["contact"] == (17, 3)
+
+
+def test_plate_switching_run_continues_the_neck_across_plate_changes() -> None:
+    from codesign.realtime import RealtimeReadout, plate_switching
+    from codesign.simulate import acquire_switching
+
+    morph = morphology_from_dict(
+        {
+            "environment": {"class_set": "three"},
+            "acquisition": {"n_initial_states": 2, "n_periods": 4, "n_washout": 2},
+        }
+    )
+    run = acquire_switching(morph, [0, 2, 1], periods_per_class=2)
+    assert run.stream.shape == (2, 3 * 2 * 700, 19) and run.labels.shape == (3 * 2 * 700,)
+    assert list(run.labels[[0, 1400, 2800]]) == [0, 2, 1]
+    # Oracle: until the first change the run is exactly the class-0 acquisition.
+    rec = acquire(morph)
+    np.testing.assert_array_equal(run.stream[:, :1400], rec.data[0].reshape(2, 1400, 19))
+    # ...and after the change it is not the class-0 trajectory any more.
+    assert not np.array_equal(run.stream[:, 1400:2800], rec.data[0].reshape(2, 1400, 19))
+    readout = RealtimeReadout(window=50, delta_t=10).fit(rec.data)
+    result = plate_switching(readout, run.stream[0], run.labels)
+    assert result.inferred.shape == result.actual.shape and 0.0 <= result.accuracy <= 1.0
