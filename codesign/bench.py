@@ -35,15 +35,13 @@ def bench_simulation(
     total = nbatch * steps
     nthread = os.cpu_count() or 1
 
-    def best(fn) -> float:  # type: ignore[no-untyped-def]
+    def best(fn, n: int = repeat) -> float:  # type: ignore[no-untyped-def]
         times = []
-        for _ in range(repeat):
+        for _ in range(n):
             t = time.perf_counter()
             fn()
             times.append(time.perf_counter() - t)
         return min(times)
-
-    t_acq = best(lambda: acquire(morph, n_classes=n_classes, n_periods=n_periods, built=built))
 
     states, _ = initial_states(built, replace(morph.acquisition, n_periods=n_periods, n_washout=0))
     init = np.tile(states, (n_classes, 1))
@@ -53,10 +51,20 @@ def bench_simulation(
     nstate = init.shape[1]
     state = np.empty((nbatch, steps, nstate))
     sensordata = np.empty((nbatch, steps, built.models[0].nsensordata))
+    acq_times, bare_times = [], []
     with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
-        t_bare = best(
-            lambda: runner.rollout(models, datas, init, control, state=state, sensordata=sensordata)
-        )
+        # Interleaved rounds, so that a slow spell of this shared machine hits both alike.
+        for _ in range(repeat):
+            acq_times.append(
+                best(lambda: acquire(morph, n_classes=n_classes, n_periods=n_periods, built=built), 1)
+            )
+            bare_times.append(
+                best(
+                    lambda: runner.rollout(models, datas, init, control, state=state, sensordata=sensordata),
+                    1,
+                )
+            )
+    t_acq, t_bare = min(acq_times), min(bare_times)
 
     # The Python loop runs one trajectory per class-state (serially, as a plain script would).
     loop_batches = min(nbatch, 2)

@@ -19,7 +19,7 @@ import numpy as np
 
 from codesign import metrics, readout
 from codesign.exceptions import SpecError
-from codesign.model import build
+from codesign.model import BuiltModel, build
 from codesign.simulate import Recording, acquire
 from codesign.spec import JOINT_NAMES, Morphology, deep_merge, morphology_from_dict
 
@@ -189,12 +189,12 @@ def _collision_time(rec: Recording) -> float:
     return float(first.mean() / rec.morphology.sensors.sampling_rate_Hz)
 
 
-def _posture(morph: Morphology, rec: Recording, n_frame: int = 24) -> np.ndarray:
+def _posture(built: BuiltModel, rec: Recording, n_frame: int = 24) -> np.ndarray:
     """Positions (x, z) [m] of the base, every vertebra, head and beak tip over one period,
     by forward kinematics of the recorded joint angles (no simulation)."""
-    if "joint_angles" not in morph.sensors.channels:
+    if "joint_angles" not in built.morphology.sensors.channels:
         return np.zeros((0, 0, 2))
-    model = build(morph).models[0]
+    model = built.models[0]
     data = mujoco.MjData(model)
     names = ["base", *reversed(JOINT_NAMES), "head"]
     bodies = [model.body(n).id for n in names]
@@ -228,7 +228,8 @@ def evaluate(
     """
     fid = resolve_fidelity(fidelity, overrides)
     morph = apply_fidelity(morph, fid)
-    rec = acquire(morph)
+    built = build(morph)
+    rec = acquire(morph, built=built)
     t0 = time.perf_counter()
     data = rec.data
     f_s = morph.sensors.sampling_rate_Hz
@@ -285,7 +286,7 @@ def evaluate(
         esp_sigma=sigma,
         silhouette_force=sil.force.values,
         silhouette_joints=sil.joints,
-        posture_xz=_posture(morph, rec),
+        posture_xz=_posture(built, rec),
         beak_tip_xz=rec.diagnostics["beak_tip_m"][:, 0, 0],
         mean_trace=data.mean(axis=(1, 2)),
     )
