@@ -114,6 +114,42 @@ def _write_recording(out: Path, rec: object, summary: dict[str, object]) -> None
         js.replace(out / "summary.json")
 
 
+class Optimize(Command):
+    name = "optimize"
+    help = "run a study (studies/*.toml) to its trial budget on an Optuna storage"
+    example = "codesign optimize studies/quickstart.toml --n-jobs 2 --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("study", help="study TOML")
+        parser.add_argument(
+            "--storage",
+            help="Optuna storage URL (default: sqlite:///runs/<study>/study.db; "
+            "postgresql://... lets workers on several machines share the study)",
+        )
+        parser.add_argument(
+            "--n-jobs", type=_positive_int, default=1, help="trials in parallel on this machine"
+        )
+        parser.add_argument("--n-trials", type=_positive_int, help="override the study's total budget")
+        parser.add_argument(
+            "--json", action="store_true", help="print the best trial (or Pareto set) as JSON"
+        )
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.search import load_study, optimize
+
+        study = load_study(args.study, n_trials=args.n_trials)
+        summary = optimize(study, args.storage, args.n_jobs, progress=_progress)
+        if args.json:
+            print(json.dumps(summary))
+        else:
+            print(json.dumps(summary, indent=2))
+        return 0
+
+
+def _progress(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
 class ExportMjcf(Command):
     name = "export-mjcf"
     help = "write robot.xml and scene.xml of a design (open with: python -m mujoco.viewer)"
@@ -225,7 +261,7 @@ class Bench(Command):
         return 0
 
 
-COMMANDS: tuple[Command, ...] = (Simulate(), Evaluate(), ExportMjcf(), Bench())
+COMMANDS: tuple[Command, ...] = (Simulate(), Evaluate(), Optimize(), ExportMjcf(), Bench())
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -72,6 +72,12 @@ class Recording:
         return np.broadcast_to(np.arange(c)[:, None, None], (c, n, p))
 
 
+def _default_nthread() -> int:
+    """Rollout threads: ``CODESIGN_NTHREAD`` if set (parallel study workers share the cores),
+    else one per core."""
+    return int(os.environ.get("CODESIGN_NTHREAD", 0)) or os.cpu_count() or 1
+
+
 def control_signal(morph: Morphology, t: np.ndarray) -> np.ndarray:
     """u(t) = A R cos(2 pi t / T) + Dr [m] (eq. 1), A converted from deg to rad."""
     inp = morph.input
@@ -216,7 +222,7 @@ def acquire(
       morph: the design.
       n_classes: use the first ``n_classes`` plate classes (default: all of the spec).
       n_initial_states, n_periods: override the spec's acquisition (P includes the washout).
-      nthread: rollout threads (default: one per core).
+      nthread: rollout threads (default: ``CODESIGN_NTHREAD`` or one per core).
       quantized: quantize to the spec's bits (False gives raw float64 channels).
 
     Returns:
@@ -247,7 +253,7 @@ def acquire(
     models = [built.models[c] for c in range(n_cls) for _ in range(n_states)]
     init = np.tile(states0, (n_cls, 1))
 
-    nthread = (os.cpu_count() or 1) if nthread is None else nthread
+    nthread = _default_nthread() if nthread is None else nthread
     out, diag = _run_periods(built, morph, lambda period: models, init, acq.n_periods, acq.n_washout, nthread)
     spp = morph.samples_per_period
     n_keep = acq.n_periods - acq.n_washout
@@ -366,7 +372,7 @@ def acquire_switching(
     schedule = [class_sequence[0]] * acq.n_washout + [
         c for c in class_sequence for _ in range(periods_per_class)
     ]
-    nthread = (os.cpu_count() or 1) if nthread is None else nthread
+    nthread = _default_nthread() if nthread is None else nthread
     out, _ = _run_periods(
         built,
         morph,

@@ -1,0 +1,282 @@
+"""``codesign optimize``: run a study to its trial budget on any Optuna storage.
+
+Every evaluation is an Optuna trial: parameters, then LP, HM, objective, ESP index,
+silhouette max, timings and the fidelity as user attributes, the MJCF and the metrics JSON as
+artifacts (a file-system artifact store beside the SQLite file). A diverging simulation is a
+FAIL trial with its reason, and the study goes on. The budget is a total: a finished study
+evaluates nothing more, an interrupted one only what is missing; trials left RUNNING by a killed
+worker are failed by the heartbeat and retried. Several ``codesign optimize`` processes (on one
+machine with ``--n-jobs``, or on many machines through one PostgreSQL URL) share a study.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import optuna
+from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
+from optuna.trial import FrozenTrial, TrialState
+
+from codesign.evaluate import evaluate
+from codesign.exceptions import CodesignError
+from codesign.search.cmaes import PycmaSampler, distributions
+from codesign.search.study import Study
+
+__all__ = ["default_storage", "open_study", "run_worker", "optimize", "best_summary", "RUNS_DIR"]
+
+RUNS_DIR = Path("runs")
+HEARTBEAT_S = 10
+GRACE_S = 30
+
+
+def default_storage(study: Study) -> str:
+    folder = RUNS_DIR / study.name
+    folder.mkdir(parents=True, exist_ok=True)
+    return f"sqlite:///{folder / 'study.db'}"
+
+
+def _storage(url: str) -> optuna.storages.BaseStorage:
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
+    return optuna.storages.RDBStorage(
+        url,
+        engine_kwargs={"connect_args": {"timeout": 60}} if url.startswith("sqlite") else None,
+        heartbeat_interval=HEARTBEAT_S,
+        grace_period=GRACE_S,
+        heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3),
+    )
+
+
+def _distributions(study: Study) -> dict[str, BaseDistribution]:
+    out: dict[str, BaseDistribution] = {}
+    numeric = [p for p in study.parameters if p.kind != "categorical"]
+    out.update(distributions(numeric))
+    for p in study.parameters:
+        if p.kind == "categorical":
+            out[p.name] = CategoricalDistribution(list(p.choices))
+    return {p.name: out[p.name] for p in study.parameters}
+
+
+def _sampler(study: Study) -> optuna.samplers.BaseSampler:
+    o, seed = dict(study.sampler_options), study.seed
+    if study.sampler == "tpe":
+        return optuna.samplers.TPESampler(seed=seed, **o)
+    if study.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(seed=seed, **o)
+    if study.sampler == "gp":
+        return optuna.samplers.GPSampler(seed=seed, **o)
+    if study.sampler == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    if study.sampler == "grid":
+        return optuna.samplers.GridSampler({p.name: p.grid() for p in study.parameters}, seed=seed)
+    return PycmaSampler(study.parameters, seed=seed, **o)
+
+
+def open_study(study: Study, storage_url: str | None = None) -> tuple[optuna.Study, str]:
+    """Create or load the Optuna study (same name, same storage)."""
+    url = storage_url or default_storage(study)
+    storage = _storage(url)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    ostudy = optuna.create_study(
+        study_name=study.name,
+        storage=storage,
+        sampler=_sampler(study),
+        directions=study.directions,
+        load_if_exists=True,
+    )
+    ostudy.set_metric_names(
+        ["learning_performance", "haptic_memory"] if study.objective == "pareto" else [study.objective]
+    )
+    return ostudy, url
+
+
+def _suggest(trial: optuna.Trial, name: str, dist: BaseDistribution) -> Any:
+    if isinstance(dist, FloatDistribution):
+        return trial.suggest_float(name, dist.low, dist.high, log=dist.log)
+    if isinstance(dist, IntDistribution):
+        return trial.suggest_int(name, dist.low, dist.high, log=dist.log)
+    assert isinstance(dist, CategoricalDistribution)
+    return trial.suggest_categorical(name, dist.choices)
+
+
+def _counted(trials: list[FrozenTrial]) -> int:
+    """Trials that use up the budget: finished ones (a divergence is a result too) and ones in
+    flight. Stale trials failed by the heartbeat (no ``fail_reason``) are retried, so they do not
+    count; neither do trials pruned because the budget was already used."""
+    n = 0
+    for t in trials:
+        if t.state in (TrialState.COMPLETE, TrialState.RUNNING):
+            n += 1
+        elif t.state == TrialState.FAIL and "fail_reason" in t.user_attrs:
+            n += 1
+    return n
+
+
+def _values(study: Study, ev: Any) -> list[float]:
+    if study.objective == "pareto":
+        return [ev.learning_performance, ev.haptic_memory]
+    return [{"lp_x_hm": ev.objective, "lp": ev.learning_performance, "hm": ev.haptic_memory}[study.objective]]
+
+
+def _artifact_store(url: str) -> optuna.artifacts.FileSystemArtifactStore | None:
+    if url.startswith("sqlite:///"):
+        folder = Path(url.removeprefix("sqlite:///")).parent / "artifacts"
+    else:
+        folder = Path(os.environ.get("CODESIGN_ARTIFACTS", RUNS_DIR / "artifacts"))
+    folder.mkdir(parents=True, exist_ok=True)
+    return optuna.artifacts.FileSystemArtifactStore(str(folder))
+
+
+def _evaluate_trial(
+    study: Study, ostudy: optuna.Study, trial: optuna.Trial, store: Any, nthread_jobs: int
+) -> list[float]:
+    from codesign.model import export_mjcf
+
+    morph = study.morphology(trial.params)
+    fidelity = replace(study.fidelity, n_jobs=nthread_jobs)
+    ev = evaluate(morph, fidelity)
+    summary = ev.to_json()
+    for key in ("learning_performance", "haptic_memory", "objective", "esp_index", "silhouette_max",
+                "chance", "collision_time_s", "seconds_simulation", "seconds_readout"):  # fmt: skip
+        trial.set_user_attr(key, summary[key])
+    trial.set_user_attr("fidelity", summary["fidelity"])
+    if store is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            paths = export_mjcf(morph, Path(tmp) / "mjcf")
+            metrics = Path(tmp) / "metrics.json"
+            metrics.write_text(json.dumps(summary))
+            for p in (*paths, metrics):
+                optuna.artifacts.upload_artifact(artifact_store=store, file_path=str(p), study_or_trial=trial)
+    return _values(study, ev)
+
+
+def run_worker(
+    study: Study,
+    storage_url: str | None = None,
+    *,
+    n_jobs_readout: int = 1,
+    progress: Callable[[str], None] | None = None,
+) -> int:
+    """Evaluate trials until the study's total budget is used up; returns how many this worker
+    evaluated. Runs Optuna's own ``Study.optimize`` loop, which keeps the heartbeat of each
+    running trial and fails (then retries) trials whose worker died."""
+    ostudy, url = open_study(study, storage_url)
+    store = _artifact_store(url)
+    dists = _distributions(study)
+    done_here = 0
+
+    def objective(trial: optuna.Trial) -> list[float] | float:
+        nonlocal done_here
+        # The budget is a total over every worker: this trial counts itself as RUNNING.
+        if _counted(ostudy.get_trials(deepcopy=False)) > study.n_trials:
+            ostudy.stop()
+            raise optuna.TrialPruned("budget used up by other workers")
+        for name, dist in dists.items():
+            _suggest(trial, name, dist)
+        t0 = time.perf_counter()
+        try:
+            values = _evaluate_trial(study, ostudy, trial, store, n_jobs_readout)
+        except CodesignError as exc:  # a diverged simulation or an unbuildable design
+            trial.set_user_attr("fail_reason", str(exc))
+            raise
+        finally:
+            done_here += 1
+            trial.set_user_attr("seconds_trial", time.perf_counter() - t0)
+        return values if len(values) > 1 else values[0]
+
+    def stop_at_budget(s: optuna.Study, t: FrozenTrial) -> None:
+        trials = s.get_trials(deepcopy=False)
+        if progress is not None and t.state != TrialState.PRUNED:
+            progress(_progress_line(study, s, t.user_attrs.get("seconds_trial", 0.0)))
+        if _counted(trials) >= study.n_trials or (study.sampler == "grid" and _grid_exhausted(study, trials)):
+            s.stop()
+
+    trials = ostudy.get_trials(deepcopy=False)
+    if _counted(trials) < study.n_trials and not (study.sampler == "grid" and _grid_exhausted(study, trials)):
+        ostudy.optimize(objective, callbacks=[stop_at_budget], catch=(CodesignError,), gc_after_trial=False)
+    return done_here
+
+
+def _grid_exhausted(study: Study, trials: list[FrozenTrial]) -> bool:
+    size = 1
+    for p in study.parameters:
+        size *= len(p.grid())
+    return _counted(trials) >= size
+
+
+def _progress_line(study: Study, ostudy: optuna.Study, seconds: float) -> str:
+    trials = ostudy.get_trials(deepcopy=False)
+    n = _counted(trials)
+    complete = [t for t in trials if t.state == TrialState.COMPLETE]
+    if study.objective == "pareto":
+        best = f"Pareto set {len(ostudy.best_trials)}" if complete else "no result yet"
+    else:
+        best = f"best {max(t.values[0] for t in complete):.4f}" if complete else "no result yet"
+    failed = sum(1 for t in trials if t.state == TrialState.FAIL and "fail_reason" in t.user_attrs)
+    width = 24
+    filled = int(width * min(n, study.n_trials) / study.n_trials)
+    bar = "#" * filled + "." * (width - filled)
+    done = min(n, study.n_trials)
+    return f"[{bar}] {done}/{study.n_trials} trials, {best}, {failed} failed, {seconds:.1f} s/trial"
+
+
+def best_summary(study: Study, ostudy: optuna.Study) -> dict[str, Any]:
+    """The best trial (single objective) or the Pareto set, as a JSON-ready dict."""
+    complete = ostudy.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    counts = {
+        s.name.lower(): sum(1 for t in ostudy.get_trials(deepcopy=False) if t.state == s) for s in TrialState
+    }
+
+    def row(t: FrozenTrial) -> dict[str, Any]:
+        keep = ("learning_performance", "haptic_memory", "objective", "esp_index", "silhouette_max")
+        return {
+            "number": t.number,
+            "params": t.params,
+            "values": t.values,
+            **{k: t.user_attrs.get(k) for k in keep},
+        }
+
+    out: dict[str, Any] = {"study": study.name, "objective": study.objective, "trials": counts}
+    if not complete:
+        out["best"] = None
+    elif study.objective == "pareto":
+        out["pareto"] = [row(t) for t in ostudy.best_trials]
+    else:
+        out["best"] = row(ostudy.best_trial)
+    return out
+
+
+def optimize(
+    study: Study,
+    storage_url: str | None = None,
+    n_jobs: int = 1,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run ``n_jobs`` workers (processes) on the study until its budget is used; summary."""
+    url = storage_url or default_storage(study)
+    open_study(study, url)  # create it once before workers race to
+    if n_jobs <= 1:
+        run_worker(study, url, n_jobs_readout=-1, progress=progress)
+    else:
+        from joblib import Parallel, delayed
+
+        # One process per job; each keeps MuJoCo's rollout and the readout to its share of cores.
+        cores = max(1, (os.cpu_count() or 1) // n_jobs)
+        os.environ["CODESIGN_NTHREAD"] = str(cores)
+        Parallel(n_jobs=n_jobs, backend="loky")(
+            delayed(run_worker)(study, url, n_jobs_readout=1, progress=_stderr) for _ in range(n_jobs)
+        )
+    ostudy, _ = open_study(study, url)
+    return best_summary(study, ostudy)
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)

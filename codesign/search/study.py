@@ -1,0 +1,337 @@
+"""Study files (``studies/*.toml``): what to search, how, and for how long; validated at load.
+
+A study names a base morphology, a search space over any spec field (dotted path into the spec
+file's layout, e.g. ``joints.stiffness_Nm_per_rad``, ``joints.regions.cranial.stiffness_ratio``,
+``joints.stiffness_Nm_per_rad[C5]`` for one joint, ``input.period_s``), the objective, the
+fidelity preset and its overrides, the sampler and its settings, the trial budget and a seed::
+
+    name = "quickstart"
+    base = "../morphologies/uniform.toml"   # relative to the study file, or "default"
+    objective = "lp_x_hm"                   # lp_x_hm | lp | hm | pareto (LP and HM)
+    fidelity = "quick"
+    n_trials = 12
+    seed = 0
+
+    [fidelity_overrides]
+    n_combinations = 2
+
+    [sampler]
+    name = "tpe"                            # tpe | nsga2 | gp | random | grid | cmaes
+
+    [[parameters]]
+    path = "joints.stiffness_Nm_per_rad"
+    low = 0.1
+    high = 17.5
+    log = true
+    levels = 15                             # grid sampler: 15 points (log-spaced with log)
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import re
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from codesign.evaluate import FIDELITIES, Fidelity, resolve_fidelity
+from codesign.exceptions import SpecError
+from codesign.spec import JOINT_NAMES, N_JOINTS, PAPER_BEST, Morphology, morphology_from_dict
+
+__all__ = ["Parameter", "Study", "load_study", "OBJECTIVES", "SAMPLERS", "apply_parameters"]
+
+OBJECTIVES = ("lp_x_hm", "lp", "hm", "pareto")
+SAMPLERS = ("tpe", "nsga2", "gp", "random", "grid", "cmaes")
+_SAMPLER_OPTIONS = {
+    "tpe": ("n_startup_trials", "multivariate"),
+    "nsga2": ("population_size",),
+    "gp": ("n_startup_trials",),
+    "random": (),
+    "grid": (),
+    "cmaes": ("popsize", "sigma0", "restarts", "bipop", "noise_handling"),
+}
+_INDEX = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<index>[A-Za-z0-9]+)\])?$")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One searched spec field: ``path`` (dotted, optional ``[Ck]`` or ``[i]`` on a per-joint
+    list), bounds ``low``/``high`` (or ``choices``), ``log`` scale, ``kind`` float|int|categorical,
+    ``levels`` (grid points) or explicit grid ``values``."""
+
+    name: str
+    path: str
+    kind: str
+    low: float | None = None
+    high: float | None = None
+    log: bool = False
+    choices: tuple[Any, ...] = ()
+    levels: int | None = None
+    values: tuple[Any, ...] = ()
+
+    def grid(self) -> list[Any]:
+        """The grid sampler's points for this parameter."""
+        if self.values:
+            return list(self.values)
+        if self.kind == "categorical":
+            return list(self.choices)
+        assert self.low is not None and self.high is not None and self.levels is not None
+        if self.log:
+            pts = np.geomspace(self.low, self.high, self.levels)
+        else:
+            pts = np.linspace(self.low, self.high, self.levels)
+        if self.kind == "int":
+            return sorted({int(round(p)) for p in pts})
+        return [float(p) for p in pts]
+
+
+@dataclass(frozen=True)
+class Study:
+    """A validated study file."""
+
+    name: str
+    source: str
+    base: Morphology
+    objective: str
+    fidelity: Fidelity
+    sampler: str
+    sampler_options: Mapping[str, Any]
+    parameters: tuple[Parameter, ...]
+    n_trials: int
+    seed: int
+    description: str = ""
+    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def directions(self) -> list[str]:
+        return ["maximize", "maximize"] if self.objective == "pareto" else ["maximize"]
+
+    def morphology(self, params: Mapping[str, Any]) -> Morphology:
+        """The base design with the trial's parameter values set; validated."""
+        return apply_parameters(self.base, self.parameters, params, self.source)
+
+
+def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
+    parts = path.split(".")
+    node: Any = data
+    for i, part in enumerate(parts):
+        m = _INDEX.match(part)
+        if m is None:
+            raise KeyError(part)
+        key, index = m["key"], m["index"]
+        last = i == len(parts) - 1
+        if index is None:
+            if last:
+                node[key] = value
+            else:
+                node = node.setdefault(key, {})
+                if not isinstance(node, dict):
+                    raise KeyError(part)
+            continue
+        if not last:
+            raise KeyError(part)
+        current = node.get(key)
+        lst = list(current) if isinstance(current, list) else [current] * N_JOINTS
+        k = JOINT_NAMES.index(index) if index in JOINT_NAMES else int(index)
+        if not 0 <= k < len(lst):
+            raise KeyError(part)
+        lst[k] = value
+        node[key] = lst
+
+
+def apply_parameters(
+    base: Morphology, parameters: Sequence[Parameter], values: Mapping[str, Any], source: str
+) -> Morphology:
+    """Set each parameter's value into a copy of the base spec and validate the result."""
+    raw = copy.deepcopy(dict(base.raw))
+    for p in parameters:
+        try:
+            _set_path(raw, p.path, values[p.name])
+        except (KeyError, ValueError, TypeError):
+            raise SpecError(
+                source, f"parameters.{p.name}.path", p.path, "not a field of the base morphology"
+            ) from None
+        if p.path.startswith("joints.") and "[" in p.path:
+            raw["joints"]["layout"] = (
+                "per_joint"
+                if raw["joints"].get("layout", "uniform") == "uniform"
+                else raw["joints"]["layout"]
+            )
+    return morphology_from_dict(raw, f"{source} (base {base.name})")
+
+
+def _fail(source: str, fieldpath: str, value: Any, allowed: str) -> SpecError:
+    return SpecError(source, fieldpath, value, allowed)
+
+
+def _parameter(source: str, i: int, table: Any) -> Parameter:
+    where = f"parameters[{i}]"
+    if not isinstance(table, Mapping):
+        raise _fail(source, where, table, "expected a table")
+    allowed = ("name", "path", "type", "low", "high", "log", "choices", "levels", "values")
+    for key in table:
+        if key not in allowed:
+            raise _fail(source, f"{where}.{key}", table[key], f"unknown key; allowed: {', '.join(allowed)}")
+    path = table.get("path")
+    if not isinstance(path, str) or not path:
+        raise _fail(
+            source, f"{where}.path", path, "expected a dotted spec field, e.g. joints.stiffness_Nm_per_rad"
+        )
+    name = table.get("name", path)
+    if not isinstance(name, str):
+        raise _fail(source, f"{where}.name", name, "expected a string")
+    kind = table.get("type", "categorical" if "choices" in table else "float")
+    if kind not in ("float", "int", "categorical"):
+        raise _fail(source, f"{where}.type", kind, "expected one of: float, int, categorical")
+    log = table.get("log", False)
+    if not isinstance(log, bool):
+        raise _fail(source, f"{where}.log", log, "expected true or false")
+    values = table.get("values", [])
+    if not isinstance(values, list):
+        raise _fail(source, f"{where}.values", values, "expected a list of grid values")
+    levels = table.get("levels")
+    if levels is not None and (isinstance(levels, bool) or not isinstance(levels, int) or levels < 1):
+        raise _fail(source, f"{where}.levels", levels, "expected an integer >= 1")
+    if kind == "categorical":
+        choices = table.get("choices")
+        if not isinstance(choices, list) or not choices:
+            raise _fail(source, f"{where}.choices", choices, "expected a non-empty list")
+        return Parameter(name, path, kind, choices=tuple(choices), values=tuple(values))
+    low, high = table.get("low"), table.get("high")
+    for key, v in (("low", low), ("high", high)):
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise _fail(source, f"{where}.{key}", v, "expected a finite number")
+    if low >= high:
+        raise _fail(source, f"{where}.low", low, f"expected low < high = {high}")
+    if log and low <= 0:
+        raise _fail(source, f"{where}.low", low, "expected low > 0 on a log scale")
+    return Parameter(name, path, kind, float(low), float(high), log, levels=levels, values=tuple(values))
+
+
+def load_study(path: str | Path, n_trials: int | None = None) -> Study:
+    """Read and validate a study file; ``n_trials`` overrides its budget.
+
+    Raises:
+      SpecError: naming the file, the field path, the value and what is allowed.
+    """
+    path = Path(path)
+    source = str(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise SpecError(source, "<file>", source, "file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(source, "<file>", str(exc), "expected valid TOML") from None
+    allowed = (
+        "name",
+        "description",
+        "base",
+        "objective",
+        "fidelity",
+        "fidelity_overrides",
+        "sampler",
+        "parameters",
+        "n_trials",
+        "seed",
+    )
+    for key in data:
+        if key not in allowed:
+            raise _fail(source, key, data[key], f"unknown key; allowed: {', '.join(allowed)}")
+    name = data.get("name", path.stem)
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
+        raise _fail(source, "name", name, "expected letters, digits, '_', '-' or '.'")
+    base_ref = data.get("base", "default")
+    if not isinstance(base_ref, str):
+        raise _fail(source, "base", base_ref, 'expected a morphology path or "default"')
+    if base_ref == "default":
+        base = morphology_from_dict(PAPER_BEST, "<default: paper_best>")
+    else:
+        from codesign.spec import load_morphology
+
+        base_path = (path.parent / base_ref).resolve()
+        if not base_path.is_file():
+            raise _fail(source, "base", base_ref, f"no such morphology file ({base_path})")
+        base = load_morphology(base_path)
+    objective = data.get("objective", "lp_x_hm")
+    if objective not in OBJECTIVES:
+        raise _fail(source, "objective", objective, f"expected one of: {', '.join(OBJECTIVES)}")
+    fid_name = data.get("fidelity", "quick")
+    if fid_name not in FIDELITIES:
+        raise _fail(source, "fidelity", fid_name, f"expected one of: {', '.join(FIDELITIES)}")
+    overrides = data.get("fidelity_overrides", {})
+    if not isinstance(overrides, Mapping):
+        raise _fail(source, "fidelity_overrides", overrides, "expected a table")
+    try:
+        fidelity = resolve_fidelity(fid_name, overrides)
+    except SpecError as exc:
+        raise _fail(source, f"fidelity_overrides.{exc.field}", exc.value, exc.allowed) from None
+    sampler_t = data.get("sampler", {"name": "tpe"})
+    if not isinstance(sampler_t, Mapping):
+        raise _fail(source, "sampler", sampler_t, "expected a table")
+    sampler = sampler_t.get("name", "tpe")
+    if sampler not in SAMPLERS:
+        raise _fail(source, "sampler.name", sampler, f"expected one of: {', '.join(SAMPLERS)}")
+    options = {k: v for k, v in sampler_t.items() if k != "name"}
+    for key in options:
+        if key not in _SAMPLER_OPTIONS[sampler]:
+            allowed_opts = ", ".join(_SAMPLER_OPTIONS[sampler]) or "none"
+            raise _fail(
+                source,
+                f"sampler.{key}",
+                options[key],
+                f"unknown option for {sampler}; allowed: {allowed_opts}",
+            )
+    if objective == "pareto" and sampler in ("cmaes", "gp"):
+        raise _fail(
+            source,
+            "sampler.name",
+            sampler,
+            'a single-objective sampler; for objective = "pareto" use nsga2, tpe, random or grid',
+        )
+    params_t = data.get("parameters")
+    if not isinstance(params_t, list) or not params_t:
+        raise _fail(source, "parameters", params_t, "expected at least one [[parameters]] table")
+    parameters = tuple(_parameter(source, i, t) for i, t in enumerate(params_t))
+    names = [p.name for p in parameters]
+    if len(set(names)) != len(names):
+        raise _fail(source, "parameters", names, "expected distinct parameter names")
+    if sampler == "grid":
+        for i, p in enumerate(parameters):
+            if p.kind != "categorical" and not p.values and p.levels is None:
+                raise _fail(
+                    source, f"parameters[{i}].levels", None, "the grid sampler needs levels or values"
+                )
+    if sampler == "cmaes" and any(p.kind == "categorical" for p in parameters):
+        raise _fail(
+            source, "sampler.name", sampler, "CMA-ES searches numbers only; remove categorical parameters"
+        )
+    budget = data.get("n_trials", 20) if n_trials is None else n_trials
+    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
+        raise _fail(source, "n_trials", budget, "expected an integer >= 1")
+    seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise _fail(source, "seed", seed, "expected an integer >= 0")
+    study = Study(
+        name=name, source=source, base=base, objective=objective, fidelity=fidelity, sampler=sampler,
+        sampler_options=options, parameters=parameters, n_trials=budget, seed=seed,
+        description=str(data.get("description", "")), raw=data,
+    )  # fmt: skip
+    # Every parameter must land on a real spec field: try each at the low corner of its range.
+    for i, p in enumerate(parameters):
+        probe = p.choices[0] if p.kind == "categorical" else (int(p.low) if p.kind == "int" else p.low)  # type: ignore[arg-type]
+        try:
+            apply_parameters(base, [p], {p.name: probe}, source)
+        except SpecError as exc:
+            raise _fail(
+                source,
+                f"parameters[{i}].path",
+                p.path,
+                f"not a valid field of the base morphology ({exc.field}: {exc.allowed})",
+            ) from None
+    return study

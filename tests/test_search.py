@@ -1,0 +1,235 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import optuna
+import pytest
+from optuna.trial import TrialState
+
+from codesign.exceptions import SpecError
+from codesign.search import load_study, open_study, optimize, run_worker
+from tests.conftest import ROOT
+
+STUDIES = sorted((ROOT / "studies").glob("*.toml"))
+TINY = """
+[fidelity_overrides]
+n_initial_states = 3
+n_periods = 3
+n_washout = 1
+n_train = 2
+n_combinations = 1
+"""
+S_AND_D = """
+[[parameters]]
+name = "stiffness"
+path = "joints.stiffness_Nm_per_rad"
+low = 0.1
+high = 17.5
+log = true
+levels = 2
+
+[[parameters]]
+name = "damping"
+path = "joints.damping_Nms_per_rad"
+low = 0.02
+high = 1.5
+log = true
+levels = 2
+"""
+
+
+def write_study(tmp_path: Path, body: str, name: str = "s") -> Path:
+    path = tmp_path / f"{name}.toml"
+    base = (ROOT / "morphologies/uniform.toml").as_posix()
+    path.write_text(f'name = "{name}"\nbase = "{base}"\n' + body)
+    return path
+
+
+@pytest.fixture(autouse=True)
+def in_tmp(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.chdir(tmp_path)  # runs/ goes here
+
+
+def complete(study) -> list[optuna.trial.FrozenTrial]:
+    ostudy, _ = open_study(study)
+    return ostudy.get_trials(states=(TrialState.COMPLETE,))
+
+
+@pytest.mark.parametrize("path", STUDIES, ids=[p.stem for p in STUDIES])
+def test_shipped_studies_load(path: Path) -> None:
+    study = load_study(path)
+    assert study.parameters and study.n_trials >= 1
+
+
+def test_required_studies_are_shipped() -> None:
+    names = {p.stem for p in STUDIES}
+    assert {
+        "quickstart",
+        "uniform",
+        "two_region",
+        "three_region",
+        "ligaments",
+        "pareto",
+        "per_joint_cmaes",
+    } <= names
+    assert load_study(ROOT / "studies/pareto.toml").directions == ["maximize", "maximize"]
+    assert load_study(ROOT / "studies/per_joint_cmaes.toml").sampler == "cmaes"
+
+
+@pytest.mark.parametrize(
+    ("body", "expected"),
+    [
+        ("n_trails = 3\n" + S_AND_D, "n_trails = 3: unknown key; allowed: name, description, base,"),
+        (
+            '[sampler]\nname = "anneal"\n' + S_AND_D,
+            "sampler.name = 'anneal': expected one of: tpe, nsga2, gp, random, grid, cmaes",
+        ),
+        (
+            '[sampler]\nname = "tpe"\npopsize = 4\n' + S_AND_D,
+            "sampler.popsize = 4: unknown option for tpe; allowed: n_startup_trials, multivariate",
+        ),
+        (
+            '[[parameters]]\npath = "joints.stifness"\nlow = 0.1\nhigh = 1.0\n',
+            "parameters[0].path = 'joints.stifness': not a valid field of the base morphology (joints.stifness: unknown key; allowed: layout,",
+        ),
+        (
+            '[[parameters]]\npath = "joints.damping_Nms_per_rad"\nlow = 1.0\nhigh = 0.5\n',
+            "parameters[0].low = 1.0: expected low < high = 0.5",
+        ),
+        (
+            '[[parameters]]\npath = "joints.damping_Nms_per_rad"\nlow = 0.0\nhigh = 0.5\nlog = true\n',
+            "parameters[0].low = 0.0: expected low > 0 on a log scale",
+        ),
+        ('objective = "speed"\n' + S_AND_D, "objective = 'speed': expected one of: lp_x_hm, lp, hm, pareto"),
+        ("n_trials = 0\n" + S_AND_D, "n_trials = 0: expected an integer >= 1"),
+        (
+            "[fidelity_overrides]\nn_trian = 2\n" + S_AND_D,
+            "fidelity_overrides.n_trian = 2: unknown field; allowed:",
+        ),
+        (
+            'objective = "pareto"\n[sampler]\nname = "cmaes"\n' + S_AND_D,
+            "sampler.name = 'cmaes': a single-objective sampler",
+        ),
+    ],
+)
+def test_bad_study_files_give_one_line(tmp_path: Path, body: str, expected: str) -> None:
+    path = write_study(tmp_path, body)
+    with pytest.raises(SpecError) as info:
+        load_study(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(str(path)) and expected in message
+
+
+def test_cli_bad_study_exits_2_and_writes_nothing(tmp_path: Path) -> None:
+    path = write_study(tmp_path, "n_trials = -1\n" + S_AND_D)
+    result = subprocess.run(
+        [sys.executable, "-m", "codesign.cli", "optimize", str(path)],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert result.returncode == 2
+    assert result.stderr == f"codesign: error: {path}: n_trials = -1: expected an integer >= 1\n"
+    assert not (tmp_path / "runs").exists()
+
+
+def test_budget_is_a_total_and_reruns_resume(tmp_path: Path) -> None:
+    path = write_study(tmp_path, "n_trials = 2\nseed = 3\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
+    study = load_study(path)
+    assert run_worker(study) == 2
+    assert run_worker(study) == 0  # finished: evaluates nothing
+    assert len(complete(study)) == 2
+    bigger = load_study(path, n_trials=3)
+    assert run_worker(bigger) == 1
+    trials = complete(bigger)
+    assert len(trials) == 3
+    t = trials[0]
+    for key in (
+        "learning_performance",
+        "haptic_memory",
+        "objective",
+        "esp_index",
+        "silhouette_max",
+        "seconds_simulation",
+        "fidelity",
+    ):
+        assert key in t.user_attrs
+    assert t.values[0] == pytest.approx(t.user_attrs["objective"])
+    # Artifacts: the MJCF and the metrics of every trial, beside the SQLite file.
+    assert len(list((tmp_path / "runs/s/artifacts").iterdir())) == 3 * 3
+    assert Path("runs/s/study.db").is_file()
+
+
+def test_same_seed_same_trials(tmp_path: Path) -> None:
+    body = "n_trials = 2\nseed = 5\n" + TINY + '[sampler]\nname = "tpe"\n' + S_AND_D
+    a = load_study(write_study(tmp_path, body, "a"))
+    b = load_study(write_study(tmp_path, body, "b"))
+    run_worker(a)
+    run_worker(b)
+    assert [t.params for t in complete(a)] == [t.params for t in complete(b)]
+    assert [t.values for t in complete(a)] == [t.values for t in complete(b)]
+
+
+def test_grid_is_never_evaluated_twice(tmp_path: Path) -> None:
+    path = write_study(tmp_path, "n_trials = 10\n" + TINY + '[sampler]\nname = "grid"\n' + S_AND_D)
+    study = load_study(path)
+    run_worker(study)
+    params = [tuple(sorted(t.params.items())) for t in complete(study)]
+    assert len(params) == 4 and len(set(params)) == 4
+
+
+def test_diverging_simulation_is_a_failed_trial_and_the_study_goes_on(tmp_path: Path) -> None:
+    unstable = tmp_path / "unstable.toml"
+    unstable.write_text('[acquisition]\nintegrator = "Euler"\n')
+    path = tmp_path / "div.toml"
+    path.write_text(
+        f'name = "div"\nbase = "{unstable.as_posix()}"\nn_trials = 2\n' + TINY
+        + '[sampler]\nname = "grid"\n[[parameters]]\npath = "joints.stiffness_Nm_per_rad"\nvalues = [1.0e6, 0.633]\nlow = 0.1\nhigh = 2.0e6\n'
+    )  # fmt: skip
+    study = load_study(path)
+    assert run_worker(study) == 2
+    ostudy, _ = open_study(study)
+    states = sorted(t.state.name for t in ostudy.get_trials())
+    assert states == ["COMPLETE", "FAIL"]
+    failed = [t for t in ostudy.get_trials() if t.state == TrialState.FAIL][0]
+    assert "diverged at step" in failed.user_attrs["fail_reason"]
+
+
+def test_pareto_study_reports_the_front(tmp_path: Path) -> None:
+    path = write_study(
+        tmp_path,
+        'objective = "pareto"\nn_trials = 3\n'
+        + TINY
+        + '[sampler]\nname = "nsga2"\npopulation_size = 2\n'
+        + S_AND_D,
+    )
+    summary = optimize(load_study(path))
+    assert summary["pareto"] and all(len(row["values"]) == 2 for row in summary["pareto"])
+
+
+def test_cmaes_rerun_continues_where_it_stopped(tmp_path: Path) -> None:
+    body = TINY + '[sampler]\nname = "cmaes"\npopsize = 3\n' + S_AND_D
+    whole = load_study(write_study(tmp_path, "n_trials = 7\n" + body, "whole"))
+    run_worker(whole)
+    parts = write_study(tmp_path, "n_trials = 7\n" + body, "parts")
+    run_worker(load_study(parts, n_trials=4))  # interrupted after 4 trials (mid-generation)
+    run_worker(load_study(parts))
+    a = [t.params for t in complete(whole)]
+    b = [t.params for t in complete(load_study(parts))]
+    assert len(a) == len(b) == 7 and a == b
+    tags = [t.user_attrs["cma"] for t in complete(whole)]
+    assert tags[:4] == [[0, 0, 0], [0, 0, 1], [0, 0, 2], [0, 1, 0]]
+
+
+def test_two_jobs_finish_with_exactly_the_budget(tmp_path: Path) -> None:
+    path = write_study(tmp_path, "n_trials = 4\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
+    result = subprocess.run(
+        [sys.executable, "-m", "codesign.cli", "optimize", str(path), "--n-jobs", "2", "--json"],
+        capture_output=True, text=True, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["trials"]["complete"] == 4 and summary["best"] is not None
