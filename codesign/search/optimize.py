@@ -270,10 +270,17 @@ def optimize(
 
         # One process per job; each keeps MuJoCo's rollout and the readout to its share of cores.
         cores = max(1, (os.cpu_count() or 1) // n_jobs)
-        os.environ["CODESIGN_NTHREAD"] = str(cores)
-        Parallel(n_jobs=n_jobs, backend="loky")(
-            delayed(run_worker)(study, url, n_jobs_readout=1, progress=_stderr) for _ in range(n_jobs)
-        )
+        previous = os.environ.get("CODESIGN_NTHREAD")
+        os.environ["CODESIGN_NTHREAD"] = str(cores)  # inherited by the worker processes
+        try:
+            Parallel(n_jobs=n_jobs, backend="loky")(
+                delayed(run_worker)(study, url, n_jobs_readout=1, progress=_stderr) for _ in range(n_jobs)
+            )
+        finally:
+            if previous is None:
+                os.environ.pop("CODESIGN_NTHREAD", None)
+            else:
+                os.environ["CODESIGN_NTHREAD"] = previous
     ostudy, _ = open_study(study, url)
     return best_summary(study, ostudy)
 

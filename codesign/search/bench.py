@@ -1,0 +1,131 @@
+"""Search benchmarks (``codesign bench --search``): sample efficiency of each sampler against
+the paper's 15 x 15 grid as ground truth, and parallel efficiency of ``--n-jobs 2``.
+
+The problem is the uniform body's (S, D) at quick fidelity (LP x HM), the grid the paper's
+log-spaced S in [0.1, 17.5] Nm/rad x D in [0.02, 1.5] Nms/rad. Everything runs in a temporary
+folder with SQLite storages; evaluation counts, not seconds, measure sample efficiency.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from optuna.trial import TrialState
+
+from codesign.search.optimize import open_study, optimize, run_worker
+from codesign.search.study import load_study
+
+__all__ = ["sample_efficiency", "parallel_efficiency"]
+
+_ROOT = Path(__file__).resolve().parents[2]
+
+
+def _study_text(name: str, sampler: str, n_trials: int, seed: int, levels: int, extra: str = "") -> str:
+    base = (_ROOT / "morphologies" / "uniform.toml").as_posix()
+    return f"""name = "{name}"
+base = "{base}"
+objective = "lp_x_hm"
+fidelity = "quick"
+n_trials = {n_trials}
+seed = {seed}
+{extra}
+[sampler]
+name = "{sampler}"
+
+[[parameters]]
+name = "stiffness"
+path = "joints.stiffness_Nm_per_rad"
+low = 0.1
+high = 17.5
+log = true
+levels = {levels}
+
+[[parameters]]
+name = "damping"
+path = "joints.damping_Nms_per_rad"
+low = 0.02
+high = 1.5
+log = true
+levels = {levels}
+"""
+
+
+def _values(study: Any) -> list[float]:
+    ostudy, _ = open_study(study)
+    trials = sorted(ostudy.get_trials(deepcopy=False), key=lambda t: t.number)
+    return [t.values[0] if t.state == TrialState.COMPLETE else float("nan") for t in trials]
+
+
+def sample_efficiency(
+    samplers: tuple[str, ...] = ("tpe", "gp", "cmaes", "random"),
+    seeds: tuple[int, ...] = (0, 1, 2),
+    budget: int = 45,
+    levels: int = 15,
+    target: float = 0.95,
+) -> dict[str, Any]:
+    """Evaluations each sampler needs to reach ``target`` x the grid's best LP x HM."""
+    old = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)
+        try:
+            grid_path = Path(tmp) / "grid.toml"
+            grid_path.write_text(_study_text("grid", "grid", levels * levels, 0, levels))
+            t0 = time.perf_counter()
+            grid = load_study(grid_path)
+            run_worker(grid, n_jobs_readout=-1)
+            grid_values = _values(grid)
+            best = max(v for v in grid_values if v == v)
+            out: dict[str, Any] = {
+                "grid_evaluations": len(grid_values),
+                "grid_best_objective": best,
+                "grid_seconds": time.perf_counter() - t0,
+                "target": target * best,
+                "budget": budget,
+                "samplers": {},
+            }
+            for sampler in samplers:
+                reached = []
+                for seed in seeds:
+                    path = Path(tmp) / f"{sampler}_{seed}.toml"
+                    path.write_text(_study_text(f"{sampler}_{seed}", sampler, budget, seed, levels))
+                    study = load_study(path)
+                    run_worker(study, n_jobs_readout=-1)
+                    vals = _values(study)
+                    hit = next((i + 1 for i, v in enumerate(vals) if v == v and v >= target * best), None)
+                    reached.append(hit)
+                ok = [r for r in reached if r is not None]
+                out["samplers"][sampler] = {
+                    "evaluations_to_target": reached,
+                    "median": sorted(ok)[len(ok) // 2] if len(ok) == len(reached) else None,
+                    "reached": f"{len(ok)}/{len(reached)}",
+                }
+            return out
+        finally:
+            os.chdir(old)
+
+
+def parallel_efficiency(n_trials: int = 8) -> dict[str, float]:
+    """Wall time of ``n_trials`` quick trials with one worker vs two (``--n-jobs 2``);
+    efficiency = t1 / (2 t2)."""
+    old = os.getcwd()
+    with tempfile.TemporaryDirectory() as tmp:
+        os.chdir(tmp)
+        try:
+            times = {}
+            for jobs in (1, 2):
+                path = Path(tmp) / f"par{jobs}.toml"
+                path.write_text(_study_text(f"par{jobs}", "random", n_trials, 0, 15))
+                t0 = time.perf_counter()
+                optimize(load_study(path), n_jobs=jobs)
+                times[jobs] = time.perf_counter() - t0
+            return {
+                "seconds_n_jobs_1": times[1],
+                "seconds_n_jobs_2": times[2],
+                "parallel_efficiency_n_jobs_2": times[1] / (2 * times[2]),
+            }
+        finally:
+            os.chdir(old)
