@@ -150,6 +150,54 @@ def _progress(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
+class Sweep(Command):
+    name = "sweep"
+    help = "evaluate every point of a grid study (sampler grid) once; the budget is the grid's size"
+    example = "codesign sweep studies/paper_grid_small.toml --n-jobs 2"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("study", help='study TOML with [sampler] name = "grid"')
+        parser.add_argument("--storage", help="Optuna storage URL (default: sqlite:///runs/<study>/study.db)")
+        parser.add_argument(
+            "--n-jobs", type=_positive_int, default=1, help="grid points in parallel on this machine"
+        )
+        parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.search import load_study
+        from codesign.search.grid import grid_study, sweep
+
+        study = load_study(args.study)
+        grid_study(study)  # refuse a non-grid study before opening any storage
+        summary = sweep(study, args.storage, args.n_jobs, progress=_progress)
+        print(json.dumps(summary) if args.json else json.dumps(summary, indent=2))
+        return 0
+
+
+class Plot(Command):
+    name = "plot"
+    help = "heatmaps of LP, HM, ESP index and LP x HM, history, Pareto front and importances of a study"
+    example = "codesign plot studies/paper_grid_small.toml --out runs/paper_grid_small/plots"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "study", help="study TOML, or a study name (then the default storage runs/<name>/study.db)"
+        )
+        parser.add_argument("--storage", help="Optuna storage URL (default: sqlite:///runs/<study>/study.db)")
+        parser.add_argument("--out", type=Path, required=True, help="write the PNG files here")
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.search.analysis import complete_trials, load_results
+        from codesign.search.study_plots import write_study_plots
+
+        ostudy, study = load_results(args.study, args.storage)
+        if not complete_trials(ostudy):
+            raise SpecError(args.study, "study", ostudy.study_name, "has no complete trial to plot yet")
+        for path in write_study_plots(ostudy, study, args.out):
+            print(path)
+        return 0
+
+
 class ExportMjcf(Command):
     name = "export-mjcf"
     help = "write robot.xml and scene.xml of a design (open with: python -m mujoco.viewer)"
@@ -244,6 +292,12 @@ class Bench(Command):
             help="also time the readout against a plain scikit-learn reference at this fidelity "
             "(default paper; the reference alone takes minutes)",
         )
+        parser.add_argument(
+            "--search",
+            action="store_true",
+            help="also run the search benchmarks: samplers vs the 15 x 15 grid (sample efficiency) and "
+            "--n-jobs 2 vs 1 (parallel efficiency); about half an hour on 2 cores",
+        )
         parser.add_argument("--json", action="store_true", help="print one JSON object")
 
     def run(self, args: argparse.Namespace) -> int:
@@ -253,6 +307,11 @@ class Bench(Command):
         result: dict[str, object] = dict(bench_simulation(morph, repeat=args.repeat))
         if args.readout != "none":
             result.update(bench_readout(morph, args.readout))
+        if args.search:
+            from codesign.search.bench import parallel_efficiency, sample_efficiency
+
+            result["sample_efficiency"] = sample_efficiency()
+            result.update(parallel_efficiency())
         if args.json:
             print(json.dumps(result))
         else:
@@ -261,7 +320,15 @@ class Bench(Command):
         return 0
 
 
-COMMANDS: tuple[Command, ...] = (Simulate(), Evaluate(), Optimize(), ExportMjcf(), Bench())
+COMMANDS: tuple[Command, ...] = (
+    Simulate(),
+    Evaluate(),
+    Optimize(),
+    Sweep(),
+    Plot(),
+    ExportMjcf(),
+    Bench(),
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -233,3 +233,17 @@ def test_two_jobs_finish_with_exactly_the_budget(tmp_path: Path) -> None:
     assert result.returncode == 0, result.stderr
     summary = json.loads(result.stdout)
     assert summary["trials"]["complete"] == 4 and summary["best"] is not None
+
+
+def test_gp_sampler_needs_torch_and_says_so(tmp_path: Path) -> None:
+    import importlib.util
+
+    path = write_study(tmp_path, '[sampler]\nname = "gp"\n' + S_AND_D)
+    if importlib.util.find_spec("torch") is not None:
+        assert load_study(path).sampler == "gp"
+        return
+    with pytest.raises(
+        SpecError,
+        match=r"sampler.name = 'gp': Optuna's GP sampler needs PyTorch: pip install 'codesign\[gp\]'",
+    ):
+        load_study(path)

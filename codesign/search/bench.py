@@ -62,7 +62,7 @@ def _values(study: Any) -> list[float]:
 
 def sample_efficiency(
     samplers: tuple[str, ...] = ("tpe", "gp", "cmaes", "random"),
-    seeds: tuple[int, ...] = (0, 1, 2),
+    seeds: tuple[int, ...] = (0, 1),
     budget: int = 45,
     levels: int = 15,
     target: float = 0.95,
@@ -87,7 +87,12 @@ def sample_efficiency(
                 "budget": budget,
                 "samplers": {},
             }
+            import importlib.util
+
             for sampler in samplers:
+                if sampler == "gp" and importlib.util.find_spec("torch") is None:
+                    out["samplers"][sampler] = {"skipped": "needs PyTorch (pip install 'codesign[gp]')"}
+                    continue
                 reached = []
                 for seed in seeds:
                     path = Path(tmp) / f"{sampler}_{seed}.toml"

@@ -7,6 +7,11 @@ FAIL trial with its reason, and the study goes on. The budget is a total: a fini
 evaluates nothing more, an interrupted one only what is missing; trials left RUNNING by a killed
 worker are failed by the heartbeat and retried. Several ``codesign optimize`` processes (on one
 machine with ``--n-jobs``, or on many machines through one PostgreSQL URL) share a study.
+
+The heartbeat of a running trial is written every ``HEARTBEAT_S`` = 10 s; a trial whose
+heartbeat is older than ``GRACE_S`` = 30 s is failed and retried by the next worker. The
+environment variables ``CODESIGN_HEARTBEAT_S`` and ``CODESIGN_GRACE_S`` (seconds, read when the
+storage is opened) override both, e.g. for tests that kill a worker.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import optuna
 from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
 from optuna.trial import FrozenTrial, TrialState
@@ -44,15 +50,43 @@ def default_storage(study: Study) -> str:
     return f"sqlite:///{folder / 'study.db'}"
 
 
+def _seconds(variable: str, default: int) -> int:
+    value = os.environ.get(variable, "")
+    if not value:
+        return default
+    try:
+        seconds = int(value)
+    except ValueError:
+        seconds = 0
+    if seconds < 1:
+        raise CodesignError(f"{variable}={value!r}: expected a whole number of seconds >= 1")
+    return seconds
+
+
 def _storage(url: str) -> optuna.storages.BaseStorage:
+    import sqlalchemy.exc
+
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-    return optuna.storages.RDBStorage(
-        url,
-        engine_kwargs={"connect_args": {"timeout": 60}} if url.startswith("sqlite") else None,
-        heartbeat_interval=HEARTBEAT_S,
-        grace_period=GRACE_S,
-        heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3),
-    )
+    # Workers started at the same moment on a new database race to create its tables ("already
+    # exists" or a unique constraint fails in one of them); the loser finds them made next time.
+    for attempt in range(5):
+        try:
+            return optuna.storages.RDBStorage(
+                url,
+                engine_kwargs={"connect_args": {"timeout": 60}} if url.startswith("sqlite") else None,
+                heartbeat_interval=_seconds("CODESIGN_HEARTBEAT_S", HEARTBEAT_S),
+                grace_period=_seconds("CODESIGN_GRACE_S", GRACE_S),
+                heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3),
+            )
+        except (
+            sqlalchemy.exc.IntegrityError,
+            sqlalchemy.exc.OperationalError,
+            sqlalchemy.exc.ProgrammingError,
+        ):
+            if attempt == 4:
+                raise
+            time.sleep(0.2 * (attempt + 1))
+    raise AssertionError("unreachable")
 
 
 def _distributions(study: Study) -> dict[str, BaseDistribution]:
@@ -68,16 +102,48 @@ def _distributions(study: Study) -> dict[str, BaseDistribution]:
 def _sampler(study: Study) -> optuna.samplers.BaseSampler:
     o, seed = dict(study.sampler_options), study.seed
     if study.sampler == "tpe":
-        return optuna.samplers.TPESampler(seed=seed, **o)
-    if study.sampler == "nsga2":
-        return optuna.samplers.NSGAIISampler(seed=seed, **o)
-    if study.sampler == "gp":
-        return optuna.samplers.GPSampler(seed=seed, **o)
-    if study.sampler == "random":
-        return optuna.samplers.RandomSampler(seed=seed)
-    if study.sampler == "grid":
-        return optuna.samplers.GridSampler({p.name: p.grid() for p in study.parameters}, seed=seed)
-    return PycmaSampler(study.parameters, seed=seed, **o)
+        sampler: optuna.samplers.BaseSampler = optuna.samplers.TPESampler(seed=seed, **o)
+    elif study.sampler == "nsga2":
+        sampler = optuna.samplers.NSGAIISampler(seed=seed, **o)
+    elif study.sampler == "gp":
+        sampler = optuna.samplers.GPSampler(seed=seed, **o)
+    elif study.sampler == "random":
+        sampler = optuna.samplers.RandomSampler(seed=seed)
+    elif study.sampler == "grid":
+        sampler = optuna.samplers.GridSampler({p.name: p.grid() for p in study.parameters}, seed=seed)
+    else:
+        sampler = PycmaSampler(study.parameters, seed=seed, **o)
+    return _seeded_per_trial(sampler, seed)
+
+
+def _reseed(obj: Any, entropy: list[int], seen: set[int]) -> None:
+    """Reseed every random state held by a sampler (and by the samplers it holds)."""
+    if id(obj) in seen:
+        return
+    seen.add(id(obj))
+    for i, value in enumerate(vars(obj).values()):
+        state = int(np.random.SeedSequence([*entropy, i]).generate_state(1)[0])
+        if isinstance(value, np.random.RandomState):
+            value.seed(state)
+        elif isinstance(value, optuna.samplers.BaseSampler):
+            _reseed(value, [*entropy, i], seen)
+        elif isinstance(getattr(value, "rng", None), np.random.RandomState):  # Optuna's LazyRandomState
+            value.rng.seed(state)
+
+
+def _seeded_per_trial(sampler: optuna.samplers.BaseSampler, seed: int) -> optuna.samplers.BaseSampler:
+    """Draw each trial's random numbers from (study seed, trial number), not from a per-process
+    stream: every worker starts from the same seed, so per-process streams would make two workers
+    propose the same points (each point evaluated once per worker). One worker stays reproducible:
+    the same seed gives the same trials."""
+    before_trial = sampler.before_trial
+
+    def seeded_before_trial(ostudy: optuna.Study, trial: FrozenTrial) -> None:
+        _reseed(sampler, [seed, trial.number], set())
+        before_trial(ostudy, trial)
+
+    sampler.before_trial = seeded_before_trial  # type: ignore[method-assign]
+    return sampler
 
 
 def open_study(study: Study, storage_url: str | None = None) -> tuple[optuna.Study, str]:
@@ -175,10 +241,13 @@ def run_worker(
 
     def objective(trial: optuna.Trial) -> list[float] | float:
         nonlocal done_here
+        trials = ostudy.get_trials(deepcopy=False)
         # The budget is a total over every worker: this trial counts itself as RUNNING.
-        if _counted(ostudy.get_trials(deepcopy=False)) > study.n_trials:
+        if _counted(trials) > study.n_trials:
             ostudy.stop()
             raise optuna.TrialPruned("budget used up by other workers")
+        if study.sampler == "grid" and _grid_point_taken(trials, trial.number):
+            raise optuna.TrialPruned("grid point taken by another worker")
         for name, dist in dists.items():
             _suggest(trial, name, dist)
         t0 = time.perf_counter()
@@ -192,17 +261,54 @@ def run_worker(
             trial.set_user_attr("seconds_trial", time.perf_counter() - t0)
         return values if len(values) > 1 else values[0]
 
+    def used_up(trials: list[FrozenTrial]) -> bool:
+        return _counted(trials) >= study.n_trials or (
+            study.sampler == "grid" and _grid_exhausted(study, trials)
+        )
+
     def stop_at_budget(s: optuna.Study, t: FrozenTrial) -> None:
         trials = s.get_trials(deepcopy=False)
         if progress is not None and t.state != TrialState.PRUNED:
             progress(_progress_line(study, s, t.user_attrs.get("seconds_trial", 0.0)))
-        if _counted(trials) >= study.n_trials or (study.sampler == "grid" and _grid_exhausted(study, trials)):
+        if used_up(trials):
             s.stop()
 
-    trials = ostudy.get_trials(deepcopy=False)
-    if _counted(trials) < study.n_trials and not (study.sampler == "grid" and _grid_exhausted(study, trials)):
-        ostudy.optimize(objective, callbacks=[stop_at_budget], catch=(CodesignError,), gc_after_trial=False)
+    # Trials RUNNING when the budget looks used up may belong to a dead worker (kill -9): wait
+    # until they finish or their heartbeat lapses (then they are failed, retried and run here).
+    # Trials of live workers keep their heartbeat; after one grace period they are left to them.
+    heartbeat, grace = _seconds("CODESIGN_HEARTBEAT_S", HEARTBEAT_S), _seconds("CODESIGN_GRACE_S", GRACE_S)
+    deadline = None
+    while True:
+        trials = ostudy.get_trials(deepcopy=False)
+        if not used_up(trials):
+            ostudy.optimize(
+                objective, callbacks=[stop_at_budget], catch=(CodesignError,), gc_after_trial=False
+            )
+            deadline = None
+            continue
+        if not any(t.state == TrialState.RUNNING for t in trials):
+            break
+        if deadline is None:
+            deadline = time.monotonic() + grace + heartbeat
+        if time.monotonic() > deadline:
+            break
+        time.sleep(1.0)
+        optuna.storages.fail_stale_trials(ostudy)
     return done_here
+
+
+def _grid_point_taken(trials: list[FrozenTrial], number: int) -> bool:
+    """Whether a trial numbered below ``number`` holds the same grid point and counts (finished
+    with a result, or running). Optuna's grid sampler gives trial k the k-th point, but two workers
+    that start trials at the same moment near the end of the grid may both be handed the last
+    point; the later trial then gives way."""
+    mine = next((t for t in trials if t.number == number), None)
+    if mine is None or "grid_id" not in mine.system_attrs:
+        return False
+    return any(
+        t.number < number and t.system_attrs.get("grid_id") == mine.system_attrs["grid_id"] and _counted([t])
+        for t in trials
+    )
 
 
 def _grid_exhausted(study: Study, trials: list[FrozenTrial]) -> bool:

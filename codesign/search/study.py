@@ -287,6 +287,16 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
                 options[key],
                 f"unknown option for {sampler}; allowed: {allowed_opts}",
             )
+    if sampler == "gp":
+        import importlib.util
+
+        if importlib.util.find_spec("torch") is None:
+            raise _fail(
+                source,
+                "sampler.name",
+                sampler,
+                "Optuna's GP sampler needs PyTorch: pip install 'codesign[gp]'",
+            )
     if objective == "pareto" and sampler in ("cmaes", "gp"):
         raise _fail(
             source,

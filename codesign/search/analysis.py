@@ -1,0 +1,311 @@
+"""The data behind a study's plots, computed from an ``optuna.Study`` (no matplotlib here).
+
+Each function returns a NamedTuple of arrays that :mod:`codesign.search.study_plots` only
+draws, so tests check numbers, not pixels. Every function reads COMPLETE trials and their user
+attributes (``learning_performance``, ``haptic_memory``, ``objective``, ``esp_index``,
+``silhouette_max``), so a study of any sampler or objective works.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+from collections.abc import Sequence
+from numbers import Real
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import optuna
+from optuna.distributions import CategoricalDistribution, FloatDistribution, IntDistribution
+from optuna.trial import FrozenTrial, TrialState
+
+from codesign.exceptions import SpecError
+from codesign.search.study import Study, load_study
+
+__all__ = [
+    "VALUES",
+    "HeatmapData",
+    "HistoryData",
+    "ParetoData",
+    "ImportanceData",
+    "load_results",
+    "complete_trials",
+    "parameter_names",
+    "heatmap_data",
+    "history_data",
+    "pareto_data",
+    "importance_data",
+    "pareto_mask",
+]
+
+# Short names of the scores a trial records; any other user attribute name works too.
+VALUES = {
+    "lp": "learning_performance",
+    "hm": "haptic_memory",
+    "lp_x_hm": "objective",
+    "esp": "esp_index",
+}
+
+
+class HeatmapData(NamedTuple):
+    """A value over two parameters, one inner map per cell of up to two outer parameters.
+
+    ``z`` is shaped ``(n_rows, n_cols, ny, nx)``: rows follow ``outer_values[0]``, columns
+    ``outer_values[1]`` (one row or column where fewer outer parameters are given). A cell is the
+    mean over the trials that share its parameters (``count`` of them); NaN where none did.
+    """
+
+    x: str
+    y: str
+    value: str
+    x_values: list[Any]
+    y_values: list[Any]
+    x_log: bool
+    y_log: bool
+    outer: tuple[str, ...]
+    outer_values: tuple[list[Any], ...]
+    z: np.ndarray
+    count: np.ndarray
+
+
+class HistoryData(NamedTuple):
+    """Trial number, its value and the best value so far, in trial order (COMPLETE trials)."""
+
+    value: str
+    direction: str
+    number: np.ndarray
+    values: np.ndarray
+    best: np.ndarray
+
+
+class ParetoData(NamedTuple):
+    """Every COMPLETE trial's (LP, HM) and whether it is on the Pareto set (both maximized).
+
+    ``best`` is the trial number with the highest LP x HM on the front (None without trials).
+    """
+
+    number: np.ndarray
+    lp: np.ndarray
+    hm: np.ndarray
+    on_front: np.ndarray
+    best: int | None
+
+
+class ImportanceData(NamedTuple):
+    """Parameter names and their importances (fANOVA, seeded), most important first; ``note``
+    says why the lists are empty where they are."""
+
+    target: str
+    names: list[str]
+    importances: list[float]
+    note: str
+
+
+def load_results(ref: str, storage: str | None = None) -> tuple[optuna.Study, Study | None]:
+    """The stored Optuna study of ``ref``, a study TOML path or a study name, on ``storage``
+    (default ``sqlite:///runs/<name>/study.db``), and the parsed study file where one was given.
+    Opens the storage only to read: a missing SQLite file is an error, not a new study.
+
+    Raises:
+      SpecError: no such study file, database or study in the storage.
+    """
+    study: Study | None = None
+    if ref.endswith(".toml") or Path(ref).is_file():
+        study = load_study(ref)
+        name = study.name
+    elif re.fullmatch(r"[A-Za-z0-9_.-]+", ref):
+        name = ref
+    else:
+        raise SpecError(ref, "study", ref, "expected a study TOML path or a study name")
+    from codesign.search.optimize import RUNS_DIR
+
+    url = storage or f"sqlite:///{RUNS_DIR / name / 'study.db'}"
+    if url.startswith("sqlite:///") and not Path(url.removeprefix("sqlite:///")).is_file():
+        raise SpecError(
+            ref, "storage", url, "no such study database; run codesign optimize or sweep, or pass --storage"
+        )
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        return optuna.load_study(study_name=name, storage=url), study
+    except KeyError:
+        held = ", ".join(optuna.get_all_study_names(url)) or "none"
+        raise SpecError(ref, "study", name, f"not in storage {url}; it holds: {held}") from None
+
+
+def complete_trials(ostudy: optuna.Study) -> list[FrozenTrial]:
+    return ostudy.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+
+
+def parameter_names(ostudy: optuna.Study) -> list[str]:
+    """Parameter names in the order the trials suggested them (first seen first)."""
+    names: list[str] = []
+    for t in complete_trials(ostudy):
+        for name in t.distributions:
+            if name not in names:
+                names.append(name)
+    return names
+
+
+def _attr(value: str) -> str:
+    return VALUES.get(value, value)
+
+
+def _sorted(values: set[Any]) -> list[Any]:
+    if all(isinstance(v, Real) for v in values):
+        return sorted(values)
+    return sorted(values, key=repr)
+
+
+def _is_log(trials: Sequence[FrozenTrial], name: str) -> bool:
+    for t in trials:
+        d = t.distributions.get(name)
+        if isinstance(d, (FloatDistribution, IntDistribution)):
+            return bool(d.log)
+        if isinstance(d, CategoricalDistribution):
+            return False
+    return False
+
+
+def heatmap_data(
+    ostudy: optuna.Study,
+    x: str,
+    y: str,
+    value: str = "objective",
+    outer: Sequence[str] | None = None,
+) -> HeatmapData:
+    """Grid of ``value`` (a user attribute or one of :data:`VALUES`) over parameters ``x`` and
+    ``y``, with up to two ``outer`` parameters (e.g. ``("period", "amplitude")``: the paper's
+    layout of one inner S x D map per input cell). Axes hold the distinct values the trials took.
+
+    Raises:
+      ValueError: more than two outer parameters.
+    """
+    outer = tuple(outer or ())
+    if len(outer) > 2:
+        raise ValueError(f"at most two outer parameters, got {outer}")
+    key = _attr(value)
+    names = (x, y, *outer)
+    trials = [
+        t
+        for t in complete_trials(ostudy)
+        if all(n in t.params for n in names) and _finite(t.user_attrs.get(key))
+    ]
+    axes = [_sorted({t.params[n] for t in trials}) for n in names]
+    outer_axes = tuple(axes[2:])
+    shape = (
+        len(outer_axes[0]) if len(outer) >= 1 else 1,
+        len(outer_axes[1]) if len(outer) == 2 else 1,
+        len(axes[1]),
+        len(axes[0]),
+    )
+    total = np.zeros(shape)
+    count = np.zeros(shape, dtype=int)
+    for t in trials:
+        ix, iy = axes[0].index(t.params[x]), axes[1].index(t.params[y])
+        r = axes[2].index(t.params[outer[0]]) if len(outer) >= 1 else 0
+        c = axes[3].index(t.params[outer[1]]) if len(outer) == 2 else 0
+        total[r, c, iy, ix] += float(t.user_attrs[key])
+        count[r, c, iy, ix] += 1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    return HeatmapData(
+        x=x,
+        y=y,
+        value=key,
+        x_values=axes[0],
+        y_values=axes[1],
+        x_log=_is_log(trials, x),
+        y_log=_is_log(trials, y),
+        outer=outer,
+        outer_values=outer_axes,
+        z=z,
+        count=count,
+    )
+
+
+def _finite(v: Any) -> bool:
+    return isinstance(v, Real) and math.isfinite(float(v))
+
+
+def history_data(ostudy: optuna.Study, value: str | None = None) -> HistoryData:
+    """The optimization history. ``value`` None: the study's own objective (its first value on a
+    multi-objective study gives way to LP x HM, the ``objective`` attribute); else a user
+    attribute or one of :data:`VALUES`, maximized."""
+    trials = complete_trials(ostudy)
+    direction = "maximize"
+    if value is None and len(ostudy.directions) == 1:
+        name = (ostudy.metric_names or ["value"])[0]
+        vals = [t.value for t in trials]
+        if ostudy.direction == optuna.study.StudyDirection.MINIMIZE:
+            direction = "minimize"
+    else:
+        name = _attr(value or "objective")
+        vals = [t.user_attrs.get(name, math.nan) for t in trials]
+    number = np.array([t.number for t in trials], dtype=int)
+    values = np.array(vals, dtype=float)
+    filled = np.where(np.isnan(values), -np.inf if direction == "maximize" else np.inf, values)
+    acc = np.maximum.accumulate if direction == "maximize" else np.minimum.accumulate
+    best = acc(filled) if len(filled) else filled
+    best = np.where(np.isinf(best), np.nan, best)
+    return HistoryData(name, direction, number, values, best)
+
+
+def pareto_mask(points: np.ndarray) -> np.ndarray:
+    """Non-dominated rows of ``points`` (n x k), every column maximized; ties both stay."""
+    n = len(points)
+    mask = np.ones(n, dtype=bool)
+    for i in range(n):
+        ge = np.all(points >= points[i], axis=1)
+        gt = np.any(points > points[i], axis=1)
+        mask[i] = not np.any(ge & gt)
+    return mask
+
+
+def pareto_data(ostudy: optuna.Study) -> ParetoData:
+    """LP and HM of every COMPLETE trial and the Pareto set of the two (whatever the study's
+    own objective was)."""
+    rows = [
+        (t.number, t.user_attrs["learning_performance"], t.user_attrs["haptic_memory"])
+        for t in complete_trials(ostudy)
+        if _finite(t.user_attrs.get("learning_performance")) and _finite(t.user_attrs.get("haptic_memory"))
+    ]
+    number = np.array([r[0] for r in rows], dtype=int)
+    lp = np.array([r[1] for r in rows], dtype=float)
+    hm = np.array([r[2] for r in rows], dtype=float)
+    mask = pareto_mask(np.column_stack([lp, hm])) if rows else np.zeros(0, dtype=bool)
+    best = None
+    if rows:
+        product = np.where(mask, lp * hm, -np.inf)
+        best = int(number[int(np.argmax(product))])
+    return ParetoData(number, lp, hm, mask, best)
+
+
+def importance_data(ostudy: optuna.Study, value: str | None = None, seed: int = 0) -> ImportanceData:
+    """Parameter importances (Optuna's fANOVA evaluator, seeded) for the study's objective or,
+    on a multi-objective study or with ``value``, for a user attribute. Empty, with a note, when
+    fewer than two COMPLETE trials exist or the evaluator cannot fit (e.g. a parameter never
+    changed)."""
+    trials = complete_trials(ostudy)
+    if value is None and len(ostudy.directions) == 1:
+        target_name = (ostudy.metric_names or ["value"])[0]
+        target = None
+    else:
+        target_name = _attr(value or "objective")
+
+        def target(t: FrozenTrial) -> float:
+            return float(t.user_attrs.get(target_name, math.nan))
+
+    if len(trials) < 2:
+        return ImportanceData(target_name, [], [], f"needs at least 2 complete trials, found {len(trials)}")
+    evaluator = optuna.importance.FanovaImportanceEvaluator(seed=seed)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            imp = optuna.importance.get_param_importances(ostudy, evaluator=evaluator, target=target)
+    except (ValueError, RuntimeError) as exc:
+        return ImportanceData(target_name, [], [], f"importances unavailable: {exc}")
+    if not imp:
+        return ImportanceData(target_name, [], [], "no parameter varied across the complete trials")
+    return ImportanceData(target_name, list(imp), [float(v) for v in imp.values()], "")
