@@ -247,3 +247,44 @@ def test_gp_sampler_needs_torch_and_says_so(tmp_path: Path) -> None:
         match=r"sampler.name = 'gp': Optuna's GP sampler needs PyTorch: pip install 'codesign\[gp\]'",
     ):
         load_study(path)
+
+
+def test_constraints_steer_tpe_and_filter_the_best(tmp_path: Path) -> None:
+    body = (
+        "n_trials = 4\n" + TINY + '[sampler]\nname = "tpe"\nn_startup_trials = 2\n' + S_AND_D
+        + '[[constraints]]\nmetric = "collision_time_s"\nmax = 0.3\n'
+    )  # fmt: skip
+    study = load_study(write_study(tmp_path, body))
+    assert (
+        study.constraints[0].violation(0.5) == pytest.approx(0.2) and study.constraints[0].violation(0.1) == 0.0
+    )
+    assert study.constraints[0].violation(None) == 1.0
+    summary = optimize(study)
+    ostudy, _ = open_study(study)
+    trials = ostudy.get_trials(states=(TrialState.COMPLETE,))
+    feasible = [
+        t
+        for t in trials
+        if t.user_attrs["collision_time_s"] is not None and t.user_attrs["collision_time_s"] <= 0.3
+    ]
+    assert summary["feasible"] == len(feasible)
+    if feasible:
+        assert summary["best"]["number"] in {t.number for t in feasible}
+    else:
+        assert summary["best"] is None
+    # TPE received the constraint values (Optuna stores them as a system attribute).
+    assert all("constraints" in t.system_attrs for t in trials)
+
+
+def test_bad_constraints(tmp_path: Path) -> None:
+    path = write_study(tmp_path, S_AND_D + '[[constraints]]\nmetric = "speed"\nmax = 1\n')
+    with pytest.raises(
+        SpecError, match=r"constraints\[0\].metric = 'speed': expected one of: learning_performance"
+    ):
+        load_study(path)
+    path = write_study(
+        tmp_path,
+        '[sampler]\nname = "random"\n' + S_AND_D + '[[constraints]]\nmetric = "objective"\nmin = 0.5\n',
+    )
+    with pytest.raises(SpecError, match="the random sampler ignores constraints"):
+        load_study(path)

@@ -101,6 +101,8 @@ def _distributions(study: Study) -> dict[str, BaseDistribution]:
 
 def _sampler(study: Study) -> optuna.samplers.BaseSampler:
     o, seed = dict(study.sampler_options), study.seed
+    if study.constraints:
+        o["constraints_func"] = _constraints_func
     if study.sampler == "tpe":
         sampler: optuna.samplers.BaseSampler = optuna.samplers.TPESampler(seed=seed, **o)
     elif study.sampler == "nsga2":
@@ -114,6 +116,11 @@ def _sampler(study: Study) -> optuna.samplers.BaseSampler:
     else:
         sampler = PycmaSampler(study.parameters, seed=seed, **o)
     return _seeded_per_trial(sampler, seed)
+
+
+def _constraints_func(trial: FrozenTrial) -> list[float]:
+    """The violations each trial recorded (<= 0 is feasible); unevaluated trials violate."""
+    return list(trial.user_attrs.get("constraint_violations", [1.0]))
 
 
 def _reseed(obj: Any, entropy: list[int], seen: set[int]) -> None:
@@ -214,6 +221,10 @@ def _evaluate_trial(
                 "chance", "collision_time_s", "seconds_simulation", "seconds_readout"):  # fmt: skip
         trial.set_user_attr(key, summary[key])
     trial.set_user_attr("fidelity", summary["fidelity"])
+    if study.constraints:
+        trial.set_user_attr(
+            "constraint_violations", [c.violation(summary[c.metric]) for c in study.constraints]
+        )
     if store is not None:
         with tempfile.TemporaryDirectory() as tmp:
             paths = export_mjcf(morph, Path(tmp) / "mjcf")
@@ -350,13 +361,25 @@ def best_summary(study: Study, ostudy: optuna.Study) -> dict[str, Any]:
             **{k: t.user_attrs.get(k) for k in keep},
         }
 
+    # Only feasible trials (every constraint violation <= 0) can be best or on the front.
+    feasible = [t for t in complete if all(v <= 0 for v in t.user_attrs.get("constraint_violations", []))]
     out: dict[str, Any] = {"study": study.name, "objective": study.objective, "trials": counts}
-    if not complete:
+    if study.constraints:
+        out["feasible"] = len(feasible)
+    if not feasible:
         out["best"] = None
     elif study.objective == "pareto":
-        out["pareto"] = [row(t) for t in ostudy.best_trials]
+
+        def dominated(t: FrozenTrial) -> bool:
+            return any(
+                u.values != t.values and all(a >= b for a, b in zip(u.values, t.values, strict=True))
+                for u in feasible
+            )
+
+        front = [t for t in feasible if not dominated(t)]
+        out["pareto"] = [row(t) for t in sorted(front, key=lambda t: t.number)]
     else:
-        out["best"] = row(ostudy.best_trial)
+        out["best"] = row(max(feasible, key=lambda t: (t.values[0], -t.number)))
     return out
 
 

@@ -43,7 +43,18 @@ from codesign.evaluate import FIDELITIES, Fidelity, resolve_fidelity
 from codesign.exceptions import SpecError
 from codesign.spec import JOINT_NAMES, N_JOINTS, PAPER_BEST, Morphology, morphology_from_dict
 
-__all__ = ["Parameter", "Study", "load_study", "OBJECTIVES", "SAMPLERS", "apply_parameters"]
+__all__ = ["Constraint", "Parameter", "Study", "load_study", "OBJECTIVES", "SAMPLERS", "apply_parameters"]
+
+#: Trial results a constraint may bound (the user attributes every trial records).
+CONSTRAINT_METRICS = (
+    "learning_performance",
+    "haptic_memory",
+    "objective",
+    "esp_index",
+    "silhouette_max",
+    "collision_time_s",
+    "seconds_simulation",
+)
 
 OBJECTIVES = ("lp_x_hm", "lp", "hm", "pareto")
 SAMPLERS = ("tpe", "nsga2", "gp", "random", "grid", "cmaes")
@@ -53,7 +64,7 @@ _SAMPLER_OPTIONS = {
     "gp": ("n_startup_trials",),
     "random": (),
     "grid": (),
-    "cmaes": ("popsize", "sigma0", "restarts", "bipop", "noise_handling"),
+    "cmaes": ("popsize", "sigma0", "restarts", "bipop"),
 }
 _INDEX = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<index>[A-Za-z0-9]+)\])?$")
 
@@ -91,6 +102,28 @@ class Parameter:
 
 
 @dataclass(frozen=True)
+class Constraint:
+    """A bound on a trial result: ``min <= metric <= max`` (either may be absent). Optuna's
+    constraint-aware samplers (TPE, NSGA-II, GP) steer away from violations; the best trial
+    and the Pareto set only hold feasible trials."""
+
+    metric: str
+    min: float | None = None
+    max: float | None = None
+
+    def violation(self, value: float | None) -> float:
+        """<= 0 when satisfied (Optuna's convention); a missing or NaN value violates."""
+        if value is None or value != value:
+            return 1.0
+        parts = [0.0]
+        if self.min is not None:
+            parts.append(self.min - value)
+        if self.max is not None:
+            parts.append(value - self.max)
+        return max(parts)
+
+
+@dataclass(frozen=True)
 class Study:
     """A validated study file."""
 
@@ -105,6 +138,7 @@ class Study:
     n_trials: int
     seed: int
     description: str = ""
+    constraints: tuple[Constraint, ...] = ()
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     @property
@@ -213,6 +247,36 @@ def _parameter(source: str, i: int, table: Any) -> Parameter:
     return Parameter(name, path, kind, float(low), float(high), log, levels=levels, values=tuple(values))
 
 
+def _table_list(source: str, data: Mapping[str, Any], key: str) -> list[Any]:
+    value = data.get(key, [])
+    if not isinstance(value, list):
+        raise _fail(source, key, value, f"expected [[{key}]] tables")
+    return value
+
+
+def _constraint(source: str, i: int, table: Any) -> Constraint:
+    where = f"constraints[{i}]"
+    if not isinstance(table, Mapping):
+        raise _fail(source, where, table, "expected a table")
+    for key in table:
+        if key not in ("metric", "min", "max"):
+            raise _fail(source, f"{where}.{key}", table[key], "unknown key; allowed: metric, min, max")
+    metric = table.get("metric")
+    if metric not in CONSTRAINT_METRICS:
+        raise _fail(source, f"{where}.metric", metric, f"expected one of: {', '.join(CONSTRAINT_METRICS)}")
+    bounds = {}
+    for key in ("min", "max"):
+        v = table.get(key)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
+            raise _fail(source, f"{where}.{key}", v, "expected a finite number")
+        bounds[key] = None if v is None else float(v)
+    if bounds["min"] is None and bounds["max"] is None:
+        raise _fail(source, where, dict(table), "expected min, max or both")
+    if bounds["min"] is not None and bounds["max"] is not None and bounds["min"] >= bounds["max"]:
+        raise _fail(source, f"{where}.min", bounds["min"], f"expected min < max = {bounds['max']}")
+    return Constraint(metric, bounds["min"], bounds["max"])
+
+
 def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     """Read and validate a study file; ``n_trials`` overrides its budget.
 
@@ -239,6 +303,7 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
         "parameters",
         "n_trials",
         "seed",
+        "constraints",
     )
     for key in data:
         if key not in allowed:
@@ -321,6 +386,16 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
         raise _fail(
             source, "sampler.name", sampler, "CMA-ES searches numbers only; remove categorical parameters"
         )
+    constraints = tuple(
+        _constraint(source, i, t) for i, t in enumerate(_table_list(source, data, "constraints"))
+    )
+    if constraints and sampler in ("cmaes", "grid", "random"):
+        raise _fail(
+            source,
+            "constraints",
+            [c.metric for c in constraints],
+            f"the {sampler} sampler ignores constraints; use tpe, nsga2 or gp",
+        )
     budget = data.get("n_trials", 20) if n_trials is None else n_trials
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise _fail(source, "n_trials", budget, "expected an integer >= 1")
@@ -330,7 +405,7 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     study = Study(
         name=name, source=source, base=base, objective=objective, fidelity=fidelity, sampler=sampler,
         sampler_options=options, parameters=parameters, n_trials=budget, seed=seed,
-        description=str(data.get("description", "")), raw=data,
+        description=str(data.get("description", "")), raw=data, constraints=constraints,
     )  # fmt: skip
     # Every parameter must land on a real spec field: try each at the low corner of its range.
     for i, p in enumerate(parameters):
