@@ -256,7 +256,8 @@ def test_constraints_steer_tpe_and_filter_the_best(tmp_path: Path) -> None:
     )  # fmt: skip
     study = load_study(write_study(tmp_path, body))
     assert (
-        study.constraints[0].violation(0.5) == pytest.approx(0.2) and study.constraints[0].violation(0.1) == 0.0
+        study.constraints[0].violation(0.5) == pytest.approx(0.2)
+        and study.constraints[0].violation(0.1) == 0.0
     )
     assert study.constraints[0].violation(None) == 1.0
     summary = optimize(study)
