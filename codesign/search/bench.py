@@ -114,23 +114,37 @@ def sample_efficiency(
 
 
 def parallel_efficiency(n_trials: int = 8) -> dict[str, float]:
-    """Wall time of ``n_trials`` quick trials with one worker vs two (``--n-jobs 2``);
-    efficiency = t1 / (2 t2)."""
+    """Wall time of ``n_trials`` quick trials: one worker on one core, one worker on every core
+    (the default: MuJoCo's rollout threads and the readout's processes), and ``--n-jobs 2``.
+
+    ``parallel_efficiency_n_jobs_2`` = t(1 job, 1 core) / (2 t(2 jobs)), the usual definition;
+    ``speedup_n_jobs_2_vs_default`` = t(1 job, all cores) / t(2 jobs)."""
     old = os.getcwd()
+    previous = os.environ.get("CODESIGN_NTHREAD")
     with tempfile.TemporaryDirectory() as tmp:
         os.chdir(tmp)
         try:
             times = {}
-            for jobs in (1, 2):
-                path = Path(tmp) / f"par{jobs}.toml"
-                path.write_text(_study_text(f"par{jobs}", "random", n_trials, 0, 15))
+            for label in ("single_core", "n_jobs_1", "n_jobs_2"):
+                path = Path(tmp) / f"{label}.toml"
+                path.write_text(_study_text(label, "random", n_trials, 0, 15))
+                study = load_study(path)
                 t0 = time.perf_counter()
-                optimize(load_study(path), n_jobs=jobs)
-                times[jobs] = time.perf_counter() - t0
+                if label == "single_core":
+                    os.environ["CODESIGN_NTHREAD"] = "1"
+                    run_worker(study, n_jobs_readout=1)
+                    os.environ.pop("CODESIGN_NTHREAD")
+                else:
+                    optimize(study, n_jobs=1 if label == "n_jobs_1" else 2)
+                times[label] = time.perf_counter() - t0
             return {
-                "seconds_n_jobs_1": times[1],
-                "seconds_n_jobs_2": times[2],
-                "parallel_efficiency_n_jobs_2": times[1] / (2 * times[2]),
+                "seconds_one_job_one_core": times["single_core"],
+                "seconds_n_jobs_1": times["n_jobs_1"],
+                "seconds_n_jobs_2": times["n_jobs_2"],
+                "parallel_efficiency_n_jobs_2": times["single_core"] / (2 * times["n_jobs_2"]),
+                "speedup_n_jobs_2_vs_default": times["n_jobs_1"] / times["n_jobs_2"],
             }
         finally:
+            if previous is not None:
+                os.environ["CODESIGN_NTHREAD"] = previous
             os.chdir(old)
