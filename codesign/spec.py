@@ -798,21 +798,26 @@ def default_morphology() -> Morphology:
     return morphology_from_dict(PAPER_BEST, "<default: paper_best>")
 
 
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; a missing file or bad TOML is a one-line SpecError naming the file."""
+    source = str(path)
+    try:
+        with Path(path).open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise SpecError(source, "<file>", source, "file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(source, "<file>", str(exc), "expected valid TOML") from None
+
+
 def load_morphology(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Morphology:
     """Read and validate a morphology TOML file; ``overrides`` (file layout) are merged on top.
 
     Raises:
       SpecError: unreadable file, bad TOML, or any invalid field (message names file and field).
     """
-    path = Path(path)
     source = str(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise SpecError(source, "<file>", source, "file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(source, "<file>", str(exc), "expected valid TOML") from None
+    data = read_toml(path)
     if overrides:
         data = deep_merge(data, overrides)
     return morphology_from_dict(data, source)

@@ -31,7 +31,6 @@ from __future__ import annotations
 import copy
 import math
 import re
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,7 +40,7 @@ import numpy as np
 
 from codesign.evaluate import FIDELITIES, Fidelity, resolve_fidelity
 from codesign.exceptions import SpecError
-from codesign.spec import JOINT_NAMES, N_JOINTS, PAPER_BEST, Morphology, morphology_from_dict
+from codesign.spec import JOINT_NAMES, N_JOINTS, PAPER_BEST, Morphology, morphology_from_dict, read_toml
 
 __all__ = ["Constraint", "Parameter", "Study", "load_study", "OBJECTIVES", "SAMPLERS", "apply_parameters"]
 
@@ -285,13 +284,7 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     """
     path = Path(path)
     source = str(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise SpecError(source, "<file>", source, "file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError(source, "<file>", str(exc), "expected valid TOML") from None
+    data = read_toml(path)
     allowed = (
         "name",
         "description",
