@@ -17,6 +17,7 @@ from datetime import datetime
 from pathlib import Path
 
 import optuna
+import sqlalchemy.exc
 from optuna.trial import FrozenTrial, TrialState
 
 from tests.test_search import S_AND_D, TINY, write_study
@@ -38,7 +39,10 @@ def trials(tmp_path: Path, name: str = "s") -> list[FrozenTrial]:
     url = f"sqlite:///{tmp_path / 'runs' / name / 'study.db'}"
     if not (tmp_path / "runs" / name / "study.db").exists():
         return []
-    storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
+    try:
+        storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
+    except sqlalchemy.exc.SQLAlchemyError:  # the worker is still creating the schema: read later
+        return []
     try:
         return optuna.load_study(study_name=name, storage=storage).get_trials(deepcopy=False)
     except KeyError:  # the file exists, the study not yet

@@ -11,34 +11,9 @@ from optuna.trial import TrialState
 
 from codesign.exceptions import SpecError
 from codesign.search import load_study, open_study, optimize, run_worker
-from tests.conftest import ROOT
+from tests.conftest import ROOT, S_AND_D, TINY
 
 STUDIES = sorted((ROOT / "studies").glob("*.toml"))
-TINY = """
-[fidelity_overrides]
-n_initial_states = 3
-n_periods = 3
-n_washout = 1
-n_train = 2
-n_combinations = 1
-"""
-S_AND_D = """
-[[parameters]]
-name = "stiffness"
-path = "joints.stiffness_Nm_per_rad"
-low = 0.1
-high = 17.5
-log = true
-levels = 2
-
-[[parameters]]
-name = "damping"
-path = "joints.damping_Nms_per_rad"
-low = 0.02
-high = 1.5
-log = true
-levels = 2
-"""
 
 
 def write_study(tmp_path: Path, body: str, name: str = "s") -> Path:

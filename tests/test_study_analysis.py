@@ -22,7 +22,7 @@ from codesign.search.analysis import (
 )
 from codesign.search.grid import grid_size
 from codesign.search.optimize import optimize
-from tests.conftest import ROOT
+from tests.conftest import ROOT, S_AND_D, TINY
 
 PLOTS = [
     "heatmap_lp.png",
@@ -36,39 +36,9 @@ PLOTS = [
 
 
 def tiny_toml(name: str, sampler: str = "grid", n_trials: int = 4) -> str:
-    return f"""
-name = "{name}"
-base = "{(ROOT / "morphologies/uniform.toml").as_posix()}"
-fidelity = "quick"
-n_trials = {n_trials}
-seed = 0
-
-[fidelity_overrides]
-n_initial_states = 3
-n_periods = 3
-n_washout = 1
-n_train = 2
-n_combinations = 1
-
-[sampler]
-name = "{sampler}"
-
-[[parameters]]
-name = "stiffness"
-path = "joints.stiffness_Nm_per_rad"
-low = 0.1
-high = 17.5
-log = true
-levels = 2
-
-[[parameters]]
-name = "damping"
-path = "joints.damping_Nms_per_rad"
-low = 0.02
-high = 1.5
-log = true
-levels = 2
-"""
+    base = (ROOT / "morphologies/uniform.toml").as_posix()
+    head = f'name = "{name}"\nbase = "{base}"\nfidelity = "quick"\nn_trials = {n_trials}\nseed = 0\n'
+    return head + TINY + f'\n[sampler]\nname = "{sampler}"\n' + S_AND_D
 
 
 class Tiny(NamedTuple):
