@@ -13,7 +13,8 @@ from codesign.spec import JOINT_NAMES
 __all__ = ["write_evaluation_plots"]
 
 
-def _plt():  # type: ignore[no-untyped-def]
+def pyplot():  # type: ignore[no-untyped-def]
+    """matplotlib.pyplot on the Agg back end (imported here only, on first use)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -22,14 +23,22 @@ def _plt():  # type: ignore[no-untyped-def]
     return plt
 
 
+def save_figure(fig, path: Path, dpi: int = 120, tight: bool = True) -> None:  # type: ignore[no-untyped-def]
+    """Write ``fig`` to ``path`` (PNG) and release it; every figure of codesign ends here."""
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    pyplot().close(fig)
+
+
 def _class_colors(n: int) -> list[tuple[float, float, float, float]]:
-    plt = _plt()
+    plt = pyplot()
     cmap = plt.get_cmap("viridis")
     return [cmap(k / max(1, n - 1)) for k in range(n)]
 
 
 def plot_accuracy(ev: Evaluation, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(ev.time_s, ev.accuracy_mean, color="C0", label="p(i), mean")
     ax.fill_between(
@@ -51,13 +60,11 @@ def plot_accuracy(ev: Evaluation, path: Path) -> None:
         title=f"{ev.design}: LP {ev.learning_performance:.3f}, HM {ev.haptic_memory:.3f}",
     )
     ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_esp(ev: Evaluation, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.5))
     im = ax.imshow(
         ev.esp_sigma.T,
@@ -69,13 +76,11 @@ def plot_esp(ev: Evaluation, path: Path) -> None:
     ax.set_yticks(range(len(JOINT_NAMES)), JOINT_NAMES, fontsize=6)
     ax.set(xlabel="time in period [s]", title=f"sigma(t) per joint [rad], ESP index {ev.esp_index:.2e}")
     fig.colorbar(im, ax=ax, label="sigma [rad]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_silhouette(ev: Evaluation, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.5))
     t = ev.sample_time_s
     colors = plt.get_cmap("coolwarm")(np.linspace(0, 1, len(ev.silhouette_joints)))
@@ -92,13 +97,11 @@ def plot_silhouette(ev: Evaluation, path: Path) -> None:
     ax.plot([ev.silhouette_max_time_s], [ev.silhouette_max], "k*", ms=9)
     ax.set(xlabel="time in period [s]", ylabel="silhouette coefficient", ylim=(-1, 1))
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_traces(ev: Evaluation, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     picks = [c for c in ("C2", "C5", "C10", "C18", "force_tangential", "force_vertical") if c in ev.channels]
     fig, axes = plt.subplots(len(picks), 1, figsize=(6, 1.4 * len(picks)), sharex=True)
     axes = np.atleast_1d(axes)
@@ -110,13 +113,11 @@ def plot_traces(ev: Evaluation, path: Path) -> None:
             ax.plot(ev.sample_time_s, ev.mean_trace[c, :, k] * scale, color=colors[c], lw=0.8)
         ax.set_ylabel(f"{name}\n[{unit}]", fontsize=7)
     axes[-1].set_xlabel("time in period [s] (class means; colour = plate class, light to heavy damping)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_posture(ev: Evaluation, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 5))
     frames = ev.posture_xz
     shades = plt.get_cmap("Greys")(np.linspace(0.3, 0.9, len(frames)))
@@ -126,9 +127,7 @@ def plot_posture(ev: Evaluation, path: Path) -> None:
     for c in range(ev.n_classes):
         ax.plot(ev.beak_tip_xz[c, :, 0], ev.beak_tip_xz[c, :, 1], color=colors[c], lw=1)
     ax.set(xlabel="x [m]", ylabel="z [m]", aspect="equal", title="posture over a period and beak trajectory")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def write_evaluation_plots(ev: Evaluation, out_dir: str | Path) -> list[Path]:

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import optuna
 
+from codesign.plotting import pyplot, save_figure
 from codesign.search.analysis import (
     HeatmapData,
     HistoryData,
@@ -45,15 +46,6 @@ HEATMAP_VALUES = {
 }
 
 
-def _plt():  # type: ignore[no-untyped-def]
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _edges(values: Sequence[Any], log: bool) -> tuple[np.ndarray, bool]:
     """Cell edges around each axis value (geometric midpoints on a log axis); non-numeric
     values get index positions. Returns the edges and whether they are the values' own."""
@@ -76,7 +68,7 @@ def _fmt(v: Any) -> str:
 def draw_heatmap(data: HeatmapData, path: Path, label: str | None = None) -> None:
     """One panel per outer cell (rows: ``outer[0]``, columns: ``outer[1]``), a shared colour
     scale; log axes for log-scale parameters."""
-    plt = _plt()
+    plt = pyplot()
     n_rows, n_cols = data.z.shape[:2]
     fig, axes = plt.subplots(
         n_rows,
@@ -113,24 +105,21 @@ def draw_heatmap(data: HeatmapData, path: Path, label: str | None = None) -> Non
                 ax.set_ylabel(data.y)
     assert mesh is not None
     fig.colorbar(mesh, ax=axes, label=label or data.value, shrink=0.9)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110, tight=False)
 
 
 def draw_history(data: HistoryData, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 3.5))
     ax.plot(data.number, data.values, "o", ms=3, color="C0", label="trial")
     ax.step(data.number, data.best, where="post", color="C3", label="best so far")
     ax.set(xlabel="trial number", ylabel=data.value, title=f"optimization history ({data.direction})")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def draw_pareto(data: ParetoData, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(5, 4.5))
     ax.plot(data.lp[~data.on_front], data.hm[~data.on_front], "o", ms=4, color="0.6", label="trial")
     order = np.argsort(data.lp[data.on_front])
@@ -147,13 +136,11 @@ def draw_pareto(data: ParetoData, path: Path) -> None:
         ax.plot(data.lp[i], data.hm[i], "*", ms=14, color="C1", label=f"best LP x HM (trial {data.best})")
     ax.set(xlabel="learning performance LP", ylabel="haptic memory HM", title="LP vs HM")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def draw_importances(data: ImportanceData, path: Path) -> None:
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 0.8 + 0.4 * max(1, len(data.names))))
     if data.names:
         ax.barh(data.names[::-1], data.importances[::-1], color="C0")
@@ -162,9 +149,7 @@ def draw_importances(data: ImportanceData, path: Path) -> None:
         ax.text(0.5, 0.5, data.note, ha="center", va="center", transform=ax.transAxes, fontsize=9)
         ax.set_axis_off()
     ax.set_title("parameter importances")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _save(draw: Any, data: Any, path: Path, *extra: Any) -> Path:
