@@ -1,9 +1,15 @@
 """codesign: co-design the body of a tendon-driven neck with what that body computes."""
 
+from codesign.design.spec import (
+    JOINT_NAMES,
+    Morphology,
+    default_morphology,
+    load_morphology,
+    morphology_from_dict,
+)
 from codesign.exceptions import CodesignError, ModelError, SimulationDiverged, SpecError
-from codesign.model import BuiltModel, build, build_spec, export_mjcf
-from codesign.simulate import Recording, acquire, simulate_reference, summarize
-from codesign.spec import JOINT_NAMES, Morphology, default_morphology, load_morphology, morphology_from_dict
+from codesign.sim.model import BuiltModel, build, build_spec, export_mjcf
+from codesign.sim.simulate import Recording, acquire, simulate_reference, summarize
 
 __all__ = [
     "CodesignError",

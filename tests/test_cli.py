@@ -8,13 +8,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from codesign.cli import main
+from codesign.app.cli import main
 from tests.conftest import ROOT
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
-        [sys.executable, "-m", "codesign.cli", *args], capture_output=True, text=True, cwd=ROOT
+        [sys.executable, "-m", "codesign.app.cli", *args], capture_output=True, text=True, cwd=ROOT
     )
 
 
@@ -79,7 +79,7 @@ def test_every_command_has_help_with_an_example() -> None:
 
 
 def test_bench_json_keys(capsys, monkeypatch) -> None:
-    import codesign.bench as bench
+    import codesign.app.bench as bench
 
     real = bench.bench_simulation
     monkeypatch.setattr(
@@ -96,8 +96,8 @@ def test_bench_json_keys(capsys, monkeypatch) -> None:
 
 
 def test_bench_readout_keys_at_quick_fidelity() -> None:
-    from codesign.bench import bench_readout
-    from codesign.spec import default_morphology
+    from codesign.app.bench import bench_readout
+    from codesign.design.spec import default_morphology
 
     result = bench_readout(default_morphology(), "quick")
     for key in ("seconds_simulation", "seconds_readout", "seconds_readout_reference"):

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codesign import metrics
-from codesign.evaluate import FIDELITIES, evaluate, resolve_fidelity
+from codesign.design.spec import default_morphology
 from codesign.exceptions import SpecError
-from codesign.spec import default_morphology
+from codesign.score import metrics
+from codesign.score.evaluate import FIDELITIES, evaluate, resolve_fidelity
 from tests.conftest import ROOT
 
 TINY = {"n_initial_states": 3, "n_periods": 3, "n_washout": 1, "n_train": 2, "n_combinations": 2}
@@ -46,8 +46,8 @@ def test_same_seed_same_scores(tiny_eval) -> None:
 
 def test_esp_index_matches_the_metric_on_recorded_joints() -> None:
     # Direct oracle: the evaluation's ESP index is the class mean of metrics.esp_index.
-    from codesign.evaluate import apply_fidelity
-    from codesign.simulate import acquire
+    from codesign.score.evaluate import apply_fidelity
+    from codesign.sim.simulate import acquire
 
     fid = resolve_fidelity("quick", TINY)
     rec = acquire(apply_fidelity(default_morphology(), fid))
@@ -89,7 +89,7 @@ def test_cli_evaluate_json_and_plots(tmp_path: Path) -> None:
     for key, value in TINY.items():
         args += ["--set", f"{key}={value}"]
     result = subprocess.run(
-        [sys.executable, "-m", "codesign.cli", *args], capture_output=True, text=True, cwd=ROOT
+        [sys.executable, "-m", "codesign.app.cli", *args], capture_output=True, text=True, cwd=ROOT
     )
     assert result.returncode == 0, result.stderr
     out = json.loads(result.stdout)
@@ -107,7 +107,7 @@ def test_cli_evaluate_json_and_plots(tmp_path: Path) -> None:
 
 def test_cli_evaluate_quick_end_to_end() -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "codesign.cli", "evaluate", "morphologies/uniform.toml", "--fidelity", "quick", "--json"],
+        [sys.executable, "-m", "codesign.app.cli", "evaluate", "morphologies/uniform.toml", "--fidelity", "quick", "--json"],
         capture_output=True, text=True, cwd=ROOT,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
@@ -117,7 +117,7 @@ def test_cli_evaluate_quick_end_to_end() -> None:
 
 def test_cli_bad_fidelity_exits_2() -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "codesign.cli", "evaluate", "--fidelity", "fast"],
+        [sys.executable, "-m", "codesign.app.cli", "evaluate", "--fidelity", "fast"],
         capture_output=True,
         text=True,
         cwd=ROOT,
@@ -130,7 +130,7 @@ def test_cli_bad_fidelity_exits_2() -> None:
 
 
 def test_a_design_that_never_touches_the_plate_scores_at_chance_and_gives_valid_json() -> None:
-    from codesign.spec import morphology_from_dict
+    from codesign.design.spec import morphology_from_dict
 
     far = morphology_from_dict(
         {"name": "far", "environment": {"plate_x_m": 5.0}, "noise": {"enabled": False}}
@@ -146,7 +146,7 @@ def test_a_design_that_never_touches_the_plate_scores_at_chance_and_gives_valid_
 def test_the_noise_itself_carries_no_class_information() -> None:
     # The draws are keyed by class, state and period; without a contact they must still not
     # tell the classes apart on held-out initial states (no leak through the common numbers).
-    from codesign.spec import morphology_from_dict
+    from codesign.design.spec import morphology_from_dict
 
     far = morphology_from_dict({"name": "far", "environment": {"plate_x_m": 5.0}})
     ev = evaluate(far, "quick", {**TINY, "n_initial_states": 4, "n_train": 3, "n_combinations": 4})
@@ -158,7 +158,7 @@ def test_continuous_companions_and_standard_errors_are_reported(tiny_eval) -> No
     ev = tiny_eval
     assert ev.noise_enabled
     out = ev.to_json()
-    from codesign.evaluate import SCORE_KEYS
+    from codesign.score.evaluate import SCORE_KEYS
 
     for key in SCORE_KEYS:
         assert key in out
@@ -177,7 +177,7 @@ def test_continuous_companions_and_standard_errors_are_reported(tiny_eval) -> No
 
 
 def test_noise_draws_average_the_scores_and_widen_the_error() -> None:
-    from codesign.spec import deep_merge, morphology_from_dict
+    from codesign.design.spec import deep_merge, morphology_from_dict
 
     one = evaluate(default_morphology(), "quick", TINY)
     two = evaluate(default_morphology(), "quick", {**TINY, "n_noise_draws": 2})
@@ -190,7 +190,7 @@ def test_noise_draws_average_the_scores_and_widen_the_error() -> None:
 
 
 def test_noise_off_gives_the_idealized_evaluation() -> None:
-    from codesign.spec import deep_merge, morphology_from_dict
+    from codesign.design.spec import deep_merge, morphology_from_dict
 
     ideal = morphology_from_dict(
         deep_merge(default_morphology().raw, {"noise": {"enabled": False}}), "<ideal>"

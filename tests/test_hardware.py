@@ -9,10 +9,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from codesign.design.spec import JOINT_NAMES, morphology_from_dict
 from codesign.exceptions import SpecError
-from codesign.hardware import brakes, materials, pads, springs
-from codesign.hardware.mapping import as_built_dict, given_motion, map_design, monte_carlo
-from codesign.spec import JOINT_NAMES, morphology_from_dict
+from codesign.parts import brakes, materials, pads, springs
+from codesign.parts.mapping import as_built_dict, given_motion, map_design, monte_carlo
 
 # --------------------------------------------------------------------------- pads
 
@@ -140,7 +140,7 @@ def test_ligament_geometry_and_the_pretension_term():
 
 
 def test_ligament_geometry_is_the_models():
-    from codesign.model import build
+    from codesign.sim.model import build
 
     morph = morphology_from_dict({"ligaments": {"enabled": True}})
     built = build(morph)
@@ -282,7 +282,7 @@ def test_monte_carlo_is_seeded(fixed_value_build):
 
 
 def test_paper_best_maps_softer_cranial_than_caudal_with_springs_stiffer_toward_the_base():
-    from codesign.spec import load_morphology
+    from codesign.design.spec import load_morphology
     from tests.conftest import ROOT
 
     morph = load_morphology(ROOT / "morphologies/paper_best.toml")
@@ -302,7 +302,7 @@ def test_as_built_spec_is_valid_and_carries_the_brakes(fixed_value_build):
     assert as_built.joints.friction_Nm == pytest.approx([j.brake_torque_Nm for j in b.joints])
     assert as_built.joints.stiffness_Nm_per_rad == pytest.approx([j.predicted_stiffness for j in b.joints])
     assert as_built.joints.damping_Nms_per_rad == pytest.approx([j.pad_damping for j in b.joints])
-    from codesign.model import build
+    from codesign.sim.model import build
 
     model = build(as_built).models[0]
     dofs = [model.jnt_dofadr[model.joint(n).id] for n in JOINT_NAMES]

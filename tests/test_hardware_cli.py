@@ -9,12 +9,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from codesign.cli import main
-from codesign.evaluate import FIDELITIES
-from codesign.hardware.build_sheet import FILES, dump_toml
-from codesign.hardware.mapping import given_motion, map_design
-from codesign.hardware.transfer_gap import gap_plot_data, transfer_gap
-from codesign.spec import JOINT_NAMES, load_morphology, morphology_from_dict
+from codesign.app.cli import main
+from codesign.app.hardware.build_sheet import FILES, dump_toml
+from codesign.app.hardware.transfer_gap import gap_plot_data, transfer_gap
+from codesign.design.spec import JOINT_NAMES, load_morphology, morphology_from_dict
+from codesign.parts.mapping import given_motion, map_design
+from codesign.score.evaluate import FIDELITIES
 from tests.conftest import ROOT, TINY
 
 PAPER_BEST = str(ROOT / "morphologies/paper_best.toml")
@@ -124,9 +124,9 @@ def test_transfer_gap_of_the_fixed_value_at_a_tiny_fidelity():
 
 
 def test_plots_of_the_transfer_gap(tmp_path):
-    from codesign.hardware.mapping import monte_carlo
-    from codesign.hardware.plots import plot_joint_targets, plot_transfer_gap
-    from codesign.hardware.transfer_gap import TransferGap
+    from codesign.app.hardware.plots import plot_joint_targets, plot_transfer_gap
+    from codesign.app.hardware.transfer_gap import TransferGap
+    from codesign.parts.mapping import monte_carlo
 
     morph = morphology_from_dict({"name": "fixed"})
     build = map_design(morph, given_motion(morph, 0.1))

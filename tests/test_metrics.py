@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from sklearn.metrics import silhouette_score
 
-from codesign.metrics import (
+from codesign.readout.accuracy import AccuracyCurve, accuracy_curve
+from codesign.score.metrics import (
     Scores,
     accuracy_by_joint,
     chance_level,
@@ -23,7 +24,6 @@ from codesign.metrics import (
     silhouette_by_channel,
     silhouette_series,
 )
-from codesign.readout import AccuracyCurve, accuracy_curve
 
 # ---------------------------------------------------------------------------------------------
 # Learning performance, haptic memory, objective

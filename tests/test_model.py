@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from codesign.model import SENSOR_LAYOUT, build, export_mjcf
-from codesign.simulate import control_signal, initial_states
-from codesign.spec import JOINT_NAMES, default_morphology, load_morphology
+from codesign.design.spec import JOINT_NAMES, default_morphology, load_morphology
+from codesign.sim.model import SENSOR_LAYOUT, build, export_mjcf
+from codesign.sim.simulate import control_signal, initial_states
 from tests.conftest import MORPHOLOGIES
 
 

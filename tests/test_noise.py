@@ -1,4 +1,4 @@
-"""The sensing and disturbance model (codesign.noise) and its place in the acquisition."""
+"""The sensing and disturbance model (codesign.sim.noise) and its place in the acquisition."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codesign import noise
+from codesign.design.spec import deep_merge, morphology_from_dict
 from codesign.exceptions import SpecError
-from codesign.model import build
-from codesign.simulate import acquire, control_signal, initial_states, raw_channels, simulate_reference
-from codesign.spec import deep_merge, morphology_from_dict
+from codesign.sim import noise
+from codesign.sim.model import build
+from codesign.sim.simulate import acquire, control_signal, initial_states, raw_channels, simulate_reference
 
 DATA = Path(__file__).parent / "data"
 SMALL = {

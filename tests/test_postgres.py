@@ -119,7 +119,7 @@ def test_two_processes_share_one_study_on_postgresql(tmp_path: Path, postgres_ur
 
     path = write_study(tmp_path, "n_trials = 6\nseed = 7\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
     env = {**os.environ, "CODESIGN_ARTIFACTS": str(tmp_path / "artifacts")}
-    cmd = [sys.executable, "-m", "codesign.cli", "optimize", str(path), "--storage", postgres_url]
+    cmd = [sys.executable, "-m", "codesign.app.cli", "optimize", str(path), "--storage", postgres_url]
     procs = [
         subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         for _ in range(2)

@@ -8,8 +8,9 @@ import pytest
 from sklearn.exceptions import ConvergenceWarning, NotFittedError
 from sklearn.linear_model import LogisticRegression
 
-import codesign.readout as readout_module
-from codesign.readout import (
+import codesign.readout.accuracy as readout_module
+from codesign.app.readout_bench import benchmark_readout, synthetic_recordings
+from codesign.readout.accuracy import (
     AccuracyCurve,
     SoftmaxReadout,
     _true_class_scores,
@@ -19,7 +20,6 @@ from codesign.readout import (
     node_indices,
     reference_accuracy_curve,
 )
-from codesign.readout_bench import benchmark_readout, synthetic_recordings
 
 
 def _blobs(n: int, d: int, n_class: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
-from codesign.readout_bench import synthetic_recordings
-from codesign.realtime import (
+from codesign.app.readout_bench import synthetic_recordings
+from codesign.readout.realtime import (
     RealtimeReadout,
     _window_bank,
     accuracy_vs_window,

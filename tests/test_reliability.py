@@ -27,7 +27,7 @@ GRID_3X3 = S_AND_D.replace("levels = 2", "levels = 3")
 
 
 def command(path: Path, *args: str) -> list[str]:
-    return [sys.executable, "-m", "codesign.cli", "optimize", str(path), *args]
+    return [sys.executable, "-m", "codesign.app.cli", "optimize", str(path), *args]
 
 
 def environment() -> dict[str, str]:

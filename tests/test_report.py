@@ -12,12 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codesign.evaluate import evaluate, resolve_fidelity
+from codesign.app.report import claims as C
+from codesign.app.report.results import ROLES, Row, StudyResults, role_of
+from codesign.design.spec import load_morphology
 from codesign.exceptions import SpecError
-from codesign.report import claims as C
-from codesign.report.results import ROLES, Row, StudyResults, role_of
+from codesign.score.evaluate import evaluate, resolve_fidelity
 from codesign.search import load_study, run_worker
-from codesign.spec import load_morphology
 from tests.conftest import ROOT, TINY
 
 PAPER_STUDIES = sorted((ROOT / "studies/paper").rglob("*.toml"))
@@ -248,7 +248,7 @@ def test_report_from_tiny_stored_studies(tmp_path: Path) -> None:
     assert run_worker(load_study(bodies)) == 2
     out = tmp_path / "report"
     result = subprocess.run(
-        [sys.executable, "-m", "codesign.cli", "report", str(bodies), "--out", str(out), "--json"],
+        [sys.executable, "-m", "codesign.app.cli", "report", str(bodies), "--out", str(out), "--json"],
         capture_output=True, text=True, cwd=tmp_path,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
@@ -266,7 +266,7 @@ def test_report_from_tiny_stored_studies(tmp_path: Path) -> None:
 
 def test_report_of_a_missing_study_writes_nothing(tmp_path: Path) -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "codesign.cli", "report", "paper_bodies", "--out", str(tmp_path / "r")],
+        [sys.executable, "-m", "codesign.app.cli", "report", "paper_bodies", "--out", str(tmp_path / "r")],
         capture_output=True, text=True, cwd=tmp_path,
     )  # fmt: skip
     assert result.returncode == 2
@@ -276,7 +276,7 @@ def test_report_of_a_missing_study_writes_nothing(tmp_path: Path) -> None:
 
 
 def test_series_round_trip_through_the_artifact_store(tmp_path: Path) -> None:
-    from codesign.report.results import load_study_results
+    from codesign.app.report.results import load_study_results
 
     path = tmp_path / "paper_realtime.toml"
     path.write_text(
@@ -313,8 +313,8 @@ def test_a_gap_inside_the_standard_errors_is_not_a_difference() -> None:
 
 
 def test_findings_show_the_noise_model_and_its_sensitivity_checks() -> None:
-    from codesign.report.investigation import findings
-    from codesign.report.results import role_of
+    from codesign.app.report.investigation import findings
+    from codesign.app.report.results import role_of
 
     assert role_of("noise_motor_sensitivity") == "check_motor_jitter"
     assert role_of("noise_sensors_sensitivity") == "check_sensors"

@@ -101,7 +101,7 @@ def test_bad_study_files_give_one_line(tmp_path: Path, body: str, expected: str)
 def test_cli_bad_study_exits_2_and_writes_nothing(tmp_path: Path) -> None:
     path = write_study(tmp_path, "n_trials = -1\n" + S_AND_D)
     result = subprocess.run(
-        [sys.executable, "-m", "codesign.cli", "optimize", str(path)],
+        [sys.executable, "-m", "codesign.app.cli", "optimize", str(path)],
         capture_output=True,
         text=True,
         cwd=tmp_path,
@@ -202,7 +202,7 @@ def test_cmaes_rerun_continues_where_it_stopped(tmp_path: Path) -> None:
 def test_two_jobs_finish_with_exactly_the_budget(tmp_path: Path) -> None:
     path = write_study(tmp_path, "n_trials = 4\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
     result = subprocess.run(
-        [sys.executable, "-m", "codesign.cli", "optimize", str(path), "--n-jobs", "2", "--json"],
+        [sys.executable, "-m", "codesign.app.cli", "optimize", str(path), "--n-jobs", "2", "--json"],
         capture_output=True, text=True, cwd=tmp_path,
     )  # fmt: skip
     assert result.returncode == 0, result.stderr
@@ -268,7 +268,7 @@ def test_bad_constraints(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_sample_efficiency_benchmark_runs_on_a_tiny_grid(tmp_path: Path) -> None:
-    from codesign.search.bench import sample_efficiency
+    from codesign.app.search_bench import sample_efficiency
 
     out = sample_efficiency(samplers=("random", "tpe"), seeds=(0, 1), budget=2, levels=2, fidelity="reduced")
     assert out["fidelity"] == "reduced" and out["grid_evaluations"] == 4 and out["mode"] == "tabular"
@@ -315,7 +315,7 @@ def test_information_objectives_are_study_objectives(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_sample_efficiency_replays_a_stored_grid_on_any_value(tmp_path: Path) -> None:
-    from codesign.search.bench import sample_efficiency
+    from codesign.app.search_bench import sample_efficiency
 
     grid = write_study(
         tmp_path, 'fidelity = "quick"\nn_trials = 4\n' + TINY + '[sampler]\nname = "grid"\n' + S_AND_D, "g"

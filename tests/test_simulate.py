@@ -3,10 +3,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from codesign.design.spec import default_morphology, morphology_from_dict
 from codesign.exceptions import SimulationDiverged
-from codesign.model import SENSOR_LAYOUT, build
-from codesign.simulate import acquire, quantize, summarize
-from codesign.spec import default_morphology, morphology_from_dict
+from codesign.sim.model import SENSOR_LAYOUT, build
+from codesign.sim.simulate import acquire, quantize, summarize
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,7 @@ def test_stiff_and_soft_bodies_behave_differently() -> None:
 
 
 def test_chunking_changes_nothing(monkeypatch) -> None:
-    import codesign.simulate as sim
+    import codesign.sim.simulate as sim
 
     morph = morphology_from_dict({"acquisition": {"n_initial_states": 1, "n_periods": 3, "n_washout": 1}})
     whole = acquire(morph, n_classes=1, quantized=False).data
@@ -131,8 +131,8 @@ def test_sensor_layout_matches_the_channels() -> None:
 
 
 def test_plate_switching_run_continues_the_neck_across_plate_changes() -> None:
-    from codesign.realtime import RealtimeReadout, plate_switching
-    from codesign.simulate import acquire_switching
+    from codesign.readout.realtime import RealtimeReadout, plate_switching
+    from codesign.sim.simulate import acquire_switching
 
     # Noise off: a switching run draws its disturbances apart from the per-class acquisition.
     morph = morphology_from_dict(

@@ -4,8 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from codesign.exceptions import SpecError
-from codesign.spec import (
+from codesign.design.spec import (
     DEFAULTS,
     JOINT_NAMES,
     PAPER_BEST,
@@ -13,6 +12,7 @@ from codesign.spec import (
     load_morphology,
     morphology_from_dict,
 )
+from codesign.exceptions import SpecError
 from tests.conftest import MORPHOLOGIES, ROOT
 
 

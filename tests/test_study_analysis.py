@@ -11,7 +11,7 @@ import pytest
 from optuna.distributions import FloatDistribution
 from optuna.trial import TrialState, create_trial
 
-from codesign.cli import main
+from codesign.app.cli import main
 from codesign.search import load_study
 from codesign.search.analysis import (
     heatmap_data,

@@ -1,6 +1,6 @@
 """The data behind a study's plots, computed from an ``optuna.Study`` (no matplotlib here).
 
-Each function returns a NamedTuple of arrays that :mod:`codesign.search.study_plots` only
+Each function returns a NamedTuple of arrays that :mod:`codesign.app.study_plots` only
 draws, so tests check numbers, not pixels. Every function reads COMPLETE trials and their user
 attributes (``learning_performance``, ``haptic_memory``, ``objective``, ``esp_index``,
 ``silhouette_max``), so a study of any sampler or objective works.
@@ -366,7 +366,7 @@ def discrimination_data(
     """Discrimination of ``ostudy``'s designs by ``value`` (a short name of :data:`VALUES` or a
     user attribute), and the rank agreement with ``other`` on the designs both evaluated
     (parameters named in ``ignore``, such as the noise seed, are not part of a design)."""
-    from codesign.metrics import spearman
+    from codesign.score.metrics import spearman
 
     attr = _attr(value)
     mine = _design_values(ostudy, attr, ignore)

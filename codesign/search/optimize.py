@@ -32,8 +32,8 @@ import optuna
 from optuna.distributions import BaseDistribution, CategoricalDistribution, FloatDistribution, IntDistribution
 from optuna.trial import FrozenTrial, TrialState
 
-from codesign.evaluate import SCORE_KEYS, evaluate
 from codesign.exceptions import CodesignError
+from codesign.score.evaluate import SCORE_KEYS, evaluate
 from codesign.search.cmaes import PycmaSampler, distributions
 from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, Study
 
@@ -208,7 +208,7 @@ def _artifact_store(url: str) -> optuna.artifacts.FileSystemArtifactStore | None
 def _evaluate_trial(
     study: Study, ostudy: optuna.Study, trial: optuna.Trial, store: Any, nthread_jobs: int
 ) -> list[float]:
-    from codesign.model import export_mjcf
+    from codesign.sim.model import export_mjcf
 
     morph = study.morphology(trial.params)
     fidelity = replace(study.fidelity, n_jobs=nthread_jobs)
@@ -220,9 +220,9 @@ def _evaluate_trial(
         trial.set_user_attr(key, summary[key])
     trial.set_user_attr("fidelity", summary["fidelity"])
     if any(c.metric in HARDWARE_METRICS for c in study.constraints):
-        from codesign.hardware.mapping import buildability
+        from codesign.parts.mapping import buildability
 
-        summary.update(buildability(morph))  # map the design to real parts (codesign.hardware)
+        summary.update(buildability(morph))  # map the design to real parts (codesign.parts)
         for key in HARDWARE_METRICS:
             trial.set_user_attr(key, summary[key])
     if study.constraints:

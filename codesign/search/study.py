@@ -39,9 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from codesign.evaluate import ANALYSES, FIDELITIES, Fidelity, resolve_fidelity
-from codesign.exceptions import SpecError
-from codesign.spec import (
+from codesign.design.spec import (
     JOINT_NAMES,
     N_JOINTS,
     PAPER_BEST,
@@ -50,6 +48,8 @@ from codesign.spec import (
     morphology_from_dict,
     read_toml,
 )
+from codesign.exceptions import SpecError
+from codesign.score.evaluate import ANALYSES, FIDELITIES, Fidelity, resolve_fidelity
 
 __all__ = [
     "ANALYSES",
@@ -62,7 +62,7 @@ __all__ = [
     "apply_parameters",
 ]
 
-#: Constraint metrics the hardware mapping computes (codesign.hardware.mapping.buildability): the
+#: Constraint metrics the hardware mapping computes (codesign.parts.mapping.buildability): the
 #: worst per cent error of any joint's S, D or ligament, and how many joints miss 10 %.
 HARDWARE_METRICS = ("hardware_error_pct", "hardware_unreachable")
 
@@ -79,7 +79,7 @@ CONSTRAINT_METRICS = (
 )
 
 #: Study objectives: the paper's accuracy scores (LP x HM, LP, HM, the Pareto pair LP and HM)
-#: and their information companions (codesign.metrics.score_curve), which do not saturate;
+#: and their information companions (codesign.score.metrics.score_curve), which do not saturate;
 #: each with the trial-record key of a single objective, or the pair of a Pareto objective.
 OBJECTIVE_KEYS: dict[str, tuple[str, ...]] = {
     "lp_x_hm": ("objective",),
@@ -406,7 +406,7 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     if base_ref == "default":
         base = morphology_from_dict(PAPER_BEST, "<default: paper_best>")
     else:
-        from codesign.spec import load_morphology
+        from codesign.design.spec import load_morphology
 
         base_path = (path.parent / base_ref).resolve()
         if not base_path.is_file():

@@ -1,0 +1,1 @@
+"""Hardware application: read a design from a study, write build sheets, measure the transfer gap."""

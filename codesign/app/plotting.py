@@ -1,0 +1,157 @@
+"""Figures of an :class:`~codesign.score.evaluate.Evaluation`. Plotting only reads results: nothing
+here simulates. Matplotlib is imported only in this module (Agg back end, PNG files)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from codesign.design.spec import JOINT_NAMES
+from codesign.score.evaluate import Evaluation
+
+__all__ = ["write_evaluation_plots"]
+
+
+def pyplot():  # type: ignore[no-untyped-def]
+    """matplotlib.pyplot on the Agg back end (imported here only, on first use)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: Path, dpi: int = 120, tight: bool = True) -> None:  # type: ignore[no-untyped-def]
+    """Write ``fig`` to ``path`` (PNG) and release it; every figure of codesign ends here."""
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    pyplot().close(fig)
+
+
+def _class_colors(n: int) -> list[tuple[float, float, float, float]]:
+    plt = pyplot()
+    cmap = plt.get_cmap("viridis")
+    return [cmap(k / max(1, n - 1)) for k in range(n)]
+
+
+def plot_accuracy(ev: Evaluation, path: Path) -> None:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(ev.time_s, ev.accuracy_mean, color="C0", label="p(i), mean")
+    ax.fill_between(
+        ev.time_s,
+        ev.accuracy_mean - ev.accuracy_std,
+        ev.accuracy_mean + ev.accuracy_std,
+        color="C0",
+        alpha=0.25,
+        label="std",
+    )
+    if ev.probability_curve.size == ev.time_s.size:
+        ax.plot(ev.time_s, ev.probability_curve, color="C1", lw=1, label="q(i), true-class probability")
+    if ev.information_curve_bits.size == ev.time_s.size:
+        # Information as a share of the class entropy log2 K, on the same 0 ... 1 axis.
+        share = ev.information_curve_bits / np.log2(ev.n_classes)
+        ax.plot(ev.time_s, share, color="C4", lw=1, label="I(i) / log2 K")
+    ax.axhline(ev.chance, color="k", ls="--", lw=1, label=f"chance {ev.chance:.2f}")
+    ax.axvspan(0, ev.period_s / 4, color="C2", alpha=0.1, label="haptic memory window")
+    if np.isfinite(ev.collision_time_s):
+        ax.axvline(ev.collision_time_s, color="C3", lw=1, label="collision")
+    ax.set(
+        xlabel="time in period [s]",
+        ylabel="accuracy",
+        ylim=(0, 1.05),
+        title=f"{ev.design}: LP {ev.learning_performance:.3f} +- {ev.learning_performance_se:.3f}, "
+        f"HM {ev.haptic_memory:.3f} +- {ev.haptic_memory_se:.3f}",
+    )
+    ax.legend(fontsize=7, loc="lower right")
+    save_figure(fig, path)
+
+
+def plot_esp(ev: Evaluation, path: Path) -> None:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    im = ax.imshow(
+        ev.esp_sigma.T,
+        aspect="auto",
+        origin="lower",
+        cmap="magma",
+        extent=(0, ev.sample_time_s[-1], -0.5, ev.esp_sigma.shape[1] - 0.5),
+    )
+    ax.set_yticks(range(len(JOINT_NAMES)), JOINT_NAMES, fontsize=6)
+    ax.set(xlabel="time in period [s]", title=f"sigma(t) per joint [rad], ESP index {ev.esp_index:.2e}")
+    fig.colorbar(im, ax=ax, label="sigma [rad]")
+    save_figure(fig, path)
+
+
+def plot_silhouette(ev: Evaluation, path: Path) -> None:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    t = ev.sample_time_s
+    colors = plt.get_cmap("coolwarm")(np.linspace(0, 1, len(ev.silhouette_joints)))
+    for j, series in enumerate(ev.silhouette_joints):
+        ax.plot(
+            t,
+            series,
+            color=colors[j],
+            lw=0.7,
+            alpha=0.8,
+            label=JOINT_NAMES[j] if j in (0, len(colors) - 1) else None,
+        )
+    ax.plot(t, ev.silhouette_force, color="k", lw=1.5, label="force")
+    ax.plot([ev.silhouette_max_time_s], [ev.silhouette_max], "k*", ms=9)
+    ax.set(xlabel="time in period [s]", ylabel="silhouette coefficient", ylim=(-1, 1))
+    ax.legend(fontsize=7)
+    save_figure(fig, path)
+
+
+def plot_traces(ev: Evaluation, path: Path) -> None:
+    plt = pyplot()
+    picks = [c for c in ("C2", "C5", "C10", "C18", "force_tangential", "force_vertical") if c in ev.channels]
+    fig, axes = plt.subplots(len(picks), 1, figsize=(6, 1.4 * len(picks)), sharex=True)
+    axes = np.atleast_1d(axes)
+    colors = _class_colors(ev.n_classes)
+    for ax, name in zip(axes, picks, strict=True):
+        k = ev.channels.index(name)
+        scale, unit = (180 / np.pi, "deg") if name.startswith("C") else (1.0, "N")
+        for c in range(ev.n_classes):
+            ax.plot(ev.sample_time_s, ev.mean_trace[c, :, k] * scale, color=colors[c], lw=0.8)
+        ax.set_ylabel(f"{name}\n[{unit}]", fontsize=7)
+    axes[-1].set_xlabel("time in period [s] (class means; colour = plate class, light to heavy damping)")
+    save_figure(fig, path)
+
+
+def plot_posture(ev: Evaluation, path: Path) -> None:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5, 5))
+    frames = ev.posture_xz
+    shades = plt.get_cmap("Greys")(np.linspace(0.3, 0.9, len(frames)))
+    for f, pts in enumerate(frames):
+        ax.plot(pts[:, 0], pts[:, 1], "-", color=shades[f], lw=1)
+    colors = _class_colors(ev.n_classes)
+    for c in range(ev.n_classes):
+        ax.plot(ev.beak_tip_xz[c, :, 0], ev.beak_tip_xz[c, :, 1], color=colors[c], lw=1)
+    ax.set(xlabel="x [m]", ylabel="z [m]", aspect="equal", title="posture over a period and beak trajectory")
+    save_figure(fig, path)
+
+
+def write_evaluation_plots(ev: Evaluation, out_dir: str | Path) -> list[Path]:
+    """Write the evaluation's figures as PNG files into ``out_dir``; returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    figures = {
+        "accuracy_curve.png": plot_accuracy,
+        "esp_sigma.png": plot_esp,
+        "silhouette.png": plot_silhouette,
+        "traces.png": plot_traces,
+        "posture.png": plot_posture,
+    }
+    paths = []
+    for name, draw in figures.items():
+        tmp = out / f".{name}.tmp.png"
+        draw(ev, tmp)
+        tmp.replace(out / name)
+        paths.append(out / name)
+    return paths

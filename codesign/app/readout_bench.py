@@ -1,0 +1,147 @@
+"""Timing of the fast readout against the scikit-learn reference, and synthetic recordings.
+
+``benchmark_readout`` gives the readout's share of ``codesign bench`` (JSON keys
+``seconds_readout``, ``seconds_readout_reference``, ``accuracy_difference_vs_reference``).
+``synthetic_recordings`` makes arrays of the simulator's shape with a known class structure,
+for tests and for benchmarking without a simulation.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from codesign.readout.accuracy import (
+    DEFAULT_C,
+    DEFAULT_DELTA_T,
+    DEFAULT_N_COMBINATIONS,
+    REFERENCE_MAX_ITER,
+    REFERENCE_TOL,
+    _reference_curve,
+    accuracy_curve,
+)
+
+__all__ = ["benchmark_readout", "synthetic_recordings"]
+
+N_JOINT = 17  # joint-angle channels come first, then the 2 beak force components
+
+
+def synthetic_recordings(
+    n_class: int = 9,
+    n_initial_state: int = 10,
+    n_period: int = 8,
+    n_sample: int = 700,
+    n_channel: int = 19,
+    *,
+    f_s: float = 700.0,
+    damping: tuple[float, float] = (0.05, 0.2),
+    noise: float = 0.0,
+    jitter: float = 0.03,
+    state_offset: float = 0.02,
+    seed: int = 0,
+) -> NDArray[np.float64]:
+    """Recordings ``(n_class, n_initial_state, n_period, n_sample, n_channel)`` with classes
+    that differ in how a ring after each impact decays, like plates of different damping.
+
+    Each period ``T = n_sample / f_s`` [s] has an impact at ``T / 4``. Channel ``j`` rings as
+    ``g_j A exp(-zeta_c w_j tau) sin(w_j tau)`` with ``tau`` the time since the last impact
+    (so the ring of the previous period reaches into the next one: memory), ``zeta_c``
+    linearly spaced over ``damping`` by class, ``A`` a random impact strength per period (so
+    amplitude alone does not tell classes apart; relative std ``jitter``), on top of a common
+    periodic motion, an initial-state offset (std ``state_offset`` rad) that decays over
+    periods, optional white sensor noise of std ``noise`` (rad; 20x that for force channels,
+    N) and 12-bit quantization (joints over +-pi rad, forces over +-50 N). The first
+    ``min(17, n_channel)`` channels are "joints", the rest "forces" (non-zero only for 50 ms
+    after each impact). The defaults give a learning performance near 0.9 for 9 classes, as
+    the paper's best bodies. Seeded.
+    """
+    rng = np.random.default_rng(seed)
+    period = n_sample / f_s
+    t = np.arange(n_sample) / f_s
+    j = np.arange(n_channel)
+    is_force = j >= N_JOINT
+    omega = 2 * np.pi * (5.0 + 0.5 * (j % N_JOINT))  # rad/s
+    gain = np.where(is_force, 5.0, 0.08 * (1.0 - 0.03 * j))
+    zeta = np.linspace(damping[0], damping[1], n_class)
+    impact = period / 4
+    # time since the last impact for each sample of a period (previous period's before T/4)
+    tau = np.where(t >= impact, t - impact, t + period - impact)
+    phase = rng.uniform(0, 2 * np.pi, n_channel)
+    base = np.where(is_force, 0.0, 0.3) * np.cos(2 * np.pi * t[:, None] / period + phase)
+    strength = 1.0 + jitter * rng.standard_normal((n_class, n_initial_state, n_period + 1))
+    offset = state_offset * rng.standard_normal((n_initial_state, n_channel))
+    out = np.empty((n_class, n_initial_state, n_period, n_sample, n_channel))
+    for c in range(n_class):
+        envelope = np.exp(-zeta[c] * omega * tau[:, None])  # (n_sample, n_channel)
+        wave = np.where(
+            is_force,
+            np.abs(np.sin(omega * tau[:, None])),
+            np.sin(omega * tau[:, None]),
+        )
+        ring = gain * envelope * wave
+        ring = np.where(is_force & (tau[:, None] > 0.05), 0.0, ring)
+        for n in range(n_initial_state):
+            for p in range(n_period):
+                # strength of the impact that started the ring: this period's after T/4
+                amp = np.where(t >= impact, strength[c, n, p + 1], strength[c, n, p])[:, None]
+                decay = np.exp(-(p + t / period) / 2.0)[:, None]
+                x = base + amp * ring + offset[n] * decay * ~is_force
+                x += noise * np.where(is_force, 20.0, 1.0) * rng.standard_normal(x.shape)
+                out[c, n, p] = x
+    step = np.where(is_force, 100.0, 2 * np.pi) / 4096  # 12 bits over the sensor's range
+    return np.round(out / step) * step
+
+
+def benchmark_readout(
+    recordings: ArrayLike,
+    delta_t: int = DEFAULT_DELTA_T,
+    n_train: int | None = None,
+    n_combinations: int = DEFAULT_N_COMBINATIONS,
+    seed: int = 0,
+    *,
+    n_jobs: int | None = -1,
+    reference: bool = True,
+) -> dict[str, float]:
+    """Time :func:`~codesign.readout.accuracy.accuracy_curve` against the scikit-learn reference.
+
+    ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``. Both curves
+    use the same trials, combinations and features. Returns ``seconds_readout``,
+    ``seconds_readout_reference`` [s] (NaN when ``reference`` is False),
+    ``accuracy_difference_vs_reference`` (largest absolute difference of the mean curves over
+    the intervals; NaN without reference), ``learning_performance`` and
+    ``learning_performance_reference`` (eq. ``max_pi``) and ``reference_fits_not_converged``
+    (scikit-learn fits that stopped at ``max_iter``, out of ``reference_fits``).
+    """
+    start = time.perf_counter()
+    fast = accuracy_curve(recordings, delta_t, n_train, n_combinations, seed, n_jobs=n_jobs)
+    out = {
+        "seconds_readout": time.perf_counter() - start,
+        "seconds_readout_reference": math.nan,
+        "accuracy_difference_vs_reference": math.nan,
+        "learning_performance": float(fast.mean.max()),
+        "learning_performance_reference": math.nan,
+        "reference_fits_not_converged": math.nan,
+        "reference_fits": math.nan,
+    }
+    if reference:
+        start = time.perf_counter()
+        slow, n_stopped = _reference_curve(
+            recordings,
+            delta_t,
+            n_train,
+            n_combinations,
+            seed,
+            DEFAULT_C,
+            REFERENCE_TOL,
+            REFERENCE_MAX_ITER,
+            None,
+        )
+        out["seconds_readout_reference"] = time.perf_counter() - start
+        out["reference_fits_not_converged"] = float(n_stopped)
+        out["reference_fits"] = float(slow.per_combination.size)
+        out["accuracy_difference_vs_reference"] = float(np.max(np.abs(fast.mean - slow.mean)))
+        out["learning_performance_reference"] = float(slow.mean.max())
+    return out

@@ -1,0 +1,146 @@
+"""Write the paper report: ``report.html`` (figures embedded, opens with no server),
+``claims.json`` (one entry per claim: ``claim``, ``verdict``, ``evidence``) and the figures as
+PNG beside them. Everything is written to a temporary folder first and moved into place, so a
+failed report leaves nothing half-written."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import shutil
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from codesign.app.report.claims import Claim, evaluate_claims
+from codesign.app.report.investigation import findings
+from codesign.app.report.results import StudyResults
+
+__all__ = ["write_report"]
+
+_CSS = """
+body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; color: #222; }
+table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.9em; }
+td, th { border: 1px solid #bbb; padding: 3px 8px; text-align: left; vertical-align: top; }
+.reproduced { background: #cfc; } .partly { background: #ffd; }
+.not-reproduced { background: #fcc; } .not-evaluated { background: #ddd; }
+pre { background: #f6f6f6; padding: 0.6em; overflow-x: auto; font-size: 0.8em; }
+img { max-width: 100%; }
+"""
+
+
+def _png(fig: Any) -> bytes:
+    from codesign.app.plotting import pyplot
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    pyplot().close(fig)
+    return buf.getvalue()
+
+
+def _entry(c: Claim) -> dict[str, Any]:
+    return {
+        "claim": c.number,
+        "title": c.title,
+        "text": c.text,
+        "verdict": c.verdict,
+        "reason": c.reason,
+        "evidence": c.evidence,
+        "studies": list(c.studies),
+    }
+
+
+def write_report(results: Sequence[StudyResults], out: str | Path, command: str = "") -> list[Claim]:
+    """Measure every claim on ``results`` and write the report into ``out``; returns the claims."""
+    from codesign.app.report.figures import draw
+
+    claims = evaluate_claims(results)
+    notes = findings(results)
+    out = Path(out)
+    tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=out.parent if out.parent.exists() else None))
+    try:
+        (tmp / "figures").mkdir()
+        images: dict[int, str] = {}
+        for c in claims:
+            fig = draw(c)
+            if fig is None:
+                continue
+            data = _png(fig)
+            (tmp / "figures" / f"claim_{c.number}.png").write_bytes(data)
+            images[c.number] = base64.b64encode(data).decode()
+        (tmp / "claims.json").write_text(json.dumps([_entry(c) for c in claims], indent=1, allow_nan=False))
+        (tmp / "report.html").write_text(_html(claims, images, results, notes, command))
+        out.mkdir(parents=True, exist_ok=True)
+        for p in ("report.html", "claims.json", "figures"):
+            target = out / p
+            if target.is_dir():
+                shutil.rmtree(target)
+            elif target.exists():
+                target.unlink()
+            shutil.move(str(tmp / p), str(target))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return claims
+
+
+def _html(
+    claims: list[Claim],
+    images: dict[int, str],
+    results: Sequence[StudyResults],
+    notes: list[dict[str, Any]],
+    command: str,
+) -> str:
+    e = html.escape
+    parts = [
+        "<!doctype html><html><head><meta charset='utf-8'><title>codesign: the paper's claims</title>",
+        f"<style>{_CSS}</style></head><body>",
+        "<h1>Reproducing Nakano et al. (2025): the paper's eight claims</h1>",
+        "<p>Each claim is measured on the stored studies below with a rule fixed in "
+        "<code>codesign/app/report/claims.py</code> (thresholds: a score differs at 0.05; the ESP holds "
+        "below 1e-3 rad). Verdicts follow from the numbers.</p>",
+        "<h2>Summary</h2><table><tr><th>#</th><th>claim</th><th>verdict</th><th>reason</th></tr>",
+    ]
+    for c in claims:
+        cls = c.verdict.replace(" ", "-")
+        parts.append(
+            f"<tr class='{cls}'><td>{c.number}</td><td>{e(c.title)}</td><td>{e(c.verdict)}</td>"
+            f"<td>{e(c.reason)}</td></tr>"
+        )
+    parts.append(
+        "</table><h2>Studies</h2><table><tr><th>study</th><th>role</th><th>fidelity</th>"
+        "<th>complete trials</th><th>failed</th><th>compute [s]</th></tr>"
+    )
+    total = 0.0
+    for r in results:
+        total += r.seconds
+        parts.append(
+            f"<tr><td>{e(r.name)}</td><td>{e(r.role)}</td><td>{e(r.fidelity)}</td><td>{len(r.rows)}</td>"
+            f"<td>{r.n_failed}</td><td>{r.seconds:.0f}</td></tr>"
+        )
+    parts.append(f"</table><p>Total compute (sum of trial wall times): {total:.0f} s.</p>")
+    if command:
+        parts.append(f"<p>Regenerate with: <code>{e(command)}</code></p>")
+    for c in claims:
+        cls = c.verdict.replace(" ", "-")
+        parts.append(f"<h2>Claim {c.number}: {e(c.title)}</h2><p><i>{e(c.text)}</i></p>")
+        parts.append(f"<p class='{cls}'><b>{e(c.verdict)}</b>: {e(c.reason)}</p>")
+        if c.number in images:
+            parts.append(f"<img alt='claim {c.number}' src='data:image/png;base64,{images[c.number]}'>")
+        parts.append(
+            f"<details><summary>evidence</summary><pre>{e(json.dumps(c.evidence, indent=1))}</pre></details>"
+        )
+    parts.append("<h2>The model, where it disagrees</h2>")
+    for n in notes:
+        parts.append(f"<h3>{e(n['title'])}</h3><p>{e(n['text'])}</p>")
+        if n.get("table"):
+            rows = n["table"]
+            keys = list(rows[0])
+            parts.append("<table><tr>" + "".join(f"<th>{e(k)}</th>" for k in keys) + "</tr>")
+            for row in rows:
+                parts.append("<tr>" + "".join(f"<td>{e(str(row[k]))}</td>" for k in keys) + "</tr>")
+            parts.append("</table>")
+    parts.append("</body></html>")
+    return "\n".join(parts)

@@ -1,0 +1,131 @@
+"""Study results as plain rows: what the paper report reads from a storage (no matplotlib).
+
+A :class:`StudyResults` holds the COMPLETE trials of one stored study: each :class:`Row` has the
+trial's parameters, its user attributes (LP, HM, ESP index, the extras of the study's
+``analyses``) and, where the study kept them (``analyses = ["series"]``), the time series of
+:meth:`codesign.score.evaluate.Evaluation.series` read back from the trial's ``series.npz`` artifact.
+The report recognizes the studies of ``studies/paper/`` and the sensitivity studies of
+``studies/noise/`` by name (:data:`ROLES`).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import optuna
+from optuna.trial import TrialState
+
+from codesign.exceptions import SpecError
+from codesign.search.analysis import load_results, storage_url
+
+__all__ = ["ROLES", "Row", "StudyResults", "load_study_results", "role_of"]
+
+#: Study name (without a ``_full`` suffix) -> the part of the paper it reproduces.
+ROLES = {
+    "paper_input_grid": "input_grid",
+    "paper_bodies": "bodies",
+    "paper_two_region": "two_region",
+    "paper_three_region": "three_region",
+    "paper_ligaments": "ligaments",
+    "paper_realtime": "realtime",
+    # The checks behind the model notes (studies/paper/checks/).
+    "paper_check_washout_2": "check_washout_2",
+    "paper_check_washout_10": "check_washout_10",
+    "paper_check_plate_height": "check_plate_height",
+    "paper_check_joint_friction": "check_joint_friction",
+    # The sensitivity of the realistic evaluation to its assumed parts (studies/noise/).
+    "noise_motor_sensitivity": "check_motor_jitter",
+    "noise_sensors_sensitivity": "check_sensors",
+}
+
+
+class Row(NamedTuple):
+    """One COMPLETE trial: ``params`` (name -> value), ``attrs`` (user attributes) and
+    ``series`` (name -> array, empty where the study kept none)."""
+
+    number: int
+    params: dict[str, Any]
+    attrs: dict[str, Any]
+    series: dict[str, np.ndarray]
+
+
+class StudyResults(NamedTuple):
+    """The rows of one study, its name, role, fidelity name and trial counts."""
+
+    name: str
+    role: str
+    fidelity: str
+    rows: list[Row]
+    n_failed: int
+    seconds: float
+
+    def where(self, **params: Any) -> list[Row]:
+        """Rows whose parameters equal every given value (floats to 1e-9 relative)."""
+
+        def match(a: Any, b: Any) -> bool:
+            if isinstance(a, float) or isinstance(b, float):
+                return bool(np.isclose(float(a), float(b), rtol=1e-9, atol=0.0))
+            return bool(a == b)
+
+        return [
+            r for r in self.rows if all(k in r.params and match(r.params[k], v) for k, v in params.items())
+        ]
+
+    def values(self, name: str) -> list[Any]:
+        """The distinct values of parameter ``name``, sorted."""
+        return sorted({r.params[name] for r in self.rows if name in r.params})
+
+
+def role_of(name: str) -> str:
+    """The report role of a study name; raises SpecError for a study the report cannot use."""
+    key = name.removesuffix("_full")
+    if key not in ROLES:
+        raise SpecError(
+            name, "study", name, f"the report reads the studies of studies/paper/: {', '.join(ROLES)}"
+        )
+    return ROLES[key]
+
+
+def _series(ostudy: optuna.Study, trial: optuna.trial.FrozenTrial, store: Any) -> dict[str, np.ndarray]:
+    if store is None:
+        return {}
+    metas = [
+        m
+        for m in optuna.artifacts.get_all_artifact_meta(trial, storage=ostudy._storage)
+        if m.filename == "series.npz"
+    ]
+    if not metas:
+        return {}
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "series.npz"
+        optuna.artifacts.download_artifact(
+            artifact_store=store, file_path=str(path), artifact_id=metas[-1].artifact_id
+        )
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+
+
+def load_study_results(ref: str, storage: str | None = None) -> StudyResults:
+    """Read a stored study (a study TOML path or name; default storage as ``codesign plot``).
+
+    Raises:
+      SpecError: no such study, or one the report does not know (:data:`ROLES`).
+    """
+    from codesign.search.optimize import _artifact_store
+
+    ostudy, _ = load_results(ref, storage)
+    role = role_of(ostudy.study_name)
+    store = _artifact_store(storage_url(ostudy.study_name, storage))
+    trials = ostudy.get_trials(deepcopy=False)
+    rows = []
+    for t in trials:
+        if t.state != TrialState.COMPLETE:
+            continue
+        rows.append(Row(t.number, dict(t.params), dict(t.user_attrs), _series(ostudy, t, store)))
+    failed = sum(1 for t in trials if t.state == TrialState.FAIL and "fail_reason" in t.user_attrs)
+    seconds = float(sum(t.user_attrs.get("seconds_trial", 0.0) for t in trials))
+    fidelity = next((r.attrs.get("fidelity", {}).get("name", "?") for r in rows), "?")
+    return StudyResults(ostudy.study_name, role, fidelity, rows, failed, seconds)

@@ -1,0 +1,194 @@
+"""Figures of a study: heatmaps, history, Pareto front and importances, as PNG files.
+
+Only draws what :mod:`codesign.search.analysis` computed; matplotlib (Agg back end) is imported
+lazily here, never in the search core.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from numbers import Real
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import optuna
+
+from codesign.app.plotting import pyplot, save_figure
+from codesign.search.analysis import (
+    HeatmapData,
+    HistoryData,
+    ImportanceData,
+    ParetoData,
+    heatmap_data,
+    history_data,
+    importance_data,
+    parameter_names,
+    pareto_data,
+)
+from codesign.search.study import Study
+
+__all__ = [
+    "HEATMAP_VALUES",
+    "draw_heatmap",
+    "draw_history",
+    "draw_pareto",
+    "draw_importances",
+    "write_study_plots",
+]
+
+# File suffix -> (user attribute, colour-bar label).
+HEATMAP_VALUES = {
+    "lp": ("learning_performance", "learning performance LP"),
+    "hm": ("haptic_memory", "haptic memory HM"),
+    "esp": ("esp_index", "ESP index"),
+    "lp_x_hm": ("objective", "LP x HM"),
+    "info_lp_x_hm": ("information_objective", "information LP x HM (of log2 K each)"),
+}
+
+
+def _edges(values: Sequence[Any], log: bool) -> tuple[np.ndarray, bool]:
+    """Cell edges around each axis value (geometric midpoints on a log axis); non-numeric
+    values get index positions. Returns the edges and whether they are the values' own."""
+    if not all(isinstance(v, Real) for v in values):
+        return np.arange(len(values) + 1) - 0.5, False
+    v = np.asarray(values, dtype=float)
+    w = np.log(v) if log else v
+    if len(w) == 1:
+        mid = np.array([w[0] - 0.5, w[0] + 0.5])
+    else:
+        inner = (w[1:] + w[:-1]) / 2
+        mid = np.concatenate([[w[0] - (inner[0] - w[0])], inner, [w[-1] + (w[-1] - inner[-1])]])
+    return (np.exp(mid) if log else mid), True
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+
+def draw_heatmap(data: HeatmapData, path: Path, label: str | None = None) -> None:
+    """One panel per outer cell (rows: ``outer[0]``, columns: ``outer[1]``), a shared colour
+    scale; log axes for log-scale parameters."""
+    plt = pyplot()
+    n_rows, n_cols = data.z.shape[:2]
+    fig, axes = plt.subplots(
+        n_rows,
+        n_cols,
+        figsize=(1.2 + 3.0 * n_cols, 0.6 + 2.7 * n_rows),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+        layout="constrained",
+    )
+    xe, x_numeric = _edges(data.x_values, data.x_log)
+    ye, y_numeric = _edges(data.y_values, data.y_log)
+    finite = data.z[np.isfinite(data.z)]
+    vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    mesh = None
+    for r in range(n_rows):
+        for c in range(n_cols):
+            ax = axes[r, c]
+            mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(data.z[r, c]), vmin=vmin, vmax=vmax)
+            if x_numeric and data.x_log:
+                ax.set_xscale("log")
+            if y_numeric and data.y_log:
+                ax.set_yscale("log")
+            if not x_numeric:
+                ax.set_xticks(range(len(data.x_values)), [_fmt(v) for v in data.x_values])
+            if not y_numeric:
+                ax.set_yticks(range(len(data.y_values)), [_fmt(v) for v in data.y_values])
+            title = [f"{n} = {_fmt(data.outer_values[i][(r, c)[i]])}" for i, n in enumerate(data.outer)]
+            if title:
+                ax.set_title(", ".join(title), fontsize=8)
+            if r == n_rows - 1:
+                ax.set_xlabel(data.x)
+            if c == 0:
+                ax.set_ylabel(data.y)
+    assert mesh is not None
+    fig.colorbar(mesh, ax=axes, label=label or data.value, shrink=0.9)
+    save_figure(fig, path, dpi=110, tight=False)
+
+
+def draw_history(data: HistoryData, path: Path) -> None:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    ax.plot(data.number, data.values, "o", ms=3, color="C0", label="trial")
+    ax.step(data.number, data.best, where="post", color="C3", label="best so far")
+    ax.set(xlabel="trial number", ylabel=data.value, title=f"optimization history ({data.direction})")
+    ax.legend(fontsize=8)
+    save_figure(fig, path)
+
+
+def draw_pareto(data: ParetoData, path: Path) -> None:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5, 4.5))
+    ax.plot(data.lp[~data.on_front], data.hm[~data.on_front], "o", ms=4, color="0.6", label="trial")
+    order = np.argsort(data.lp[data.on_front])
+    ax.plot(
+        data.lp[data.on_front][order],
+        data.hm[data.on_front][order],
+        "o-",
+        ms=5,
+        color="C3",
+        label="Pareto set",
+    )
+    if data.best is not None:
+        i = int(np.flatnonzero(data.number == data.best)[0])
+        ax.plot(data.lp[i], data.hm[i], "*", ms=14, color="C1", label=f"best LP x HM (trial {data.best})")
+    ax.set(xlabel="learning performance LP", ylabel="haptic memory HM", title="LP vs HM")
+    ax.legend(fontsize=8)
+    save_figure(fig, path)
+
+
+def draw_importances(data: ImportanceData, path: Path) -> None:
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 0.8 + 0.4 * max(1, len(data.names))))
+    if data.names:
+        ax.barh(data.names[::-1], data.importances[::-1], color="C0")
+        ax.set(xlabel=f"importance for {data.target} (fANOVA)")
+    else:
+        ax.text(0.5, 0.5, data.note, ha="center", va="center", transform=ax.transAxes, fontsize=9)
+        ax.set_axis_off()
+    ax.set_title("parameter importances")
+    save_figure(fig, path)
+
+
+def _save(draw: Any, data: Any, path: Path, *extra: Any) -> Path:
+    tmp = path.with_name(f".{path.name}.tmp.png")
+    draw(data, tmp, *extra)
+    tmp.replace(path)
+    return path
+
+
+def write_study_plots(
+    ostudy: optuna.Study,
+    study: Study | None,
+    out_dir: str | Path,
+    x: str | None = None,
+    y: str | None = None,
+    outer: Sequence[str] | None = None,
+) -> list[Path]:
+    """Write the study's PNG figures into ``out_dir``; returns their paths.
+
+    Heatmaps (``heatmap_{lp,hm,esp,lp_x_hm}.png``) are over ``x`` and ``y`` (default: the first
+    two parameters of the study file, or of the trials without one), one inner map per cell of
+    the ``outer`` parameters (default: the next up to two); none with fewer than two parameters.
+    Always ``history.png``, ``pareto.png`` and ``importances.png``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    names = [p.name for p in study.parameters] if study is not None else parameter_names(ostudy)
+    x = x or (names[0] if names else None)
+    y = y or next((n for n in names if n != x), None)
+    if outer is None:
+        outer = [n for n in names if n not in (x, y)][:2]
+    paths: list[Path] = []
+    if x is not None and y is not None:
+        for suffix, (attr, label) in HEATMAP_VALUES.items():
+            data = heatmap_data(ostudy, x, y, attr, outer)
+            paths.append(_save(draw_heatmap, data, out / f"heatmap_{suffix}.png", label))
+    paths.append(_save(draw_history, history_data(ostudy), out / "history.png"))
+    paths.append(_save(draw_pareto, pareto_data(ostudy), out / "pareto.png"))
+    importances = importance_data(ostudy, seed=study.seed if study is not None else 0)
+    paths.append(_save(draw_importances, importances, out / "importances.png"))
+    return paths

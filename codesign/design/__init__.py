@@ -1,0 +1,1 @@
+"""Where a design is described: the morphology spec (read, validated, changed)."""

@@ -1,0 +1,961 @@
+"""Morphology specs: every physical parameter of a RobOstrich-like neck, validated at load.
+
+A spec is a TOML file (read with :mod:`tomllib`) with the tables ``[geometry]``, ``[tendon]``,
+``[joints]``, ``[ligaments]``, ``[input]``, ``[environment]``, ``[sensors]``, ``[noise]`` and
+``[acquisition]``. Every table and every key is optional: what is left out takes the documented
+default (:data:`DEFAULTS` holds them all, ``morphologies/uniform.toml`` spells them out).
+Loading returns an immutable :class:`Morphology`; any bad value raises :class:`SpecError`
+naming the file, the field path, the value and what is allowed.
+
+Joints are named by vertebra, ``C2`` (next to the head) to ``C18`` (at the base), and every
+per-joint sequence in a spec and in a :class:`Morphology` is in that order, cranial first.
+
+Dimensions are estimates: the paper gives none. They are on the order of an ostrich's neck
+(about a metre) scaled to a light 3D-printed robot, and all of them are parameters.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from codesign.exceptions import SpecError
+
+__all__ = [
+    "JOINT_NAMES",
+    "N_JOINTS",
+    "REGION_LAYOUTS",
+    "CLASS_SETS",
+    "DEFAULTS",
+    "Geometry",
+    "Tendon",
+    "Viscoelasticity",
+    "Ligaments",
+    "Input",
+    "Environment",
+    "Sensors",
+    "Noise",
+    "Acquisition",
+    "Morphology",
+    "load_morphology",
+    "default_morphology",
+    "PAPER_BEST",
+    "morphology_from_dict",
+    "deep_merge",
+]
+
+N_JOINTS = 17
+
+#: Washout [periods] of the spec default and of every fidelity preset. The slowest free mode
+#: of the hanging neck decays in tau = 0.5 s (S = 17.5 Nm/rad, D = 1.5 Nms/rad) to 12 s
+#: (S = 0.30, D = 0.050) and 20 s (S = 0.1, D = 0.02); pecking damps it further. With 2 washout
+#: periods the flexible bodies still carried their initial state into the data (ESP index
+#: 1.5e-3 rad, LP 0.88, HM 0.53 at S = 0.30, D = 0.050, A = 90 deg, T = 1 s, 9 classes); with 5
+#: they forget it (3.0e-4 rad, LP 1.0, HM 0.92) and 10 changes little more (2.1e-4 rad, LP 1.0,
+#: HM 0.93).
+WASHOUT_PERIODS = 5
+
+#: Joint (and vertebra) names, cranial first: C2 is next to the head, C18 at the base.
+JOINT_NAMES: tuple[str, ...] = tuple(f"C{k}" for k in range(2, 2 + N_JOINTS))
+
+#: The paper's region layouts: main text (two regions) and supporting information (three).
+REGION_LAYOUTS: dict[str, dict[str, tuple[str, ...]]] = {
+    "uniform": {"all": JOINT_NAMES},
+    "two_region": {"cranial": JOINT_NAMES[0:4], "caudal": JOINT_NAMES[4:]},
+    "three_region": {
+        "cranial": JOINT_NAMES[0:4],
+        "middle": JOINT_NAMES[4:12],
+        "caudal": JOINT_NAMES[12:],
+    },
+}
+
+#: Named plate-class sets: contact damping [1/s] of MuJoCo's direct solref form, one per class.
+#: All share one contact stiffness, so the plates are indistinguishable at rest.
+CLASS_SETS: dict[str, tuple[float, ...]] = {
+    # 9 classes, geometric from a damping ratio of 0.1 to 2 at the default contact stiffness
+    # (2e5 1/s^2, whose critical damping is 2 * sqrt(2e5) = 894 1/s).
+    "nine": tuple(round(89.4 * 20.0 ** (k / 8), 1) for k in range(9)),
+}
+# 3 classes like the robot's three plates (soft, medium, hard): the ends and middle of "nine".
+CLASS_SETS["three"] = CLASS_SETS["nine"][0::4]
+
+SENSOR_CHANNELS = ("joint_angles", "beak_force")
+INTEGRATORS = ("implicitfast", "implicit", "Euler", "RK4")
+
+#: Every default, in spec-file layout. ``morphologies/uniform.toml`` mirrors this table.
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "geometry": {
+        "link_length_m": 0.05,  # per vertebra, scalar or 17 values (cranial first)
+        "link_mass_kg": 0.01,  # per vertebra, scalar or 17 values
+        "link_radius_m": 0.012,
+        "head_length_m": 0.08,
+        "head_mass_kg": 0.03,
+        "head_pitch_deg": -30.0,  # head axis relative to the C2 vertebra, negative = down
+        "beak_length_m": 0.06,
+        "beak_tip_radius_m": 0.006,
+        "base_height_m": 1.0,  # base joint (C18) above the ground
+        "base_pitch_deg": -45.0,  # direction of the straight neck at the base; < 0 points down
+        "joint_range_deg": [-25.0, 25.0],  # angle limiter, a pair or 17 pairs
+        "tendon_offset_m": 0.015,  # dorsal distance of the tendon bushes from the joint axes
+    },
+    "tendon": {
+        "pulley_radius_m": 0.01,  # R of eq. 1
+        "end_vertebra": "C6",  # the tendon's endpoint; joints from the base to it are driven
+        "servo_stiffness_N_per_m": 2.0e4,  # motor position servo, as seen at the tendon
+        "servo_damping_Ns_per_m": 60.0,
+        "spool_mass_kg": 0.05,  # moving mass of the tendon end at the motor
+    },
+    "joints": {
+        "layout": "uniform",  # uniform | two_region | three_region | per_joint | custom
+        "stiffness_Nm_per_rad": 0.633,
+        "damping_Nms_per_rad": 0.0935,
+        "friction_Nm": 0.0,  # Coulomb friction torque (a brake), scalar or 17 values; any layout
+    },
+    "ligaments": {
+        "enabled": False,
+        "first_stiffness_N_per_m": 200.0,  # the cranial-most ligament (spanning C2)
+        "ratio": 1.2,  # stiffness ratio between neighbours, toward the base
+        "damping_Ns_per_m": 0.0,
+        "lever_arm_m": 0.015,  # dorsal offset of the ligament attachments
+        "gravity_compensation": 0.5,  # share of the gravity torque at the straight posture
+        "stiffness_N_per_m": "geometric",  # or 17 values [N/m], C2 first, replacing first * ratio**k
+    },
+    "input": {
+        "amplitude_deg": 90.0,  # A of eq. 1, motor angle amplitude
+        "period_s": 1.0,  # T
+        "drift_m": -0.005,  # Dr; negative pays the tendon out
+    },
+    "environment": {
+        "plate_x_m": 0.3,  # plate centre, horizontal distance from the base joint
+        "plate_z_m": 0.12,  # height of the plate's top surface above the ground
+        "plate_pitch_deg": 0.0,
+        "plate_half_size_m": [0.5, 0.1, 0.04],
+        "contact_stiffness_per_s2": 2.0e5,  # solref direct form (-stiffness, -damping)
+        "class_set": "nine",  # nine | three | custom
+        "friction": 0.8,
+    },
+    "sensors": {
+        "channels": ["joint_angles", "beak_force"],
+        "sampling_rate_Hz": 700.0,
+        "bits": 12,
+        "joint_angle_range_deg": [-30.0, 30.0],  # quantizer range of every joint channel
+        "force_tangential_range_N": [-50.0, 50.0],
+        "force_vertical_range_N": [-10.0, 150.0],  # impacts of stiff bodies reach ~100 N
+    },
+    # The robot's sensing and disturbances (codesign.sim.noise). Off, the recording is the paper's
+    # idealized simulation: exact channels quantized to [sensors] bits over their ranges.
+    "noise": {
+        "enabled": True,
+        "seed": 0,  # common random numbers: draws depend on (seed, class, initial state, period) only
+        # AS5600 magnetic encoder (ams OSRAM datasheet): 12 bits over a full turn.
+        "joint_resolution_deg": 360.0 / 4096,
+        # Output noise of the AS5600's slow filter 8x (1.1 ms settling, the slowest setting that
+        # settles within one 700 Hz sample); 16x: 0.015, 4x: 0.030, 2x: 0.043 deg RMS.
+        "joint_noise_rms_deg": 0.021,
+        "joint_bias_drift_deg_per_sqrt_s": 0.0,  # random-walk offset; assumption (off)
+        "joint_range_deg": [-180.0, 180.0],  # a full turn
+        # MMS101 force sensor (MinebeaMitsumi datasheet): 0.04 N RMS (Fx, Fy), 0.06 N RMS (Fz).
+        # Tangential taken as Fx, vertical as Fz (assumption: the sensor's z axis near vertical).
+        "force_noise_rms_N": [0.04, 0.06],
+        # The digital output's step is not in the datasheet: assumption, well below the noise.
+        "force_resolution_N": 0.01,
+        "force_bias_drift_N_per_sqrt_s": 0.0,  # assumption (off)
+        "force_range_N": [-40.0, 40.0],  # load rating per force axis (capacity 200 N)
+        # Motor (AK80-6): the paper gives no tracking accuracy. Assumptions, kept as parameters
+        # (their sensitivity: studies/noise/motor_sensitivity.toml), linearly interpolated between
+        # period boundaries: 1 % RMS of A (0.9 deg at A = 90 deg: a position servo's tracking
+        # error under the tendon's changing load, of the order of a degree) and 1 ms RMS timing
+        # (one period of a 1 kHz command loop over the motor's CAN bus).
+        "motor_amplitude_rms": 0.01,  # relative to A
+        "motor_timing_rms_s": 0.001,
+        "motor_drift_rms_m": 0.0,  # per-period change of Dr [m]
+        # A plate on a turntable is never placed twice the same: per-period height offset [m].
+        "plate_height_rms_m": 0.0,  # assumption (off)
+    },
+    "acquisition": {
+        "n_initial_states": 4,
+        "n_periods": WASHOUT_PERIODS + 4,
+        "n_washout": WASHOUT_PERIODS,
+        "initial_angle_spread_deg": 5.0,  # initial joint angles uniform in +-spread
+        "seed": 0,
+        "substeps": 4,  # physics steps per sample: timestep = 1 / (f_s * substeps)
+        "integrator": "implicitfast",
+    },
+}
+
+_TOP_KEYS = ("name", "description", *DEFAULTS)
+
+#: The embedded default design (``codesign simulate`` with no file), identical to
+#: ``morphologies/paper_best.toml``: the paper's design principle, a cranial region (C2-C5)
+#: half as stiff and damped as the caudal one at the best fixed value, with ligaments.
+PAPER_BEST: dict[str, Any] = {
+    "name": "paper_best",
+    "description": "Flexible cranial region, caudal at the best fixed value, ligaments on",
+    "joints": {
+        "layout": "two_region",
+        "regions": {
+            "caudal": {"stiffness_Nm_per_rad": 0.633, "damping_Nms_per_rad": 0.0935},
+            "cranial": {"relative_to": "caudal", "stiffness_ratio": 0.5, "damping_ratio": 0.5},
+        },
+    },
+    "ligaments": {
+        "enabled": True,
+        "first_stiffness_N_per_m": 200.0,
+        "ratio": 1.2,
+        "gravity_compensation": 0.5,
+    },
+}
+
+
+# --------------------------------------------------------------------------- dataclasses
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Neck geometry. Per-joint tuples are cranial first (C2 ... C18); lengths in m, masses in
+    kg, angles in deg. ``base_pitch_deg`` is the direction of the straight neck at the base."""
+
+    link_length_m: tuple[float, ...]
+    link_mass_kg: tuple[float, ...]
+    link_radius_m: float
+    head_length_m: float
+    head_mass_kg: float
+    head_pitch_deg: float
+    beak_length_m: float
+    beak_tip_radius_m: float
+    base_height_m: float
+    base_pitch_deg: float
+    joint_range_deg: tuple[tuple[float, float], ...]
+    tendon_offset_m: float
+
+    @property
+    def neck_length_m(self) -> float:
+        return float(sum(self.link_length_m))
+
+
+@dataclass(frozen=True)
+class Tendon:
+    """The single dorsal tendon from the motor pulley to ``end_vertebra``; a rope that only
+    pulls. The motor is a stiff position servo on the tendon end [N/m, Ns/m]."""
+
+    pulley_radius_m: float
+    end_vertebra: str
+    servo_stiffness_N_per_m: float
+    servo_damping_Ns_per_m: float
+    spool_mass_kg: float
+
+    @property
+    def driven_joints(self) -> tuple[str, ...]:
+        """Joints the tendon crosses: from ``end_vertebra`` to the base (C18)."""
+        return JOINT_NAMES[JOINT_NAMES.index(self.end_vertebra) :]
+
+
+@dataclass(frozen=True)
+class Viscoelasticity:
+    """Joint stiffness [Nm/rad] and damping [Nms/rad], resolved per joint (cranial first).
+
+    ``layout`` and ``regions`` record how the file gave them; ``regions`` maps a region name to
+    its joints. ``friction_Nm`` is a Coulomb friction torque per joint [Nm] (a friction brake,
+    MuJoCo's joint ``frictionloss``), given at the top level whatever the layout; default 0."""
+
+    stiffness_Nm_per_rad: tuple[float, ...]
+    damping_Nms_per_rad: tuple[float, ...]
+    layout: str
+    regions: Mapping[str, tuple[str, ...]]
+    friction_Nm: tuple[float, ...] = (0.0,) * N_JOINTS
+
+
+@dataclass(frozen=True)
+class Ligaments:
+    """Lig. elasticum: tension-only springs between adjacent vertebrae on the dorsal side.
+
+    Ligament k spans joint ``JOINT_NAMES[k]``; its stiffness is
+    ``first_stiffness_N_per_m * ratio**k`` [N/m], rising toward the base, unless the file lists
+    17 values (``stiffness_N_per_m``, e.g. the springs of a build sheet). Pretension makes each
+    carry ``gravity_compensation`` of the gravity torque at its joint at the straight posture.
+    The rotational stiffness it adds is about ``k * lever_arm_m**2`` [Nm/rad]."""
+
+    enabled: bool
+    first_stiffness_N_per_m: float
+    ratio: float
+    damping_Ns_per_m: float
+    lever_arm_m: float
+    gravity_compensation: float
+    listed_stiffness_N_per_m: tuple[float, ...] | None = None
+
+    @property
+    def stiffness_N_per_m(self) -> tuple[float, ...]:
+        if self.listed_stiffness_N_per_m is not None:
+            return self.listed_stiffness_N_per_m
+        return tuple(self.first_stiffness_N_per_m * self.ratio**k for k in range(N_JOINTS))
+
+
+@dataclass(frozen=True)
+class Input:
+    """Tendon input of eq. 1, u(t) = A R cos(2 pi t / T) + Dr [m]."""
+
+    amplitude_deg: float
+    period_s: float
+    drift_m: float
+
+
+@dataclass(frozen=True)
+class Environment:
+    """The plate and its classes. Contact uses MuJoCo's direct solref form: one stiffness
+    [1/s^2] for every class (same posture at rest) and one damping [1/s] per class."""
+
+    plate_x_m: float
+    plate_z_m: float
+    plate_pitch_deg: float
+    plate_half_size_m: tuple[float, float, float]
+    contact_stiffness_per_s2: float
+    class_set: str
+    contact_damping_per_s: tuple[float, ...]
+    friction: float
+
+    @property
+    def n_classes(self) -> int:
+        return len(self.contact_damping_per_s)
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Recorded channels, sampling rate [Hz] and quantization (``bits`` over each channel's
+    declared range; values outside saturate)."""
+
+    channels: tuple[str, ...]
+    sampling_rate_Hz: float
+    bits: int
+    joint_angle_range_deg: tuple[float, float]
+    force_tangential_range_N: tuple[float, float]
+    force_vertical_range_N: tuple[float, float]
+
+    @property
+    def channel_names(self) -> tuple[str, ...]:
+        names: list[str] = []
+        if "joint_angles" in self.channels:
+            names += JOINT_NAMES
+        if "beak_force" in self.channels:
+            names += ["force_tangential", "force_vertical"]
+        return tuple(names)
+
+
+@dataclass(frozen=True)
+class Noise:
+    """The robot's sensing and disturbance model (see :mod:`codesign.sim.noise`).
+
+    Sensors: each channel gets a random-walk bias (``*_bias_drift_*_per_sqrt_s``) and white
+    noise (RMS), saturates at its range and is quantized to its resolution, in that order, like
+    a real sensor and its ADC. Joint angles [deg in the spec, rad in the data]; the two force
+    components [N], tangential then vertical. Actuation: at every period boundary the motor's
+    amplitude (relative RMS), timing [s] and drift [m] take new values, linearly interpolated
+    in between (a continuous command). Environment: the plate's height [m] changes per period.
+    Every draw depends on ``seed``, the plate class, the initial state and the period only
+    (common random numbers), never on the design. ``enabled = False``: the paper's idealized
+    sensors (``[sensors]`` bits over their ranges) and an exact input."""
+
+    enabled: bool
+    seed: int
+    joint_resolution_deg: float
+    joint_noise_rms_deg: float
+    joint_bias_drift_deg_per_sqrt_s: float
+    joint_range_deg: tuple[float, float]
+    force_noise_rms_N: tuple[float, float]
+    force_resolution_N: float
+    force_bias_drift_N_per_sqrt_s: float
+    force_range_N: tuple[float, float]
+    motor_amplitude_rms: float
+    motor_timing_rms_s: float
+    motor_drift_rms_m: float
+    plate_height_rms_m: float
+
+    @property
+    def moves_plate(self) -> bool:
+        return self.enabled and self.plate_height_rms_m > 0
+
+
+@dataclass(frozen=True)
+class Acquisition:
+    """How many initial neck states and pecking periods to record, and the integrator.
+    ``n_washout`` first periods are simulated and discarded."""
+
+    n_initial_states: int
+    n_periods: int
+    n_washout: int
+    initial_angle_spread_deg: float
+    seed: int
+    substeps: int
+    integrator: str
+
+
+@dataclass(frozen=True)
+class Morphology:
+    """A whole, validated design; two are equal when their name and physics are.
+
+    ``raw`` is the merged spec dictionary it was built from, so searches can change a field and
+    validate again with :func:`morphology_from_dict`."""
+
+    name: str
+    description: str = field(compare=False)  # metadata: equality compares the physics
+    source: str = field(compare=False)
+    geometry: Geometry
+    tendon: Tendon
+    joints: Viscoelasticity
+    ligaments: Ligaments
+    input: Input
+    environment: Environment
+    sensors: Sensors
+    acquisition: Acquisition
+    noise: Noise
+    raw: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+
+    @property
+    def timestep_s(self) -> float:
+        return 1.0 / (self.sensors.sampling_rate_Hz * self.acquisition.substeps)
+
+    @property
+    def samples_per_period(self) -> int:
+        return int(round(self.input.period_s * self.sensors.sampling_rate_Hz))
+
+
+# --------------------------------------------------------------------------- parsing helpers
+
+
+class _Reader:
+    """Reads one table of a spec, checking names, types and bounds as it goes."""
+
+    def __init__(self, source: str, path: str, table: Any, given: Mapping[str, Any] | None = None) -> None:
+        self.source = source
+        self.path = path
+        if not isinstance(table, Mapping):
+            raise SpecError(source, path, table, "expected a table")
+        self.table = table
+        # The keys the file itself gave (``table`` may hold defaults merged in).
+        self.given: Mapping[str, Any] = table if given is None else given
+
+    def fail(self, key: str, value: object, allowed: str) -> SpecError:
+        return SpecError(self.source, f"{self.path}.{key}" if self.path else key, value, allowed)
+
+    def check_keys(self, allowed: Sequence[str]) -> None:
+        for key in self.table:
+            if key not in allowed:
+                raise self.fail(key, self.table[key], f"unknown key; allowed: {', '.join(allowed)}")
+
+    def number(
+        self,
+        key: str,
+        *,
+        positive: bool = False,
+        nonnegative: bool = False,
+        low: float | None = None,
+        high: float | None = None,
+        value: Any = None,
+        label: str | None = None,
+    ) -> float:
+        v = self.table[key] if value is None else value
+        name = key if label is None else label
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise self.fail(name, v, "expected a finite number")
+        if positive and v <= 0:
+            raise self.fail(name, v, "expected a number > 0")
+        if nonnegative and v < 0:
+            raise self.fail(name, v, "expected a number >= 0")
+        if low is not None and v < low or high is not None and v > high:
+            raise self.fail(name, v, f"expected a number in [{low}, {high}]")
+        return float(v)
+
+    def integer(self, key: str, *, low: int, high: int | None = None) -> int:
+        v = self.table[key]
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise self.fail(key, v, "expected an integer")
+        if v < low or (high is not None and v > high):
+            raise self.fail(key, v, f"expected an integer >= {low}" + (f" and <= {high}" if high else ""))
+        return v
+
+    def string(self, key: str, choices: Sequence[str] | None = None) -> str:
+        v = self.table[key]
+        if not isinstance(v, str):
+            raise self.fail(key, v, "expected a string")
+        if choices is not None and v not in choices:
+            raise self.fail(key, v, f"expected one of: {', '.join(choices)}")
+        return v
+
+    def boolean(self, key: str) -> bool:
+        v = self.table[key]
+        if not isinstance(v, bool):
+            raise self.fail(key, v, "expected true or false")
+        return v
+
+    def per_joint(self, key: str, **bounds: Any) -> tuple[float, ...]:
+        """A scalar (same for every joint) or a list of 17 numbers, cranial first."""
+        v = self.table[key]
+        if isinstance(v, list):
+            if len(v) != N_JOINTS:
+                raise self.fail(key, v, f"expected a number or a list of {N_JOINTS} numbers (C2 ... C18)")
+            return tuple(self.number(key, value=x, label=f"{key}[{i}]", **bounds) for i, x in enumerate(v))
+        return (self.number(key, **bounds),) * N_JOINTS
+
+    def numbers(self, key: str, n: int, allowed: str, **bounds: Any) -> tuple[float, ...]:
+        """A list of exactly ``n`` numbers; ``allowed`` is the message for anything else."""
+        v = self.table[key]
+        if not isinstance(v, list) or len(v) != n:
+            raise self.fail(key, v, allowed)
+        return tuple(self.number(key, value=x, label=f"{key}[{i}]", **bounds) for i, x in enumerate(v))
+
+    def interval(self, key: str, value: Any = None, label: str | None = None) -> tuple[float, float]:
+        v = self.table[key] if value is None else value
+        name = key if label is None else label
+        if not isinstance(v, list) or len(v) != 2:
+            raise self.fail(name, v, "expected a pair [min, max]")
+        lo = self.number(key, value=v[0], label=f"{name}[0]")
+        hi = self.number(key, value=v[1], label=f"{name}[1]")
+        if lo >= hi:
+            raise self.fail(name, v, "expected min < max")
+        return lo, hi
+
+
+def deep_merge(base: Mapping[str, Any], override: Mapping[str, Any]) -> dict[str, Any]:
+    """Return ``base`` updated by ``override``, tables merged recursively (inputs untouched)."""
+    out = copy.deepcopy(dict(base))
+    for key, value in override.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+# --------------------------------------------------------------------------- sections
+
+
+def _geometry(r: _Reader) -> Geometry:
+    r.check_keys(list(DEFAULTS["geometry"]))
+    ranges = r.table["joint_range_deg"]
+    if isinstance(ranges, list) and ranges and all(isinstance(x, list) for x in ranges):
+        if len(ranges) != N_JOINTS:
+            raise r.fail("joint_range_deg", ranges, f"expected a pair or {N_JOINTS} pairs (C2 ... C18)")
+        joint_range = tuple(
+            r.interval("joint_range_deg", value=x, label=f"joint_range_deg[{i}]")
+            for i, x in enumerate(ranges)
+        )
+    else:
+        joint_range = (r.interval("joint_range_deg"),) * N_JOINTS
+    for i, (lo, hi) in enumerate(joint_range):
+        if not lo <= 0.0 <= hi or lo < -90 or hi > 90:
+            raise r.fail(f"joint_range_deg[{i}]", [lo, hi], "expected -90 <= min <= 0 <= max <= 90 deg")
+    return Geometry(
+        link_length_m=r.per_joint("link_length_m", positive=True),
+        link_mass_kg=r.per_joint("link_mass_kg", positive=True),
+        link_radius_m=r.number("link_radius_m", positive=True),
+        head_length_m=r.number("head_length_m", positive=True),
+        head_mass_kg=r.number("head_mass_kg", positive=True),
+        head_pitch_deg=r.number("head_pitch_deg", low=-180.0, high=180.0),
+        beak_length_m=r.number("beak_length_m", positive=True),
+        beak_tip_radius_m=r.number("beak_tip_radius_m", positive=True),
+        base_height_m=r.number("base_height_m", positive=True),
+        base_pitch_deg=r.number("base_pitch_deg", low=-90.0, high=90.0),
+        joint_range_deg=joint_range,
+        tendon_offset_m=r.number("tendon_offset_m", positive=True),
+    )
+
+
+def _tendon(r: _Reader) -> Tendon:
+    r.check_keys(list(DEFAULTS["tendon"]))
+    return Tendon(
+        pulley_radius_m=r.number("pulley_radius_m", positive=True),
+        end_vertebra=r.string("end_vertebra", JOINT_NAMES),
+        servo_stiffness_N_per_m=r.number("servo_stiffness_N_per_m", positive=True),
+        servo_damping_Ns_per_m=r.number("servo_damping_Ns_per_m", nonnegative=True),
+        spool_mass_kg=r.number("spool_mass_kg", positive=True),
+    )
+
+
+_QUANTITIES = (("stiffness", "stiffness_Nm_per_rad"), ("damping", "damping_Nms_per_rad"))
+
+
+def _joint_list(r: _Reader, key: str, value: Any) -> tuple[str, ...]:
+    """Joint names of a region: a list of names or a range string such as "C2-C5"."""
+    if isinstance(value, str) and "-" in value:
+        first, _, last = value.partition("-")
+        if first in JOINT_NAMES and last in JOINT_NAMES:
+            i, j = JOINT_NAMES.index(first), JOINT_NAMES.index(last)
+            if i <= j:
+                return JOINT_NAMES[i : j + 1]
+        raise r.fail(key, value, 'expected a range "Ca-Cb" of joint names C2 ... C18, cranial first')
+    if not isinstance(value, list) or not value or any(x not in JOINT_NAMES for x in value):
+        raise r.fail(key, value, 'expected a list of joint names C2 ... C18 or a range such as "C2-C5"')
+    if len(set(value)) != len(value):
+        raise r.fail(key, value, "expected each joint once")
+    return tuple(value)
+
+
+def _joints(r: _Reader) -> Viscoelasticity:
+    r.check_keys(["layout", "stiffness_Nm_per_rad", "damping_Nms_per_rad", "friction_Nm", "regions"])
+    layouts = (*REGION_LAYOUTS, "per_joint", "custom")
+    layout = r.string("layout", layouts)
+    friction = r.per_joint("friction_Nm", nonnegative=True)
+    if layout in ("uniform", "per_joint"):
+        if "regions" in r.table:
+            raise r.fail("regions", r.table["regions"], f"not allowed with layout {layout!r}")
+        stiff = r.per_joint("stiffness_Nm_per_rad", positive=True)
+        damp = r.per_joint("damping_Nms_per_rad", positive=True)
+        if layout == "uniform" and (len(set(stiff)) > 1 or len(set(damp)) > 1):
+            raise r.fail("layout", layout, 'per-joint lists need layout = "per_joint"')
+        regions = REGION_LAYOUTS["uniform"] if layout == "uniform" else {n: (n,) for n in JOINT_NAMES}
+        return Viscoelasticity(stiff, damp, layout, regions, friction)
+
+    for key in ("stiffness_Nm_per_rad", "damping_Nms_per_rad"):
+        # Defaults sit at the top level; with regions the values belong to the regions.
+        if key in r.given:
+            raise r.fail(key, r.table[key], f"not allowed with layout {layout!r}; give it per region")
+    if "regions" not in r.table:
+        raise r.fail("regions", None, f"layout {layout!r} needs [joints.regions.<name>] tables")
+    regions_r = _Reader(r.source, f"{r.path}.regions", r.table["regions"])
+    if layout in REGION_LAYOUTS:
+        expected = REGION_LAYOUTS[layout]
+        for name in regions_r.table:
+            if name not in expected:
+                raise regions_r.fail(
+                    name,
+                    regions_r.table[name],
+                    f"unknown region for layout {layout!r}; allowed: {', '.join(expected)}",
+                )
+        for name in expected:
+            if name not in regions_r.table:
+                raise regions_r.fail(name, None, f"layout {layout!r} needs region {name!r}")
+
+    region_joints: dict[str, tuple[str, ...]] = {}
+    readers: dict[str, _Reader] = {}
+    for name, table in regions_r.table.items():
+        rr = _Reader(r.source, f"{regions_r.path}.{name}", table)
+        rr.check_keys(
+            [
+                "joints",
+                "relative_to",
+                "stiffness_Nm_per_rad",
+                "damping_Nms_per_rad",
+                "stiffness_ratio",
+                "damping_ratio",
+            ]
+        )
+        if "joints" in rr.table:
+            region_joints[name] = _joint_list(rr, "joints", rr.table["joints"])
+        elif layout in REGION_LAYOUTS:
+            region_joints[name] = REGION_LAYOUTS[layout][name]
+        else:
+            raise rr.fail("joints", None, 'a custom region needs its joints, e.g. "C2-C5"')
+        readers[name] = rr
+
+    # The regions must partition the 17 joints.
+    owner: dict[str, str] = {}
+    for name, joints in region_joints.items():
+        for j in joints:
+            if j in owner:
+                raise readers[name].fail(
+                    "joints",
+                    list(joints),
+                    f"joint {j} is also in region {owner[j]!r}; regions must partition C2 ... C18",
+                )
+            owner[j] = name
+    missing = [j for j in JOINT_NAMES if j not in owner]
+    if missing:
+        raise SpecError(
+            r.source,
+            regions_r.path,
+            sorted(region_joints),
+            f"regions must partition C2 ... C18; no region holds {', '.join(missing)}",
+        )
+
+    # Each quantity: absolute, or a ratio of another region's absolute value.
+    values: dict[str, dict[str, float]] = {q: {} for q, _ in _QUANTITIES}
+    ratios: dict[str, dict[str, tuple[float, str]]] = {q: {} for q, _ in _QUANTITIES}
+    for name, rr in readers.items():
+        base = rr.string("relative_to", list(readers)) if "relative_to" in rr.table else None
+        if base == name:
+            raise rr.fail("relative_to", base, "expected another region")
+        for q, key in _QUANTITIES:
+            has_abs, has_ratio = key in rr.table, f"{q}_ratio" in rr.table
+            if has_abs == has_ratio:
+                raise rr.fail(
+                    key,
+                    rr.table.get(key, rr.table.get(f"{q}_ratio")),
+                    f"give exactly one of {key} or {q}_ratio",
+                )
+            if has_abs:
+                values[q][name] = rr.number(key, positive=True)
+            else:
+                ratio = rr.number(f"{q}_ratio", positive=True)
+                if base is None:
+                    raise rr.fail(
+                        f"{q}_ratio", ratio, "a ratio needs relative_to = <a region with an absolute value>"
+                    )
+                ratios[q][name] = (ratio, base)
+    for q, key in _QUANTITIES:
+        for name, (ratio, base) in ratios[q].items():
+            if base not in values[q]:
+                raise readers[name].fail(
+                    "relative_to", base, f"region {base!r} must give {key} itself (ratios do not chain)"
+                )
+            values[q][name] = ratio * values[q][base]
+    stiff = tuple(values["stiffness"][owner[j]] for j in JOINT_NAMES)
+    damp = tuple(values["damping"][owner[j]] for j in JOINT_NAMES)
+    return Viscoelasticity(stiff, damp, layout, dict(region_joints), friction)
+
+
+def _ligaments(r: _Reader) -> Ligaments:
+    r.check_keys(list(DEFAULTS["ligaments"]))
+    listed = r.table["stiffness_N_per_m"]
+    if listed != "geometric" and not (isinstance(listed, list) and len(listed) == N_JOINTS):
+        raise r.fail(
+            "stiffness_N_per_m", listed, f'expected "geometric" or a list of {N_JOINTS} numbers > 0 [N/m]'
+        )
+    return Ligaments(
+        enabled=r.boolean("enabled"),
+        first_stiffness_N_per_m=r.number("first_stiffness_N_per_m", positive=True),
+        ratio=r.number("ratio", positive=True),
+        damping_Ns_per_m=r.number("damping_Ns_per_m", nonnegative=True),
+        lever_arm_m=r.number("lever_arm_m", positive=True),
+        gravity_compensation=r.number("gravity_compensation", low=0.0, high=2.0),
+        listed_stiffness_N_per_m=None
+        if listed == "geometric"
+        else r.per_joint("stiffness_N_per_m", positive=True),
+    )
+
+
+def _input(r: _Reader) -> Input:
+    r.check_keys(list(DEFAULTS["input"]))
+    return Input(
+        amplitude_deg=r.number("amplitude_deg", nonnegative=True),
+        period_s=r.number("period_s", positive=True),
+        drift_m=r.number("drift_m"),
+    )
+
+
+def _environment(r: _Reader) -> Environment:
+    r.check_keys([*DEFAULTS["environment"], "contact_damping_per_s"])
+    class_set = r.string("class_set", (*CLASS_SETS, "custom"))
+    if class_set == "custom":
+        if "contact_damping_per_s" not in r.table:
+            raise r.fail(
+                "contact_damping_per_s", None, 'class_set = "custom" needs a list of damping values [1/s]'
+            )
+        v = r.table["contact_damping_per_s"]
+        if not isinstance(v, list) or len(v) < 2:
+            raise r.fail("contact_damping_per_s", v, "expected a list of at least 2 numbers > 0 [1/s]")
+        damping = tuple(
+            r.number("contact_damping_per_s", value=x, label=f"contact_damping_per_s[{i}]", positive=True)
+            for i, x in enumerate(v)
+        )
+        if len(set(damping)) != len(damping):
+            raise r.fail("contact_damping_per_s", v, "expected distinct values, one per class")
+    else:
+        if "contact_damping_per_s" in r.table:
+            raise r.fail(
+                "contact_damping_per_s",
+                r.table["contact_damping_per_s"],
+                'only allowed with class_set = "custom"',
+            )
+        damping = CLASS_SETS[class_set]
+    half_size = r.numbers("plate_half_size_m", 3, "expected 3 numbers > 0 [m]", positive=True)
+    return Environment(
+        plate_x_m=r.number("plate_x_m"),
+        plate_z_m=r.number("plate_z_m", nonnegative=True),
+        plate_pitch_deg=r.number("plate_pitch_deg", low=-60.0, high=60.0),
+        plate_half_size_m=half_size,  # type: ignore[arg-type]
+        contact_stiffness_per_s2=r.number("contact_stiffness_per_s2", positive=True),
+        class_set=class_set,
+        contact_damping_per_s=damping,
+        friction=r.number("friction", nonnegative=True),
+    )
+
+
+def _sensors(r: _Reader) -> Sensors:
+    r.check_keys(list(DEFAULTS["sensors"]))
+    ch = r.table["channels"]
+    if (
+        not isinstance(ch, list)
+        or not ch
+        or any(c not in SENSOR_CHANNELS for c in ch)
+        or len(set(ch)) != len(ch)
+    ):
+        raise r.fail(
+            "channels", ch, f"expected a non-empty list of distinct names from: {', '.join(SENSOR_CHANNELS)}"
+        )
+    return Sensors(
+        channels=tuple(c for c in SENSOR_CHANNELS if c in ch),
+        sampling_rate_Hz=r.number("sampling_rate_Hz", positive=True),
+        bits=r.integer("bits", low=1, high=32),
+        joint_angle_range_deg=r.interval("joint_angle_range_deg"),
+        force_tangential_range_N=r.interval("force_tangential_range_N"),
+        force_vertical_range_N=r.interval("force_vertical_range_N"),
+    )
+
+
+def _noise(r: _Reader) -> Noise:
+    r.check_keys(list(DEFAULTS["noise"]))
+    joint_range = r.interval("joint_range_deg")
+    force_range = r.interval("force_range_N")
+    for key, (lo, hi) in (("joint_range_deg", joint_range), ("force_range_N", force_range)):
+        if not lo < 0.0 < hi:
+            raise r.fail(key, [lo, hi], "expected min < 0 < max")
+    force_rms = r.numbers(
+        "force_noise_rms_N", 2, "expected 2 numbers >= 0 [N] (tangential, vertical)", nonnegative=True
+    )
+    joint_step = r.number("joint_resolution_deg", positive=True)
+    force_step = r.number("force_resolution_N", positive=True)
+    for key, step, (lo, hi), limit in (
+        ("joint_resolution_deg", joint_step, joint_range, 2**24),
+        ("force_resolution_N", force_step, force_range, 2**24),
+    ):
+        if (hi - lo) / step > limit:
+            raise r.fail(key, step, f"expected at most {limit} steps over the range")
+    return Noise(
+        enabled=r.boolean("enabled"),
+        seed=r.integer("seed", low=0),
+        joint_resolution_deg=joint_step,
+        joint_noise_rms_deg=r.number("joint_noise_rms_deg", nonnegative=True),
+        joint_bias_drift_deg_per_sqrt_s=r.number("joint_bias_drift_deg_per_sqrt_s", nonnegative=True),
+        joint_range_deg=joint_range,
+        force_noise_rms_N=force_rms,  # type: ignore[arg-type]
+        force_resolution_N=force_step,
+        force_bias_drift_N_per_sqrt_s=r.number("force_bias_drift_N_per_sqrt_s", nonnegative=True),
+        force_range_N=force_range,
+        motor_amplitude_rms=r.number("motor_amplitude_rms", low=0.0, high=0.5),
+        motor_timing_rms_s=r.number("motor_timing_rms_s", nonnegative=True),
+        motor_drift_rms_m=r.number("motor_drift_rms_m", nonnegative=True),
+        plate_height_rms_m=r.number("plate_height_rms_m", nonnegative=True),
+    )
+
+
+def _acquisition(r: _Reader) -> Acquisition:
+    r.check_keys(list(DEFAULTS["acquisition"]))
+    n_periods = r.integer("n_periods", low=1)
+    n_washout = r.integer("n_washout", low=0)
+    if n_washout >= n_periods:
+        raise r.fail("n_washout", n_washout, f"expected fewer washout periods than n_periods = {n_periods}")
+    return Acquisition(
+        n_initial_states=r.integer("n_initial_states", low=1),
+        n_periods=n_periods,
+        n_washout=n_washout,
+        initial_angle_spread_deg=r.number("initial_angle_spread_deg", nonnegative=True),
+        seed=r.integer("seed", low=0),
+        substeps=r.integer("substeps", low=1),
+        integrator=r.string("integrator", INTEGRATORS),
+    )
+
+
+_SECTIONS = {
+    "geometry": _geometry,
+    "tendon": _tendon,
+    "joints": _joints,
+    "ligaments": _ligaments,
+    "input": _input,
+    "environment": _environment,
+    "sensors": _sensors,
+    "noise": _noise,
+    "acquisition": _acquisition,
+}
+
+
+def morphology_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Morphology:
+    """Validate a spec dictionary (file layout) and return the :class:`Morphology`.
+
+    Missing keys take :data:`DEFAULTS`. ``source`` names the file in error messages.
+
+    Raises:
+      SpecError: on any unknown key, wrong type or value out of bounds.
+    """
+    top = _Reader(source, "", data)
+    top.check_keys(_TOP_KEYS)
+    name = top.string("name") if "name" in data else Path(source).stem
+    description = top.string("description") if "description" in data else ""
+    merged = deep_merge(DEFAULTS, {k: v for k, v in data.items() if k in DEFAULTS})
+    joints_given = data.get("joints", {})
+    if isinstance(joints_given, Mapping) and joints_given.get("layout", "uniform") not in (
+        "uniform",
+        "per_joint",
+    ):
+        # Region layouts take their values from the regions, not the uniform defaults.
+        for key in ("stiffness_Nm_per_rad", "damping_Nms_per_rad"):
+            if key not in joints_given:
+                merged["joints"].pop(key, None)
+    sections: dict[str, Any] = {}
+    for key, parse in _SECTIONS.items():
+        given = data.get(key, {})
+        if not isinstance(given, Mapping):
+            raise SpecError(source, key, given, "expected a table")
+        sections[key] = parse(_Reader(source, key, merged[key], given))
+    morph = Morphology(
+        name=name, description=description, source=source, raw=merged | {"name": name}, **sections
+    )
+    _check_consistency(morph)
+    return morph
+
+
+def _check_consistency(m: Morphology) -> None:
+    """Cross-section checks."""
+    samples = m.input.period_s * m.sensors.sampling_rate_Hz
+    if abs(samples - round(samples)) > 1e-6:
+        raise SpecError(
+            m.source,
+            "input.period_s",
+            m.input.period_s,
+            f"expected a whole number of samples per period at {m.sensors.sampling_rate_Hz:g} Hz",
+        )
+    if m.samples_per_period < 4:
+        raise SpecError(
+            m.source,
+            "input.period_s",
+            m.input.period_s,
+            f"expected at least 4 samples per period at {m.sensors.sampling_rate_Hz} Hz",
+        )
+    if m.noise.motor_timing_rms_s > m.input.period_s / 10:
+        raise SpecError(
+            m.source,
+            "noise.motor_timing_rms_s",
+            m.noise.motor_timing_rms_s,
+            f"expected at most a tenth of the period ({m.input.period_s / 10:g} s)",
+        )
+    g = m.geometry
+    if g.tendon_offset_m >= min(g.link_length_m):
+        raise SpecError(
+            m.source,
+            "geometry.tendon_offset_m",
+            g.tendon_offset_m,
+            "expected less than the shortest link length",
+        )
+
+
+def default_morphology() -> Morphology:
+    """The embedded default design, :data:`PAPER_BEST`."""
+    return morphology_from_dict(PAPER_BEST, "<default: paper_best>")
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; a missing file or bad TOML is a one-line SpecError naming the file."""
+    source = str(path)
+    try:
+        with Path(path).open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise SpecError(source, "<file>", source, "file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(source, "<file>", str(exc), "expected valid TOML") from None
+
+
+def load_morphology(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Morphology:
+    """Read and validate a morphology TOML file; ``overrides`` (file layout) are merged on top.
+
+    Raises:
+      SpecError: unreadable file, bad TOML, or any invalid field (message names file and field).
+    """
+    source = str(path)
+    data = read_toml(path)
+    if overrides:
+        data = deep_merge(data, overrides)
+    return morphology_from_dict(data, source)

@@ -1,0 +1,597 @@
+"""Map a simulated design to parts, joint by joint, and carry the material spread through.
+
+For each region of the design (``joints.regions``: one casting batch each) the mapping tries
+every silicone of the library; for each joint it takes the pad geometry (mould diameter,
+thickness, offset inside the joint's envelope) whose stiffness is nearest the target S (in log),
+then sets the friction brake to make up the damping the pad's hysteresis leaves:
+tau = (D - c_pad) pi w theta_eq / 4 (:mod:`codesign.parts.brakes`), clipped to the brake's
+range. The region takes the material whose worst joint error is smallest. Each ligament gets the
+stock spring (1 ... ``max_parallel`` identical ones side by side) whose rate is nearest the
+target, among those whose initial tension, load and extension fit.
+
+``theta_eq`` and the peak angle come from a short simulation of the design itself
+(:func:`measure_motion`; or an amplitude given by hand, :func:`given_motion`).
+
+The Monte Carlo (:func:`monte_carlo`) draws each silicone's modulus (log-uniform over its band)
+and loss factor (one draw per material and sample: one batch), each brake's set torque and each
+spring's rate within their tolerances; seeded: the same seed gives the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology, deep_merge, morphology_from_dict
+from codesign.parts.brakes import (
+    Brake,
+    brake_equivalent_damping_Nms_per_rad,
+    brake_torque_for_damping_Nm,
+    energy_equivalent_amplitude_rad,
+    harmonic_amplitude_rad,
+    load_brakes,
+)
+from codesign.parts.materials import (
+    Material,
+    load_materials,
+    sample_moduli_Pa,
+    sample_tan_delta,
+    tan_delta,
+)
+from codesign.parts.pads import (
+    PadCatalog,
+    fits_joint,
+    hysteretic_damping_Nms_per_rad,
+    joint_pad_stiffness_Nm_per_rad,
+    load_pad_catalog,
+    mould_grid,
+    pad_strain,
+)
+from codesign.parts.springs import Spring, ligament_joint_stiffness_Nm_per_rad, load_springs, load_wire
+
+__all__ = [
+    "JointMotion",
+    "JointBuild",
+    "Build",
+    "MonteCarlo",
+    "measure_motion",
+    "given_motion",
+    "ligament_pretension_N",
+    "map_design",
+    "monte_carlo",
+    "as_built_dict",
+    "buildability",
+    "DEFAULT_TOLERANCE_PCT",
+]
+
+DEFAULT_TOLERANCE_PCT = 10.0
+MAX_PARALLEL_SPRINGS = 4  # springs side by side on one lever arm (project choice)
+
+
+@dataclass(frozen=True)
+class JointMotion:
+    """How each joint moves in the design's own pecking (17,) arrays, cranial first [rad]:
+    ``equivalent_amplitude_rad`` sets the brakes, ``peak_angle_rad`` bounds the pads' strain,
+    ``harmonic_amplitude_rad`` (the fundamental) is reported; ``how`` says measured or given."""
+
+    omega_rad_per_s: float
+    equivalent_amplitude_rad: np.ndarray
+    harmonic_amplitude_rad: np.ndarray
+    peak_angle_rad: np.ndarray
+    how: str
+
+    @property
+    def frequency_Hz(self) -> float:
+        return self.omega_rad_per_s / (2.0 * math.pi)
+
+
+def _omega(morph: Morphology) -> float:
+    return 2.0 * math.pi / morph.input.period_s
+
+
+def measure_motion(morph: Morphology, n_initial_states: int = 2, n_kept: int = 2) -> JointMotion:
+    """Simulate the design briefly (the quick fidelity's plate classes and washout,
+    ``n_initial_states`` states, ``n_kept`` periods after the washout, unquantized) and measure
+    each joint.
+
+    Raises:
+      SimulationDiverged: the design blew up.
+    """
+    from codesign.score.evaluate import FIDELITIES, apply_fidelity
+    from codesign.sim.simulate import acquire
+
+    raw = deep_merge(morph.raw, {"sensors": {"channels": ["joint_angles", "beak_force"]}})
+    probe = apply_fidelity(morphology_from_dict(raw, morph.source), FIDELITIES["quick"])
+    n_periods = probe.acquisition.n_washout + n_kept
+    rec = acquire(probe, n_initial_states=n_initial_states, n_periods=n_periods, quantized=False)
+    angles = rec.data[..., : len(JOINT_NAMES)]
+    angles = angles.reshape(-1, *angles.shape[-2:])  # (periods, samples, joints)
+    w, fs = _omega(morph), morph.sensors.sampling_rate_Hz
+    return JointMotion(
+        omega_rad_per_s=w,
+        equivalent_amplitude_rad=energy_equivalent_amplitude_rad(angles, fs, w),
+        harmonic_amplitude_rad=harmonic_amplitude_rad(angles, fs, w),
+        peak_angle_rad=np.abs(angles).max(axis=(0, 1)),
+        how=f"measured: {probe.environment.n_classes} plate classes x {n_initial_states} states x "
+        f"{rec.data.shape[2]} periods after {n_periods - rec.data.shape[2]} of washout",
+    )
+
+
+def given_motion(morph: Morphology, amplitude_rad: float) -> JointMotion:
+    """Every joint at ``amplitude_rad`` (sinusoidal: equivalent = harmonic = peak amplitude)."""
+    a = np.full(N_JOINTS, float(amplitude_rad))
+    return JointMotion(_omega(morph), a, a, a, f"given: {amplitude_rad:g} rad at every joint")
+
+
+def ligament_pretension_N(morph: Morphology) -> np.ndarray:
+    """Tension of each ligament at the straight neck (17,) [N], as :func:`codesign.sim.model.build`
+    sets it (its share of the gravity torque); zeros without ligaments."""
+    if not morph.ligaments.enabled:
+        return np.zeros(N_JOINTS)
+    from codesign.sim.model import build
+
+    built = build(morph)
+    model = built.models[0]
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    out = np.empty(N_JOINTS)
+    for k, name in enumerate(JOINT_NAMES):
+        length = float(data.ten_length[model.tendon(f"lig_{name}").id])
+        out[k] = morph.ligaments.stiffness_N_per_m[k] * (length - built.ligament_rest_length_m[k])
+    return out
+
+
+def _ligament_span_m(morph: Morphology, k: int) -> tuple[float, float]:
+    """Attachment distances (before, after) the joint of ligament k, as in the model."""
+    g = morph.geometry
+    after = 0.25 * g.link_length_m[k]
+    before = 0.02 if k == N_JOINTS - 1 else 0.25 * g.link_length_m[k + 1]  # base mount anchor
+    return before, after
+
+
+@dataclass(frozen=True)
+class JointBuild:
+    """The parts of one joint and what they give. Stiffness [Nm/rad], damping [Nms/rad],
+    torque [Nm], lengths [m], ligament rates [N/m], forces [N]; errors in per cent of the
+    target; ``flags`` names every limit missed."""
+
+    joint: str
+    region: str
+    material: str
+    pad_diameter_m: float
+    pad_thickness_m: float
+    pad_offset_m: float
+    pad_strain: float
+    target_stiffness: float
+    predicted_stiffness: float
+    stiffness_error: float
+    target_damping: float
+    pad_damping: float
+    brake_torque_Nm: float
+    brake_damping: float
+    predicted_damping: float
+    damping_error: float
+    amplitude_rad: float
+    peak_angle_rad: float
+    ligament: bool
+    target_ligament_N_per_m: float
+    spring_part: str
+    spring_count: int
+    predicted_ligament_N_per_m: float
+    ligament_error: float
+    pretension_N: float
+    spring_peak_force_N: float
+    ligament_joint_stiffness: float
+    flags: tuple[str, ...] = ()
+
+    @property
+    def reachable(self) -> bool:
+        return not self.flags
+
+    def row(self) -> dict[str, Any]:
+        """The per-joint row of the build sheet (JSON/CSV ready)."""
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "flags"}
+        out["flags"] = "; ".join(self.flags)
+        out["reachable"] = self.reachable
+        return {k: round(v, 6) if isinstance(v, float) else v for k, v in out.items()}
+
+
+@dataclass(frozen=True)
+class Build:
+    """A mapped design: one :class:`JointBuild` per joint (cranial first), the material per
+    region, the brake, the motion it was mapped at and the tolerance [%]."""
+
+    morphology: Morphology
+    joints: tuple[JointBuild, ...]
+    region_material: Mapping[str, str]
+    brake: Brake
+    motion: JointMotion
+    tolerance_pct: float
+    springs: tuple[Spring, ...] = field(repr=False, default=())
+
+    @property
+    def unreachable(self) -> list[str]:
+        return [j.joint for j in self.joints if not j.reachable]
+
+    @property
+    def max_error_pct(self) -> float:
+        errs = [abs(j.stiffness_error) for j in self.joints] + [abs(j.damping_error) for j in self.joints]
+        errs += [abs(j.ligament_error) for j in self.joints if j.ligament]
+        return float(max(errs))
+
+
+def _pct(pred: float, target: float) -> float:
+    return 100.0 * (pred - target) / target
+
+
+MOULD_POLICIES = ("shared", "region", "joint")
+
+
+@dataclass(frozen=True)
+class _PadTable:
+    """Every (material, geometry) at every joint: predicted S, pad damping, brake torque and D,
+    and the worst of the two per cent errors (M materials x G geometries x 17 joints)."""
+
+    keys: tuple[str, ...]
+    diameter_m: np.ndarray  # (G,)
+    thickness_m: np.ndarray
+    offset_m: np.ndarray
+    stiffness: np.ndarray  # (M, G)
+    pad_damping: np.ndarray  # (M, G)
+    brake_torque: np.ndarray  # (M, G, 17)
+    damping: np.ndarray  # (M, G, 17)
+    error: np.ndarray  # (M, G, 17) worst of |S error|, |D error| [%]; inf where the pad does not fit
+    rank: np.ndarray  # (M,) tie-break rank of each material (lower is preferred)
+
+
+def _pad_table(
+    morph: Morphology, motion: JointMotion, catalog: PadCatalog, materials: Sequence[Material], brake: Brake
+) -> _PadTable:
+    g = morph.geometry
+    grid = mould_grid(catalog)
+    d, t, r = grid.diameter_m, grid.thickness_m, grid.offset_m
+    fits = np.array(
+        [
+            fits_joint(catalog, d, t, r, g.link_radius_m, g.link_length_m[k], float(motion.peak_angle_rad[k]))
+            for k in range(N_JOINTS)
+        ]
+    )  # (17, G)
+    w = motion.omega_rad_per_s
+    E = np.array([m.nominal_modulus_Pa for m in materials])[:, None]
+    loss = np.array([tan_delta(m, motion.frequency_Hz) for m in materials])[:, None]
+    k = joint_pad_stiffness_Nm_per_rad(E, d[None], t[None], r[None])  # (M, G)
+    c_pad = hysteretic_damping_Nms_per_rad(k, loss, w)
+    S = np.array(morph.joints.stiffness_Nm_per_rad)
+    D = np.array(morph.joints.damping_Nms_per_rad)
+    amp = motion.equivalent_amplitude_rad
+    tau = np.clip(
+        brake_torque_for_damping_Nm(D - c_pad[..., None], w, amp), brake.torque_min_Nm, brake.torque_max_Nm
+    )
+    damping = c_pad[..., None] + brake_equivalent_damping_Nms_per_rad(tau, w, amp)
+    err = np.maximum(np.abs(k[..., None] / S - 1.0), np.abs(damping / D - 1.0)) * 100.0
+    err = np.where(fits.T[None], err, np.inf)
+    # Ties (several materials meet the targets) go to the material with a complete casting
+    # record (mix ratio, pot life, cure time), then to the narrowest modulus band: the most
+    # predictable as-built joint. Then the library's order.
+    complete = [
+        all(m.get(x) is not None for x in ("mix_ratio", "pot_life_min", "cure_time_h")) for m in materials
+    ]
+    band = [math.log(m.modulus_band_Pa[1] / m.modulus_band_Pa[0]) for m in materials]
+    order = sorted(range(len(materials)), key=lambda i: (not complete[i], round(band[i], 3), i))
+    rank = np.empty(len(materials), dtype=int)
+    rank[order] = np.arange(len(materials))
+    return _PadTable(tuple(m.key for m in materials), d, t, r, k, c_pad, tau, damping, err, rank)
+
+
+def _key(errors: np.ndarray, rank: int, tolerance_pct: float) -> tuple[Any, ...]:
+    """Sort key of one choice: feasible first, then the material's rank, then the worst error."""
+    worst = float(np.max(errors))
+    return (
+        not worst <= tolerance_pct,
+        rank if worst <= tolerance_pct else 0,
+        round(worst, 6),
+        float(np.sum(errors)),
+    )
+
+
+def _best_geometry(tab: _PadTable, m: int, k: int) -> int:
+    """The geometry nearest a joint's target for material m; ties to the thickest, smallest pad."""
+    e = np.round(tab.error[m, :, k], 6)
+    return int(np.lexsort((tab.diameter_m, -tab.thickness_m, e))[0])
+
+
+def _choose_pads(
+    morph: Morphology, tab: _PadTable, policy: str, tolerance_pct: float
+) -> tuple[dict[str, int], np.ndarray]:
+    """Material index per region and geometry index per joint (17,) under the mould policy:
+    ``shared`` one pad geometry for the whole neck (the robot's spacers: the material sets the
+    stiffness), ``region`` one per region, ``joint`` one per joint."""
+    regions = {name: [JOINT_NAMES.index(j) for j in js] for name, js in morph.joints.regions.items()}
+    n_mat, n_geo = tab.stiffness.shape
+
+    def region_choice(idx: list[int], geo: np.ndarray | None) -> tuple[tuple[Any, ...], int, np.ndarray]:
+        best: tuple[tuple[Any, ...], int, np.ndarray] | None = None
+        for m in range(n_mat):
+            if geo is None:  # joint policy: each joint its own nearest geometry
+                gsel = np.array([_best_geometry(tab, m, k) for k in idx])
+                cands = [gsel]
+            else:
+                cands = [geo]
+            for gs in cands:
+                errs = tab.error[m, gs, idx]
+                key = _key(errs, int(tab.rank[m]), tolerance_pct)
+                if best is None or key < best[0]:
+                    best = (key, m, gs)
+        assert best is not None
+        return best
+
+    geometry = np.zeros(N_JOINTS, dtype=int)
+    material: dict[str, int] = {}
+    if policy == "joint":
+        for name, idx in regions.items():
+            _, m, gs = region_choice(idx, None)
+            material[name], geometry[idx] = m, gs
+        return material, geometry
+    if policy == "region":
+        for name, idx in regions.items():
+            best = min((region_choice(idx, np.full(len(idx), g)) for g in range(n_geo)), key=lambda c: c[0])
+            material[name], geometry[idx] = best[1], best[2]
+        return material, geometry
+    best_total: tuple[tuple[Any, ...], int, dict[str, int]] | None = None
+    for g in range(n_geo):
+        picks = {name: region_choice(idx, np.full(len(idx), g)) for name, idx in regions.items()}
+        keys = [c[0] for c in picks.values()]
+        total = (
+            any(k[0] for k in keys),
+            max(k[1] for k in keys),
+            max(k[2] for k in keys),
+            sum(k[3] for k in keys),
+        )
+        if best_total is None or total < best_total[0]:
+            best_total = (total, g, {name: c[1] for name, c in picks.items()})
+    assert best_total is not None
+    return best_total[2], np.full(N_JOINTS, best_total[1])
+
+
+def _spring_choice(
+    springs: Sequence[Spring], target: float, pretension: float, stretch_m: float, width_m: float
+) -> tuple[Spring, int, float, list[str]]:
+    """Nearest rate among feasible (spring, count) options; the nearest overall if none fits."""
+    options = []
+    for s in springs:
+        for n in range(1, MAX_PARALLEL_SPRINGS + 1):
+            if n * s.outside_diameter_m > width_m + 1e-12:
+                break
+            rate = n * s.rate_N_per_m
+            peak = pretension / n + s.rate_N_per_m * stretch_m
+            problems = []
+            if n * s.initial_tension_N > pretension:
+                problems.append(
+                    f"initial tension {n * s.initial_tension_N:.3g} N above the pretension {pretension:.3g} N"
+                )
+            if peak > s.max_load_N:
+                problems.append(f"peak force {peak:.3g} N above the max load {s.max_load_N:.3g} N")
+            if s.free_length_m is not None and s.max_extended_length_m is not None:
+                ext = max(0.0, peak - s.initial_tension_N) / s.rate_N_per_m
+                if ext > s.max_extended_length_m - s.free_length_m:
+                    problems.append(f"extension {1e3 * ext:.3g} mm beyond the max extended length")
+            options.append((bool(problems), abs(math.log(rate / target)), n, s, problems))
+    options.sort(key=lambda o: (o[0], o[1], o[2]))
+    _, _, n, s, problems = options[0]
+    return s, n, n * s.rate_N_per_m, problems
+
+
+def map_design(
+    morph: Morphology,
+    motion: JointMotion | None = None,
+    *,
+    tolerance_pct: float = DEFAULT_TOLERANCE_PCT,
+    materials: Sequence[str] | None = None,
+    springs: Sequence[Spring] | None = None,
+    brake: str = "mk08",
+    mould_policy: str = "shared",
+) -> Build:
+    """Choose material, pad, brake setting and spring for every joint of ``morph``.
+
+    Args:
+      morph: the target design (its S, D per joint and its ligaments).
+      motion: where to map the brakes and check the pads (default: :func:`measure_motion`).
+      tolerance_pct: a joint whose S, D or ligament misses by more is flagged unreachable.
+      materials: library keys to choose from (default: every silicone).
+      springs: the spring catalogue (default: :func:`codesign.parts.springs.load_springs`).
+      brake: a key of ``data/brakes.toml``.
+      mould_policy: ``shared`` (one pad geometry for the neck, as on the robot), ``region`` or
+        ``joint`` (one per region or per joint).
+
+    Raises:
+      SpecError: an unknown material or brake key. SimulationDiverged: while measuring.
+    """
+    from codesign.exceptions import SpecError
+
+    library = load_materials()
+    keys = list(library) if materials is None else list(materials)
+    for key in keys:
+        if key not in library:
+            raise SpecError("--materials", "materials", key, f"expected keys of: {', '.join(library)}")
+    brakes = load_brakes()
+    if brake not in brakes:
+        raise SpecError("--brake", "brake", brake, f"expected one of: {', '.join(brakes)}")
+    the_brake = brakes[brake]
+    if mould_policy not in MOULD_POLICIES:
+        raise SpecError("--moulds", "moulds", mould_policy, f"expected one of: {', '.join(MOULD_POLICIES)}")
+    motion = measure_motion(morph) if motion is None else motion
+    springs = load_springs() if springs is None else list(springs)
+    catalog: PadCatalog = load_pad_catalog()
+    g = morph.geometry
+    w = motion.omega_rad_per_s
+    S, D = morph.joints.stiffness_Nm_per_rad, morph.joints.damping_Nms_per_rad
+    tab = _pad_table(morph, motion, catalog, [library[k] for k in keys], the_brake)
+    region_index, geometry = _choose_pads(morph, tab, mould_policy, tolerance_pct)
+    region_material = {name: tab.keys[m] for name, m in region_index.items()}
+    owner = {j: name for name, joints in morph.joints.regions.items() for j in joints}
+
+    pretension = ligament_pretension_N(morph)
+    lig = morph.ligaments
+    stretch_stop = lig.lever_arm_m * np.radians(-np.array([lo for lo, _ in g.joint_range_deg]))
+    rows: list[JointBuild] = []
+    for k, j in enumerate(JOINT_NAMES):
+        flags: list[str] = []
+        m, gi = region_index[owner[j]], int(geometry[k])
+        mat = library[tab.keys[m]]
+        amp = float(motion.equivalent_amplitude_rad[k])
+        dia, thick, off = float(tab.diameter_m[gi]), float(tab.thickness_m[gi]), float(tab.offset_m[gi])
+        kp, c_pad = float(tab.stiffness[m, gi]), float(tab.pad_damping[m, gi])
+        tau, dp = float(tab.brake_torque[m, gi, k]), float(tab.damping[m, gi, k])
+        if not np.isfinite(tab.error[m, gi, k]):
+            flags.append("the pad breaks the joint's envelope or strain limit at its peak angle")
+        es, ed = _pct(kp, S[k]), _pct(dp, D[k])
+        if not abs(es) <= tolerance_pct:
+            flags.append(f"stiffness off by {es:+.1f} %")
+        if not abs(ed) <= tolerance_pct:
+            flags.append(f"damping off by {ed:+.1f} %" + (" (the pad alone damps more)" if tau == 0 else ""))
+        if lig.enabled:
+            width = 2.0 * g.link_radius_m
+            spring, n, rate, problems = _spring_choice(
+                springs, lig.stiffness_N_per_m[k], float(pretension[k]), float(stretch_stop[k]), width
+            )
+            el = _pct(rate, lig.stiffness_N_per_m[k])
+            flags += problems
+            if abs(el) > tolerance_pct:
+                flags.append(f"ligament rate off by {el:+.1f} %")
+            before, after = _ligament_span_m(morph, k)
+            peak = float(pretension[k]) / n + spring.rate_N_per_m * float(stretch_stop[k])
+            k_joint = ligament_joint_stiffness_Nm_per_rad(
+                rate, float(pretension[k]), before, after, lig.lever_arm_m
+            )
+            rows_lig = (
+                True,
+                lig.stiffness_N_per_m[k],
+                spring.part,
+                n,
+                rate,
+                el,
+                float(pretension[k]),
+                peak,
+                k_joint,
+            )
+        else:
+            rows_lig = (False, 0.0, "", 0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        rows.append(
+            JointBuild(
+                j,
+                owner[j],
+                mat.key,
+                dia,
+                thick,
+                off,
+                float(pad_strain(off, thick, float(motion.peak_angle_rad[k]))),
+                S[k],
+                kp,
+                es,
+                D[k],
+                c_pad,
+                tau,
+                float(brake_equivalent_damping_Nms_per_rad(tau, w, amp)),
+                dp,
+                ed,
+                amp,
+                float(motion.peak_angle_rad[k]),
+                *rows_lig,
+                flags=tuple(flags),
+            )  # fmt: skip
+        )
+    return Build(morph, tuple(rows), region_material, the_brake, motion, tolerance_pct, tuple(springs))
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """Samples of the as-built joints (n_sample, 17): stiffness [Nm/rad], viscous damping of the
+    pads [Nms/rad], brake torque [Nm], the equivalent total damping [Nms/rad] and ligament
+    rate [N/m]; with the seed that drew them."""
+
+    seed: int
+    stiffness: np.ndarray
+    pad_damping: np.ndarray
+    brake_torque_Nm: np.ndarray
+    damping: np.ndarray
+    ligament_N_per_m: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return len(self.stiffness)
+
+    def band(self, name: str) -> np.ndarray:
+        """(3, 17): median, 5 % and 95 % of one sampled quantity per joint."""
+        return np.percentile(getattr(self, name), [50.0, 5.0, 95.0], axis=0)
+
+
+def monte_carlo(build: Build, n_samples: int = 1000, seed: int = 0) -> MonteCarlo:
+    """Draw the as-built joints over the material spread and the parts' tolerances."""
+    rng = np.random.default_rng(seed)
+    library = load_materials()
+    _, tol = load_wire()
+    w = build.motion.omega_rad_per_s
+    used = sorted({j.material for j in build.joints})
+    modulus = {m: sample_moduli_Pa(library[m], rng, n_samples) for m in used}
+    loss = {m: sample_tan_delta(library[m], w / (2 * math.pi), rng, n_samples) for m in used}
+    s_brake = build.brake.setting_spread
+    brake_factor = rng.uniform(1 - s_brake, 1 + s_brake, size=(n_samples, N_JOINTS))
+    s_rate = float(tol["rate_spread"].value)
+    rate_factor = rng.uniform(1 - s_rate, 1 + s_rate, size=(n_samples, N_JOINTS))
+    stiff = np.empty((n_samples, N_JOINTS))
+    pad_c = np.empty_like(stiff)
+    for k, j in enumerate(build.joints):
+        stiff[:, k] = joint_pad_stiffness_Nm_per_rad(
+            modulus[j.material], j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m
+        )
+        pad_c[:, k] = hysteretic_damping_Nms_per_rad(stiff[:, k], loss[j.material], w)
+    tau = brake_factor * np.array([j.brake_torque_Nm for j in build.joints])
+    amp = np.array([j.amplitude_rad for j in build.joints])
+    damping = pad_c + brake_equivalent_damping_Nms_per_rad(tau, w, amp)
+    lig = rate_factor * np.array([j.predicted_ligament_N_per_m for j in build.joints])
+    return MonteCarlo(seed, stiff, pad_c, tau, damping, lig)
+
+
+def as_built_dict(
+    build: Build,
+    stiffness: Sequence[float] | None = None,
+    pad_damping: Sequence[float] | None = None,
+    brake_torque_Nm: Sequence[float] | None = None,
+    ligament_N_per_m: Sequence[float] | None = None,
+    name: str | None = None,
+) -> dict[str, Any]:
+    """The spec (file layout) of what will be built: per-joint pad stiffness and hysteretic
+    damping, the brakes as joint friction (``joints.friction_Nm``), the springs' rates as
+    ``ligaments.stiffness_N_per_m``; everything else as in the target. Defaults are the
+    nominal build; a Monte Carlo sample passes its own values."""
+    j = build.joints
+    stiffness = [x.predicted_stiffness for x in j] if stiffness is None else stiffness
+    pad_damping = [x.pad_damping for x in j] if pad_damping is None else pad_damping
+    brake_torque_Nm = [x.brake_torque_Nm for x in j] if brake_torque_Nm is None else brake_torque_Nm
+    raw = deep_merge(build.morphology.raw, {})
+    raw["name"] = name or f"{build.morphology.name}_as_built"
+    raw["description"] = (
+        f"As built from {build.morphology.name}: silicone pads, friction brakes, stock springs"
+    )
+    raw["joints"] = {
+        "layout": "per_joint",
+        "stiffness_Nm_per_rad": [float(x) for x in stiffness],
+        "damping_Nms_per_rad": [float(x) for x in pad_damping],
+        "friction_Nm": [float(x) for x in brake_torque_Nm],
+    }
+    if build.morphology.ligaments.enabled:
+        rates = [x.predicted_ligament_N_per_m for x in j] if ligament_N_per_m is None else ligament_N_per_m
+        raw["ligaments"]["stiffness_N_per_m"] = [float(x) for x in rates]
+    return raw
+
+
+def buildability(morph: Morphology, tolerance_pct: float = DEFAULT_TOLERANCE_PCT) -> dict[str, float]:
+    """What a study constraint reads: the worst per cent error of any joint's S, D or ligament
+    (``hardware_error_pct``) and how many joints miss the tolerance (``hardware_unreachable``)."""
+    b = map_design(morph, tolerance_pct=tolerance_pct)
+    return {"hardware_error_pct": b.max_error_pct, "hardware_unreachable": float(len(b.unreachable))}

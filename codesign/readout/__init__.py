@@ -1,0 +1,1 @@
+"""Where a design is read out: the softmax readout on time-multiplexed sensor data (offline, real time)."""

@@ -1,0 +1,363 @@
+"""Real-time inference from the latest window of Delta t' samples (eq. ``realtime_estimation``).
+
+Paper: section "Real-time Inference Utilizing Musculoskeletal Dynamics". Instead of the whole
+period so far, ``x([0, i Delta t])``, model ``sigma_i`` sees only the latest ``Delta t'``
+samples, ``x([i Delta t - Delta t', i Delta t])``, so the computer stores ``Delta t'`` samples
+and the body's own memory has to carry the rest.
+
+Choices (the paper is terse here):
+
+- Inference runs at every interval boundary, sample ``i Delta t`` of each period (phase ``i``,
+  ``i = 0 .. L - 1``) with one model per phase, as in the accuracy curve.
+- The window of ``Delta t'`` samples ending at the current sample is sampled at the same
+  virtual-node stride ``Delta t``: nodes at ``i Delta t - k Delta t`` for
+  ``k = 0 .. ceil(Delta t' / Delta t) - 1``, concatenated oldest first. ``Delta t' <= Delta t``
+  is the current sensor vector alone; ``Delta t' = T f_s`` is the last full period.
+- The window may reach back into the previous period (the recording is continuous), so a
+  period is a trial only when its whole window lies inside the recording; by default the
+  first period whose windows fit, the same for every ``Delta t'`` compared.
+- Standardization with training statistics only, as in :mod:`codesign.readout.accuracy`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from sklearn.base import BaseEstimator
+from sklearn.utils.validation import check_is_fitted
+from threadpoolctl import threadpool_limits
+
+from codesign.readout.accuracy import (
+    DEFAULT_C,
+    DEFAULT_DELTA_T,
+    DEFAULT_MAX_ITER,
+    DEFAULT_N_COMBINATIONS,
+    DEFAULT_TOL,
+    AccuracyCurve,
+    _check_recordings,
+    _check_settings,
+    _curve_from_bank,
+    _fit_node_sets,
+    node_indices,
+)
+
+__all__ = [
+    "RealtimeReadout",
+    "StreamInference",
+    "SwitchingResult",
+    "WindowAccuracy",
+    "accuracy_vs_window",
+    "plate_switching",
+    "realtime_accuracy_curve",
+    "switching_labels",
+    "window_nodes",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+
+def window_nodes(window: int, delta_t: int = DEFAULT_DELTA_T) -> int:
+    """Number of virtual nodes in a window of ``window`` (Delta t') samples at stride Delta t:
+    ``ceil(window / delta_t)``."""
+    if not (isinstance(window, int | np.integer) and window >= 1):
+        raise ValueError(f"window = {window!r}: must be an integer >= 1 (samples)")
+    if not (isinstance(delta_t, int | np.integer) and delta_t >= 1):
+        raise ValueError(f"delta_t = {delta_t!r}: must be an integer >= 1 (samples)")
+    return math.ceil(window / delta_t)
+
+
+def _first_period(n_node_window: int, delta_t: int, n_sample: int) -> int:
+    """First period whose window at phase 0 starts inside the recording."""
+    return math.ceil((n_node_window - 1) * delta_t / n_sample)
+
+
+def _window_bank(
+    recordings: FloatArray, n_node_window: int, delta_t: int, first_period: int
+) -> tuple[FloatArray, list[IntArray]]:
+    """Virtual nodes of every trial for windowed models.
+
+    Returns ``bank (n_class, n_state, n_trial_period, L + m - 1, n_channel)`` where bank node
+    ``j`` of period ``p`` is the sample ``p T f_s + (j - m + 1) Delta t`` of the continuous
+    recording, and the node sets ``[i, i + m)`` of the phase models ``i = 0 .. L - 1``.
+    """
+    n_class, n_state, n_period, n_sample, n_channel = recordings.shape
+    if first_period >= n_period:
+        raise ValueError(
+            f"a window of {n_node_window} nodes needs periods from {first_period} on, "
+            f"but the recordings have {n_period}"
+        )
+    m = n_node_window
+    phases = node_indices(n_sample, delta_t)
+    series = recordings.reshape(n_class, n_state, n_period * n_sample, n_channel)
+    offsets = np.arange(-(m - 1), phases.size) * delta_t  # (L + m - 1,)
+    starts = np.arange(first_period, n_period) * n_sample
+    index = starts[:, None] + offsets[None, :]  # (n_trial_period, L + m - 1)
+    bank = series[:, :, index, :]
+    node_sets = [np.arange(i, i + m) for i in range(phases.size)]
+    return np.ascontiguousarray(bank), node_sets
+
+
+def realtime_accuracy_curve(
+    recordings: ArrayLike,
+    window: int,
+    delta_t: int = DEFAULT_DELTA_T,
+    n_train: int | None = None,
+    n_combinations: int = DEFAULT_N_COMBINATIONS,
+    seed: int = 0,
+    *,
+    C: float = DEFAULT_C,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    first_period: int | None = None,
+    n_jobs: int | None = 1,
+) -> AccuracyCurve:
+    """Accuracy p(i) of the windowed models at each phase (eq. ``realtime_estimation``).
+
+    ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``, periods
+    consecutive. ``window`` is Delta t' [samples]. Trials are the periods from
+    ``first_period`` on (default: the first whose windows fit); otherwise as
+    :func:`codesign.readout.accuracy.accuracy_curve`.
+    """
+    arr = _check_recordings(recordings)
+    m = window_nodes(window, delta_t)
+    first = _first_period(m, delta_t, arr.shape[3]) if first_period is None else first_period
+    if first < _first_period(m, delta_t, arr.shape[3]):
+        raise ValueError(
+            f"first_period = {first}: a window of {window} samples reaches before t = 0",
+        )
+    bank, node_sets = _window_bank(arr, m, delta_t, first)
+    return _curve_from_bank(
+        bank,
+        node_sets,
+        n_train,
+        n_combinations,
+        seed,
+        C,
+        tol,
+        max_iter,
+        n_jobs,
+    )
+
+
+class WindowAccuracy(NamedTuple):
+    """Real-time accuracy against the window length Delta t'.
+
+    ``windows``: ``(n_window,)`` [samples]; ``mean``, ``std``: ``(n_window,)`` over held-out
+    combinations; ``per_combination``: ``(n_combination, n_window)``. The accuracy of one
+    window is the share of inference steps (every phase of every held-out period) whose
+    inferred class is the actual one.
+    """
+
+    windows: IntArray
+    mean: FloatArray
+    std: FloatArray
+    per_combination: FloatArray
+
+
+def accuracy_vs_window(
+    recordings: ArrayLike,
+    windows: Sequence[int],
+    delta_t: int = DEFAULT_DELTA_T,
+    n_train: int | None = None,
+    n_combinations: int = DEFAULT_N_COMBINATIONS,
+    seed: int = 0,
+    *,
+    C: float = DEFAULT_C,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    n_jobs: int | None = 1,
+) -> WindowAccuracy:
+    """Accuracy of real-time inference against Delta t' (the paper's figure 8(c)).
+
+    Every window uses the same trials (from the first period where the longest window fits)
+    and the same held-out combinations. Returns a :class:`WindowAccuracy`.
+    """
+    arr = _check_recordings(recordings)
+    sizes = [window_nodes(w, delta_t) for w in windows]
+    if not sizes:
+        raise ValueError("windows is empty: give at least one Delta t'")
+    first = max(_first_period(m, delta_t, arr.shape[3]) for m in sizes)
+    per = []
+    for w in windows:
+        curve = realtime_accuracy_curve(
+            arr,
+            int(w),
+            delta_t,
+            n_train,
+            n_combinations,
+            seed,
+            C=C,
+            tol=tol,
+            max_iter=max_iter,
+            first_period=first,
+            n_jobs=n_jobs,
+        )
+        per.append(curve.per_combination.mean(axis=1))
+    table = np.stack(per, axis=1)
+    return WindowAccuracy(
+        np.asarray(windows, dtype=np.int64),
+        table.mean(axis=0),
+        table.std(axis=0),
+        table,
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# Inference on a continuous stream
+
+
+class StreamInference(NamedTuple):
+    """Classes inferred along a continuous recording.
+
+    ``sample_index``: ``(n_step,)`` sample of each inference (a phase boundary whose window
+    lies inside the stream); ``phase``: ``(n_step,)`` phase ``i`` of the period;
+    ``inferred``: ``(n_step,)`` class labels.
+    """
+
+    sample_index: IntArray
+    phase: IntArray
+    inferred: NDArray[np.generic]
+
+
+class RealtimeReadout(BaseEstimator):
+    """One softmax model per phase of the period on the latest ``window`` samples.
+
+    ``fit(recordings)`` trains on every trial of ``(n_class, n_initial_state, n_period,
+    n_sample, n_channel)`` recordings; ``predict_stream(stream)`` infers the class at every
+    phase boundary of a continuous ``(n_time, n_channel)`` recording whose sample 0 is the start
+    of a period (the input's phase), e.g. one where the plate changes every k periods.
+
+    Parameters: ``window`` Delta t' [samples], ``delta_t`` [samples], ``C``, ``tol``,
+    ``max_iter`` as :class:`codesign.readout.accuracy.SoftmaxReadout`.
+
+    Attributes after ``fit``: ``classes_ (n_class,)``, ``n_sample_``, ``n_channel_``,
+    ``n_node_`` (nodes per window), ``coef_ (L, n_node_ * n_channel_, n_class)`` and
+    ``intercept_ (L, n_class)`` on raw (unstandardized) sensor values, the standardization
+    folded in.
+    """
+
+    def __init__(
+        self,
+        window: int = 50,
+        delta_t: int = DEFAULT_DELTA_T,
+        C: float = DEFAULT_C,
+        tol: float = DEFAULT_TOL,
+        max_iter: int = DEFAULT_MAX_ITER,
+    ) -> None:
+        self.window = window
+        self.delta_t = delta_t
+        self.C = C
+        self.tol = tol
+        self.max_iter = max_iter
+
+    def fit(self, recordings: ArrayLike) -> RealtimeReadout:
+        """Train the phase models on all trials of ``recordings``; return self."""
+        _check_settings(self.C, self.tol, self.max_iter)
+        arr = _check_recordings(recordings)
+        n_class, _, _, n_sample, n_channel = arr.shape
+        m = window_nodes(self.window, self.delta_t)
+        bank, node_sets = _window_bank(
+            arr,
+            m,
+            self.delta_t,
+            _first_period(m, self.delta_t, n_sample),
+        )
+        x = bank.reshape(-1, *bank.shape[3:])
+        y = np.repeat(np.arange(n_class), x.shape[0] // n_class)
+        with threadpool_limits(limits=1):
+            fit = _fit_node_sets(
+                x, y, n_class, node_sets, None, self.C, self.tol, self.max_iter, return_coef=True
+            )
+        if fit.coefs is None or fit.intercepts is None:  # return_coef=True always gives them
+            raise RuntimeError("the phase models returned no coefficients")
+        coef = np.empty((len(node_sets), m * n_channel, n_class))
+        intercept = np.empty((len(node_sets), n_class))
+        for i, nodes in enumerate(node_sets):
+            mean = fit.mean[nodes].ravel()
+            scale = fit.scale[nodes].ravel()
+            coef[i] = fit.coefs[i] / scale[:, None]
+            intercept[i] = fit.intercepts[i] - (mean / scale) @ fit.coefs[i]
+        self.classes_ = np.arange(n_class)
+        self.n_sample_ = n_sample
+        self.n_channel_ = n_channel
+        self.n_node_ = m
+        self.coef_ = coef
+        self.intercept_ = intercept
+        return self
+
+    def predict_stream(self, stream: ArrayLike) -> StreamInference:
+        """Infer the class at every phase boundary of ``stream (n_time, n_channel)``.
+
+        Steps whose window would start before sample 0 are skipped.
+        """
+        check_is_fitted(self, "coef_")
+        data = np.asarray(stream, dtype=float)
+        if data.ndim != 2 or data.shape[1] != self.n_channel_:
+            raise ValueError(f"stream has shape {data.shape}: expected (n_time, {self.n_channel_})")
+        lookback = (self.n_node_ - 1) * self.delta_t
+        sample = np.arange(0, data.shape[0], dtype=np.int64)
+        phase_pos = sample % self.n_sample_
+        step = (phase_pos % self.delta_t == 0) & (sample >= lookback)
+        sample = sample[step]
+        phase = phase_pos[step] // self.delta_t
+        offsets = np.arange(-(self.n_node_ - 1), 1) * self.delta_t
+        windows = data[sample[:, None] + offsets[None, :]].reshape(sample.size, -1)
+        scores = np.einsum("sf,sfk->sk", windows, self.coef_[phase]) + self.intercept_[phase]
+        return StreamInference(sample, phase, self.classes_[np.argmax(scores, axis=1)])
+
+
+def switching_labels(class_sequence: Sequence[int], k: int, n_sample: int) -> IntArray:
+    """Actual class at each sample of a plate-switching run.
+
+    The plate takes the classes of ``class_sequence`` in turn, each for ``k`` periods of
+    ``n_sample`` samples. Returns ``(len(class_sequence) * k * n_sample,)``.
+    """
+    if k < 1 or n_sample < 1:
+        raise ValueError(f"k = {k}, n_sample = {n_sample}: both must be >= 1")
+    return np.repeat(np.asarray(class_sequence, dtype=np.int64), k * n_sample)
+
+
+class SwitchingResult(NamedTuple):
+    """Plate-switching run: inference steps, inferred and actual class, and the accuracy
+    (share of counted steps where they match)."""
+
+    sample_index: IntArray
+    inferred: NDArray[np.generic]
+    actual: IntArray
+    accuracy: float
+
+
+def plate_switching(
+    model: RealtimeReadout,
+    stream: ArrayLike,
+    labels: ArrayLike,
+    exclude: ArrayLike | None = None,
+) -> SwitchingResult:
+    """Real-time inference along a run whose plate changes (the paper's figure 8(b)).
+
+    ``stream``: ``(n_time, n_channel)`` continuous sensor data, sample 0 at a period start;
+    ``labels``: ``(n_time,)`` actual class per sample (e.g. :func:`switching_labels`);
+    ``exclude``: optional ``(n_time,)`` mask of samples not counted (washout, plate rotation).
+    Steps right after a change are counted: the body's memory keeps the previous class until
+    the next strike, which the paper shows and counts.
+    """
+    actual_all = np.asarray(labels)
+    data = np.asarray(stream)
+    if actual_all.shape != (data.shape[0],):
+        raise ValueError(f"labels have shape {actual_all.shape}: expected ({data.shape[0]},)")
+    result = model.predict_stream(data)
+    actual = actual_all[result.sample_index].astype(np.int64)
+    counted = np.ones(result.sample_index.size, dtype=bool)
+    if exclude is not None:
+        mask = np.asarray(exclude, dtype=bool)
+        if mask.shape != (data.shape[0],):
+            raise ValueError(f"exclude has shape {mask.shape}: expected ({data.shape[0]},)")
+        counted = ~mask[result.sample_index]
+    hits = result.inferred[counted] == actual[counted]
+    accuracy = float(hits.mean()) if hits.size else math.nan
+    return SwitchingResult(result.sample_index, result.inferred, actual, accuracy)

@@ -1,0 +1,555 @@
+"""Evaluate a design: acquisition, then the readout and every score a search optimizes.
+
+:func:`evaluate` composes :func:`codesign.sim.simulate.acquire`, the readout
+(:func:`codesign.readout.accuracy.accuracy_curve`) and the metrics of :mod:`codesign.score.metrics` at a
+fidelity preset (:data:`FIDELITIES`), any field of which can be overridden. It returns an
+:class:`Evaluation`: plain numbers and arrays that plotting and studies read without simulating.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from codesign.design.spec import JOINT_NAMES, WASHOUT_PERIODS, Morphology, deep_merge, morphology_from_dict
+from codesign.exceptions import SpecError
+from codesign.readout import accuracy as readout
+from codesign.score import metrics
+from codesign.sim.model import BuiltModel, build
+from codesign.sim.simulate import Recording, acquire, free_modes
+
+__all__ = ["Fidelity", "FIDELITIES", "Evaluation", "SCORE_KEYS", "evaluate", "resolve_fidelity"]
+
+#: Every scalar score of an :class:`Evaluation` (each also with ``_se``, its standard error,
+#: where one is defined), in the order ``evaluate --json`` and a trial record list them.
+SCORE_KEYS: tuple[str, ...] = (
+    "learning_performance",
+    "learning_performance_se",
+    "haptic_memory",
+    "haptic_memory_se",
+    "objective",
+    "objective_se",
+    "learning_probability",
+    "learning_probability_se",
+    "haptic_probability",
+    "haptic_probability_se",
+    "learning_information_bits",
+    "learning_information_bits_se",
+    "haptic_information_bits",
+    "haptic_information_bits_se",
+    "information_objective",
+    "information_objective_se",
+)
+
+
+@dataclass(frozen=True)
+class Fidelity:
+    """How much to simulate and how to read it out.
+
+    ``class_set`` picks the plate classes (see :data:`codesign.design.spec.CLASS_SETS`), the
+    acquisition fields override the design's, ``delta_t`` [samples] is the interval of time
+    multiplexing, ``n_train`` initial states train (the rest are held out) over
+    ``n_combinations`` seeded combinations; ``joint_noise_rad`` / ``force_noise_N`` is the
+    Gaussian noise added for the silhouette coefficient."""
+
+    name: str
+    class_set: str
+    sampling_rate_Hz: float
+    bits: int
+    n_initial_states: int
+    n_periods: int
+    n_washout: int
+    delta_t: int
+    n_train: int
+    n_combinations: int
+    seed: int = 0
+    joint_noise_rad: float = 1e-3
+    force_noise_N: float = 0.05
+    n_jobs: int = -1
+    #: Inverse L2 strength of the softmax readout (scikit-learn's C). 0.1 by a fixed rule: the
+    #: sweep ``codesign bench --readout-strength`` (noise on, reduced fidelity, four bodies from
+    #: flex to high viscoelasticity, C = 0.001 ... 3) puts the mean information objective's
+    #: maximum at C = 0.1 (0.197; 0.182 at 0.03, 0.180 at 0.3, 0.138 at 1) while mean LP x HM is
+    #: flat from 0.03 to 1 (0.298 ... 0.305; 0.304 at 0.1). Overconfident models (large C) lose
+    #: held-out information under noise long before they lose accuracy.
+    C: float = 0.1
+    #: Independent noise draws per design (noise.seed, seed + 1, ...); scores are their mean
+    #: and their standard errors include the spread between draws.
+    n_noise_draws: int = 1
+
+
+FIDELITIES: dict[str, Fidelity] = {
+    # For tests and the quickstart: 3 plate classes (the robot's set), 3 kept periods.
+    "quick": Fidelity("quick", "three", 700.0, 12, 4, WASHOUT_PERIODS + 3, WASHOUT_PERIODS, 10, 3, 4),
+    # The paper's nine classes at the quick acquisition: what the paper reproduction runs on 2
+    # cores (about 8 s a design); three classes saturate LP and HM at 1.0 for most bodies.
+    "reduced": Fidelity("reduced", "nine", 700.0, 12, 4, WASHOUT_PERIODS + 3, WASHOUT_PERIODS, 10, 3, 4),
+    # The paper's simulation setup: 9 classes, f_s 700 Hz, Delta t 10, 12 bits. N, P and the
+    # washout are not given in the paper; 10 initial states (8 train, 2 held out), 8 kept periods.
+    "paper": Fidelity("paper", "nine", 700.0, 12, 10, WASHOUT_PERIODS + 8, WASHOUT_PERIODS, 10, 8, 5),
+}
+
+
+def resolve_fidelity(fidelity: str | Fidelity, overrides: Mapping[str, Any] | None = None) -> Fidelity:
+    """A preset by name (or a Fidelity) with ``overrides`` applied and validated.
+
+    Raises:
+      SpecError: unknown preset, unknown field or a value of the wrong type.
+    """
+    if isinstance(fidelity, str):
+        if fidelity not in FIDELITIES:
+            raise SpecError("--fidelity", "fidelity", fidelity, f"expected one of: {', '.join(FIDELITIES)}")
+        fidelity = FIDELITIES[fidelity]
+    if not overrides:
+        return fidelity
+    fields = {f.name: f for f in dataclasses.fields(Fidelity)}
+    clean: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key not in fields or key == "name":
+            allowed = ", ".join(k for k in fields if k != "name")
+            raise SpecError("fidelity", key, value, f"unknown field; allowed: {allowed}")
+        kind = type(getattr(fidelity, key))
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if type(value) is not kind:
+            raise SpecError("fidelity", key, value, f"expected {kind.__name__}")
+        clean[key] = value
+    out = dataclasses.replace(fidelity, **clean)
+    if not 1 <= out.n_train < out.n_initial_states:
+        raise SpecError(
+            "fidelity",
+            "n_train",
+            out.n_train,
+            f"expected 1 <= n_train < n_initial_states = {out.n_initial_states}",
+        )
+    if out.delta_t < 1 or out.n_combinations < 1:
+        raise SpecError("fidelity", "delta_t", out.delta_t, "expected delta_t >= 1 and n_combinations >= 1")
+    if not (math.isfinite(out.C) and out.C > 0):
+        raise SpecError("fidelity", "C", out.C, "expected a finite number > 0")
+    if not 1 <= out.n_noise_draws <= 64:
+        raise SpecError("fidelity", "n_noise_draws", out.n_noise_draws, "expected an integer in [1, 64]")
+    return out
+
+
+def apply_fidelity(morph: Morphology, fid: Fidelity) -> Morphology:
+    """The design with the fidelity's plate classes, sensors and acquisition."""
+    raw = deep_merge(
+        morph.raw,
+        {
+            "environment": {"class_set": fid.class_set},
+            "sensors": {"sampling_rate_Hz": fid.sampling_rate_Hz, "bits": fid.bits},
+            "acquisition": {
+                "n_initial_states": fid.n_initial_states,
+                "n_periods": fid.n_periods,
+                "n_washout": fid.n_washout,
+            },
+        },
+    )
+    if fid.class_set != "custom":
+        raw["environment"].pop("contact_damping_per_s", None)
+    return morphology_from_dict(raw, morph.source)
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Scores of one design at one fidelity (eqs. named in :mod:`codesign.score.metrics`).
+
+    Arrays: ``accuracy_mean`` / ``accuracy_std`` (L,), ``time_s`` (L,) the time of each
+    interval's last sample within the period; ``esp_sigma`` (n_sample, 17) [rad];
+    ``silhouette_force`` (n_sample,), ``silhouette_joints`` (17, n_sample); ``posture_xz``
+    (n_frame, n_point, 2) [m], the neck's points over one period of class 0, initial state 0;
+    ``beak_tip_xz`` (n_class, n_sample, 2) [m]; ``mean_trace`` (n_class, n_sample, n_channel)
+    the class means of the recorded channels."""
+
+    design: str
+    fidelity: Fidelity
+    n_classes: int
+    channels: tuple[str, ...]
+    learning_performance: float
+    haptic_memory: float
+    objective: float
+    esp_index: float
+    silhouette_max: float
+    silhouette_max_time_s: float
+    chance: float
+    collision_time_s: float
+    period_s: float
+    seconds_simulation: float
+    seconds_readout: float
+    accuracy_mean: np.ndarray
+    accuracy_std: np.ndarray
+    time_s: np.ndarray
+    sample_time_s: np.ndarray
+    esp_sigma: np.ndarray
+    silhouette_force: np.ndarray
+    silhouette_joints: np.ndarray
+    posture_xz: np.ndarray
+    beak_tip_xz: np.ndarray
+    mean_trace: np.ndarray
+    haptic_memory_precontact: float = float("nan")
+    memory_window_contact_fraction: float = float("nan")
+    learning_performance_se: float = float("nan")
+    haptic_memory_se: float = float("nan")
+    objective_se: float = float("nan")
+    learning_probability: float = float("nan")
+    learning_probability_se: float = float("nan")
+    haptic_probability: float = float("nan")
+    haptic_probability_se: float = float("nan")
+    learning_information_bits: float = float("nan")
+    learning_information_bits_se: float = float("nan")
+    haptic_information_bits: float = float("nan")
+    haptic_information_bits_se: float = float("nan")
+    information_objective: float = float("nan")
+    information_objective_se: float = float("nan")
+    probability_curve: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    information_curve_bits: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    noise_enabled: bool = False
+    peak_force_vertical_N: float = float("nan")
+    extras: Mapping[str, Any] = dataclasses.field(default_factory=dict)
+
+    def series(self) -> dict[str, np.ndarray]:
+        """The time series a report redraws without simulating, as float32 arrays: the
+        accuracy curve, sigma(t) of the ESP index (n_sample, 17) [rad], the silhouette of the
+        force (n_sample,) and of each joint (17, n_sample), and the class means of the force
+        channels (n_class, n_sample, 2) [N]."""
+        forces = [i for i, c in enumerate(self.channels) if c.startswith("force")]
+        return {
+            "time_s": self.time_s.astype(np.float32),
+            "sample_time_s": self.sample_time_s.astype(np.float32),
+            "accuracy_mean": self.accuracy_mean.astype(np.float32),
+            "accuracy_std": self.accuracy_std.astype(np.float32),
+            "probability_curve": self.probability_curve.astype(np.float32),
+            "information_curve_bits": self.information_curve_bits.astype(np.float32),
+            "esp_sigma": self.esp_sigma.astype(np.float32),
+            "silhouette_force": self.silhouette_force.astype(np.float32),
+            "silhouette_joints": self.silhouette_joints.astype(np.float32),
+            "force_mean": self.mean_trace[..., forces].astype(np.float32),
+        }
+
+    def to_json(self) -> dict[str, Any]:
+        """A JSON-ready summary: every scalar plus the accuracy curve (NaN becomes null)."""
+        out = {
+            "design": self.design,
+            "fidelity": dataclasses.asdict(self.fidelity),
+            "n_classes": self.n_classes,
+            "noise_enabled": self.noise_enabled,
+            **{k: getattr(self, k) for k in SCORE_KEYS},
+            "esp_index": self.esp_index,
+            "silhouette_max": self.silhouette_max,
+            "silhouette_max_time_s": self.silhouette_max_time_s,
+            "chance": self.chance,
+            "collision_time_s": self.collision_time_s,
+            "haptic_memory_precontact": self.haptic_memory_precontact,
+            "memory_window_contact_fraction": self.memory_window_contact_fraction,
+            "peak_force_vertical_N": self.peak_force_vertical_N,
+            "accuracy_curve": {
+                "mean": self.accuracy_mean.round(6).tolist(),
+                "std": self.accuracy_std.round(6).tolist(),
+                "probability": self.probability_curve.round(6).tolist(),
+                "information_bits": self.information_curve_bits.round(6).tolist(),
+                "time_s": self.time_s.round(6).tolist(),
+            },
+            "seconds_simulation": round(self.seconds_simulation, 3),
+            "seconds_readout": round(self.seconds_readout, 3),
+            **{k: _json_ready(v) for k, v in self.extras.items()},
+        }
+        return {k: None if isinstance(v, float) and not np.isfinite(v) else v for k, v in out.items()}
+
+
+def _json_ready(value: Any) -> Any:
+    """Arrays to lists and NaN to None, recursively."""
+    if isinstance(value, Mapping):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return None if not np.isfinite(value) else round(float(value), 6)
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
+
+
+#: What :func:`evaluate` can add to ``Evaluation.extras`` besides the scores.
+ANALYSES = ("series", "per_joint", "realtime", "modes")
+
+#: The real-time windows Delta t' [samples] of the "realtime" analysis (clipped to a period).
+REALTIME_WINDOWS = (10, 20, 50, 100, 200, 350, 700)
+#: Window [samples] and periods per plate of the plate-switching run (the robot's Delta t' = 50).
+SWITCHING_WINDOW = 50
+SWITCHING_PERIODS_PER_CLASS = 2
+
+
+def _precontact_memory(
+    rec: Recording, first: np.ndarray, curve_mean: np.ndarray, delta_t: int, period_s: float
+) -> tuple[float, float]:
+    """Haptic memory over the nodes before any contact, and the contact share of 0 <= t <= T/4.
+
+    The paper's haptic memory (eq. ``memory``) averages p(i) over 0 <= t <= T/4 assuming the
+    collision comes later; a design whose beak strikes (or rests on the plate) earlier mixes
+    touch into it. This averages p(i) only over nodes i Delta t before the earliest first
+    contact of any kept period, within T/4 (NaN if the beak touches at t = 0)."""
+    f_s = rec.morphology.sensors.sampling_rate_Hz
+    contact = rec.diagnostics["contact"] > 0  # (C, N, P, S)
+    quarter = int(period_s * f_s / 4)
+    share = float(contact[..., : quarter + 1].mean())
+    earliest = int(first.min()) if first.size else contact.shape[-1]
+    nodes = readout.node_indices(contact.shape[-1], delta_t)
+    keep = (nodes < earliest) & (nodes <= quarter)
+    value = float(np.mean(curve_mean[keep])) if keep.any() else float("nan")
+    return value, share
+
+
+def _realtime(
+    morph: Morphology, built: BuiltModel, data: np.ndarray, fid: Fidelity, collision_time_s: float
+) -> dict[str, Any]:
+    """Accuracy against Delta t' (eq. ``realtime_estimation``) and a plate-switching run.
+
+    The switching run trains :class:`codesign.readout.realtime.RealtimeReadout` on the training
+    initial states of ``data`` and streams the held-out ones through a run whose plate changes
+    every ``SWITCHING_PERIODS_PER_CLASS`` periods. ``hold`` is the share of inferences between a
+    change and the first strike on the new plate that still report the previous plate (the
+    D flip-flop of the paper), ``update`` the share after that strike, to the period's end,
+    reporting the new one."""
+    from codesign.readout import realtime
+    from codesign.sim.simulate import acquire_switching
+
+    n_sample = data.shape[3]
+    windows = sorted({min(w, n_sample) for w in REALTIME_WINDOWS})
+    wa = realtime.accuracy_vs_window(
+        data, windows, fid.delta_t, fid.n_train, fid.n_combinations, fid.seed, C=fid.C, n_jobs=fid.n_jobs
+    )
+    n_class = data.shape[0]
+    # Every class follows every other once in a while: 0, C-1, 1, C-2, ...
+    order = [c for pair in zip(range(n_class), range(n_class - 1, -1, -1), strict=True) for c in pair]
+    sequence = list(dict.fromkeys(order))
+    run = acquire_switching(morph, sequence, SWITCHING_PERIODS_PER_CLASS, built=built)
+    model = realtime.RealtimeReadout(window=min(SWITCHING_WINDOW, n_sample), delta_t=fid.delta_t, C=fid.C)
+    model.fit(data[:, : fid.n_train])
+    labels = run.labels
+    prev = np.concatenate([[labels[0]], labels[:-1]])
+    change = np.flatnonzero(labels != prev)
+    strike = (
+        int(round(collision_time_s * morph.sensors.sampling_rate_Hz)) if np.isfinite(collision_time_s) else 0
+    )
+    accuracy, hold, update = [], [], []
+    for stream in run.stream[fid.n_train :]:
+        res = realtime.plate_switching(model, stream, labels)
+        accuracy.append(res.accuracy)
+        for k in change:
+            before = (res.sample_index >= k) & (res.sample_index < k + strike)
+            after = (res.sample_index >= k + strike) & (res.sample_index < k + n_sample)
+            hold.extend(res.inferred[before] == labels[k - 1])
+            update.extend(res.inferred[after] == labels[k])
+    return {
+        "realtime": {
+            "windows": wa.windows,
+            "accuracy_mean": wa.mean,
+            "accuracy_std": wa.std,
+            "switching_window": model.window,
+            "switching_accuracy": float(np.mean(accuracy)),
+            "switching_hold": float(np.mean(hold)) if hold else float("nan"),
+            "switching_update": float(np.mean(update)) if update else float("nan"),
+        }
+    }
+
+
+def _first_contacts(rec: Recording) -> np.ndarray:
+    """Sample of the first beak-plate contact in every kept period that has one (n_hit,)."""
+    contact = rec.diagnostics["contact"] > 0  # (C, N, P, S)
+    return contact.argmax(axis=-1)[contact.any(axis=-1)]
+
+
+def _collision_time(first: np.ndarray, f_s: float) -> float:
+    """Mean time [s] of the first beak-plate contact within a period (NaN if none)."""
+    return float(first.mean() / f_s) if first.size else float("nan")
+
+
+def _posture(built: BuiltModel, rec: Recording, n_frame: int = 24) -> np.ndarray:
+    """Positions (x, z) [m] of the base, every vertebra, head and beak tip over one period,
+    by forward kinematics of the recorded joint angles (no simulation)."""
+    if "joint_angles" not in built.morphology.sensors.channels:
+        return np.zeros((0, 0, 2))
+    model = built.models[0]
+    data = mujoco.MjData(model)
+    names = ["base", *reversed(JOINT_NAMES), "head"]
+    bodies = [model.body(n).id for n in names]
+    tip = model.site("beak_tip").id
+    adr = [model.jnt_qposadr[model.joint(j).id] for j in JOINT_NAMES]
+    angles = rec.data[0, 0, 0, :, : len(JOINT_NAMES)]
+    frames = np.linspace(0, len(angles) - 1, n_frame).astype(int)
+    out = np.empty((n_frame, len(bodies) + 1, 2))
+    for f, k in enumerate(frames):
+        data.qpos[adr] = angles[k]
+        mujoco.mj_kinematics(model, data)
+        out[f, :-1] = data.xpos[bodies][:, [0, 2]]
+        out[f, -1] = data.site_xpos[tip][[0, 2]]
+    return out
+
+
+def evaluate(
+    morph: Morphology,
+    fidelity: str | Fidelity = "quick",
+    overrides: Mapping[str, Any] | None = None,
+    analyses: tuple[str, ...] = (),
+) -> Evaluation:
+    """Simulate ``morph`` at ``fidelity`` and score it.
+
+    Learning performance LP = max_i p(i) (eq. ``max_pi``), haptic memory HM = mean p(i) over
+    0 <= t <= T/4 (eq. ``memory``), objective LP x HM, ESP index (eq. ``esp_index``, joint
+    angles of the same input from every initial state, averaged over plate classes) and the
+    maximum of the force's silhouette coefficient over a period.
+
+    Continuous companions on the same held-out predictions (:func:`codesign.score.metrics.score_curve`):
+    the mean probability the readout gives the true class (``learning_probability`` = max over
+    intervals, ``haptic_probability`` = mean over 0 <= t <= T/4) and the information it carries,
+    log2 K minus the held-out cross-entropy [bits], floored at 0 (``learning_information_bits``,
+    ``haptic_information_bits``), and ``information_objective`` = the product of the two divided
+    by log2(K)^2. Every score has a standard error (``*_se``) over the held-out combinations and,
+    with ``fidelity.n_noise_draws`` > 1, over the noise draws (the scores and the accuracy curve
+    are then their means; the ESP index, silhouettes, traces and posture come from the first).
+
+    ``analyses`` adds results to ``extras``: ``"per_joint"`` the learning performance of each
+    joint's series alone and of all joint angles together (section "Haptic Memory"),
+    ``"realtime"`` the accuracy against Delta t' and a plate-switching run (see
+    :func:`_realtime`), ``"modes"`` the slowest free modes of the hanging neck and the share of a
+    perturbation they keep after one period and after the washout
+    (:func:`codesign.sim.simulate.free_modes`); ``"series"`` needs nothing extra (see
+    :meth:`Evaluation.series`).
+
+    Raises:
+      SpecError: bad fidelity overrides. SimulationDiverged: the simulation blew up.
+    """
+    unknown = [a for a in analyses if a not in ANALYSES]
+    if unknown:
+        raise SpecError("evaluate", "analyses", unknown, f"expected any of: {', '.join(ANALYSES)}")
+    fid = resolve_fidelity(fidelity, overrides)
+    morph = apply_fidelity(morph, fid)
+    built = build(morph)
+    rec = acquire(morph, built=built)
+    t0 = time.perf_counter()
+    data = rec.data
+    f_s = morph.sensors.sampling_rate_Hz
+    period = morph.input.period_s
+    n_class, n_state, n_period, n_sample, _ = data.shape
+
+    def scored(d: np.ndarray) -> tuple[readout.AccuracyCurve, metrics.Scores]:
+        c = readout.accuracy_curve(
+            d, fid.delta_t, fid.n_train, fid.n_combinations, fid.seed, C=fid.C, n_jobs=fid.n_jobs
+        )
+        return c, metrics.score_curve(c, n_class, period, fid.delta_t, f_s)
+
+    curve, scores = scored(data)
+    curves, draws = [curve], [scores]
+    seconds_more_draws = 0.0  # simulation time of the extra draws, inside the readout's clock
+    n_draws = fid.n_noise_draws if morph.noise.enabled else 1
+    for k in range(1, n_draws):
+        # Another independent draw of every disturbance (noise.seed + k): same body, same model.
+        other = dataclasses.replace(morph, noise=dataclasses.replace(morph.noise, seed=morph.noise.seed + k))
+        rec_k = acquire(other, built=built)
+        seconds_more_draws += rec_k.seconds
+        c_k, s_k = scored(rec_k.data)
+        curves.append(c_k)
+        draws.append(s_k)
+    if n_draws > 1:
+        scores = metrics.combine_draws(draws)
+        curve = curve._replace(
+            mean=np.mean([c.mean for c in curves], axis=0), std=np.mean([c.std for c in curves], axis=0)
+        )
+    joints = [rec.channels.index(j) for j in JOINT_NAMES if j in rec.channels]
+    sigma = np.zeros((n_sample, len(joints)))
+    esp = float("nan")
+    if joints and n_state > 1:
+        # Same input from every initial state: one continuous series per state and class.
+        per_class = [
+            data[c][..., joints].reshape(n_state, n_period * n_sample, len(joints)) for c in range(n_class)
+        ]
+        esp = float(np.mean([metrics.esp_index(x) for x in per_class]))
+        sigma = np.mean([metrics.esp_sigma(x) for x in per_class], axis=0)
+        sigma = sigma.reshape(n_period, n_sample, -1).mean(axis=0)
+    forces = [i for i, c in enumerate(rec.channels) if c.startswith("force")]
+    sil = metrics.silhouette_by_channel(
+        data,
+        fid.joint_noise_rad,
+        fid.force_noise_N,
+        fid.seed,
+        f_s,
+        joint_channels=joints,
+        force_channels=forces,
+    )
+    first = _first_contacts(rec)
+    collision = _collision_time(first, f_s)
+    precontact, contact_share = _precontact_memory(rec, first, curve.mean, fid.delta_t, period)
+    extras: dict[str, Any] = {}
+    if "per_joint" in analyses and joints:
+        ja = metrics.accuracy_by_joint(
+            data,
+            fid.delta_t,
+            fid.n_train,
+            fid.n_combinations,
+            fid.seed,
+            joint_channels=joints,
+            C=fid.C,
+            n_jobs=fid.n_jobs,
+        )
+        extras["per_joint"] = {
+            "joints": [rec.channels[j] for j in joints],
+            "learning_performance": ja.per_joint_lp,
+            "haptic_memory": [metrics.haptic_memory(m, period, fid.delta_t, f_s) for m in ja.per_joint_mean],
+            "all_joints_learning_performance": ja.all_joints_lp,
+            "all_joints_haptic_memory": metrics.haptic_memory(ja.all_joints_mean, period, fid.delta_t, f_s),
+        }
+    if "realtime" in analyses:
+        extras.update(_realtime(morph, built, data, fid, collision))
+    if "modes" in analyses:
+        modes = free_modes(morph, built=built)
+        extras["modes"] = {
+            "frequency_Hz": modes.frequency_Hz[:5],
+            "decay_time_s": modes.decay_time_s[:5],
+            "damping_ratio": modes.damping_ratio[:5],
+            "memory_after_one_period": modes.memory_after(period),
+            "memory_after_washout": modes.memory_after(period * fid.n_washout),
+            "settled_speed_rad_per_s": modes.settled_speed_rad_per_s,
+        }
+    seconds_readout = time.perf_counter() - t0 - seconds_more_draws
+    nodes = readout.node_indices(n_sample, fid.delta_t)
+    return Evaluation(
+        design=morph.name,
+        fidelity=fid,
+        n_classes=n_class,
+        channels=rec.channels,
+        esp_index=esp,
+        silhouette_max=sil.force.value_of_max,
+        silhouette_max_time_s=sil.force.time_of_max,
+        chance=metrics.chance_level(n_class),
+        collision_time_s=collision,
+        period_s=period,
+        seconds_simulation=rec.seconds + seconds_more_draws,
+        seconds_readout=seconds_readout,
+        accuracy_mean=curve.mean,
+        accuracy_std=curve.std,
+        time_s=nodes / f_s,
+        sample_time_s=rec.time_s,
+        esp_sigma=sigma,
+        silhouette_force=sil.force.values,
+        silhouette_joints=sil.joints,
+        posture_xz=_posture(built, rec),
+        beak_tip_xz=rec.diagnostics["beak_tip_m"][:, 0, 0],
+        mean_trace=data.mean(axis=(1, 2)),
+        haptic_memory_precontact=precontact,
+        memory_window_contact_fraction=contact_share,
+        **{k: float(getattr(scores, k)) for k in SCORE_KEYS},
+        probability_curve=np.asarray(scores.probability_curve),
+        information_curve_bits=np.asarray(scores.information_curve_bits),
+        noise_enabled=morph.noise.enabled,
+        peak_force_vertical_N=float(rec.diagnostics["force_vertical_N"].max()),
+        extras=extras,
+    )

@@ -1,0 +1,434 @@
+"""Morphology spec to MuJoCo model, built with :class:`mujoco.MjSpec` (no XML templating).
+
+The neck lies in the sagittal x-z plane. Its base joint (C18) sits at ``(0, 0, base_height_m)``;
+the straight neck points ``base_pitch_deg`` above the +x axis; each vertebra's frame has x along
+the neck and z on its dorsal side. Hinges turn about the frame's -y axis, so a positive joint
+angle is dorsiflexion (it raises the head) and the springs' rest angle is 0 (straight neck).
+
+The tendon is a spatial tendon from a spool on a horizontal slide at the base, through a bush on
+the base mount and one dorsal bush per vertebra, to its endpoint on ``tendon.end_vertebra``.
+The spool follows u(t) of eq. 1 under a stiff position servo; pulling the spool out by u
+shortens the neck's share of the tendon by u. The tendon is a rope: a one-sided length limit at
+its length for the straight neck and u = 0, so it pulls and slacks but never pushes.
+
+Contacts: only the beak tip and the plate, through one explicit contact pair (every geom has
+contype = conaffinity = 0); joint limits are the robot's angle limiters. The plate classes
+differ only in the pair's solref damping, so the models of all classes have the same sizes and
+batch in one :func:`mujoco.rollout` call.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from codesign.design.spec import JOINT_NAMES, Morphology
+from codesign.exceptions import ModelError
+
+__all__ = ["BuiltModel", "build_spec", "build", "export_mjcf", "SENSOR_LAYOUT"]
+
+_SPOOL_LEAD_M = 0.1  # spool to base bush at u = 0, horizontal [m]
+_ROPE_SOLREF = (0.004, 1.0)  # tendon limit: a stiff rope (time constant [s], damping ratio)
+_SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
+# Angle limiters are aluminium stops: much stiffer than MuJoCo's default limit (0.02 s).
+_LIMIT_SOLREF = (0.004, 1.0)
+_LIMIT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)  # MuJoCo defaults; the paper keeps midpoint 0.5, power 2
+_TIP_MASS_KG = 0.002
+
+#: Sensor rows of every model, in ``sensordata`` order: name -> (start, size).
+SENSOR_LAYOUT: dict[str, tuple[int, int]] = {
+    **{f"q_{j}": (i, 1) for i, j in enumerate(JOINT_NAMES)},
+    "contact": (17, 3),  # net force on the beak by the plate, world frame (x, y, z) [N]
+    "contact_found": (20, 1),  # number of beak-plate contacts
+    "penetration": (21, 1),  # signed beak-plate distance, < 0 is penetration [m]
+    "tendon_length": (22, 1),  # [m]
+    "beak_tip": (23, 3),  # world position of the beak tip [m]
+}
+NSENSORDATA = 26
+
+
+def _quat_pitch(angle_deg: float) -> list[float]:
+    """Quaternion of a rotation by ``angle_deg`` about -y (positive raises +x toward +z)."""
+    half = math.radians(angle_deg) / 2.0
+    return [math.cos(half), 0.0, -math.sin(half), 0.0]
+
+
+@dataclass(frozen=True)
+class BuiltModel:
+    """The compiled models of one design, one per plate class (same sizes, batchable).
+
+    ``tendon_rest_length_m`` is the rope's maximal length (straight neck, u = 0);
+    ``ligament_rest_length_m`` and ``gravity_torque_Nm`` (at the straight posture, per joint,
+    cranial first, negative = pulls the head down) document the ligament pretension."""
+
+    morphology: Morphology
+    spec: mujoco.MjSpec
+    models: tuple[mujoco.MjModel, ...]
+    tendon_rest_length_m: float
+    ligament_rest_length_m: tuple[float, ...]
+    gravity_torque_Nm: tuple[float, ...]
+
+    @property
+    def joint_qpos_adr(self) -> np.ndarray:
+        m = self.models[0]
+        return np.array([m.jnt_qposadr[m.joint(j).id] for j in JOINT_NAMES])
+
+    @property
+    def spool_qpos_adr(self) -> int:
+        m = self.models[0]
+        return int(m.jnt_qposadr[m.joint("spool").id])
+
+
+def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
+    """The :class:`mujoco.MjSpec` of a design with the plate of ``plate_class``.
+
+    Tendon and ligament rest lengths are placeholders here; :func:`build` sets them."""
+    g, env = morph.geometry, morph.environment
+    if not 0 <= plate_class < env.n_classes:
+        raise ModelError(f"plate class {plate_class} out of range 0 ... {env.n_classes - 1}")
+    spec = mujoco.MjSpec()
+    spec.modelname = morph.name
+    spec.compiler.degree = False  # every angle below is in rad
+    opt = spec.option
+    opt.timestep = morph.timestep_s
+    opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{morph.acquisition.integrator.upper()}")
+    opt.gravity = [0.0, 0.0, -9.81]
+    # No warmstart: each step's solve starts from the unconstrained acceleration, so a rollout cut
+    # into chunks gives the same numbers as one uninterrupted mj_step loop.
+    opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_WARMSTART
+    spec.visual.global_.offwidth = 1280
+    spec.visual.global_.offheight = 960
+    spec.stat.center = [0.4, 0.0, 0.5]
+    spec.stat.extent = 1.2
+
+    world = spec.worldbody
+    world.add_light(pos=[0.3, -1.5, 2.5], dir=[0, 0.6, -1], diffuse=[0.8, 0.8, 0.8])
+    world.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[2, 2, 0.05],
+        rgba=[0.85, 0.85, 0.8, 1],
+        contype=0,
+        conaffinity=0,
+    )
+
+    # Base mount with its bush, pitched like the neck at rest.
+    base = world.add_body(name="base", pos=[0, 0, g.base_height_m], quat=_quat_pitch(g.base_pitch_deg))
+    base.add_geom(
+        name="base_mount",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.04, 0.03, 0.03],
+        pos=[-0.04, 0, 0],
+        rgba=[0.3, 0.3, 0.35, 1],
+        contype=0,
+        conaffinity=0,
+    )
+    base.add_site(name="bush_base", pos=[0, 0, g.tendon_offset_m], size=[0.004])
+    world.add_geom(
+        name="stand",
+        type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+        fromto=[-0.04, 0, 0, -0.04, 0, g.base_height_m - 0.03],
+        size=[0.015, 0, 0],
+        rgba=[0.3, 0.3, 0.35, 1],
+        contype=0,
+        conaffinity=0,
+    )
+
+    # Vertebrae from the base (C18) to C2.
+    parent, parent_len = base, 0.0
+    lig = morph.ligaments
+    for k in reversed(range(len(JOINT_NAMES))):
+        name = JOINT_NAMES[k]
+        length = g.link_length_m[k]
+        body = parent.add_body(name=name, pos=[parent_len, 0, 0])
+        lo, hi = g.joint_range_deg[k]
+        body.add_joint(
+            name=name,
+            type=mujoco.mjtJoint.mjJNT_HINGE,
+            axis=[0, -1, 0],
+            stiffness=morph.joints.stiffness_Nm_per_rad[k],
+            damping=morph.joints.damping_Nms_per_rad[k],
+            frictionloss=morph.joints.friction_Nm[k],  # a friction brake [Nm]; 0 = none
+            springref=0.0,
+            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            range=[math.radians(lo), math.radians(hi)],
+            solref_limit=list(_LIMIT_SOLREF),
+            solimp_limit=list(_LIMIT_SOLIMP),
+        )
+        shade = 0.55 + 0.4 * k / len(JOINT_NAMES)
+        body.add_geom(
+            name=f"{name}_link",
+            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+            fromto=[0, 0, 0, length, 0, 0],
+            size=[g.link_radius_m, 0, 0],
+            mass=g.link_mass_kg[k],
+            rgba=[0.9, shade, 0.4, 1],
+            contype=0,
+            conaffinity=0,
+        )
+        body.add_site(name=f"bush_{name}", pos=[length / 2, 0, g.tendon_offset_m], size=[0.003])
+        if lig.enabled:
+            # Ligament spanning joint `name`: a quarter link on each side of the joint.
+            parent.add_site(name=f"lig_{name}_a", pos=[parent_len * 0.75, 0, lig.lever_arm_m], size=[0.002])
+            body.add_site(name=f"lig_{name}_b", pos=[length * 0.25, 0, lig.lever_arm_m], size=[0.002])
+        parent, parent_len = body, length
+    if lig.enabled:
+        # The base joint's ligament starts on the base mount, at the same lever arm.
+        base.add_site(name="lig_anchor_base", pos=[-0.02, 0, lig.lever_arm_m], size=[0.002])
+
+    head = parent.add_body(name="head", pos=[parent_len, 0, 0], quat=_quat_pitch(g.head_pitch_deg))
+    head.add_geom(
+        name="skull",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, g.head_length_m, 0, 0],
+        size=[g.link_radius_m * 1.4, 0, 0],
+        mass=g.head_mass_kg,
+        rgba=[0.95, 0.8, 0.5, 1],
+        contype=0,
+        conaffinity=0,
+    )
+    tip_x = g.head_length_m + g.beak_length_m
+    head.add_geom(
+        name="beak",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[g.head_length_m, 0, 0, tip_x, 0, 0],
+        size=[g.beak_tip_radius_m, 0, 0],
+        mass=_TIP_MASS_KG,
+        rgba=[0.9, 0.6, 0.2, 1],
+        contype=0,
+        conaffinity=0,
+    )
+    head.add_geom(
+        name="beak_tip",
+        type=mujoco.mjtGeom.mjGEOM_SPHERE,
+        pos=[tip_x, 0, 0],
+        size=[g.beak_tip_radius_m, 0, 0],
+        mass=_TIP_MASS_KG,
+        rgba=[0.8, 0.2, 0.1, 1],
+        contype=0,
+        conaffinity=0,
+    )
+    head.add_site(name="beak_tip", pos=[tip_x, 0, 0], size=[0.003])
+
+    # Spool: the tendon end at the motor, on a horizontal slide behind the base bush.
+    bush_world = np.array([0.0, 0.0, g.base_height_m]) + g.tendon_offset_m * np.array(
+        [-math.sin(math.radians(g.base_pitch_deg)), 0.0, math.cos(math.radians(g.base_pitch_deg))]
+    )
+    spool = world.add_body(name="spool", pos=list(bush_world - [_SPOOL_LEAD_M, 0, 0]))
+    spool.add_joint(name="spool", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[-1, 0, 0])
+    spool.add_geom(
+        name="spool",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=[0.01, 0.01, 0.01],
+        mass=morph.tendon.spool_mass_kg,
+        rgba=[0.2, 0.2, 0.8, 1],
+        contype=0,
+        conaffinity=0,
+    )
+    spool.add_site(name="spool", pos=[0, 0, 0], size=[0.004])
+    act = spec.add_actuator(name="motor", target="spool", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+    act.set_to_position(kp=morph.tendon.servo_stiffness_N_per_m, kv=morph.tendon.servo_damping_Ns_per_m)
+
+    tendon = spec.add_tendon(
+        name="tendon",
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        range=[0.0, 1.0],
+        width=0.002,
+        rgba=[0.1, 0.3, 0.9, 1],
+        solref_limit=list(_ROPE_SOLREF),
+    )
+    tendon.wrap_site("spool")
+    tendon.wrap_site("bush_base")
+    for name in reversed(morph.tendon.driven_joints):
+        tendon.wrap_site(f"bush_{name}")
+
+    if lig.enabled:
+        for k, name in enumerate(JOINT_NAMES):
+            t = spec.add_tendon(
+                name=f"lig_{name}",
+                stiffness=lig.stiffness_N_per_m[k],
+                damping=lig.damping_Ns_per_m,
+                springlength=[0.0, 1.0],
+                width=0.0015,
+                rgba=[0.2, 0.7, 0.3, 1],
+            )
+            anchor = "lig_anchor_base" if name == JOINT_NAMES[-1] else f"lig_{name}_a"
+            t.wrap_site(anchor)
+            t.wrap_site(f"lig_{name}_b")
+
+    # The plate: a static box; only the beak tip touches it. A plate that moves between
+    # periods (noise.plate_height_rms_m) is a mocap body whose position the rollout sets.
+    plate = world.add_body(
+        name="plate",
+        pos=[env.plate_x_m, 0, env.plate_z_m - env.plate_half_size_m[2]],
+        quat=_quat_pitch(env.plate_pitch_deg),
+        mocap=morph.noise.moves_plate,
+    )
+    plate.add_geom(
+        name="plate",
+        type=mujoco.mjtGeom.mjGEOM_BOX,
+        size=list(env.plate_half_size_m),
+        rgba=[0.4, 0.6, 0.8, 1],
+        contype=0,
+        conaffinity=0,
+    )
+    spec.add_pair(
+        name="beak_plate",
+        geomname1="plate",
+        geomname2="beak_tip",
+        condim=3,
+        friction=[env.friction, env.friction, 0.005, 0.0001, 0.0001],
+        solref=[-env.contact_stiffness_per_s2, -env.contact_damping_per_s[plate_class]],
+        solimp=list(_SOLIMP),
+    )
+
+    # Sensors, in SENSOR_LAYOUT order.
+    for name in JOINT_NAMES:
+        spec.add_sensor(
+            name=f"q_{name}",
+            type=mujoco.mjtSensor.mjSENS_JOINTPOS,
+            objtype=mujoco.mjtObj.mjOBJ_JOINT,
+            objname=name,
+        )
+    found, force = (
+        1 << int(f) for f in (mujoco.mjtConDataField.mjCONDATA_FOUND, mujoco.mjtConDataField.mjCONDATA_FORCE)
+    )
+    # geom1 = plate, geom2 = beak: the force the plate exerts on the beak, world frame.
+    spec.add_sensor(
+        name="contact",
+        type=mujoco.mjtSensor.mjSENS_CONTACT,
+        objtype=mujoco.mjtObj.mjOBJ_GEOM,
+        objname="plate",
+        reftype=mujoco.mjtObj.mjOBJ_GEOM,
+        refname="beak_tip",
+        intprm=[force, 3, 1],
+    )
+    spec.add_sensor(
+        name="contact_found",
+        type=mujoco.mjtSensor.mjSENS_CONTACT,
+        objtype=mujoco.mjtObj.mjOBJ_GEOM,
+        objname="plate",
+        reftype=mujoco.mjtObj.mjOBJ_GEOM,
+        refname="beak_tip",
+        intprm=[found, 0, 1],
+    )
+    spec.add_sensor(
+        name="penetration",
+        type=mujoco.mjtSensor.mjSENS_GEOMDIST,
+        objtype=mujoco.mjtObj.mjOBJ_GEOM,
+        objname="plate",
+        reftype=mujoco.mjtObj.mjOBJ_GEOM,
+        refname="beak_tip",
+        cutoff=1.0,
+    )
+    spec.add_sensor(
+        name="tendon_length",
+        type=mujoco.mjtSensor.mjSENS_TENDONPOS,
+        objtype=mujoco.mjtObj.mjOBJ_TENDON,
+        objname="tendon",
+    )
+    spec.add_sensor(
+        name="beak_tip",
+        type=mujoco.mjtSensor.mjSENS_FRAMEPOS,
+        objtype=mujoco.mjtObj.mjOBJ_SITE,
+        objname="beak_tip",
+    )
+    return spec
+
+
+def _rest_lengths(morph: Morphology, spec: mujoco.MjSpec) -> tuple[float, list[float], list[float]]:
+    """Rope length and ligament rest lengths from the straight posture (qpos = 0)."""
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    rope = float(data.ten_length[model.tendon("tendon").id])
+    dofs = [model.jnt_dofadr[model.joint(j).id] for j in JOINT_NAMES]
+    gravity = [-float(data.qfrc_bias[d]) for d in dofs]  # qfrc_bias at rest is minus gravity
+    rest: list[float] = []
+    if morph.ligaments.enabled:
+        lig = morph.ligaments
+        for k, name in enumerate(JOINT_NAMES):
+            tid = model.tendon(f"lig_{name}").id
+            arm = _moment_arm(model, data, tid, dofs[k])
+            length = float(data.ten_length[tid])
+            # Tension F raises the head with torque F * |arm|; carry the chosen share of gravity.
+            needed = max(0.0, -gravity[k]) * lig.gravity_compensation
+            pretension = needed / abs(arm) if arm != 0 else 0.0
+            r = length - pretension / lig.stiffness_N_per_m[k]
+            if r <= 0.05 * length:
+                raise ModelError(
+                    f"{morph.source}: ligament at {name} needs pretension {pretension:.3g} N, more than "
+                    f"its stiffness {lig.stiffness_N_per_m[k]:.3g} N/m allows at length {length:.3g} m; "
+                    "raise ligaments.first_stiffness_N_per_m or lower ligaments.gravity_compensation"
+                )
+            rest.append(r)
+    return rope, rest, gravity
+
+
+def _moment_arm(model: mujoco.MjModel, data: mujoco.MjData, tendon_id: int, dof: int) -> float:
+    """d(tendon length)/d(joint angle) [m/rad] at the current posture (central difference)."""
+    probe = mujoco.MjData(model)
+    lengths = []
+    for h in (1e-6, -1e-6):
+        probe.qpos[:] = data.qpos
+        probe.qpos[model.dof_jntid[dof]] += h  # hinge joints: qpos and dof addresses coincide here
+        mujoco.mj_kinematics(model, probe)
+        mujoco.mj_tendon(model, probe)
+        lengths.append(probe.ten_length[tendon_id])
+    return float((lengths[0] - lengths[1]) / 2e-6)
+
+
+def _finish_spec(morph: Morphology, spec: mujoco.MjSpec, rope: float, rest: list[float]) -> None:
+    spec.tendon("tendon").range = [0.0, rope]
+    for name, r in zip(JOINT_NAMES, rest, strict=False):
+        spec.tendon(f"lig_{name}").springlength = [0.0, r]
+
+
+def build(morph: Morphology) -> BuiltModel:
+    """Compile one model per plate class (identical sizes; only the pair's solref differs)."""
+    spec = build_spec(morph, 0)
+    rope, rest, gravity = _rest_lengths(morph, spec)
+    _finish_spec(morph, spec, rope, rest)
+    base_model = spec.compile()
+    pair = base_model.pair("beak_plate").id
+    models = []
+    for damping in morph.environment.contact_damping_per_s:
+        m = copy.copy(base_model)
+        m.pair_solref[pair] = [-morph.environment.contact_stiffness_per_s2, -damping]
+        models.append(m)
+    if base_model.nsensordata != NSENSORDATA:
+        raise ModelError(f"internal: sensordata size {base_model.nsensordata} != {NSENSORDATA}")
+    return BuiltModel(morph, spec, tuple(models), rope, tuple(rest), tuple(gravity))
+
+
+def export_mjcf(morph: Morphology, out_dir: str | Path, plate_class: int = 0) -> list[Path]:
+    """Write ``robot.xml`` (the neck alone) and ``scene.xml`` (neck, plate of ``plate_class``,
+    floor, light) to ``out_dir``; both open in MuJoCo's viewer (``python -m mujoco.viewer``).
+
+    Returns the written paths. Files are written only after both models compiled."""
+    built = build(morph)
+    scene = build_spec(morph, plate_class)
+    _finish_spec(morph, scene, built.tendon_rest_length_m, list(built.ligament_rest_length_m))
+    scene.compile()
+    scene_xml = scene.to_xml()
+    robot = scene.copy()
+    for sensor in list(robot.sensors):
+        if "plate" in (sensor.objname, sensor.refname):
+            robot.delete(sensor)
+    robot.delete(robot.pair("beak_plate"))
+    robot.delete(robot.body("plate"))
+    robot.compile()
+    robot_xml = robot.to_xml()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [out / "robot.xml", out / "scene.xml"]
+    for path, text in zip(paths, (robot_xml, scene_xml), strict=True):
+        tmp = path.with_suffix(".xml.tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+    return paths

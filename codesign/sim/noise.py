@@ -1,0 +1,212 @@
+"""The robot's sensing and disturbances: what makes one period differ from the next.
+
+The simulated neck is deterministic; the RobOstrich is not. This module turns the
+``[noise]`` section of a spec (:class:`codesign.design.spec.Noise`) into
+
+- the motor command of every trajectory (:func:`motor_knots`, :func:`control_sequence`):
+  eq. 1 with a per-period amplitude, timing and drift, as the precomputed control sequence that
+  :func:`mujoco.rollout` takes (no Python loop per step);
+- the plate's height in every period (:func:`plate_offsets_m`), applied through a mocap plate;
+- the sensors (:func:`sense`): bias drift, white noise, saturation and quantization per channel,
+  like the AS5600 encoders and the MMS101 force sensor and their converters.
+
+Common random numbers: every draw comes from a generator keyed by ``(noise.seed, stream,
+plate class, initial state[, period])``, so two designs evaluated with the same seed see the
+same disturbances, and a search ranks bodies, not draws. No draw depends on the design (for
+the same period T and f_s the arrays are identical; with another T only the number of samples
+differs).
+
+Shapes: a batch is a list of trajectories, each named by its plate class and initial state
+(``classes``, ``states``: (nbatch,) ints); raw channels are
+``(nbatch, n_period, n_sample, n_channel)`` with the 17 joint angles [rad] first, then the
+tangential and vertical beak force [N] (those the spec records).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from codesign.design.spec import JOINT_NAMES, Morphology, Noise
+
+__all__ = [
+    "MotorKnots",
+    "channel_model",
+    "control_sequence",
+    "motor_knots",
+    "plate_offsets_m",
+    "sense",
+]
+
+FloatArray = NDArray[np.float64]
+
+# Independent streams of the common random numbers.
+_STREAM_MOTOR = 1
+_STREAM_PLATE = 2
+_STREAM_SENSOR = 3
+_STREAM_BIAS = 4
+
+
+def _rng(noise: Noise, stream: int, *key: int) -> np.random.Generator:
+    # A negative key (e.g. "no class") is shifted into the non-negative integers SeedSequence takes.
+    return np.random.default_rng([noise.seed, stream, *(k + 2**31 for k in key)])
+
+
+class MotorKnots(NamedTuple):
+    """Per-trajectory motor disturbances at the period boundaries t = p T, p = 0 .. n_period.
+
+    ``amplitude`` relative factor on A (1 = exact), ``timing_s`` delay of the command [s],
+    ``drift_m`` added to Dr [m]; each (nbatch, n_period + 1)."""
+
+    amplitude: FloatArray
+    timing_s: FloatArray
+    drift_m: FloatArray
+
+
+def motor_knots(noise: Noise, classes: Sequence[int], states: Sequence[int], n_period: int) -> MotorKnots:
+    """Draw the motor's jitter of every trajectory (one generator per class and initial state,
+    so that the first periods' draws do not depend on how many periods are simulated)."""
+    nb = len(classes)
+    amp = np.ones((nb, n_period + 1))
+    timing = np.zeros((nb, n_period + 1))
+    drift = np.zeros((nb, n_period + 1))
+    if noise.enabled:
+        for b, (c, n) in enumerate(zip(classes, states, strict=True)):
+            z = _rng(noise, _STREAM_MOTOR, c, n).standard_normal((n_period + 1, 3))
+            amp[b] += noise.motor_amplitude_rms * z[:, 0]
+            timing[b] = noise.motor_timing_rms_s * z[:, 1]
+            drift[b] = noise.motor_drift_rms_m * z[:, 2]
+    return MotorKnots(amp, timing, drift)
+
+
+def _weights(t: FloatArray, period_s: float, n_knot: int) -> tuple[NDArray[np.int64], FloatArray]:
+    """Knot index p and weight w of times t (nstep,) between the boundaries p T and (p + 1) T."""
+    pos = t / period_s
+    p = np.clip(np.floor(pos).astype(np.int64), 0, n_knot - 2)
+    return p, pos - p
+
+
+def _interpolate(knots: FloatArray, p: NDArray[np.int64], w: FloatArray) -> FloatArray:
+    """Linear interpolation of knots (nbatch, n_period + 1) with :func:`_weights`."""
+    return knots[:, p] * (1.0 - w) + knots[:, p + 1] * w
+
+
+def control_sequence(morph: Morphology, knots: MotorKnots | None, t: FloatArray) -> FloatArray:
+    """Tendon command u(t) [m] of every trajectory, (nbatch, nstep); (1, nstep) without knots.
+
+    u(t) = a(t) A R cos(2 pi (t - tau(t)) / T) + Dr + d(t) (eq. 1 with the motor's jitter),
+    where a, tau and d interpolate the knots linearly between period boundaries, so the command
+    stays continuous. With ``knots`` None (or noise off) this is exactly eq. 1."""
+    inp = morph.input
+    a_rad = np.radians(inp.amplitude_deg)
+    scale = a_rad * morph.tendon.pulley_radius_m
+    if knots is None or not morph.noise.enabled:
+        # eq. 1: u(t) = A R cos(2 pi t / T) + Dr
+        return (scale * np.cos(2 * np.pi * t / inp.period_s) + inp.drift_m)[None, :]
+    p, w = _weights(t, inp.period_s, knots.amplitude.shape[1])
+    amp = _interpolate(knots.amplitude, p, w)
+    tau = _interpolate(knots.timing_s, p, w)
+    drift = _interpolate(knots.drift_m, p, w)
+    return amp * scale * np.cos(2 * np.pi * (t - tau) / inp.period_s) + inp.drift_m + drift
+
+
+def plate_offsets_m(noise: Noise, classes: Sequence[int], states: Sequence[int], n_period: int) -> FloatArray:
+    """Height offset [m] of the plate in every period of every trajectory, (nbatch, n_period).
+
+    Zero when the plate does not move (``noise.moves_plate`` false)."""
+    out = np.zeros((len(classes), n_period))
+    if noise.moves_plate:
+        for b, (c, n) in enumerate(zip(classes, states, strict=True)):
+            out[b] = noise.plate_height_rms_m * _rng(noise, _STREAM_PLATE, c, n).standard_normal(n_period)
+    return out
+
+
+class ChannelModel(NamedTuple):
+    """Per-channel sensor model (n_channel,) in the data's units (rad, N): white-noise RMS,
+    bias drift per sqrt(s), saturation range and quantization step."""
+
+    noise_rms: FloatArray
+    bias_drift_per_sqrt_s: FloatArray
+    low: FloatArray
+    high: FloatArray
+    step: FloatArray
+
+
+def channel_model(morph: Morphology) -> ChannelModel:
+    """The sensor model of every recorded channel of ``morph`` (joint angles, then force)."""
+    nz = morph.noise
+    rows: list[tuple[float, float, float, float, float]] = []
+    if "joint_angles" in morph.sensors.channels:
+        lo, hi = np.radians(nz.joint_range_deg)
+        row = (
+            np.radians(nz.joint_noise_rms_deg),
+            np.radians(nz.joint_bias_drift_deg_per_sqrt_s),
+            lo,
+            hi,
+            np.radians(nz.joint_resolution_deg),
+        )
+        rows += [row] * len(JOINT_NAMES)
+    if "beak_force" in morph.sensors.channels:
+        lo, hi = nz.force_range_N
+        for rms in nz.force_noise_rms_N:
+            rows.append((rms, nz.force_bias_drift_N_per_sqrt_s, lo, hi, nz.force_resolution_N))
+    arr = np.array(rows, dtype=float).reshape(-1, 5)
+    return ChannelModel(*(arr[:, k].copy() for k in range(5)))
+
+
+def _all_channel_index(morph: Morphology) -> list[int]:
+    """Index of each recorded channel among all 19 (17 joints, 2 forces): draws are made for
+    all 19, so that recording fewer channels does not change the others' noise."""
+    idx: list[int] = []
+    if "joint_angles" in morph.sensors.channels:
+        idx += list(range(len(JOINT_NAMES)))
+    if "beak_force" in morph.sensors.channels:
+        idx += [len(JOINT_NAMES), len(JOINT_NAMES) + 1]
+    return idx
+
+
+def sense(
+    morph: Morphology,
+    raw: FloatArray,
+    classes: Sequence[int],
+    states: Sequence[int],
+    first_period: int,
+) -> FloatArray:
+    """What the robot's sensors report for the exact channels ``raw``.
+
+    ``raw`` (nbatch, n_period, n_sample, n_channel): channels of trajectories (``classes``,
+    ``states``) over periods ``first_period ...`` of the run (absolute period index, washout
+    included: it keys the draws). Each channel gets a random-walk bias (which starts at 0 at the
+    run's first sample), white noise, saturation at its range and quantization to its step
+    (round to the nearest level). Returns a new float64 array of the same shape."""
+    nb, n_period, n_sample, n_ch = raw.shape
+    model = channel_model(morph)
+    pick = _all_channel_index(morph)
+    nz = morph.noise
+    out = np.array(raw, dtype=float, copy=True)
+    dt = 1.0 / morph.sensors.sampling_rate_Hz
+    drifting = bool(np.any(model.bias_drift_per_sqrt_s > 0))
+    every = pick == list(range(19))  # all channels recorded: no copy to select them
+    for b, (c, n) in enumerate(zip(classes, states, strict=True)):
+        for p in range(n_period):
+            z = _rng(nz, _STREAM_SENSOR, c, n, first_period + p).standard_normal((n_sample, 19))
+            if every:
+                z *= model.noise_rms
+                out[b, p] += z
+            else:
+                out[b, p] += z[:, pick] * model.noise_rms
+        if drifting:
+            total = (first_period + n_period) * n_sample
+            walk = np.cumsum(_rng(nz, _STREAM_BIAS, c, n).standard_normal((total, 19))[:, pick], axis=0)
+            walk = walk[first_period * n_sample :].reshape(n_period, n_sample, n_ch)
+            out[b] += walk * model.bias_drift_per_sqrt_s * np.sqrt(dt)
+    # Saturate, then quantize to the nearest level of the channel's step (codes relative to the
+    # range's low end, like an ADC's output code).
+    np.clip(out, model.low, model.high, out=out)
+    codes = np.rint((out - model.low) / model.step)
+    top = np.floor((model.high - model.low) / model.step)
+    np.clip(codes, 0, top, out=codes)
+    return model.low + codes * model.step

@@ -1,0 +1,585 @@
+"""Acquisition: every plate class x initial neck state in one batched :func:`mujoco.rollout`.
+
+The hot path has no Python loop per time step: the control u(t) of eq. 1 is precomputed, the
+rollout runs in chunks of whole periods (to bound memory) on a thread pool with one
+:class:`mujoco.MjData` per core, and the sensors are subsampled to f_s and quantized with numpy.
+Models disable the solver warmstart, so chunking changes no number: the result equals a plain
+``mj_step`` loop (:func:`simulate_reference`) to round-off.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from codesign.design.spec import JOINT_NAMES, Acquisition, Morphology
+from codesign.exceptions import SimulationDiverged
+from codesign.sim import noise as noise_model
+from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build
+
+__all__ = [
+    "Recording",
+    "SwitchingRun",
+    "acquire",
+    "acquire_switching",
+    "control_signal",
+    "initial_states",
+    "simulate_reference",
+    "quantize",
+    "raw_channels",
+    "summarize",
+    "MAX_JOINT_SPEED_RAD_S",
+]
+
+#: A joint faster than this [rad/s] is a runaway simulation, not a neck.
+MAX_JOINT_SPEED_RAD_S = 500.0
+_CHUNK_BYTES = 64 * 2**20  # rollout state buffer per chunk
+_FATAL_WARNINGS = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_CONTACTFULL,
+    mujoco.mjtWarning.mjWARN_CNSTRFULL,
+)
+_STRIKE_GAP_S = 0.05  # contacts closer than this belong to one strike (bounces)
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Sensor data of one design.
+
+    ``data`` has shape ``(n_class, n_initial_state, n_period, n_sample, n_channel)``: washout
+    periods removed, ``n_sample = T f_s``, channels named by ``channels`` (joint angles [rad],
+    beak force [N]), quantized to ``bits``. ``time_s`` (n_sample,) is the time within a period.
+    ``diagnostics`` holds unquantized extras of the same leading shape: ``contact`` (beak-plate
+    contacts, count), ``force_vertical_N`` (the exact vertical beak force, before the sensor),
+    ``tendon_slack`` (bool), ``penetration_m``, ``beak_tip_m`` (x, z)."""
+
+    morphology: Morphology
+    data: np.ndarray
+    time_s: np.ndarray
+    channels: tuple[str, ...]
+    initial_qpos_rad: np.ndarray  # (n_initial_state, 17), cranial first
+    diagnostics: dict[str, np.ndarray] = field(repr=False)
+    seconds: float = 0.0
+
+    @property
+    def labels(self) -> np.ndarray:
+        """Class index of every period, shape (n_class, n_initial_state, n_period)."""
+        c, n, p = self.data.shape[:3]
+        return np.broadcast_to(np.arange(c)[:, None, None], (c, n, p))
+
+
+def _default_nthread() -> int:
+    """Rollout threads: ``CODESIGN_NTHREAD`` if set (parallel study workers share the cores),
+    else one per core."""
+    return int(os.environ.get("CODESIGN_NTHREAD", 0)) or os.cpu_count() or 1
+
+
+def control_signal(morph: Morphology, t: np.ndarray) -> np.ndarray:
+    """u(t) = A R cos(2 pi t / T) + Dr [m] (eq. 1), A converted from deg to rad: the exact input,
+    :func:`codesign.sim.noise.control_sequence` without the motor's jitter."""
+    return noise_model.control_sequence(morph, None, t)[0]
+
+
+def initial_states(
+    built: BuiltModel, acquisition: Acquisition | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Reproducible initial neck states: joint angles uniform in +-spread (inside the joint
+    ranges), at rest; the spool where the tendon is taut or at u(0), whichever is less.
+
+    ``acquisition`` overrides the design's (count, spread, seed).
+    Returns (full physics states (N x nstate), joint angles (N x 17) [rad])."""
+    morph = built.morphology
+    acq = morph.acquisition if acquisition is None else acquisition
+    rng = np.random.default_rng(acq.seed)
+    spread = np.radians(acq.initial_angle_spread_deg)
+    ranges = np.radians(np.array(morph.geometry.joint_range_deg))
+    q = rng.uniform(-spread, spread, size=(acq.n_initial_states, len(JOINT_NAMES)))
+    q = np.clip(q, ranges[:, 0], ranges[:, 1])
+    model = built.models[0]
+    data = mujoco.MjData(model)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    states = np.empty((len(q), mujoco.mj_stateSize(model, spec)))
+    jadr, sadr = built.joint_qpos_adr, built.spool_qpos_adr
+    u0 = float(control_signal(morph, np.zeros(1))[0])
+    tid = model.tendon("tendon").id
+    for n, qn in enumerate(q):
+        mujoco.mj_resetData(model, data)
+        data.qpos[jadr] = qn
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_tendon(model, data)
+        # The spool site moves straight away from the base bush: length grows by exactly s.
+        taut = built.tendon_rest_length_m - data.ten_length[tid]
+        data.qpos[sadr] = min(u0, taut)
+        data.ctrl[:] = data.qpos[sadr]
+        mujoco.mj_getState(model, data, states[n], spec)
+    return states, q
+
+
+def quantize(x: np.ndarray, low: np.ndarray, high: np.ndarray, bits: int) -> np.ndarray:
+    """Uniform ``bits``-bit quantization over [low, high] per channel (last axis); values out
+    of range saturate, like an ADC. Returns the reconstructed values (same units)."""
+    levels = 2**bits - 1
+    step = (high - low) / levels
+    codes = np.clip(np.rint((x - low) / step), 0, levels)
+    return low + codes * step
+
+
+def _channel_ranges(morph: Morphology) -> tuple[np.ndarray, np.ndarray]:
+    """Saturation range of every recorded channel: the robot's sensors with noise on, the
+    declared quantizer ranges of ``[sensors]`` with it off."""
+    if morph.noise.enabled:
+        model = noise_model.channel_model(morph)
+        return model.low, model.high
+    s = morph.sensors
+    lo, hi = [], []
+    if "joint_angles" in s.channels:
+        lo += [np.radians(s.joint_angle_range_deg[0])] * len(JOINT_NAMES)
+        hi += [np.radians(s.joint_angle_range_deg[1])] * len(JOINT_NAMES)
+    if "beak_force" in s.channels:
+        lo += [s.force_tangential_range_N[0], s.force_vertical_range_N[0]]
+        hi += [s.force_tangential_range_N[1], s.force_vertical_range_N[1]]
+    return np.array(lo), np.array(hi)
+
+
+def raw_channels(morph: Morphology, sensordata: np.ndarray) -> np.ndarray:
+    """Select the recorded channels from MuJoCo sensordata (..., nsensordata): joint angles
+    [rad] and the force of the plate on the beak, tangential (world x) and vertical (world z)
+    [N]."""
+    parts = []
+    if "joint_angles" in morph.sensors.channels:
+        parts.append(sensordata[..., : len(JOINT_NAMES)])
+    if "beak_force" in morph.sensors.channels:
+        c0 = SENSOR_LAYOUT["contact"][0]
+        # With geom1 = plate, geom2 = beak, the net-force contact sensor gives the force that
+        # the plate exerts on the beak, in the world frame (checked in tests: +z at rest).
+        parts.append(sensordata[..., [c0, c0 + 2]])
+    return np.concatenate(parts, axis=-1)
+
+
+def _diagnostics(built: BuiltModel, sensordata: np.ndarray) -> dict[str, np.ndarray]:
+    f, p = SENSOR_LAYOUT["contact_found"][0], SENSOR_LAYOUT["penetration"][0]
+    t, b = SENSOR_LAYOUT["tendon_length"][0], SENSOR_LAYOUT["beak_tip"][0]
+    c0 = SENSOR_LAYOUT["contact"][0]
+    return {
+        "contact": sensordata[..., f].astype(np.int8),
+        "force_vertical_N": sensordata[..., c0 + 2].astype(np.float32),  # exact, before any sensor
+        "tendon_slack": sensordata[..., t] < built.tendon_rest_length_m - 1e-4,
+        "penetration_m": sensordata[..., p].astype(np.float32),
+        "beak_tip_m": sensordata[..., [b, b + 2]].astype(np.float32),
+    }
+
+
+def _check(
+    built: BuiltModel, state: np.ndarray, t0: float, step0: int, n_states: int, datas: list[mujoco.MjData]
+) -> None:
+    """Raise SimulationDiverged on NaN, an automatic reset (time jumps back) or runaway speed."""
+    model = built.models[0]
+    dt = model.opt.timestep
+    nv = model.nv
+    qvel = state[:, :, 1 + model.nq : 1 + model.nq + nv]
+    times = state[:, :, 0]
+    expected = t0 + dt * np.arange(1, state.shape[1] + 1)
+    tol = 1e-6 * max(1.0, expected[-1])
+    # Fast path, one pass each: NaN propagates through a sum, and a reset anywhere in the chunk
+    # leaves the final time short of the expected one.
+    if (
+        np.isfinite(state.sum())
+        and np.abs(times[:, -1] - expected[-1]).max() <= tol
+        and np.abs(qvel).max() <= MAX_JOINT_SPEED_RAD_S
+        and not any(d.warning[w].number for d in datas for w in _FATAL_WARNINGS)
+    ):
+        return
+    bad_time = np.abs(times - expected) > tol
+    bad_nan = ~np.isfinite(state).all(axis=2)
+    bad_speed = np.abs(qvel).max(axis=2) > MAX_JOINT_SPEED_RAD_S
+    for mask, reason in (
+        (bad_nan, "NaN or Inf in the state"),
+        (bad_time, "MuJoCo reset the simulation (bad QACC: unstable accelerations)"),
+        (bad_speed, f"runaway: a joint moved faster than {MAX_JOINT_SPEED_RAD_S:g} rad/s"),
+    ):
+        if mask.any():
+            b = int(np.flatnonzero(mask.any(axis=1))[0])
+            k = int(np.flatnonzero(mask[b])[0])
+            raise SimulationDiverged(built.morphology.name, reason, step0 + k, b // n_states, b % n_states)
+    for d in datas:
+        for w in _FATAL_WARNINGS:
+            if d.warning[w].number:
+                # The thread's data does not tell which trajectory warned: -1 marks "unknown".
+                raise SimulationDiverged(built.morphology.name, f"MuJoCo warning {w.name}", step0, -1, -1)
+
+
+def acquire(
+    morph: Morphology,
+    *,
+    n_classes: int | None = None,
+    n_initial_states: int | None = None,
+    n_periods: int | None = None,
+    nthread: int | None = None,
+    quantized: bool = True,
+    built: BuiltModel | None = None,
+) -> Recording:
+    """Record C plate classes x N initial states x P periods of a design in batched rollouts.
+
+    Args:
+      morph: the design.
+      n_classes: use the first ``n_classes`` plate classes (default: all of the spec).
+      n_initial_states, n_periods: override the spec's acquisition (P includes the washout).
+      nthread: rollout threads (default: ``CODESIGN_NTHREAD`` or one per core).
+      quantized: what the sensors report: with ``noise.enabled`` the robot's sensor model
+        (:func:`codesign.sim.noise.sense`), else the spec's bits over its ranges. False gives the
+        exact float64 channels (the motor and plate disturbances still act).
+
+    Returns:
+      A :class:`Recording` whose data is (C, N, P - P_washout, T f_s, channels).
+
+    Raises:
+      SimulationDiverged: NaN, a MuJoCo reset (bad QACC) or runaway speed, naming the step.
+    """
+    t_start = time.perf_counter()
+    acq = morph.acquisition
+    if n_initial_states is not None or n_periods is not None:
+        acq = replace(
+            acq,
+            n_initial_states=n_initial_states or acq.n_initial_states,
+            n_periods=n_periods or acq.n_periods,
+        )
+        if acq.n_washout >= acq.n_periods:
+            acq = replace(acq, n_washout=acq.n_periods - 1)
+        morph = replace(morph, acquisition=acq)
+    # The model does not depend on the acquisition settings: reuse a given build when only those differ.
+    # Another noise seed keeps the model too, unless the plate's being a mocap body changes.
+    if (
+        built is None
+        or replace(built.morphology, acquisition=acq, noise=morph.noise) != morph
+        or (built.morphology.noise.moves_plate != morph.noise.moves_plate)
+    ):
+        built = build(morph)
+    n_cls = morph.environment.n_classes if n_classes is None else n_classes
+    if not 1 <= n_cls <= morph.environment.n_classes:
+        raise ValueError(f"n_classes must be in 1 ... {morph.environment.n_classes}, got {n_cls}")
+    states0, q0 = initial_states(built, acq)
+    n_states = len(states0)
+    models = [built.models[c] for c in range(n_cls) for _ in range(n_states)]
+    init = np.tile(states0, (n_cls, 1))
+
+    nthread = _default_nthread() if nthread is None else nthread
+    classes = np.repeat(np.arange(n_cls), n_states)
+    state_ids = np.tile(np.arange(n_states), n_cls)
+    out, diag = _run_periods(
+        built, morph, lambda period: models, init, acq.n_periods, acq.n_washout, nthread, classes, state_ids
+    )
+    spp = morph.samples_per_period
+    n_keep = acq.n_periods - acq.n_washout
+    n_ch = out.shape[-1]
+    if quantized:
+        out = _sense(morph, out, classes, state_ids, acq.n_washout)
+    shape = (n_cls, n_states, n_keep, spp)
+    diagnostics = {k: v.reshape(*shape, *v.shape[3:]) for k, v in diag.items()}
+    return Recording(
+        morphology=morph,
+        data=out.reshape(*shape, n_ch),
+        time_s=np.arange(spp) / morph.sensors.sampling_rate_Hz,
+        channels=morph.sensors.channel_names,
+        initial_qpos_rad=q0,
+        diagnostics=diagnostics,
+        seconds=time.perf_counter() - t_start,
+    )
+
+
+def _sense(
+    morph: Morphology, raw: np.ndarray, classes: np.ndarray, states: np.ndarray, first_period: int
+) -> np.ndarray:
+    """The recorded channels (nbatch, n_period, n_sample, n_channel) as the sensors report them."""
+    if morph.noise.enabled:
+        return noise_model.sense(morph, raw, classes.tolist(), states.tolist(), first_period)
+    lo, hi = _channel_ranges(morph)
+    return quantize(raw, lo, hi, morph.sensors.bits)
+
+
+def _run_periods(
+    built: BuiltModel,
+    morph: Morphology,
+    models_at: Callable[[int], list[mujoco.MjModel]],
+    init: np.ndarray,
+    n_periods: int,
+    n_washout: int,
+    nthread: int,
+    classes: np.ndarray,
+    states: np.ndarray,
+) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """Roll ``init`` (nbatch x nstate) forward ``n_periods`` periods in chunks of whole periods.
+
+    ``models_at(period)`` gives the batch's models for a period; a chunk never spans a change of
+    models (the state carries over: all models have the same sizes). ``classes`` and
+    ``states`` (nbatch,) key each trajectory's disturbances (:mod:`codesign.sim.noise`); the motor
+    command and, with a moving plate, the plate's position are precomputed control sequences.
+    Returns the raw channels (nbatch, n_periods - n_washout, T f_s, n_channel) and the
+    diagnostics of the kept periods."""
+    nbatch, nstate = init.shape
+    sub = morph.acquisition.substeps
+    spp = morph.samples_per_period
+    steps_per_period = spp * sub
+    model = built.models[0]
+    periods_per_chunk = max(1, min(n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * nstate)))
+    datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+    n_keep = n_periods - n_washout
+    out = np.empty((nbatch, n_keep, spp, len(morph.sensors.channel_names)))
+    diag_parts: list[dict[str, np.ndarray]] = []
+    dt = model.opt.timestep
+    chunk_steps = periods_per_chunk * steps_per_period
+    state_buf = np.empty((nbatch, chunk_steps, nstate))
+    sens_buf = np.empty((nbatch, chunk_steps, model.nsensordata))
+    steps_idx = np.arange(chunk_steps)
+    n_states = morph.acquisition.n_initial_states
+    noise = morph.noise
+    knots = None
+    if noise.enabled:
+        knots = noise_model.motor_knots(noise, classes.tolist(), states.tolist(), n_periods)
+    control_spec = mujoco.mjtState.mjSTATE_CTRL
+    if noise.moves_plate:
+        # The plate is a mocap body: its position is part of the control vector [u, x, y, z].
+        control_spec |= mujoco.mjtState.mjSTATE_MOCAP_POS
+        plate_pos = model.body("plate").pos.copy()
+        heights = noise_model.plate_offsets_m(noise, classes.tolist(), states.tolist(), n_periods)
+    with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
+        period = 0
+        state = init
+        while period < n_periods:
+            models = models_at(period)
+            n_p = 1
+            while n_p < min(periods_per_chunk, n_periods - period) and models_at(period + n_p) == models:
+                n_p += 1
+            n_steps = n_p * steps_per_period
+            step0 = period * steps_per_period
+            u = noise_model.control_sequence(morph, knots, (step0 + steps_idx[:n_steps]) * dt)
+            control = u.reshape(u.shape[0], n_steps, 1)
+            if noise.moves_plate:
+                pos = np.broadcast_to(plate_pos, (nbatch, n_p, 3)).copy()
+                pos[..., 2] += heights[:, period : period + n_p]
+                pos = np.repeat(pos, steps_per_period, axis=1)  # (nbatch, n_steps, 3)
+                control = np.concatenate([np.broadcast_to(control, (nbatch, n_steps, 1)), pos], axis=2)
+            st, sd = state_buf[:, :n_steps], sens_buf[:, :n_steps]
+            if n_steps != chunk_steps:  # a sliced buffer is not contiguous: rollout needs whole arrays
+                st, sd = np.empty_like(st), np.empty_like(sd)
+            runner.rollout(
+                models,
+                datas,
+                state,
+                np.ascontiguousarray(control),
+                control_spec=int(control_spec),
+                state=st,
+                sensordata=sd,
+                nstep=n_steps,
+            )
+            _check(built, st, step0 * dt, step0, n_states, datas)
+            state = st[:, -1].copy()
+            # Sample k of a period is the sensor reading at physics step k * substeps.
+            samples = sd[:, ::sub].reshape(nbatch, n_p, spp, -1)
+            first = max(0, n_washout - period)
+            if first < n_p:
+                dst = period + first - n_washout
+                out[:, dst : dst + n_p - first] = raw_channels(morph, samples[:, first:])
+                diag_parts.append(_diagnostics(built, samples[:, first:]))
+            period += n_p
+    diag = {k: np.concatenate([d[k] for d in diag_parts], axis=1) for k in diag_parts[0]}
+    return out, diag
+
+
+@dataclass(frozen=True)
+class SwitchingRun:
+    """A plate-switching run (the robot's turntable): the plate takes ``class_sequence`` in
+    turn for ``periods_per_class`` periods each, without stopping the neck.
+
+    ``stream`` (n_initial_state, n_time, n_channel) quantized channels after the washout (sample
+    0 starts a period); ``labels`` (n_time,) the plate's class at each sample."""
+
+    stream: np.ndarray
+    labels: np.ndarray
+    class_sequence: tuple[int, ...]
+    periods_per_class: int
+    channels: tuple[str, ...]
+
+
+def acquire_switching(
+    morph: Morphology,
+    class_sequence: Sequence[int],
+    periods_per_class: int,
+    *,
+    nthread: int | None = None,
+    built: BuiltModel | None = None,
+) -> SwitchingRun:
+    """Simulate every initial state of ``morph`` through a plate-switching run.
+
+    The spec's ``n_washout`` periods run first on ``class_sequence[0]`` and are discarded.
+    Raises SimulationDiverged like :func:`acquire`."""
+    if periods_per_class < 1 or not class_sequence:
+        raise ValueError("need periods_per_class >= 1 and a non-empty class_sequence")
+    n_cls = morph.environment.n_classes
+    if any(not 0 <= c < n_cls for c in class_sequence):
+        raise ValueError(f"classes must be in 0 ... {n_cls - 1}, got {list(class_sequence)}")
+    built = build(morph) if built is None else built
+    acq = morph.acquisition
+    init, _ = initial_states(built, acq)
+    n_states = len(init)
+    schedule = [class_sequence[0]] * acq.n_washout + [
+        c for c in class_sequence for _ in range(periods_per_class)
+    ]
+    nthread = _default_nthread() if nthread is None else nthread
+    # The plate changes within a run: its draws are keyed by "no class" (-1) and the state.
+    classes = np.full(n_states, -1)
+    state_ids = np.arange(n_states)
+    out, _ = _run_periods(
+        built,
+        morph,
+        lambda p: [built.models[schedule[p]]] * n_states,
+        init,
+        len(schedule),
+        acq.n_washout,
+        nthread,
+        classes,
+        state_ids,
+    )
+    out = _sense(morph, out, classes, state_ids, acq.n_washout)
+    spp = morph.samples_per_period
+    labels = np.repeat(np.asarray(class_sequence, dtype=np.int64), periods_per_class * spp)
+    return SwitchingRun(
+        out.reshape(n_states, -1, out.shape[-1]),
+        labels,
+        tuple(class_sequence),
+        periods_per_class,
+        morph.sensors.channel_names,
+    )
+
+
+def simulate_reference(
+    built: BuiltModel, plate_class: int, initial_state: np.ndarray, n_steps: int, initial_state_index: int = 0
+) -> np.ndarray:
+    """The slow, obvious path: a Python ``mj_step`` loop from a full physics state.
+
+    With noise on, the motor's jitter of trajectory (``plate_class``, ``initial_state_index``)
+    is applied and the plate moves by its drawn height offsets, as in :func:`acquire`.
+    Returns the sensordata after every step, (n_steps x nsensordata), like rollout's output."""
+    morph = built.morphology
+    model = built.models[plate_class]
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, initial_state, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    out = np.empty((n_steps, model.nsensordata))
+    dt = model.opt.timestep
+    steps_per_period = morph.samples_per_period * morph.acquisition.substeps
+    n_periods = -(-n_steps // steps_per_period)
+    key = ([plate_class], [initial_state_index])
+    knots = noise_model.motor_knots(morph.noise, *key, n_periods) if morph.noise.enabled else None
+    heights = noise_model.plate_offsets_m(morph.noise, *key, n_periods)[0]
+    plate_z = model.body("plate").pos[2]
+    for k in range(n_steps):
+        data.ctrl[0] = noise_model.control_sequence(morph, knots, np.array([k * dt]))[0, 0]
+        if morph.noise.moves_plate:
+            data.mocap_pos[0, 2] = plate_z + heights[k // steps_per_period]
+        mujoco.mj_step(model, data)
+        out[k] = data.sensordata
+    return out
+
+
+def _strikes(contact: np.ndarray, f_s: float) -> np.ndarray:
+    """Strikes per period: contact onsets after at least ``_STRIKE_GAP_S`` without contact.
+
+    contact: (..., n_period, n_sample) contact counts. Returns (..., n_period)."""
+    gap = max(1, int(round(_STRIKE_GAP_S * f_s)))
+    flat = contact.reshape(*contact.shape[:-2], -1) > 0
+    # Free samples before each sample (run length of no-contact), computed without a Python loop.
+    idx = np.arange(flat.shape[-1])
+    last_contact = np.maximum.accumulate(np.where(flat, idx, -(10**9)), axis=-1)
+    prev = np.concatenate([np.full(flat.shape[:-1] + (1,), -(10**9)), last_contact[..., :-1]], axis=-1)
+    onset = flat & (idx - prev > gap)
+    return onset.reshape(contact.shape).sum(axis=-1)
+
+
+def summarize(rec: Recording) -> dict[str, object]:
+    """Physics summary of a recording: strikes per period, tendon slack fraction, peak beak
+    force per class [N], deepest penetration [m], quantizer saturation, wall time [s]."""
+    diag = rec.diagnostics
+    morph = rec.morphology
+    strikes = _strikes(diag["contact"], morph.sensors.sampling_rate_Hz)
+    names = rec.channels
+    summary: dict[str, object] = {
+        "design": morph.name,
+        "shape": list(rec.data.shape),
+        "channels": list(names),
+        "contacts_per_period": float(strikes.mean()),
+        "contacts_per_period_per_class": strikes.mean(axis=(1, 2)).round(3).tolist(),
+        "slack_fraction": float(diag["tendon_slack"].mean()),
+        "max_penetration_m": float(max(0.0, -diag["penetration_m"].min())),
+        "seconds": round(rec.seconds, 3),
+    }
+    if "force_vertical" in names:
+        fz = rec.data[..., names.index("force_vertical")]
+        summary["peak_force_per_class"] = fz.max(axis=(1, 2, 3)).round(3).tolist()
+    # The contact's own peak, whatever the sensor reports (the MMS101 is rated for 40 N).
+    exact = diag["force_vertical_N"]
+    summary["peak_force_exact_per_class"] = exact.max(axis=(1, 2, 3)).round(3).tolist()
+    lo, hi = _channel_ranges(morph)
+    summary["saturated_fraction"] = float(((rec.data <= lo) | (rec.data >= hi)).mean())
+    return summary
+
+
+@dataclass(frozen=True)
+class FreeModes:
+    """Linear modes of the neck hanging at rest with the tendon released and no plate.
+
+    ``frequency_Hz`` (0 for an overdamped mode), ``decay_time_s`` (1 / decay rate) and
+    ``damping_ratio`` of every mode, slowest decay first; ``settled_speed_rad_per_s`` the largest joint speed
+    left when the linearization was taken (small: the posture is an equilibrium)."""
+
+    frequency_Hz: np.ndarray
+    decay_time_s: np.ndarray
+    damping_ratio: np.ndarray
+    settled_speed_rad_per_s: float
+
+    def memory_after(self, seconds: float) -> float:
+        """The share of a perturbation of the slowest mode left after ``seconds``: exp(-t / tau)."""
+        return float(np.exp(-seconds / self.decay_time_s[0])) if self.decay_time_s.size else 0.0
+
+
+def free_modes(morph: Morphology, settle_s: float = 120.0, built: BuiltModel | None = None) -> FreeModes:
+    """How long the body remembers: the neck's linear modes about its hanging equilibrium.
+
+    The spool is held at full release, u = Dr - A R (eq. 1), the plate is switched off, and the
+    neck settles for ``settle_s`` [s] in one :func:`mujoco.rollout`; then
+    :func:`mujoco.mjd_transitionFD` linearizes one step and the eigenvalues ``mu`` of the
+    transition matrix give continuous rates ``log(mu) / dt``. The slowest mode's decay time
+    bounds how long the body carries a strike (or its initial state) along."""
+    built = build(morph) if built is None else built
+    model = copy.copy(built.models[0])  # its own copy: contact is switched off below
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    data = mujoco.MjData(model)
+    inp = morph.input
+    release = inp.drift_m - np.radians(inp.amplitude_deg) * morph.tendon.pulley_radius_m
+    data.qpos[built.spool_qpos_adr] = release
+    data.ctrl[:] = release
+    mujoco.mj_forward(model, data)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    mujoco.mj_getState(model, data, state, spec)
+    n_steps = int(round(settle_s / model.opt.timestep))
+    st = np.empty((1, n_steps, state.size))
+    with mj_rollout.Rollout(nthread=0) as runner:
+        runner.rollout(model, data, state[None], np.full((1, n_steps, 1), release), state=st, nstep=n_steps)
+    mujoco.mj_setState(model, data, st[0, -1], spec)
+    mujoco.mj_forward(model, data)
+    speed = float(np.abs(data.qvel).max())
+    nx = 2 * model.nv + model.na
+    a = np.zeros((nx, nx))
+    mujoco.mjd_transitionFD(model, data, 1e-6, True, a, None, None, None)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.log(np.linalg.eigvals(a).astype(complex)) / model.opt.timestep
+    # One entry per mode: conjugate pairs once (imag >= 0); real (overdamped) modes have 0 Hz.
+    modes = rate[np.isfinite(rate) & (rate.imag >= 0) & (rate.real < 0)]
+    modes = modes[np.argsort(-modes.real)]
+    return FreeModes(modes.imag / (2 * np.pi), 1.0 / -modes.real, -modes.real / np.abs(modes), speed)

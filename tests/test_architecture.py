@@ -1,0 +1,116 @@
+"""The package layout is the architecture: imports only point down the pipeline (ARCHITECTURE.md).
+
+Static checks on the source (``ast``), so they fail on the line that breaks a rule:
+
+- a module imports only from its own package or from packages below it in :data:`LAYERS`;
+- no module imports another module's private name (``from x import _y``, ``x._y``);
+- no attribute of a private name on another object (``study._storage``, ``trial._trial_id``)
+  outside the one Optuna adapter, :mod:`codesign.search.adapter`.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "codesign"
+
+#: Lowest first. A module may import from its own layer or any layer before it.
+LAYERS = (
+    ("exceptions", "serialize"),  # no codesign imports at all
+    ("design",),  # the morphology spec: what a body is
+    ("sim",),  # MuJoCo model, acquisition, the robot's noise
+    ("readout",),  # the softmax readout, offline and in real time
+    ("score",),  # LP, HM, companions, ESP, separability; the evaluator and its presets
+    ("parts",),  # real parts and the mapping of a design onto them
+    ("store",),  # the storage and the trial record
+    ("search",),  # study files, samplers, the optimize loop, study analysis
+    ("app",),  # CLI, benchmarks, plots, build sheets, the paper report
+)
+ADAPTER = "search/adapter.py"
+#: Private-looking names that are public API (namedtuple methods, CPython's documented calls).
+PUBLIC_UNDERSCORE = {"_replace", "_asdict", "_fields", "_make", "_field_defaults", "_exit", "_getframe"}
+
+
+def _layer(unit: str) -> int:
+    for i, names in enumerate(LAYERS):
+        if unit in names:
+            return i
+    raise AssertionError(f"codesign/{unit}: not in LAYERS; add the new package to LAYERS and ARCHITECTURE.md")
+
+
+def _unit(module: str) -> str | None:
+    """``codesign.sim.model`` -> ``sim``; ``codesign`` itself (the public facade) -> None."""
+    parts = module.split(".")
+    if parts[0] != "codesign" or len(parts) == 1:
+        return None
+    return parts[1]
+
+
+def _modules() -> list[tuple[str, Path, ast.Module]]:
+    out = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        rel = path.relative_to(PACKAGE)
+        if rel.as_posix() == "__init__.py":
+            continue  # the public facade re-exports from every layer
+        out.append((rel.as_posix(), path, ast.parse(path.read_text(), str(path))))
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(tree: ast.Module) -> list[tuple[int, str, list[str]]]:
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            found.append((node.lineno, node.module, [a.name for a in node.names]))
+        elif isinstance(node, ast.Import):
+            found.extend((node.lineno, a.name, []) for a in node.names)
+    return found
+
+
+@pytest.mark.parametrize("rel", [m[0] for m in MODULES])
+def test_imports_point_down(rel: str) -> None:
+    _, path, tree = next(m for m in MODULES if m[0] == rel)
+    own = _layer(rel.split("/")[0].removesuffix(".py"))
+    for line, module, names in _imports(tree):
+        targets = [module] if module != "codesign" else [f"codesign.{n}" for n in names]
+        for target in targets:
+            unit = _unit(target)
+            if unit is not None:
+                assert _layer(unit) <= own, f"{path}:{line}: imports {target} from a layer above {rel}"
+
+
+@pytest.mark.parametrize("rel", [m[0] for m in MODULES])
+def test_no_private_names_across_modules(rel: str) -> None:
+    _, path, tree = next(m for m in MODULES if m[0] == rel)
+    imported_modules = set()
+    for line, module, names in _imports(tree):
+        for name in names:
+            assert not (name.startswith("_") and name not in PUBLIC_UNDERSCORE), (
+                f"{path}:{line}: imports the private name {name} from {module}"
+            )
+        if module.startswith("codesign"):
+            imported_modules.update(names)
+    for node in ast.walk(tree):
+        if not (isinstance(node, ast.Attribute) and node.attr.startswith("_")):
+            continue
+        if node.attr.startswith("__") or node.attr in PUBLIC_UNDERSCORE:
+            continue
+        owner = node.value
+        if isinstance(owner, ast.Name) and owner.id in ("self", "cls"):
+            continue
+        if rel == ADAPTER:
+            continue  # the one place that may reach into Optuna
+        assert False, f"{path}:{node.lineno}: reads the private attribute {node.attr} of another object"
+
+
+def test_every_package_has_a_layer() -> None:
+    for path in PACKAGE.iterdir():
+        if path.is_dir() and (path / "__init__.py").exists():
+            _layer(path.name)
+        elif path.suffix == ".py" and path.name != "__init__.py":
+            _layer(path.stem)
