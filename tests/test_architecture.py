@@ -105,7 +105,9 @@ def test_no_private_names_across_modules(rel: str) -> None:
             continue
         if rel == ADAPTER:
             continue  # the one place that may reach into Optuna
-        assert False, f"{path}:{node.lineno}: reads the private attribute {node.attr} of another object"
+        raise AssertionError(
+            f"{path}:{node.lineno}: reads the private attribute {node.attr} of another object"
+        )
 
 
 def test_every_package_has_a_layer() -> None:

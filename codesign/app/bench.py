@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Callable
 from dataclasses import replace
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -46,7 +48,7 @@ def bench_simulation(
     total = nbatch * steps
     nthread = os.cpu_count() or 1
 
-    def best(fn, n: int = repeat) -> float:  # type: ignore[no-untyped-def]
+    def best(fn: Callable[[], object], n: int = repeat) -> float:
         times = []
         for _ in range(n):
             t = time.perf_counter()
@@ -115,7 +117,7 @@ def bench_simulation(
 
 def bench_readout(
     morph: Morphology, fidelity: str = "paper", n_reference_combinations: int = 1
-) -> dict[str, float]:
+) -> dict[str, Any]:
     """Readout time vs simulation time of one evaluation, and vs a plain scikit-learn reference.
 
     The simulation and the fast readout run exactly as :func:`codesign.score.evaluate.evaluate` does.
@@ -146,7 +148,7 @@ def bench_readout(
     )
     diff = float(np.abs(fast_k.mean - ref.mean).max())
     return {
-        "readout_fidelity": fid.name,  # type: ignore[dict-item]
+        "readout_fidelity": fid.name,
         "seconds_simulation": seconds_simulation,
         "seconds_readout": seconds_readout,
         "seconds_readout_reference": seconds_reference,

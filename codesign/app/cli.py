@@ -12,11 +12,15 @@ import sys
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from codesign.design.spec import Morphology, default_morphology, load_morphology
 from codesign.exceptions import CodesignError, SimulationDiverged, SpecError
+
+if TYPE_CHECKING:  # the commands import what they run when they run (fast start)
+    from codesign.sim.simulate import Recording
 
 __all__ = ["main"]
 
@@ -91,23 +95,23 @@ class Simulate(Command):
         return 0
 
 
-def _write_recording(out: Path, rec: object, summary: dict[str, object]) -> None:
+def _write_recording(out: Path, rec: Recording, summary: dict[str, object]) -> None:
     """Write atomically: into a temporary folder beside ``out``, then move the files in."""
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=out) as tmp:
         npz = Path(tmp) / "recording.npz"
-        np.savez_compressed(
-            npz,
-            data=rec.data,  # type: ignore[attr-defined]
-            time_s=rec.time_s,  # type: ignore[attr-defined]
-            channels=np.array(rec.channels),  # type: ignore[attr-defined]
-            labels=rec.labels,  # type: ignore[attr-defined]
-            contact_damping_per_s=np.array(
+        arrays: dict[str, np.ndarray] = {
+            "data": rec.data,
+            "time_s": rec.time_s,
+            "channels": np.array(rec.channels),
+            "labels": rec.labels,
+            "contact_damping_per_s": np.array(
                 rec.morphology.environment.contact_damping_per_s[: rec.data.shape[0]]
-            ),  # type: ignore[attr-defined]
-            initial_qpos_rad=rec.initial_qpos_rad,  # type: ignore[attr-defined]
-            **{f"diag_{k}": v for k, v in rec.diagnostics.items()},  # type: ignore[attr-defined]
-        )
+            ),
+            "initial_qpos_rad": rec.initial_qpos_rad,
+            **{f"diag_{k}": v for k, v in rec.diagnostics.items()},
+        }
+        np.savez_compressed(npz, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle
         js = Path(tmp) / "summary.json"
         js.write_text(json.dumps(summary, indent=2))
         npz.replace(out / "recording.npz")
@@ -225,10 +229,12 @@ class Discrimination(Command):
 
         ostudy, _ = load_results(args.study, args.storage)
         other = load_results(args.other, args.storage)[0] if args.other else None
-        out = {}
+        out: dict[str, dict[str, Any]] = {}
         for value in args.value or ["lp_x_hm", "info_lp_x_hm"]:
-            d = discrimination_data(ostudy, other, value, args.within)
-            out[value] = {k: (None if isinstance(v, float) and v != v else v) for k, v in d._asdict().items()}
+            data = discrimination_data(ostudy, other, value, args.within)
+            out[value] = {
+                k: (None if isinstance(v, float) and v != v else v) for k, v in data._asdict().items()
+            }
         if args.json:
             print(json.dumps(out))
         else:
@@ -609,7 +615,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return args.handler.run(args)
+        code: int = args.handler.run(args)
+        return code
     except SimulationDiverged as exc:
         print(f"codesign: error: {exc}", file=sys.stderr)
         return 1

@@ -4,16 +4,20 @@ here simulates. Matplotlib is imported only in this module (Agg back end, PNG fi
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from codesign.design.spec import JOINT_NAMES
 from codesign.score.evaluate import Evaluation
 
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
 __all__ = ["write_evaluation_plots"]
 
 
-def pyplot():  # type: ignore[no-untyped-def]
+def pyplot() -> Any:
     """matplotlib.pyplot on the Agg back end (imported here only, on first use)."""
     import matplotlib
 
@@ -23,7 +27,7 @@ def pyplot():  # type: ignore[no-untyped-def]
     return plt
 
 
-def save_figure(fig, path: Path, dpi: int = 120, tight: bool = True) -> None:  # type: ignore[no-untyped-def]
+def save_figure(fig: Figure, path: Path, dpi: int = 120, tight: bool = True) -> None:
     """Write ``fig`` to ``path`` (PNG) and release it; every figure of codesign ends here."""
     if tight:
         fig.tight_layout()

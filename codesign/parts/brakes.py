@@ -60,7 +60,8 @@ def energy_equivalent_amplitude_rad(
     flat = rate.reshape(-1, rate.shape[-1])
     e1 = np.abs(flat).sum(axis=0)
     e2 = (flat**2).sum(axis=0)
-    return 4.0 * e2 / (math.pi * omega_rad_per_s * np.maximum(e1, 1e-300))
+    theta: np.ndarray = 4.0 * e2 / (math.pi * omega_rad_per_s * np.maximum(e1, 1e-300))
+    return theta
 
 
 def harmonic_amplitude_rad(
@@ -73,7 +74,8 @@ def harmonic_amplitude_rad(
     t = np.arange(n) / sampling_rate_Hz
     phasor = np.exp(-1j * omega_rad_per_s * t)
     coef = 2.0 / n * np.einsum("...sj,s->...j", angle_rad, phasor)
-    return np.abs(coef).reshape(-1, angle_rad.shape[-1]).mean(axis=0)
+    amplitude: np.ndarray = np.abs(coef).reshape(-1, angle_rad.shape[-1]).mean(axis=0)
+    return amplitude
 
 
 @dataclass(frozen=True)

@@ -19,6 +19,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import numpy as np
 
@@ -66,7 +67,7 @@ class Material:
     nominal_modulus_Pa: float
     modulus_band_Pa: tuple[float, float]
 
-    def get(self, key: str) -> object:
+    def get(self, key: str) -> Any:
         """A datasheet value, or None where it was not sourced."""
         entry = self.datasheet.get(key)
         return None if entry is None else entry.value
@@ -115,7 +116,7 @@ def load_materials() -> dict[str, Material]:
     data = read_data_toml(_FILE)
     where = data_path(_FILE)
     sources: dict[str, str] = data["sources"]
-    raw: dict[str, dict[str, object]] = {}
+    raw: dict[str, dict[str, Any]] = {}  # Material's keyword arguments per material key
     moduli: dict[str, dict[str, float]] = {}
     for i, table in enumerate(data["material"]):
         field = f"material[{i}]"
@@ -134,12 +135,12 @@ def load_materials() -> dict[str, Material]:
         if not band[0] <= td["value"] <= band[1]:
             raise SpecError(where, f"{field}.tan_delta_1Hz", td, "expected low <= value <= high")
         raw[key] = {
-            "name": table["name"],
-            "sheet": sheet,
-            "mods": mods,
-            "td": sourced(where, f"{field}.tan_delta_1Hz", td, sources),
-            "band": band,
-            "td10": sourced(where, f"{field}.tan_delta_10Hz", table["tan_delta_10Hz"], sources)
+            "name": str(table["name"]),
+            "datasheet": sheet,
+            "moduli_kPa": mods,
+            "tan_delta_1Hz": sourced(where, f"{field}.tan_delta_1Hz", td, sources),
+            "tan_delta_band": band,
+            "tan_delta_10Hz": sourced(where, f"{field}.tan_delta_10Hz", table["tan_delta_10Hz"], sources)
             if "tan_delta_10Hz" in table
             else None,
         }
@@ -154,12 +155,7 @@ def load_materials() -> dict[str, Material]:
         reads = [nominal[key] * f for f in factor.values()] + list(moduli[key].values())
         out[key] = Material(
             key=key,
-            name=str(r["name"]),
-            datasheet=r["sheet"],  # type: ignore[arg-type]
-            moduli_kPa=r["mods"],  # type: ignore[arg-type]
-            tan_delta_1Hz=r["td"],  # type: ignore[arg-type]
-            tan_delta_band=r["band"],  # type: ignore[arg-type]
-            tan_delta_10Hz=r["td10"],  # type: ignore[arg-type]
+            **r,
             nominal_modulus_Pa=1e3 * nominal[key],
             modulus_band_Pa=(1e3 * min(reads), 1e3 * max(reads)),
         )
@@ -174,7 +170,7 @@ def tan_delta(material: Material, frequency_Hz: float) -> float:
     if material.tan_delta_10Hz is None:
         return t1
     exponent = math.log10(float(material.tan_delta_10Hz.value) / t1)
-    return t1 * frequency_Hz**exponent
+    return float(t1 * frequency_Hz**exponent)
 
 
 def sample_moduli_Pa(material: Material, rng: np.random.Generator, n: int) -> np.ndarray:

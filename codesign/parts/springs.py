@@ -67,7 +67,7 @@ def shear_stress_Pa(force_N: float, mean_coil_m: float, wire_m: float) -> float:
 
 def music_wire_tensile_strength_Pa(wire_m: float, a_MPa_mm_m: float, m: float) -> float:
     """Minimum tensile strength S_ut = A / d^m [Pa], d in mm (Shigley, Table 10-4)."""
-    return 1e6 * a_MPa_mm_m / (1e3 * wire_m) ** m
+    return float(1e6 * a_MPa_mm_m / (1e3 * wire_m) ** m)
 
 
 def stress_limited_load_N(allowable_Pa: float, mean_coil_m: float, wire_m: float) -> float:

@@ -105,12 +105,14 @@ def control_sequence(morph: Morphology, knots: MotorKnots | None, t: FloatArray)
     scale = a_rad * morph.tendon.pulley_radius_m
     if knots is None or not morph.noise.enabled:
         # eq. 1: u(t) = A R cos(2 pi t / T) + Dr
-        return (scale * np.cos(2 * np.pi * t / inp.period_s) + inp.drift_m)[None, :]
+        exact: FloatArray = (scale * np.cos(2 * np.pi * t / inp.period_s) + inp.drift_m)[None, :]
+        return exact
     p, w = _weights(t, inp.period_s, knots.amplitude.shape[1])
     amp = _interpolate(knots.amplitude, p, w)
     tau = _interpolate(knots.timing_s, p, w)
     drift = _interpolate(knots.drift_m, p, w)
-    return amp * scale * np.cos(2 * np.pi * (t - tau) / inp.period_s) + inp.drift_m + drift
+    u: FloatArray = amp * scale * np.cos(2 * np.pi * (t - tau) / inp.period_s) + inp.drift_m + drift
+    return u
 
 
 def plate_offsets_m(noise: Noise, classes: Sequence[int], states: Sequence[int], n_period: int) -> FloatArray:

@@ -84,7 +84,8 @@ def _default_nthread() -> int:
 def control_signal(morph: Morphology, t: np.ndarray) -> np.ndarray:
     """u(t) = A R cos(2 pi t / T) + Dr [m] (eq. 1), A converted from deg to rad: the exact input,
     :func:`codesign.sim.noise.control_sequence` without the motor's jitter."""
-    return noise_model.control_sequence(morph, None, t)[0]
+    u: np.ndarray = noise_model.control_sequence(morph, None, t)[0]
+    return u
 
 
 def initial_states(
@@ -128,7 +129,8 @@ def quantize(x: np.ndarray, low: np.ndarray, high: np.ndarray, bits: int) -> np.
     levels = 2**bits - 1
     step = (high - low) / levels
     codes = np.clip(np.rint((x - low) / step), 0, levels)
-    return low + codes * step
+    quantized: np.ndarray = low + codes * step
+    return quantized
 
 
 def _channel_ranges(morph: Morphology) -> tuple[np.ndarray, np.ndarray]:
@@ -498,7 +500,8 @@ def _strikes(contact: np.ndarray, f_s: float) -> np.ndarray:
     last_contact = np.maximum.accumulate(np.where(flat, idx, -(10**9)), axis=-1)
     prev = np.concatenate([np.full(flat.shape[:-1] + (1,), -(10**9)), last_contact[..., :-1]], axis=-1)
     onset = flat & (idx - prev > gap)
-    return onset.reshape(contact.shape).sum(axis=-1)
+    counts: np.ndarray = onset.reshape(contact.shape).sum(axis=-1)
+    return counts
 
 
 def summarize(rec: Recording) -> dict[str, object]:

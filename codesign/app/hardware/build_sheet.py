@@ -66,9 +66,9 @@ def bill_of_materials(build: Build) -> dict[str, Any]:
         pads[key] = pads.get(key, 0) + cat.pads_per_joint
         sg = lib[j.material].get("specific_gravity")
         vol = cat.pads_per_joint * math.pi * j.pad_diameter_m**2 / 4 * j.pad_thickness_m
-        grams = None if sg is None else 1e3 * vol * float(sg) * SILICONE_DENSITY_KG_PER_M3_PER_SG  # type: ignore[arg-type]
+        grams = None if sg is None else 1e3 * vol * float(sg) * SILICONE_DENSITY_KG_PER_M3_PER_SG
         prev = mass.get(j.material, 0.0)
-        mass[j.material] = None if grams is None or prev is None else prev + grams  # type: ignore[assignment]
+        mass[j.material] = None if grams is None or prev is None else prev + grams
     springs: dict[str, int] = {}
     for j in build.joints:
         if j.ligament:
