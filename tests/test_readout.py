@@ -8,18 +8,18 @@ import pytest
 from sklearn.exceptions import ConvergenceWarning, NotFittedError
 from sklearn.linear_model import LogisticRegression
 
-import codesign.readout.accuracy as readout_module
+import codesign.readout.solver as solver_module
 from codesign.app.readout_bench import benchmark_readout, synthetic_recordings
 from codesign.readout.accuracy import (
     AccuracyCurve,
     SoftmaxReadout,
-    _true_class_scores,
     accuracy_curve,
     held_out_combinations,
     multiplex_features,
     node_indices,
     reference_accuracy_curve,
 )
+from codesign.readout.solver import true_class_scores
 
 
 def _blobs(n: int, d: int, n_class: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -234,11 +234,11 @@ def test_true_class_scores_are_stable_and_match_the_softmax() -> None:
     scores = 3.0 * rng.normal(size=(50, 4))
     y = rng.integers(0, 4, size=50)
     p = np.exp(scores) / np.exp(scores).sum(axis=1, keepdims=True)
-    prob, bits = _true_class_scores(scores, y)
+    prob, bits = true_class_scores(scores, y)
     assert prob == pytest.approx(p[np.arange(50), y].mean(), rel=1e-12)
     assert bits == pytest.approx(-np.log2(p[np.arange(50), y]).mean(), rel=1e-12)
     # A confidently wrong trial: p(true) = e^-1000 underflows, its cross-entropy does not.
-    prob, bits = _true_class_scores(np.array([[1000.0, 0.0, 0.0]]), np.array([1]))
+    prob, bits = true_class_scores(np.array([[1000.0, 0.0, 0.0]]), np.array([1]))
     assert prob == 0.0
     assert bits == pytest.approx(1000.0 / math.log(2.0), rel=1e-12)
 
@@ -264,7 +264,7 @@ def test_fast_probability_and_cross_entropy_match_sklearn_reference(
         fast.cross_entropy_bits_per_combination, slow.cross_entropy_bits_per_combination, atol=1e-2
     )
     # ... in float64 the two optima are the same.
-    monkeypatch.setattr(readout_module, "_CURVE_DTYPE", np.float64)
+    monkeypatch.setattr(solver_module, "CURVE_DTYPE", np.float64)
     exact = accuracy_curve(rec, **kw)
     np.testing.assert_allclose(exact.probability_per_combination, slow.probability_per_combination, atol=1e-5)
     np.testing.assert_allclose(
@@ -335,3 +335,19 @@ def test_fits_that_stop_at_max_iter_are_reported_once() -> None:
     assert [str(w.message) for w in caught] == [
         "12 of 12 softmax fits stopped at max_iter = 1 before reaching tol; raise max_iter"
     ]
+
+
+def test_one_delta_t_check_for_the_readout_the_real_time_readout_and_the_metrics() -> None:
+    from codesign.readout.realtime import window_nodes
+    from codesign.score.metrics import haptic_memory_indices
+
+    message = "delta_t = 0: must be an integer >= 1 (samples)"
+    for call in (
+        lambda: node_indices(10, 0),
+        lambda: window_nodes(10, 0),
+        lambda: haptic_memory_indices(1.0, 0, 700.0),
+    ):
+        with pytest.raises(ValueError, match=message):
+            call()
+    with pytest.raises(ValueError, match=r"delta_t = 2.5: must be an integer"):
+        node_indices(10, 2.5)  # type: ignore[arg-type]

@@ -20,8 +20,8 @@ from codesign.readout.accuracy import (
     DEFAULT_N_COMBINATIONS,
     REFERENCE_MAX_ITER,
     REFERENCE_TOL,
-    _reference_curve,
     accuracy_curve,
+    reference_accuracy_curve_counted,
 )
 
 __all__ = ["benchmark_readout", "synthetic_recordings"]
@@ -128,16 +128,16 @@ def benchmark_readout(
     }
     if reference:
         start = time.perf_counter()
-        slow, n_stopped = _reference_curve(
+        slow, n_stopped = reference_accuracy_curve_counted(
             recordings,
             delta_t,
             n_train,
             n_combinations,
             seed,
-            DEFAULT_C,
-            REFERENCE_TOL,
-            REFERENCE_MAX_ITER,
-            None,
+            C=DEFAULT_C,
+            tol=REFERENCE_TOL,
+            max_iter=REFERENCE_MAX_ITER,
+            max_nodes=None,
         )
         out["seconds_readout_reference"] = time.perf_counter() - start
         out["reference_fits_not_converged"] = float(n_stopped)

@@ -1,7 +1,8 @@
-"""Softmax readout of the physical reservoir, time multiplexing and the accuracy curve.
+"""Readout of the physical reservoir: time multiplexing and the accuracy curve.
 
-Paper: section "Accuracy Curve" (eq. ``from_zero_to_it`` and eq. 3) and the supporting
-information's section "Softmax Classifier" (softmax score, softmax, cross-entropy ``learning``).
+Paper: section "Accuracy Curve" (eq. ``from_zero_to_it`` and eq. 3). The softmax classifier
+itself (the supporting information's section "Softmax Classifier") is
+:mod:`codesign.readout.solver`; its estimator :class:`SoftmaxReadout` is importable from here.
 
 Recordings are float arrays of shape ``(n_class, n_initial_state, n_period, n_sample,
 n_channel)``: ``n_sample = T f_s`` samples per pecking period, channels are the 17 joint angles
@@ -27,25 +28,12 @@ class and the mean cross-entropy ``-log2 p(true class)`` [bit] (fields of
 :class:`AccuracyCurve`): continuous companions of ``p(i)`` that keep ranking readouts whose
 accuracy has saturated at 1 (see :func:`codesign.score.metrics.score_curve`).
 
-Why the fast path is exact
---------------------------
-The softmax regression of every interval is solved in an orthogonal basis of the training data's
-span: for ``d <= n`` features from the eigendecomposition of ``X^T X``; for ``d > n`` from the
-kernel ``K = X X^T`` (L2-penalized linear models only depend on the data through that span, the
-representer theorem), which is updated node by node (``K_i = K_{i-1} + B_i B_i^T``) instead of
-rebuilt. In that basis the penalty stays ``||W||^2``, the problem has at most ``n`` dimensions
-instead of ``(i + 1) n_channel``, a diagonal preconditioner removes the data's spectrum from the
-conditioning, and interval ``i`` is warm-started from the scores of interval ``i - 1``. The
-optimum is the same as that of :func:`reference_accuracy_curve` (per interval scikit-learn
-``LogisticRegression``, same features, same ``C``); no component is truncated beyond numerical
-rank. Combinations of held-out initial states run in parallel with joblib, one BLAS thread
-each (several threads are slower at these sizes).
-
-Cost, measured on 2 cores for recordings of shape (9, 10, 8, 700, 19), 5 combinations,
-``n_jobs=-1``: 9 to 12 s for simulated bodies whose simulation took 13 to 18 s; 23 s on the
-harder synthetic array of :mod:`codesign.app.readout_bench`, where the scikit-learn reference took
-2506 s and the mean curves differed by at most 0.007. A combination count that is a multiple
-of the cores balances the workers.
+The fit
+-------
+Each interval's model is a softmax regression solved by :mod:`codesign.readout.solver` (in an
+orthogonal basis of the training data's span, warm-started from the previous interval); the
+reference :func:`reference_accuracy_curve` fits scikit-learn's ``LogisticRegression`` instead,
+to the same optimum.
 """
 
 from __future__ import annotations
@@ -57,270 +45,59 @@ from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
-import scipy.linalg
-import scipy.optimize
 from joblib import Parallel, delayed
 from numpy.typing import ArrayLike, NDArray
-from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.exceptions import ConvergenceWarning
-from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
+
+from codesign.readout.solver import (
+    DEFAULT_C,
+    DEFAULT_MAX_ITER,
+    DEFAULT_TOL,
+    SoftmaxReadout,
+    check_recordings,
+    check_settings,
+    fit_node_sets,
+)
 
 __all__ = [
     "AccuracyCurve",
     "SoftmaxReadout",
     "accuracy_curve",
+    "accuracy_curve_from_bank",
+    "check_delta_t",
+    "check_samples",
     "held_out_combinations",
+    "information_bits",
     "multiplex_features",
     "node_indices",
     "reference_accuracy_curve",
+    "reference_accuracy_curve_counted",
 ]
 
 DEFAULT_DELTA_T = 10  # samples per interval, the paper's Delta t (simulation and robot)
-DEFAULT_C = 1.0  # inverse L2 strength, scikit-learn's convention and default
-DEFAULT_TOL = 1e-4  # L-BFGS gtol in the preconditioned variables (as good as sklearn's 1e-4)
-DEFAULT_MAX_ITER = 1000
 DEFAULT_N_COMBINATIONS = 5
 REFERENCE_TOL = 1e-4  # scikit-learn's default
 REFERENCE_MAX_ITER = 1000  # scikit-learn's 100 stops far from the optimum on this problem
-# Solver internals. Curvature per unit of data variance assumed by the preconditioner
-# (Boehning's bound on the softmax Hessian is 1/2; 1/4 needed the fewest iterations).
-_CURVATURE = 0.25
-_MAXCOR = 10  # L-BFGS memory; more did not reduce iterations
-# The accuracy curve's inner products run in float32: at these sizes they are memory bound
-# (12 % faster), and the gradient error (~1e-6 relative) is far below the default tolerance.
-# SoftmaxReadout stays in float64 so that it can be solved to any tolerance.
-_CURVE_DTYPE = np.float32
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 
 # ---------------------------------------------------------------------------------------------
-# The softmax solver (shared by the estimator and the accuracy curve)
-
-
-def _softmax(scores: FloatArray) -> FloatArray:
-    """Row-wise softmax (eq. ``softmax``) of scores ``(n_sample, n_class)``."""
-    shifted = scores - scores.max(axis=1, keepdims=True)
-    np.exp(shifted, out=shifted)
-    shifted /= shifted.sum(axis=1, keepdims=True)
-    return shifted
-
-
-def _orthogonal_basis(
-    x: FloatArray, kernel: FloatArray | None = None
-) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray | None]:
-    """An orthogonal basis of the span of centered training data ``x (n, d)``.
-
-    Returns ``(z, lam, v, q_scaled)`` with ``z`` of shape ``(n, r)`` and ``z^T z = diag(lam)``,
-    ``r`` the numerical rank. Primal route (``d <= n`` and no ``kernel``): ``z = x v`` with
-    ``v (d, r)`` orthonormal and ``q_scaled`` None. Kernel route: from ``kernel = x x^T``
-    (computed when not given), ``v`` None and ``q_scaled = Q / sqrt(lam)`` ``(n, r)`` maps a
-    test kernel ``x_test x^T`` to test coordinates, and ``x^T q_scaled`` is the implicit ``v``.
-    """
-    n, d = x.shape
-    eps = np.finfo(float).eps
-    if kernel is None and d <= n:
-        lam, v = scipy.linalg.eigh(x.T @ x, driver="evd", check_finite=False)
-        keep = lam > max(lam[-1], 0.0) * max(n, d) * eps * 10
-        lam, v = lam[keep], v[:, keep]
-        return x @ v, lam, v, None
-    if kernel is None:
-        kernel = x @ x.T
-    lam, q = scipy.linalg.eigh(kernel, driver="evd", check_finite=False)
-    keep = lam > max(lam[-1], 0.0) * n * eps * 10
-    lam, q = lam[keep], q[:, keep]
-    root = np.sqrt(lam)
-    return q * root, lam, None, q / root
-
-
-def _solve_whitened(
-    z: FloatArray,
-    lam: FloatArray,
-    y: IntArray,
-    n_class: int,
-    c: float,
-    w0: FloatArray | None,
-    b0: FloatArray | None,
-    tol: float,
-    max_iter: int,
-    dtype: type[np.floating] = np.float64,
-) -> tuple[FloatArray, FloatArray, int]:
-    """Minimize the L2-penalized cross-entropy (eq. ``learning``) in an orthogonal basis.
-
-    Objective, as scikit-learn scales it: ``mean_m CE_m + ||W||^2 / (2 C M)`` with scores
-    ``z W + b`` and an unpenalized intercept ``b``. ``z`` is ``(M, r)`` with
-    ``z^T z = diag(lam)``, so the Hessian is nearly diagonal and the variables are rescaled by
-    its diagonal at the start (Jacobi): L-BFGS then does not see the data's spectrum.
-    ``dtype`` is that of the two inner products per evaluation (the sums stay float64).
-    Returns ``(W (r, K), b (K,), n_iter)``.
-    """
-    m, r = z.shape
-    reg = 1.0 / (c * m)
-    onehot = np.zeros((m, n_class))
-    onehot[np.arange(m), y] = 1.0
-    rows = np.arange(m)
-    scale = (1.0 / np.sqrt(_CURVATURE * lam / m + reg))[:, None]
-    zs = np.ascontiguousarray(z * scale.T, dtype=dtype)  # scores = zs @ u
-    reg_u = reg * scale * scale  # penalty reg ||w||^2 / 2 with w = scale u
-
-    def fun(theta: FloatArray) -> tuple[float, FloatArray]:
-        u = theta[: r * n_class].reshape(r, n_class)
-        b = theta[r * n_class :]
-        scores = (zs @ u.astype(dtype)).astype(float) + b
-        scores -= scores.max(axis=1, keepdims=True)
-        expo = np.exp(scores)
-        total = expo.sum(axis=1)
-        reg_grad = reg_u * u
-        loss = (np.log(total).sum() - scores[rows, y].sum()) / m + 0.5 * np.vdot(u, reg_grad)
-        g_scores = (expo / total[:, None] - onehot) / m
-        g_u = (zs.T @ g_scores.astype(dtype)) + reg_grad
-        return float(loss), np.concatenate([g_u.ravel(), g_scores.sum(axis=0)])
-
-    theta0 = np.zeros(r * n_class + n_class)
-    if w0 is not None:
-        theta0[: r * n_class] = (w0 / scale).ravel()
-    if b0 is not None:
-        theta0[r * n_class :] = b0
-    result = scipy.optimize.minimize(
-        fun,
-        theta0,
-        jac=True,
-        method="L-BFGS-B",
-        options={
-            "maxiter": max_iter,
-            "gtol": tol,
-            "ftol": 64 * np.finfo(float).eps,
-            "maxcor": _MAXCOR,
-        },
-    )
-    theta = result.x
-    w = theta[: r * n_class].reshape(r, n_class) * scale
-    return w, theta[r * n_class :].copy(), int(result.nit)
-
-
-def _check_settings(c: float, tol: float, max_iter: int) -> None:
-    if not (isinstance(c, int | float) and math.isfinite(c) and c > 0):
-        raise ValueError(f"C = {c!r}: must be a positive finite number")
-    if not (isinstance(tol, int | float) and math.isfinite(tol) and tol > 0):
-        raise ValueError(f"tol = {tol!r}: must be a positive finite number")
-    if not (isinstance(max_iter, int | np.integer) and max_iter >= 1):
-        raise ValueError(f"max_iter = {max_iter!r}: must be an integer >= 1")
-
-
-# ---------------------------------------------------------------------------------------------
-# The estimator
-
-
-class SoftmaxReadout(ClassifierMixin, BaseEstimator):
-    """Softmax (multinomial logistic) regression with an L2 penalty, in numpy and L-BFGS.
-
-    Scores ``s_k(x) = x^T theta^(k) + b_k`` (eq. ``softmax score``), probabilities by the
-    softmax (eq. ``softmax``), class by the arg max (eq. ``probability estimation``), trained by
-    minimizing the cross-entropy (eq. ``learning``) plus ``||theta||^2 / (2 C M)``, the same
-    objective as scikit-learn's ``LogisticRegression(C=C)`` with ``n_class >= 3`` (a symmetric
-    parametrization with one row per class is used for 2 classes too). The intercept is not
-    penalized. Features are used as given: standardize them before (the accuracy curve does).
-
-    Parameters
-    ----------
-    C : inverse regularization strength (> 0).
-    tol : L-BFGS gradient tolerance in the solver's preconditioned variables.
-    max_iter : most L-BFGS iterations.
-
-    Attributes (after ``fit``)
-    --------------------------
-    classes_ : ``(n_class,)`` the labels seen in ``fit``.
-    coef_ : ``(n_class, n_feature)``; intercept_ : ``(n_class,)``.
-    n_features_in_ : int; n_iter_ : L-BFGS iterations used.
-    """
-
-    def __init__(
-        self, C: float = DEFAULT_C, tol: float = DEFAULT_TOL, max_iter: int = DEFAULT_MAX_ITER
-    ) -> None:
-        self.C = C
-        self.tol = tol
-        self.max_iter = max_iter
-
-    def fit(
-        self,
-        X: ArrayLike,
-        y: ArrayLike,
-        coef_init: ArrayLike | None = None,
-        intercept_init: ArrayLike | None = None,
-    ) -> SoftmaxReadout:
-        """Fit on ``X (n_sample, n_feature)`` and labels ``y (n_sample,)``; return self.
-
-        ``coef_init (n_class, n_feature)`` and ``intercept_init (n_class,)`` warm-start the
-        solver, e.g. from the model of the previous interval (pad new features with zeros).
-        """
-        _check_settings(self.C, self.tol, self.max_iter)
-        x = np.asarray(X, dtype=float)
-        if x.ndim != 2:
-            raise ValueError(f"X has shape {x.shape}: expected (n_sample, n_feature)")
-        if not np.all(np.isfinite(x)):
-            raise ValueError("X contains NaN or infinity")
-        labels = np.asarray(y)
-        if labels.shape != (x.shape[0],):
-            raise ValueError(f"y has shape {labels.shape}: expected ({x.shape[0]},)")
-        classes, y_idx = np.unique(labels, return_inverse=True)
-        if classes.size < 2:
-            raise ValueError(f"y has {classes.size} class: at least 2 are needed")
-        n_class = classes.size
-        mean = x.mean(axis=0)
-        xc = x - mean  # centering keeps the unpenalized intercept apart from the data
-        z, lam, v, q_scaled = _orthogonal_basis(xc)
-        # v maps basis coefficients to feature weights: W = v W_z
-        v_map = v if v is not None else xc.T @ q_scaled
-        w0 = b0 = None
-        if coef_init is not None:
-            coef0 = np.asarray(coef_init, dtype=float)
-            if coef0.shape != (n_class, x.shape[1]):
-                raise ValueError(
-                    f"coef_init has shape {coef0.shape}: expected {(n_class, x.shape[1])}",
-                )
-            w0 = v_map.T @ coef0.T
-            b0 = mean @ coef0.T
-        if intercept_init is not None:
-            inter0 = np.asarray(intercept_init, dtype=float)
-            if inter0.shape != (n_class,):
-                raise ValueError(f"intercept_init has shape {inter0.shape}: expected ({n_class},)")
-            b0 = inter0 if b0 is None else b0 + inter0
-        w_z, b, n_iter = _solve_whitened(
-            z, lam, y_idx, n_class, float(self.C), w0, b0, float(self.tol), int(self.max_iter)
-        )
-        weights = v_map @ w_z  # (n_feature, n_class)
-        self.classes_ = classes
-        self.coef_ = weights.T.copy()
-        self.intercept_ = b - mean @ weights
-        self.n_features_in_ = x.shape[1]
-        self.n_iter_ = n_iter
-        return self
-
-    def _check_x(self, X: ArrayLike) -> FloatArray:
-        check_is_fitted(self, "coef_")
-        x = np.asarray(X, dtype=float)
-        if x.ndim != 2 or x.shape[1] != self.n_features_in_:
-            raise ValueError(f"X has shape {x.shape}: expected (n_sample, {self.n_features_in_})")
-        return x
-
-    def decision_function(self, X: ArrayLike) -> FloatArray:
-        """Scores ``(n_sample, n_class)`` (eq. ``softmax score``)."""
-        return self._check_x(X) @ self.coef_.T + self.intercept_
-
-    def predict_proba(self, X: ArrayLike) -> FloatArray:
-        """Class probabilities ``(n_sample, n_class)`` (eq. ``softmax``)."""
-        return _softmax(self.decision_function(X))
-
-    def predict(self, X: ArrayLike) -> NDArray[np.generic]:
-        """Labels ``(n_sample,)`` with the highest probability (eq. ``probability estimation``)."""
-        scores = self.decision_function(X)  # refuses to run before fit
-        return self.classes_[np.argmax(scores, axis=1)]
-
-
-# ---------------------------------------------------------------------------------------------
 # Time multiplexing
+
+
+def check_samples(name: str, value: object) -> None:
+    """Refuse a count of samples that is not an integer >= 1 (``ValueError`` naming ``name``)."""
+    if not (isinstance(value, int | np.integer) and value >= 1):
+        raise ValueError(f"{name} = {value!r}: must be an integer >= 1 (samples)")
+
+
+def check_delta_t(delta_t: object) -> None:
+    """Refuse an interval Delta t [samples] that is not an integer >= 1: the one check of every
+    function that takes ``delta_t`` (the readout, the real-time readout, the metrics)."""
+    check_samples("delta_t", delta_t)
 
 
 def node_indices(n_sample: int, delta_t: int = DEFAULT_DELTA_T) -> IntArray:
@@ -328,8 +105,7 @@ def node_indices(n_sample: int, delta_t: int = DEFAULT_DELTA_T) -> IntArray:
 
     ``L = ceil(n_sample / Delta t)`` nodes; node ``i`` is at ``t_i = i Delta t / f_s`` [s].
     """
-    if not (isinstance(delta_t, int | np.integer) and delta_t >= 1):
-        raise ValueError(f"delta_t = {delta_t!r}: must be an integer >= 1 (samples)")
+    check_delta_t(delta_t)
     if n_sample < 1:
         raise ValueError(f"n_sample = {n_sample}: must be >= 1")
     return np.arange(0, n_sample, delta_t, dtype=np.int64)
@@ -366,145 +142,22 @@ def _node_sets(n_node: int, max_nodes: int | None) -> list[IntArray]:
 
 
 # ---------------------------------------------------------------------------------------------
-# Fitting one model per interval, fast
-
-
-class _Fit(NamedTuple):
-    predictions: IntArray | None  # (n_model, n_test) class indices
-    # Mean over the test trials of the probability of the true class and of -log2 of it [bit],
-    # (n_model,) each; None without test labels.
-    true_probability: FloatArray | None
-    cross_entropy_bits: FloatArray | None
-    coefs: list[FloatArray] | None  # per model (n_node_i * n_channel, n_class), standardized x
-    intercepts: FloatArray | None  # (n_model, n_class)
-    mean: FloatArray  # (n_node, n_channel) training mean of each feature
-    scale: FloatArray  # (n_node, n_channel) training standard deviation (1 where constant)
-    n_iter: IntArray  # (n_model,)
-
-
-def _standardization(bank: FloatArray) -> tuple[FloatArray, FloatArray]:
-    mean = bank.mean(axis=0)
-    scale = bank.std(axis=0)
-    scale[scale < 1e-12 * np.maximum(1.0, np.abs(mean))] = 1.0  # constant feature
-    return mean, scale
-
-
-def _fit_node_sets(
-    bank: FloatArray,
-    y: IntArray,
-    n_class: int,
-    node_sets: Sequence[IntArray],
-    bank_test: FloatArray | None,
-    c: float,
-    tol: float,
-    max_iter: int,
-    return_coef: bool = False,
-    y_test: IntArray | None = None,
-) -> _Fit:
-    """Fit one softmax model per node set, each warm-started from the previous one.
-
-    ``bank`` ``(n_train, n_node, n_channel)`` and ``bank_test`` ``(n_test, n_node, n_channel)``
-    hold the virtual nodes; model ``i`` uses nodes ``node_sets[i]`` (standardized with training
-    statistics) as features. Successive node sets should overlap (accumulating or sliding):
-    the kernel is updated by the nodes that enter and leave. With test labels ``y_test``
-    ``(n_test,)``, each model's mean probability of the true class and mean cross-entropy
-    [bit] on the test trials are returned too.
-    """
-    n_train, _, n_channel = bank.shape
-    mean, scale = _standardization(bank)
-    xs = (bank - mean) / scale
-    xs_test = None if bank_test is None else (bank_test - mean) / scale
-    n_model = len(node_sets)
-    predictions = None if xs_test is None else np.empty((n_model, xs_test.shape[0]), np.int64)
-    with_labels = xs_test is not None and y_test is not None
-    true_probability = np.empty(n_model) if with_labels else None
-    cross_entropy_bits = np.empty(n_model) if with_labels else None
-    coefs: list[FloatArray] | None = [] if return_coef else None
-    intercepts = np.empty((n_model, n_class)) if return_coef else None
-    n_iter = np.zeros(n_model, dtype=np.int64)
-
-    kernel: FloatArray | None = None  # x x^T over the nodes in `current` (kernel route)
-    kernel_test: FloatArray | None = None  # x_test x^T over the same nodes
-    current: set[int] = set()
-    prev_scores: FloatArray | None = None  # training scores without intercept, (n_train, K)
-    prev_b: FloatArray | None = None
-    for i, nodes in enumerate(node_sets):
-        d = nodes.size * n_channel
-        x = xs[:, nodes, :].reshape(n_train, d)
-        x_test = None if xs_test is None else xs_test[:, nodes, :].reshape(-1, d)
-        if d <= n_train:
-            z, lam, v, q_scaled = _orthogonal_basis(x)
-            z_test = None if x_test is None else x_test @ v
-            kernel = kernel_test = None
-        else:
-            wanted = {int(k) for k in nodes}
-            if kernel is None:
-                kernel = x @ x.T
-                kernel_test = None if x_test is None else x_test @ x.T
-            else:  # rank-n_channel updates by the nodes that enter and leave
-                entering = [(k, 1.0) for k in wanted - current]
-                leaving = [(k, -1.0) for k in current - wanted]
-                for k, sign in entering + leaving:
-                    kernel += sign * (xs[:, k, :] @ xs[:, k, :].T)
-                    if kernel_test is not None and xs_test is not None:
-                        kernel_test += sign * (xs_test[:, k, :] @ xs[:, k, :].T)
-            current = wanted
-            z, lam, v, q_scaled = _orthogonal_basis(x, kernel=kernel)
-            z_test = None if kernel_test is None else kernel_test @ q_scaled
-        # Warm start: the coefficients whose training scores are closest (least squares) to
-        # the previous model's; exact when the node set only grew.
-        w0 = None if prev_scores is None else (z.T @ prev_scores) / lam[:, None]
-        w_z, b, n_iter[i] = _solve_whitened(
-            z,
-            lam,
-            y,
-            n_class,
-            c,
-            w0,
-            prev_b,
-            tol,
-            max_iter,
-            _CURVE_DTYPE,
-        )
-        prev_scores = z @ w_z
-        prev_b = b
-        if predictions is not None and z_test is not None:
-            scores = z_test @ w_z + b
-            predictions[i] = np.argmax(scores, axis=1)
-            if true_probability is not None and cross_entropy_bits is not None:
-                true_probability[i], cross_entropy_bits[i] = _true_class_scores(scores, y_test)
-        if coefs is not None and intercepts is not None:
-            weights = v @ w_z if v is not None else x.T @ (q_scaled @ w_z)
-            coefs.append(weights)
-            intercepts[i] = b
-    return _Fit(
-        predictions,
-        true_probability,
-        cross_entropy_bits,
-        coefs,
-        intercepts,
-        mean,
-        scale,
-        n_iter,
-    )
-
-
-def _true_class_scores(scores: FloatArray, y: IntArray | None) -> tuple[float, float]:
-    """Mean probability of the true class and mean cross-entropy [bit] of softmax scores.
-
-    ``scores`` ``(n, K)``, ``y`` ``(n,)``. ``-log2 p_y = (logsumexp(s) - s_y) / ln 2``, from the
-    scores without forming ``p`` (no underflow to ``log 0``, no clipping).
-    """
-    if y is None:
-        raise ValueError("test labels are needed")
-    top = scores.max(axis=1)
-    lse = top + np.log(np.exp(scores - top[:, None]).sum(axis=1))
-    nats = lse - scores[np.arange(y.size), y]  # -ln p_y >= 0
-    return float(np.exp(-nats).mean()), float(nats.mean() / math.log(2.0))
-
-
-# ---------------------------------------------------------------------------------------------
 # The accuracy curve (eq. 3) with generalization over initial states
+
+
+def information_bits(cross_entropy_bits: ArrayLike, n_class: int) -> FloatArray | float:
+    """Information [bit] the readout's held-out predictions carry about the class.
+
+    ``cross_entropy_bits``: ``(...)`` held-out cross-entropy [bit] (mean of ``-log2 p(true
+    class)``); ``n_class`` K. Returns ``(...)`` [bit] in ``[0, log2 K]`` (a float for a
+    scalar): ``log2 K`` minus the cross-entropy, floored at 0 (a readout worse than the uniform
+    guess carries no information, it does not carry negative information).
+    """
+    # I = max(0, log2 K - CE)
+    if not (isinstance(n_class, int | np.integer) and n_class >= 1):
+        raise ValueError(f"n_class = {n_class!r}: must be an integer >= 1")
+    out = np.maximum(0.0, math.log2(n_class) - np.asarray(cross_entropy_bits, dtype=float))
+    return float(out) if out.ndim == 0 else out
 
 
 class AccuracyCurve(NamedTuple):
@@ -540,9 +193,7 @@ class AccuracyCurve(NamedTuple):
 
     def information_bits(self, n_class: int) -> FloatArray:
         """``(L,)`` information [bit] about the class, ``max(0, log2 K - CE)`` of the mean
-        cross-entropy (:func:`codesign.score.metrics.information_bits`), ``K = n_class``."""
-        from codesign.score.metrics import information_bits
-
+        cross-entropy (:func:`information_bits`), ``K = n_class``."""
         return np.asarray(information_bits(self.cross_entropy_bits, n_class), dtype=float)
 
 
@@ -550,20 +201,6 @@ def _make_curve(
     per: FloatArray, held: IntArray, probability: FloatArray, cross_entropy_bits: FloatArray
 ) -> AccuracyCurve:
     return AccuracyCurve(per.mean(axis=0), per.std(axis=0), per, held, probability, cross_entropy_bits)
-
-
-def _check_recordings(recordings: ArrayLike) -> FloatArray:
-    arr = np.asarray(recordings, dtype=float)
-    if arr.ndim != 5:
-        raise ValueError(
-            f"recordings have shape {arr.shape}: expected "
-            "(n_class, n_initial_state, n_period, n_sample, n_channel)"
-        )
-    if arr.shape[0] < 2:
-        raise ValueError(f"recordings hold {arr.shape[0]} class: at least 2 are needed")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError("recordings contain NaN or infinity")
-    return arr
 
 
 def _default_n_train(n_initial_state: int, n_train: int | None) -> int:
@@ -641,7 +278,7 @@ def _curve_one(
     # Multithreaded BLAS is several times slower than one thread at these sizes (n ~ 600):
     # parallelism goes over combinations instead.
     with threadpool_limits(limits=1):
-        fit = _fit_node_sets(
+        fit = fit_node_sets(
             x_train,
             y_train,
             bank.shape[0],
@@ -668,28 +305,35 @@ def _warn_not_converged(n_stopped: int, n_fit: int, max_iter: int) -> None:
         )
 
 
-def _curve_from_bank(
+def accuracy_curve_from_bank(
     bank: FloatArray,
     node_sets: Sequence[IntArray],
-    n_train: int | None,
-    n_combinations: int,
-    seed: int,
-    c: float,
-    tol: float,
-    max_iter: int,
-    n_jobs: int | None,
+    n_train: int | None = None,
+    n_combinations: int = DEFAULT_N_COMBINATIONS,
+    seed: int = 0,
+    *,
+    C: float = DEFAULT_C,
+    tol: float = DEFAULT_TOL,
+    max_iter: int = DEFAULT_MAX_ITER,
+    n_jobs: int | None = 1,
 ) -> AccuracyCurve:
-    """Accuracy curve of per-node-set models over held-out initial states, from a node bank
-    ``(n_class, n_initial_state, n_period, n_node, n_channel)``."""
-    _check_settings(c, tol, max_iter)
+    """Accuracy curve of per-node-set models over held-out initial states, from a node bank.
+
+    ``bank``: ``(n_class, n_initial_state, n_period, n_node, n_channel)`` virtual nodes of every
+    trial; model ``i`` uses the nodes ``node_sets[i]`` (successive sets should overlap: growing
+    as in :func:`accuracy_curve`, sliding as in
+    :func:`codesign.readout.realtime.realtime_accuracy_curve`). Trials, combinations and the
+    other arguments as in :func:`accuracy_curve`; entry ``i`` of the curve is model ``i``'s.
+    """
+    check_settings(C, tol, max_iter)
     n_state = bank.shape[1]
     n_train = _default_n_train(n_state, n_train)
     held = held_out_combinations(n_state, n_state - n_train, n_combinations, seed)
     if n_jobs == 1 or held.shape[0] == 1:
-        rows = [_curve_one(bank, h, node_sets, c, tol, max_iter) for h in held]
+        rows = [_curve_one(bank, h, node_sets, C, tol, max_iter) for h in held]
     else:
         rows = Parallel(n_jobs=n_jobs)(
-            delayed(_curve_one)(bank, h, node_sets, c, tol, max_iter) for h in held
+            delayed(_curve_one)(bank, h, node_sets, C, tol, max_iter) for h in held
         )
     per = np.asarray([row[0] for row in rows], dtype=float)
     probability = np.asarray([row[1] for row in rows], dtype=float)
@@ -722,19 +366,19 @@ def accuracy_curve(
     the paper's accumulation). ``n_jobs`` runs combinations in parallel (joblib; -1: all
     cores). Returns an :class:`AccuracyCurve` with ``L = ceil(n_sample / delta_t)`` entries.
     """
-    arr = _check_recordings(recordings)
+    arr = check_recordings(recordings)
     nodes = node_indices(arr.shape[3], delta_t)
     bank = np.ascontiguousarray(arr[:, :, :, nodes, :])
-    return _curve_from_bank(
+    return accuracy_curve_from_bank(
         bank,
         _node_sets(nodes.size, max_nodes),
         n_train,
         n_combinations,
         seed,
-        C,
-        tol,
-        max_iter,
-        n_jobs,
+        C=C,
+        tol=tol,
+        max_iter=max_iter,
+        n_jobs=n_jobs,
     )
 
 
@@ -761,30 +405,40 @@ def reference_accuracy_curve(
     scikit-learn fits one binary model (another optimum than the symmetric softmax of
     :func:`accuracy_curve`); compare the two for 3 classes or more.
     """
-    curve, n_stopped = _reference_curve(
-        recordings, delta_t, n_train, n_combinations, seed, C, tol, max_iter, max_nodes
+    curve, n_stopped = reference_accuracy_curve_counted(
+        recordings,
+        delta_t,
+        n_train,
+        n_combinations,
+        seed,
+        C=C,
+        tol=tol,
+        max_iter=max_iter,
+        max_nodes=max_nodes,
     )
     _warn_not_converged(n_stopped, curve.per_combination.size, max_iter)
     return curve
 
 
-def _reference_curve(
+def reference_accuracy_curve_counted(
     recordings: ArrayLike,
-    delta_t: int,
-    n_train: int | None,
-    n_combinations: int,
-    seed: int,
-    c: float,
-    tol: float,
-    max_iter: int,
-    max_nodes: int | None,
+    delta_t: int = DEFAULT_DELTA_T,
+    n_train: int | None = None,
+    n_combinations: int = DEFAULT_N_COMBINATIONS,
+    seed: int = 0,
+    *,
+    C: float = DEFAULT_C,
+    tol: float = REFERENCE_TOL,
+    max_iter: int = REFERENCE_MAX_ITER,
+    max_nodes: int | None = None,
 ) -> tuple[AccuracyCurve, int]:
-    """:func:`reference_accuracy_curve` and the number of its fits that hit ``max_iter``."""
+    """:func:`reference_accuracy_curve` without the warning: the curve and the number of its
+    scikit-learn fits that stopped at ``max_iter`` (out of ``curve.per_combination.size``)."""
     from sklearn.linear_model import LogisticRegression
     from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import StandardScaler
 
-    arr = _check_recordings(recordings)
+    arr = check_recordings(recordings)
     n_state = arr.shape[1]
     n_train = _default_n_train(n_state, n_train)
     held = held_out_combinations(n_state, n_state - n_train, n_combinations, seed)
@@ -798,7 +452,7 @@ def _reference_curve(
         for i in range(n_node):
             model = make_pipeline(
                 StandardScaler(),
-                LogisticRegression(C=c, tol=tol, max_iter=max_iter),
+                LogisticRegression(C=C, tol=tol, max_iter=max_iter),
             )
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)

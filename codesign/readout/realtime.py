@@ -16,7 +16,8 @@ Choices (the paper is terse here):
 - The window may reach back into the previous period (the recording is continuous), so a
   period is a trial only when its whole window lies inside the recording; by default the
   first period whose windows fit, the same for every ``Delta t'`` compared.
-- Standardization with training statistics only, as in :mod:`codesign.readout.accuracy`.
+- Standardization with training statistics only, as in :mod:`codesign.readout.accuracy`; the
+  softmax fits are :func:`codesign.readout.solver.fit_node_sets`.
 """
 
 from __future__ import annotations
@@ -32,17 +33,21 @@ from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
 
 from codesign.readout.accuracy import (
-    DEFAULT_C,
     DEFAULT_DELTA_T,
-    DEFAULT_MAX_ITER,
     DEFAULT_N_COMBINATIONS,
-    DEFAULT_TOL,
     AccuracyCurve,
-    _check_recordings,
-    _check_settings,
-    _curve_from_bank,
-    _fit_node_sets,
+    accuracy_curve_from_bank,
+    check_delta_t,
+    check_samples,
     node_indices,
+)
+from codesign.readout.solver import (
+    DEFAULT_C,
+    DEFAULT_MAX_ITER,
+    DEFAULT_TOL,
+    check_recordings,
+    check_settings,
+    fit_node_sets,
 )
 
 __all__ = [
@@ -64,10 +69,8 @@ IntArray = NDArray[np.int64]
 def window_nodes(window: int, delta_t: int = DEFAULT_DELTA_T) -> int:
     """Number of virtual nodes in a window of ``window`` (Delta t') samples at stride Delta t:
     ``ceil(window / delta_t)``."""
-    if not (isinstance(window, int | np.integer) and window >= 1):
-        raise ValueError(f"window = {window!r}: must be an integer >= 1 (samples)")
-    if not (isinstance(delta_t, int | np.integer) and delta_t >= 1):
-        raise ValueError(f"delta_t = {delta_t!r}: must be an integer >= 1 (samples)")
+    check_samples("window", window)
+    check_delta_t(delta_t)
     return math.ceil(window / delta_t)
 
 
@@ -123,7 +126,7 @@ def realtime_accuracy_curve(
     ``first_period`` on (default: the first whose windows fit); otherwise as
     :func:`codesign.readout.accuracy.accuracy_curve`.
     """
-    arr = _check_recordings(recordings)
+    arr = check_recordings(recordings)
     m = window_nodes(window, delta_t)
     first = _first_period(m, delta_t, arr.shape[3]) if first_period is None else first_period
     if first < _first_period(m, delta_t, arr.shape[3]):
@@ -131,16 +134,16 @@ def realtime_accuracy_curve(
             f"first_period = {first}: a window of {window} samples reaches before t = 0",
         )
     bank, node_sets = _window_bank(arr, m, delta_t, first)
-    return _curve_from_bank(
+    return accuracy_curve_from_bank(
         bank,
         node_sets,
         n_train,
         n_combinations,
         seed,
-        C,
-        tol,
-        max_iter,
-        n_jobs,
+        C=C,
+        tol=tol,
+        max_iter=max_iter,
+        n_jobs=n_jobs,
     )
 
 
@@ -177,7 +180,7 @@ def accuracy_vs_window(
     Every window uses the same trials (from the first period where the longest window fits)
     and the same held-out combinations. Returns a :class:`WindowAccuracy`.
     """
-    arr = _check_recordings(recordings)
+    arr = check_recordings(recordings)
     sizes = [window_nodes(w, delta_t) for w in windows]
     if not sizes:
         raise ValueError("windows is empty: give at least one Delta t'")
@@ -233,7 +236,7 @@ class RealtimeReadout(BaseEstimator):
     of a period (the input's phase), e.g. one where the plate changes every k periods.
 
     Parameters: ``window`` Delta t' [samples], ``delta_t`` [samples], ``C``, ``tol``,
-    ``max_iter`` as :class:`codesign.readout.accuracy.SoftmaxReadout`.
+    ``max_iter`` as :class:`codesign.readout.solver.SoftmaxReadout`.
 
     Attributes after ``fit``: ``classes_ (n_class,)``, ``n_sample_``, ``n_channel_``,
     ``n_node_`` (nodes per window), ``coef_ (L, n_node_ * n_channel_, n_class)`` and
@@ -257,8 +260,8 @@ class RealtimeReadout(BaseEstimator):
 
     def fit(self, recordings: ArrayLike) -> RealtimeReadout:
         """Train the phase models on all trials of ``recordings``; return self."""
-        _check_settings(self.C, self.tol, self.max_iter)
-        arr = _check_recordings(recordings)
+        check_settings(self.C, self.tol, self.max_iter)
+        arr = check_recordings(recordings)
         n_class, _, _, n_sample, n_channel = arr.shape
         m = window_nodes(self.window, self.delta_t)
         bank, node_sets = _window_bank(
@@ -270,7 +273,7 @@ class RealtimeReadout(BaseEstimator):
         x = bank.reshape(-1, *bank.shape[3:])
         y = np.repeat(np.arange(n_class), x.shape[0] // n_class)
         with threadpool_limits(limits=1):
-            fit = _fit_node_sets(
+            fit = fit_node_sets(
                 x, y, n_class, node_sets, None, self.C, self.tol, self.max_iter, return_coef=True
             )
         if fit.coefs is None or fit.intercepts is None:  # return_coef=True always gives them

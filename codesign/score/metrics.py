@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from codesign.readout import accuracy as readout
+from codesign.readout.accuracy import check_delta_t, information_bits
 
 __all__ = [
     "FORCE_CHANNELS",
@@ -88,8 +89,7 @@ def haptic_memory_indices(period_s: float, delta_t: int, f_s: float) -> IntArray
     Delta t = 10: i = 0 .. 17 (t_17 = 0.243 s; t_18 = 0.257 s is after T / 4).
     """
     n_sample = _samples_per_period(period_s, f_s)
-    if not (isinstance(delta_t, int | np.integer) and delta_t >= 1):
-        raise ValueError(f"delta_t = {delta_t!r}: must be an integer >= 1 (samples)")
+    check_delta_t(delta_t)
     return np.arange(n_sample // (4 * int(delta_t)) + 1, dtype=np.int64)
 
 
@@ -115,21 +115,6 @@ def haptic_memory(p: ArrayLike, period_s: float, delta_t: int, f_s: float) -> Fl
 def objective(lp: ArrayLike, hm: ArrayLike) -> FloatArray | float:
     """Combined objective of the supporting information, element-wise ``LP x HM``."""
     out = np.asarray(lp, dtype=float) * np.asarray(hm, dtype=float)
-    return float(out) if out.ndim == 0 else out
-
-
-def information_bits(cross_entropy_bits: ArrayLike, n_class: int) -> FloatArray | float:
-    """Information [bit] the readout's held-out predictions carry about the class.
-
-    ``cross_entropy_bits``: ``(...)`` held-out cross-entropy [bit] (mean of ``-log2 p(true
-    class)``); ``n_class`` K. Returns ``(...)`` [bit] in ``[0, log2 K]`` (a float for a
-    scalar): ``log2 K`` minus the cross-entropy, floored at 0 (a readout worse than the uniform
-    guess carries no information, it does not carry negative information).
-    """
-    # I = max(0, log2 K - CE)
-    if not (isinstance(n_class, int | np.integer) and n_class >= 1):
-        raise ValueError(f"n_class = {n_class!r}: must be an integer >= 1")
-    out = np.maximum(0.0, math.log2(n_class) - np.asarray(cross_entropy_bits, dtype=float))
     return float(out) if out.ndim == 0 else out
 
 
