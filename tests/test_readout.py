@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import math
+import re
 import warnings
 
 import numpy as np
@@ -347,7 +348,7 @@ def test_one_delta_t_check_for_the_readout_the_real_time_readout_and_the_metrics
         lambda: window_nodes(10, 0),
         lambda: haptic_memory_indices(1.0, 0, 700.0),
     ):
-        with pytest.raises(ValueError, match=message):
+        with pytest.raises(ValueError, match=re.escape(message)):
             call()
     with pytest.raises(ValueError, match=r"delta_t = 2.5: must be an integer"):
         node_indices(10, 2.5)  # type: ignore[arg-type]
