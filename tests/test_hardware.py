@@ -163,6 +163,56 @@ def test_ligament_geometry_is_the_models():
     assert lengths == pytest.approx(expected, rel=1e-9)
 
 
+def test_the_build_sheets_ligament_geometry_is_the_built_models():
+    """Spans, heights and tendon lengths of every ligament: the mapping's (``ligament_spans``)
+    against the compiled MuJoCo model's sites and tendons, and the joint stiffness on the
+    build sheet from the model's geometry."""
+    from codesign.design.spec import load_morphology
+    from codesign.sim.model import build, ligament_spans
+
+    morph = load_morphology("morphologies/ligaments.toml")
+    assert morph.ligaments.enabled
+    model = build(morph).models[0]
+    data = mujoco.MjData(model)
+    spans = ligament_spans(morph)
+    assert len(spans) == len(JOINT_NAMES)
+    measured = []
+    for k, name in enumerate(JOINT_NAMES):
+        anchor = "lig_anchor_base" if k == len(JOINT_NAMES) - 1 else f"lig_{name}_a"
+        body = model.body(name).id  # the joint sits at the origin of its body
+        adr = model.jnt_qposadr[model.joint(name).id]
+        lengths = []
+        for q in (0.1, 0.0, -0.1):
+            data.qpos[:] = 0
+            data.qpos[adr] = q
+            mujoco.mj_kinematics(model, data)
+            mujoco.mj_tendon(model, data)
+            lengths.append(float(data.ten_length[model.tendon(f"lig_{name}").id]))
+        data.qpos[:] = 0
+        mujoco.mj_kinematics(model, data)
+        frame = data.xmat[body].reshape(3, 3)
+        a = frame.T @ (data.site_xpos[model.site(anchor).id] - data.xpos[body])
+        b = frame.T @ (data.site_xpos[model.site(f"lig_{name}_b").id] - data.xpos[body])
+        assert a[1] == pytest.approx(0.0, abs=1e-12) and b[1] == pytest.approx(0.0, abs=1e-12)
+        before, after, height = -a[0], b[0], a[2]
+        assert b[2] == pytest.approx(height, abs=1e-12)
+        assert (spans[k].before_m, spans[k].after_m, spans[k].height_m) == pytest.approx(
+            (before, after, height), abs=1e-12
+        ), name
+        expected = [springs.ligament_length_m(q, before, after, height) for q in (0.1, 0.0, -0.1)]
+        assert lengths == pytest.approx(expected, rel=1e-9), name
+        measured.append((before, after, height))
+    build_sheet = map_design(morph, given_motion(morph, 0.1))
+    for j, (before, after, height) in zip(build_sheet.joints, measured, strict=True):
+        assert j.ligament
+        assert j.ligament_joint_stiffness == pytest.approx(
+            springs.ligament_joint_stiffness_Nm_per_rad(
+                j.predicted_ligament_N_per_m, j.pretension_N, before, after, height
+            ),
+            rel=1e-9,
+        ), j.joint
+
+
 def test_a_vendor_catalogue_with_a_missing_column_is_refused(tmp_path):
     bad = tmp_path / "vendor.csv"
     bad.write_text("part,source\nX,me\n")

@@ -111,3 +111,15 @@ def test_export_mjcf_writes_viewer_ready_files(tmp_path: Path) -> None:
             mujoco.mj_step(m, d1)
             mujoco.mj_step(built.models[2], d2)
         assert d1.qpos == pytest.approx(d2.qpos, abs=1e-5)  # MJCF prints floats with ~9 digits
+
+
+@pytest.mark.parametrize("name", ["ligaments", "cranial_caudal"])
+def test_exported_scene_is_unchanged_byte_for_byte(tmp_path: Path, name: str) -> None:
+    """The MJCF of two morphologies (with and without ligaments, plate class 1) against the
+    files written before build_spec was split into neck, tendons, plate and sensors. A change
+    that is meant (a new geom, another MuJoCo writer) regenerates them with
+    ``export_mjcf(load_morphology("morphologies/NAME.toml"), DIR, plate_class=1)``."""
+    root = Path(__file__).resolve().parents[1]
+    export_mjcf(load_morphology(root / "morphologies" / f"{name}.toml"), tmp_path, plate_class=1)
+    expected = (root / "tests" / "data" / "mjcf" / f"{name}_scene.xml").read_text()
+    assert (tmp_path / "scene.xml").read_text() == expected

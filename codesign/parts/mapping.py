@@ -53,6 +53,7 @@ from codesign.parts.pads import (
     pad_strain,
 )
 from codesign.parts.springs import Spring, ligament_joint_stiffness_Nm_per_rad, load_springs, load_wire
+from codesign.sim.model import ligament_spans
 
 __all__ = [
     "JointMotion",
@@ -144,14 +145,6 @@ def ligament_pretension_N(morph: Morphology) -> np.ndarray:
         length = float(data.ten_length[model.tendon(f"lig_{name}").id])
         out[k] = morph.ligaments.stiffness_N_per_m[k] * (length - built.ligament_rest_length_m[k])
     return out
-
-
-def _ligament_span_m(morph: Morphology, k: int) -> tuple[float, float]:
-    """Attachment distances (before, after) the joint of ligament k, as in the model."""
-    g = morph.geometry
-    after = 0.25 * g.link_length_m[k]
-    before = 0.02 if k == N_JOINTS - 1 else 0.25 * g.link_length_m[k + 1]  # base mount anchor
-    return before, after
 
 
 @dataclass(frozen=True)
@@ -437,7 +430,9 @@ def map_design(
 
     pretension = ligament_pretension_N(morph)
     lig = morph.ligaments
-    stretch_stop = lig.lever_arm_m * np.radians(-np.array([lo for lo, _ in g.joint_range_deg]))
+    spans = ligament_spans(morph)  # where the model attaches each ligament
+    heights = np.array([span.height_m for span in spans])
+    stretch_stop = heights * np.radians(-np.array([lo for lo, _ in g.joint_range_deg]))
     rows: list[JointBuild] = []
     for k, j in enumerate(JOINT_NAMES):
         flags: list[str] = []
@@ -463,47 +458,57 @@ def map_design(
             flags += problems
             if abs(el) > tolerance_pct:
                 flags.append(f"ligament rate off by {el:+.1f} %")
-            before, after = _ligament_span_m(morph, k)
+            span = spans[k]
             peak = float(pretension[k]) / n + spring.rate_N_per_m * float(stretch_stop[k])
             k_joint = ligament_joint_stiffness_Nm_per_rad(
-                rate, float(pretension[k]), before, after, lig.lever_arm_m
+                rate, float(pretension[k]), span.before_m, span.after_m, span.height_m
             )
-            rows_lig = (
-                True,
-                lig.stiffness_N_per_m[k],
-                spring.part,
-                n,
-                rate,
-                el,
-                float(pretension[k]),
-                peak,
-                k_joint,
-            )
+            ligament: dict[str, Any] = {
+                "ligament": True,
+                "target_ligament_N_per_m": lig.stiffness_N_per_m[k],
+                "spring_part": spring.part,
+                "spring_count": n,
+                "predicted_ligament_N_per_m": rate,
+                "ligament_error": el,
+                "pretension_N": float(pretension[k]),
+                "spring_peak_force_N": peak,
+                "ligament_joint_stiffness": k_joint,
+            }
         else:
-            rows_lig = (False, 0.0, "", 0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            ligament = {
+                "ligament": False,
+                "target_ligament_N_per_m": 0.0,
+                "spring_part": "",
+                "spring_count": 0,
+                "predicted_ligament_N_per_m": 0.0,
+                "ligament_error": 0.0,
+                "pretension_N": 0.0,
+                "spring_peak_force_N": 0.0,
+                "ligament_joint_stiffness": 0.0,
+            }
         rows.append(
             JointBuild(
-                j,
-                owner[j],
-                mat.key,
-                dia,
-                thick,
-                off,
-                float(pad_strain(off, thick, float(motion.peak_angle_rad[k]))),
-                S[k],
-                kp,
-                es,
-                D[k],
-                c_pad,
-                tau,
-                float(brake_equivalent_damping_Nms_per_rad(tau, w, amp)),
-                dp,
-                ed,
-                amp,
-                float(motion.peak_angle_rad[k]),
-                *rows_lig,
+                joint=j,
+                region=owner[j],
+                material=mat.key,
+                pad_diameter_m=dia,
+                pad_thickness_m=thick,
+                pad_offset_m=off,
+                pad_strain=float(pad_strain(off, thick, float(motion.peak_angle_rad[k]))),
+                target_stiffness=S[k],
+                predicted_stiffness=kp,
+                stiffness_error=es,
+                target_damping=D[k],
+                pad_damping=c_pad,
+                brake_torque_Nm=tau,
+                brake_damping=float(brake_equivalent_damping_Nms_per_rad(tau, w, amp)),
+                predicted_damping=dp,
+                damping_error=ed,
+                amplitude_rad=amp,
+                peak_angle_rad=float(motion.peak_angle_rad[k]),
+                **ligament,
                 flags=tuple(flags),
-            )  # fmt: skip
+            )
         )
     return Build(morph, tuple(rows), region_material, the_brake, motion, tolerance_pct, tuple(springs))
 

@@ -23,6 +23,7 @@ import copy
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -30,7 +31,17 @@ import numpy as np
 from codesign.design.spec import JOINT_NAMES, Morphology
 from codesign.exceptions import ModelError
 
-__all__ = ["BuiltModel", "build_spec", "build", "export_mjcf", "SENSOR_LAYOUT"]
+__all__ = [
+    "BuiltModel",
+    "LIGAMENT_BASE_ANCHOR_M",
+    "LIGAMENT_REACH",
+    "LigamentSpan",
+    "SENSOR_LAYOUT",
+    "build",
+    "build_spec",
+    "export_mjcf",
+    "ligament_spans",
+]
 
 _SPOOL_LEAD_M = 0.1  # spool to base bush at u = 0, horizontal [m]
 _ROPE_SOLREF = (0.004, 1.0)  # tendon limit: a stiff rope (time constant [s], damping ratio)
@@ -39,6 +50,10 @@ _SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 _LIMIT_SOLREF = (0.004, 1.0)
 _LIMIT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)  # MuJoCo defaults; the paper keeps midpoint 0.5, power 2
 _TIP_MASS_KG = 0.002
+#: Share of a link's length between a joint and the ligament's attachment on that link [-].
+LIGAMENT_REACH = 0.25
+#: How far behind the base joint (C18) its ligament is anchored on the base mount [m].
+LIGAMENT_BASE_ANCHOR_M = 0.02
 
 #: Sensor rows of every model, in ``sensordata`` order: name -> (start, size).
 SENSOR_LAYOUT: dict[str, tuple[int, int]] = {
@@ -84,14 +99,54 @@ class BuiltModel:
         return int(m.jnt_qposadr[m.joint("spool").id])
 
 
+class LigamentSpan(NamedTuple):
+    """Where the ligament across one joint attaches [m], measured from the joint's axis.
+
+    ``before_m`` behind the joint along the parent link (the caudal neighbour; for the base
+    joint C18, the base mount), ``after_m`` beyond it along the joint's own link, both at the
+    height ``height_m`` on the dorsal side. At the straight neck the ligament is straight and
+    ``before_m + after_m`` long."""
+
+    before_m: float
+    after_m: float
+    height_m: float
+
+
+def ligament_spans(morph: Morphology) -> tuple[LigamentSpan, ...]:
+    """The ligaments' attachments as :func:`build_spec` places them, one per joint (17,),
+    cranial first: a quarter of the link on each side of the joint
+    (:data:`LIGAMENT_REACH`), the base joint's anchor :data:`LIGAMENT_BASE_ANCHOR_M` behind it
+    on the base mount, at the lever arm ``ligaments.lever_arm_m``. The build sheet
+    (:mod:`codesign.parts.mapping`) reads them here."""
+    g, arm = morph.geometry, morph.ligaments.lever_arm_m
+    last = len(JOINT_NAMES) - 1
+    return tuple(
+        LigamentSpan(
+            before_m=LIGAMENT_BASE_ANCHOR_M if k == last else LIGAMENT_REACH * g.link_length_m[k + 1],
+            after_m=LIGAMENT_REACH * g.link_length_m[k],
+            height_m=arm,
+        )
+        for k in range(len(JOINT_NAMES))
+    )
+
+
 def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
     """The :class:`mujoco.MjSpec` of a design with the plate of ``plate_class``.
 
     Tendon and ligament rest lengths are placeholders here; :func:`build` sets them."""
-    g, env = morph.geometry, morph.environment
-    if not 0 <= plate_class < env.n_classes:
-        raise ModelError(f"plate class {plate_class} out of range 0 ... {env.n_classes - 1}")
+    if not 0 <= plate_class < morph.environment.n_classes:
+        raise ModelError(f"plate class {plate_class} out of range 0 ... {morph.environment.n_classes - 1}")
     spec = mujoco.MjSpec()
+    _set_options(spec, morph)
+    _add_neck(spec, morph)
+    _add_tendons(spec, morph)
+    _add_plate(spec, morph, plate_class)
+    _add_sensors(spec)
+    return spec
+
+
+def _set_options(spec: mujoco.MjSpec, morph: Morphology) -> None:
+    """Name, solver options, the viewer's defaults, the light and the floor."""
     spec.modelname = morph.name
     spec.compiler.degree = False  # every angle below is in rad
     opt = spec.option
@@ -117,6 +172,12 @@ def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
         conaffinity=0,
     )
 
+
+def _add_neck(spec: mujoco.MjSpec, morph: Morphology) -> None:
+    """Base mount and stand, the vertebrae C18 ... C2 with their hinges, bushes and ligament
+    attachments (:func:`ligament_spans`), the head and the beak."""
+    g = morph.geometry
+    world = spec.worldbody
     # Base mount with its bush, pitched like the neck at rest.
     base = world.add_body(name="base", pos=[0, 0, g.base_height_m], quat=_quat_pitch(g.base_pitch_deg))
     base.add_geom(
@@ -141,46 +202,64 @@ def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
 
     # Vertebrae from the base (C18) to C2.
     parent, parent_len = base, 0.0
-    lig = morph.ligaments
+    spans = ligament_spans(morph) if morph.ligaments.enabled else None
     for k in reversed(range(len(JOINT_NAMES))):
-        name = JOINT_NAMES[k]
-        length = g.link_length_m[k]
-        body = parent.add_body(name=name, pos=[parent_len, 0, 0])
-        lo, hi = g.joint_range_deg[k]
-        body.add_joint(
-            name=name,
-            type=mujoco.mjtJoint.mjJNT_HINGE,
-            axis=[0, -1, 0],
-            stiffness=morph.joints.stiffness_Nm_per_rad[k],
-            damping=morph.joints.damping_Nms_per_rad[k],
-            frictionloss=morph.joints.friction_Nm[k],  # a friction brake [Nm]; 0 = none
-            springref=0.0,
-            limited=mujoco.mjtLimited.mjLIMITED_TRUE,
-            range=[math.radians(lo), math.radians(hi)],
-            solref_limit=list(_LIMIT_SOLREF),
-            solimp_limit=list(_LIMIT_SOLIMP),
-        )
-        shade = 0.55 + 0.4 * k / len(JOINT_NAMES)
-        body.add_geom(
-            name=f"{name}_link",
-            type=mujoco.mjtGeom.mjGEOM_CAPSULE,
-            fromto=[0, 0, 0, length, 0, 0],
-            size=[g.link_radius_m, 0, 0],
-            mass=g.link_mass_kg[k],
-            rgba=[0.9, shade, 0.4, 1],
-            contype=0,
-            conaffinity=0,
-        )
-        body.add_site(name=f"bush_{name}", pos=[length / 2, 0, g.tendon_offset_m], size=[0.003])
-        if lig.enabled:
-            # Ligament spanning joint `name`: a quarter link on each side of the joint.
-            parent.add_site(name=f"lig_{name}_a", pos=[parent_len * 0.75, 0, lig.lever_arm_m], size=[0.002])
-            body.add_site(name=f"lig_{name}_b", pos=[length * 0.25, 0, lig.lever_arm_m], size=[0.002])
-        parent, parent_len = body, length
-    if lig.enabled:
+        body = _add_vertebra(parent, parent_len, morph, k)
+        if spans is not None:
+            # Ligament spanning joint k: span.before_m behind it on the parent, span.after_m
+            # beyond it. On the base the "a" site is unused (the ligament starts at
+            # lig_anchor_base below); it stays so that exported models do not change.
+            span, name = spans[k], JOINT_NAMES[k]
+            a_x = parent_len - span.before_m if parent is not base else 0.0
+            parent.add_site(name=f"lig_{name}_a", pos=[a_x, 0, span.height_m], size=[0.002])
+            body.add_site(name=f"lig_{name}_b", pos=[span.after_m, 0, span.height_m], size=[0.002])
+        parent, parent_len = body, g.link_length_m[k]
+    if spans is not None:
         # The base joint's ligament starts on the base mount, at the same lever arm.
-        base.add_site(name="lig_anchor_base", pos=[-0.02, 0, lig.lever_arm_m], size=[0.002])
+        anchor = spans[-1]
+        base.add_site(name="lig_anchor_base", pos=[-anchor.before_m, 0, anchor.height_m], size=[0.002])
+    _add_head(parent, parent_len, morph)
 
+
+def _add_vertebra(parent: mujoco.MjsBody, parent_len: float, morph: Morphology, k: int) -> mujoco.MjsBody:
+    """Vertebra ``JOINT_NAMES[k]`` at the end of ``parent`` (``parent_len`` [m] long): its
+    hinge (springs, damping, friction brake, angle limiters), its link and its tendon bush."""
+    g, joints = morph.geometry, morph.joints
+    name = JOINT_NAMES[k]
+    length = g.link_length_m[k]
+    body = parent.add_body(name=name, pos=[parent_len, 0, 0])
+    lo, hi = g.joint_range_deg[k]
+    body.add_joint(
+        name=name,
+        type=mujoco.mjtJoint.mjJNT_HINGE,
+        axis=[0, -1, 0],
+        stiffness=joints.stiffness_Nm_per_rad[k],
+        damping=joints.damping_Nms_per_rad[k],
+        frictionloss=joints.friction_Nm[k],  # a friction brake [Nm]; 0 = none
+        springref=0.0,
+        limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+        range=[math.radians(lo), math.radians(hi)],
+        solref_limit=list(_LIMIT_SOLREF),
+        solimp_limit=list(_LIMIT_SOLIMP),
+    )
+    shade = 0.55 + 0.4 * k / len(JOINT_NAMES)
+    body.add_geom(
+        name=f"{name}_link",
+        type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+        fromto=[0, 0, 0, length, 0, 0],
+        size=[g.link_radius_m, 0, 0],
+        mass=g.link_mass_kg[k],
+        rgba=[0.9, shade, 0.4, 1],
+        contype=0,
+        conaffinity=0,
+    )
+    body.add_site(name=f"bush_{name}", pos=[length / 2, 0, g.tendon_offset_m], size=[0.003])
+    return body
+
+
+def _add_head(parent: mujoco.MjsBody, parent_len: float, morph: Morphology) -> None:
+    """Head, beak and the beak tip (the one geom that touches the plate, and its site)."""
+    g = morph.geometry
     head = parent.add_body(name="head", pos=[parent_len, 0, 0], quat=_quat_pitch(g.head_pitch_deg))
     head.add_geom(
         name="skull",
@@ -215,11 +294,16 @@ def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
     )
     head.add_site(name="beak_tip", pos=[tip_x, 0, 0], size=[0.003])
 
+
+def _add_tendons(spec: mujoco.MjSpec, morph: Morphology) -> None:
+    """The spool on its slide with the position servo, the rope through the bushes, and the
+    ligaments between their attachment sites."""
+    g = morph.geometry
     # Spool: the tendon end at the motor, on a horizontal slide behind the base bush.
     bush_world = np.array([0.0, 0.0, g.base_height_m]) + g.tendon_offset_m * np.array(
         [-math.sin(math.radians(g.base_pitch_deg)), 0.0, math.cos(math.radians(g.base_pitch_deg))]
     )
-    spool = world.add_body(name="spool", pos=list(bush_world - [_SPOOL_LEAD_M, 0, 0]))
+    spool = spec.worldbody.add_body(name="spool", pos=list(bush_world - [_SPOOL_LEAD_M, 0, 0]))
     spool.add_joint(name="spool", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[-1, 0, 0])
     spool.add_geom(
         name="spool",
@@ -247,6 +331,7 @@ def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
     for name in reversed(morph.tendon.driven_joints):
         tendon.wrap_site(f"bush_{name}")
 
+    lig = morph.ligaments
     if lig.enabled:
         for k, name in enumerate(JOINT_NAMES):
             t = spec.add_tendon(
@@ -261,9 +346,13 @@ def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
             t.wrap_site(anchor)
             t.wrap_site(f"lig_{name}_b")
 
+
+def _add_plate(spec: mujoco.MjSpec, morph: Morphology, plate_class: int) -> None:
+    """The plate and its contact pair with the beak tip, damped as ``plate_class``."""
+    env = morph.environment
     # The plate: a static box; only the beak tip touches it. A plate that moves between
     # periods (noise.plate_height_rms_m) is a mocap body whose position the rollout sets.
-    plate = world.add_body(
+    plate = spec.worldbody.add_body(
         name="plate",
         pos=[env.plate_x_m, 0, env.plate_z_m - env.plate_half_size_m[2]],
         quat=_quat_pitch(env.plate_pitch_deg),
@@ -287,7 +376,9 @@ def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
         solimp=list(_SOLIMP),
     )
 
-    # Sensors, in SENSOR_LAYOUT order.
+
+def _add_sensors(spec: mujoco.MjSpec) -> None:
+    """The sensors, in :data:`SENSOR_LAYOUT` order."""
     for name in JOINT_NAMES:
         spec.add_sensor(
             name=f"q_{name}",
@@ -338,7 +429,6 @@ def build_spec(morph: Morphology, plate_class: int = 0) -> mujoco.MjSpec:
         objtype=mujoco.mjtObj.mjOBJ_SITE,
         objname="beak_tip",
     )
-    return spec
 
 
 def _rest_lengths(morph: Morphology, spec: mujoco.MjSpec) -> tuple[float, list[float], list[float]]:
