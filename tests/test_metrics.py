@@ -13,6 +13,7 @@ from codesign.score.metrics import (
     accuracy_by_joint,
     chance_level,
     combine_draws,
+    esp_by_class,
     esp_index,
     esp_sigma,
     haptic_memory,
@@ -218,6 +219,23 @@ def test_esp_sigma_known_answer() -> None:
     np.testing.assert_allclose(esp_sigma(both), np.abs(x[0]))
     assert esp_index(both) == pytest.approx(np.abs(x).mean())
     assert esp_sigma(both).shape == (4, 3)
+
+
+def test_esp_by_class_averages_the_classes_and_folds_sigma_onto_one_period() -> None:
+    # Class 0: two states mirrored about 0 on joint channel 1 (sigma = |x|); class 1: identical
+    # states (sigma = 0). Channel 0 is not a joint and is left out.
+    x = np.linspace(-1, 1, 2 * 3).reshape(2, 3)  # (n_period, n_sample)
+    rec = np.zeros((2, 2, 2, 3, 2))
+    rec[0, 0, :, :, 1], rec[0, 1, :, :, 1] = x, -x
+    rec[..., 0] = 5.0 * np.random.default_rng(0).normal(size=rec.shape[:-1])
+    index, sigma = esp_by_class(rec, [1])
+    assert index == pytest.approx(np.abs(x).mean() / 2)
+    np.testing.assert_allclose(sigma, np.abs(x).mean(axis=0)[:, None] / 2)
+    assert sigma.shape == (3, 1)
+    # Nothing to compare: NaN and zeros.
+    index, sigma = esp_by_class(rec[:, :1], [1])
+    assert math.isnan(index) and sigma.shape == (3, 1) and not sigma.any()
+    assert esp_by_class(rec, [])[1].shape == (3, 0)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -87,13 +87,46 @@ class Fidelity:
 
 FIDELITIES: dict[str, Fidelity] = {
     # For tests and the quickstart: 3 plate classes (the robot's set), 3 kept periods.
-    "quick": Fidelity("quick", "three", 700.0, 12, 4, WASHOUT_PERIODS + 3, WASHOUT_PERIODS, 10, 3, 4),
+    "quick": Fidelity(
+        name="quick",
+        class_set="three",
+        sampling_rate_Hz=700.0,
+        bits=12,
+        n_initial_states=4,
+        n_periods=WASHOUT_PERIODS + 3,
+        n_washout=WASHOUT_PERIODS,
+        delta_t=10,
+        n_train=3,
+        n_combinations=4,
+    ),
     # The paper's nine classes at the quick acquisition: what the paper reproduction runs on 2
     # cores (about 8 s a design); three classes saturate LP and HM at 1.0 for most bodies.
-    "reduced": Fidelity("reduced", "nine", 700.0, 12, 4, WASHOUT_PERIODS + 3, WASHOUT_PERIODS, 10, 3, 4),
+    "reduced": Fidelity(
+        name="reduced",
+        class_set="nine",
+        sampling_rate_Hz=700.0,
+        bits=12,
+        n_initial_states=4,
+        n_periods=WASHOUT_PERIODS + 3,
+        n_washout=WASHOUT_PERIODS,
+        delta_t=10,
+        n_train=3,
+        n_combinations=4,
+    ),
     # The paper's simulation setup: 9 classes, f_s 700 Hz, Delta t 10, 12 bits. N, P and the
     # washout are not given in the paper; 10 initial states (8 train, 2 held out), 8 kept periods.
-    "paper": Fidelity("paper", "nine", 700.0, 12, 10, WASHOUT_PERIODS + 8, WASHOUT_PERIODS, 10, 8, 5),
+    "paper": Fidelity(
+        name="paper",
+        class_set="nine",
+        sampling_rate_Hz=700.0,
+        bits=12,
+        n_initial_states=10,
+        n_periods=WASHOUT_PERIODS + 8,
+        n_washout=WASHOUT_PERIODS,
+        delta_t=10,
+        n_train=8,
+        n_combinations=5,
+    ),
 }
 
 
@@ -439,42 +472,10 @@ def evaluate(
     data = rec.data
     f_s = morph.sensors.sampling_rate_Hz
     period = morph.input.period_s
-    n_class, n_state, n_period, n_sample, _ = data.shape
-
-    def scored(d: np.ndarray) -> tuple[readout.AccuracyCurve, metrics.Scores]:
-        c = readout.accuracy_curve(
-            d, fid.delta_t, fid.n_train, fid.n_combinations, fid.seed, C=fid.C, n_jobs=fid.n_jobs
-        )
-        return c, metrics.score_curve(c, n_class, period, fid.delta_t, f_s)
-
-    curve, scores = scored(data)
-    curves, draws = [curve], [scores]
-    seconds_more_draws = 0.0  # simulation time of the extra draws, inside the readout's clock
-    n_draws = fid.n_noise_draws if morph.noise.enabled else 1
-    for k in range(1, n_draws):
-        # Another independent draw of every disturbance (noise.seed + k): same body, same model.
-        other = dataclasses.replace(morph, noise=dataclasses.replace(morph.noise, seed=morph.noise.seed + k))
-        rec_k = acquire(other, built=built)
-        seconds_more_draws += rec_k.seconds
-        c_k, s_k = scored(rec_k.data)
-        curves.append(c_k)
-        draws.append(s_k)
-    if n_draws > 1:
-        scores = metrics.combine_draws(draws)
-        curve = curve._replace(
-            mean=np.mean([c.mean for c in curves], axis=0), std=np.mean([c.std for c in curves], axis=0)
-        )
+    n_class, _, _, n_sample, _ = data.shape
+    curve, scores, seconds_more_draws = _read_out(morph, built, rec, fid)
     joints = [rec.channels.index(j) for j in JOINT_NAMES if j in rec.channels]
-    sigma = np.zeros((n_sample, len(joints)))
-    esp = float("nan")
-    if joints and n_state > 1:
-        # Same input from every initial state: one continuous series per state and class.
-        per_class = [
-            data[c][..., joints].reshape(n_state, n_period * n_sample, len(joints)) for c in range(n_class)
-        ]
-        esp = float(np.mean([metrics.esp_index(x) for x in per_class]))
-        sigma = np.mean([metrics.esp_sigma(x) for x in per_class], axis=0)
-        sigma = sigma.reshape(n_period, n_sample, -1).mean(axis=0)
+    esp, sigma = metrics.esp_by_class(data, joints)
     forces = [i for i, c in enumerate(rec.channels) if c.startswith("force")]
     sil = metrics.silhouette_by_channel(
         data,
@@ -488,37 +489,7 @@ def evaluate(
     first = _first_contacts(rec)
     collision = _collision_time(first, f_s)
     precontact, contact_share = _precontact_memory(rec, first, curve.mean, fid.delta_t, period)
-    extras: dict[str, Any] = {}
-    if "per_joint" in analyses and joints:
-        ja = metrics.accuracy_by_joint(
-            data,
-            fid.delta_t,
-            fid.n_train,
-            fid.n_combinations,
-            fid.seed,
-            joint_channels=joints,
-            C=fid.C,
-            n_jobs=fid.n_jobs,
-        )
-        extras["per_joint"] = {
-            "joints": [rec.channels[j] for j in joints],
-            "learning_performance": ja.per_joint_lp,
-            "haptic_memory": [metrics.haptic_memory(m, period, fid.delta_t, f_s) for m in ja.per_joint_mean],
-            "all_joints_learning_performance": ja.all_joints_lp,
-            "all_joints_haptic_memory": metrics.haptic_memory(ja.all_joints_mean, period, fid.delta_t, f_s),
-        }
-    if "realtime" in analyses:
-        extras.update(_realtime(morph, built, data, fid, collision))
-    if "modes" in analyses:
-        modes = free_modes(morph, built=built)
-        extras["modes"] = {
-            "frequency_Hz": modes.frequency_Hz[:5],
-            "decay_time_s": modes.decay_time_s[:5],
-            "damping_ratio": modes.damping_ratio[:5],
-            "memory_after_one_period": modes.memory_after(period),
-            "memory_after_washout": modes.memory_after(period * fid.n_washout),
-            "settled_speed_rad_per_s": modes.settled_speed_rad_per_s,
-        }
+    extras = _analyses(analyses, morph, built, rec, joints, fid, collision)
     seconds_readout = time.perf_counter() - t0 - seconds_more_draws
     nodes = readout.node_indices(n_sample, fid.delta_t)
     return Evaluation(
@@ -553,3 +524,99 @@ def evaluate(
         peak_force_vertical_N=float(rec.diagnostics["force_vertical_N"].max()),
         extras=extras,
     )
+
+
+def _read_out(
+    morph: Morphology, built: BuiltModel, rec: Recording, fid: Fidelity
+) -> tuple[readout.AccuracyCurve, metrics.Scores, float]:
+    """The accuracy curve and its scores, over ``fid.n_noise_draws`` noise draws when the noise
+    is on (the first draw is ``rec``; the others are acquired here with noise.seed + k).
+
+    Returns the curve (with several draws, its mean and std averaged over the draws), the
+    scores (:func:`codesign.score.metrics.combine_draws` of the draws') and the simulation time
+    [s] of the extra draws, which ran inside the readout's clock."""
+    f_s = morph.sensors.sampling_rate_Hz
+    period = morph.input.period_s
+    n_class = rec.data.shape[0]
+
+    def scored(d: np.ndarray) -> tuple[readout.AccuracyCurve, metrics.Scores]:
+        c = readout.accuracy_curve(
+            d, fid.delta_t, fid.n_train, fid.n_combinations, fid.seed, C=fid.C, n_jobs=fid.n_jobs
+        )
+        return c, metrics.score_curve(c, n_class, period, fid.delta_t, f_s)
+
+    curve, scores = scored(rec.data)
+    curves, draws = [curve], [scores]
+    seconds_more_draws = 0.0
+    n_draws = fid.n_noise_draws if morph.noise.enabled else 1
+    for k in range(1, n_draws):
+        # Another independent draw of every disturbance (noise.seed + k): same body, same model.
+        other = dataclasses.replace(morph, noise=dataclasses.replace(morph.noise, seed=morph.noise.seed + k))
+        rec_k = acquire(other, built=built)
+        seconds_more_draws += rec_k.seconds
+        c_k, s_k = scored(rec_k.data)
+        curves.append(c_k)
+        draws.append(s_k)
+    if n_draws > 1:
+        scores = metrics.combine_draws(draws)
+        curve = curve._replace(
+            mean=np.mean([c.mean for c in curves], axis=0), std=np.mean([c.std for c in curves], axis=0)
+        )
+    return curve, scores, seconds_more_draws
+
+
+def _analyses(
+    analyses: tuple[str, ...],
+    morph: Morphology,
+    built: BuiltModel,
+    rec: Recording,
+    joints: list[int],
+    fid: Fidelity,
+    collision_time_s: float,
+) -> dict[str, Any]:
+    """``Evaluation.extras``: the results of the requested ``analyses`` (see :func:`evaluate`)."""
+    extras: dict[str, Any] = {}
+    if "per_joint" in analyses and joints:
+        extras["per_joint"] = _per_joint(morph, rec, joints, fid)
+    if "realtime" in analyses:
+        extras.update(_realtime(morph, built, rec.data, fid, collision_time_s))
+    if "modes" in analyses:
+        extras["modes"] = _modes(morph, built, fid)
+    return extras
+
+
+def _per_joint(morph: Morphology, rec: Recording, joints: list[int], fid: Fidelity) -> dict[str, Any]:
+    """LP and HM of each joint's series alone and of all joint angles together."""
+    f_s = morph.sensors.sampling_rate_Hz
+    period = morph.input.period_s
+    ja = metrics.accuracy_by_joint(
+        rec.data,
+        fid.delta_t,
+        fid.n_train,
+        fid.n_combinations,
+        fid.seed,
+        joint_channels=joints,
+        C=fid.C,
+        n_jobs=fid.n_jobs,
+    )
+    return {
+        "joints": [rec.channels[j] for j in joints],
+        "learning_performance": ja.per_joint_lp,
+        "haptic_memory": [metrics.haptic_memory(m, period, fid.delta_t, f_s) for m in ja.per_joint_mean],
+        "all_joints_learning_performance": ja.all_joints_lp,
+        "all_joints_haptic_memory": metrics.haptic_memory(ja.all_joints_mean, period, fid.delta_t, f_s),
+    }
+
+
+def _modes(morph: Morphology, built: BuiltModel, fid: Fidelity) -> dict[str, Any]:
+    """The five slowest free modes of the hanging neck and the memory they keep."""
+    period = morph.input.period_s
+    modes = free_modes(morph, built=built)
+    return {
+        "frequency_Hz": modes.frequency_Hz[:5],
+        "decay_time_s": modes.decay_time_s[:5],
+        "damping_ratio": modes.damping_ratio[:5],
+        "memory_after_one_period": modes.memory_after(period),
+        "memory_after_washout": modes.memory_after(period * fid.n_washout),
+        "settled_speed_rad_per_s": modes.settled_speed_rad_per_s,
+    }

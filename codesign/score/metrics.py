@@ -35,6 +35,7 @@ __all__ = [
     "accuracy_by_joint",
     "chance_level",
     "combine_draws",
+    "esp_by_class",
     "esp_index",
     "esp_sigma",
     "haptic_memory",
@@ -333,6 +334,28 @@ def esp_index(x: ArrayLike) -> float:
     property holds exactly. ``x``: ``(n_initial_state, n_time, n_joint)``."""
     # eq. esp_index: I = < overline{sigma(t)} >
     return float(esp_sigma(x).mean())
+
+
+def esp_by_class(recordings: ArrayLike, joint_channels: Sequence[int]) -> tuple[float, FloatArray]:
+    """ESP index and sigma(t) of recordings, averaged over the plate classes.
+
+    ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``; every class
+    drives the same input from every initial state, so the kept periods of each state are one
+    continuous series of the joint angles ``joint_channels`` [rad]. Returns ``(I, sigma)``:
+    ``I`` [rad] the mean over classes of :func:`esp_index`, ``sigma`` ``(n_sample, n_joint)``
+    [rad] the mean over classes of :func:`esp_sigma` folded onto one period (mean over the
+    periods). Without joints or with a single initial state: NaN and zeros.
+    """
+    arr = np.asarray(recordings)
+    joints = list(joint_channels)
+    n_class, n_state, n_period, n_sample, _ = arr.shape
+    if not joints or n_state < 2:
+        return float("nan"), np.zeros((n_sample, len(joints)))
+    series = (n_state, n_period * n_sample, len(joints))  # one continuous series per state
+    per_class = [arr[c][..., joints].reshape(series) for c in range(n_class)]
+    index = float(np.mean([esp_index(x) for x in per_class]))
+    sigma = np.mean([esp_sigma(x) for x in per_class], axis=0)
+    return index, sigma.reshape(n_period, n_sample, -1).mean(axis=0)
 
 
 # ---------------------------------------------------------------------------------------------
