@@ -170,7 +170,7 @@ def readout_strength(
     over the bodies (the held-out cross-entropy is what an L2 strength trades: overconfident
     models lose information, underfit ones accuracy); ``best_C_accuracy`` maximizes mean LP x HM.
     """
-    from codesign.design.spec import deep_merge, morphology_from_dict
+    from codesign.design.changes import with_changes
     from codesign.readout import accuracy as readout
     from codesign.score import metrics
     from codesign.score.evaluate import apply_fidelity, resolve_fidelity
@@ -179,17 +179,8 @@ def readout_strength(
     bodies = STRENGTH_BODIES if bodies is None else bodies
     rows: dict[str, list[dict[str, float]]] = {}
     for name, (stiffness, damping) in bodies.items():
-        raw = deep_merge(
-            {k: v for k, v in morph.raw.items() if k != "joints"},
-            {
-                "joints": {
-                    "layout": "uniform",
-                    "stiffness_Nm_per_rad": stiffness,
-                    "damping_Nms_per_rad": damping,
-                }
-            },
-        )
-        body = apply_fidelity(morphology_from_dict(raw, f"<{name}>"), fid)
+        joints = {"layout": "uniform", "stiffness_Nm_per_rad": stiffness, "damping_Nms_per_rad": damping}
+        body = apply_fidelity(with_changes(morph, {"joints": joints}, f"<{name}>"), fid)
         rec = acquire(body)
         rows[name] = []
         for c in strengths:

@@ -47,6 +47,8 @@ __all__ = [
     "PAPER_BEST",
     "morphology_from_dict",
     "deep_merge",
+    "read_number",
+    "read_integer",
 ]
 
 N_JOINTS = 17
@@ -397,8 +399,8 @@ class Acquisition:
 class Morphology:
     """A whole, validated design; two are equal when their name and physics are.
 
-    ``raw`` is the merged spec dictionary it was built from, so searches can change a field and
-    validate again with :func:`morphology_from_dict`."""
+    ``raw`` is the merged spec dictionary it was built from (file layout), so a changed design
+    can be validated again: :func:`codesign.design.changes.with_changes`."""
 
     name: str
     description: str = field(compare=False)  # metadata: equality compares the physics
@@ -426,6 +428,40 @@ class Morphology:
 # --------------------------------------------------------------------------- parsing helpers
 
 
+def read_number(
+    source: str,
+    field: str,
+    value: Any,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    low: float | None = None,
+    high: float | None = None,
+) -> float:
+    """``value`` as a finite float within the bounds given; else a SpecError naming ``source``
+    and ``field`` (e.g. ``"FILE: input.period_s = 0.0: expected a number > 0"``)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SpecError(source, field, value, "expected a finite number")
+    if positive and value <= 0:
+        raise SpecError(source, field, value, "expected a number > 0")
+    if nonnegative and value < 0:
+        raise SpecError(source, field, value, "expected a number >= 0")
+    if low is not None and value < low or high is not None and value > high:
+        raise SpecError(source, field, value, f"expected a number in [{low}, {high}]")
+    return float(value)
+
+
+def read_integer(source: str, field: str, value: Any, *, low: int, high: int | None = None) -> int:
+    """``value`` as an integer >= ``low`` (and <= ``high``); else a SpecError naming ``source``
+    and ``field``."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SpecError(source, field, value, "expected an integer")
+    if value < low or (high is not None and value > high):
+        upper = f" and <= {high}" if high else ""
+        raise SpecError(source, field, value, f"expected an integer >= {low}{upper}")
+    return value
+
+
 class _Reader:
     """Reads one table of a spec, checking names, types and bounds as it goes."""
 
@@ -438,8 +474,12 @@ class _Reader:
         # The keys the file itself gave (``table`` may hold defaults merged in).
         self.given: Mapping[str, Any] = table if given is None else given
 
+    def field(self, key: str) -> str:
+        """The field path of ``key`` in this table."""
+        return f"{self.path}.{key}" if self.path else key
+
     def fail(self, key: str, value: object, allowed: str) -> SpecError:
-        return SpecError(self.source, f"{self.path}.{key}" if self.path else key, value, allowed)
+        return SpecError(self.source, self.field(key), value, allowed)
 
     def check_keys(self, allowed: Sequence[str]) -> None:
         for key in self.table:
@@ -459,23 +499,12 @@ class _Reader:
     ) -> float:
         v = self.table[key] if value is None else value
         name = key if label is None else label
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise self.fail(name, v, "expected a finite number")
-        if positive and v <= 0:
-            raise self.fail(name, v, "expected a number > 0")
-        if nonnegative and v < 0:
-            raise self.fail(name, v, "expected a number >= 0")
-        if low is not None and v < low or high is not None and v > high:
-            raise self.fail(name, v, f"expected a number in [{low}, {high}]")
-        return float(v)
+        return read_number(
+            self.source, self.field(name), v, positive=positive, nonnegative=nonnegative, low=low, high=high
+        )
 
     def integer(self, key: str, *, low: int, high: int | None = None) -> int:
-        v = self.table[key]
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise self.fail(key, v, "expected an integer")
-        if v < low or (high is not None and v > high):
-            raise self.fail(key, v, f"expected an integer >= {low}" + (f" and <= {high}" if high else ""))
-        return v
+        return read_integer(self.source, self.field(key), self.table[key], low=low, high=high)
 
     def string(self, key: str, choices: Sequence[str] | None = None) -> str:
         v = self.table[key]
@@ -874,16 +903,12 @@ def morphology_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Mor
     top.check_keys(_TOP_KEYS)
     name = top.string("name") if "name" in data else Path(source).stem
     description = top.string("description") if "description" in data else ""
+    from codesign.design.changes import drop_unchosen  # changes.py builds on this module
+
     merged = deep_merge(DEFAULTS, {k: v for k, v in data.items() if k in DEFAULTS})
-    joints_given = data.get("joints", {})
-    if isinstance(joints_given, Mapping) and joints_given.get("layout", "uniform") not in (
-        "uniform",
-        "per_joint",
-    ):
-        # Region layouts take their values from the regions, not the uniform defaults.
-        for key in ("stiffness_Nm_per_rad", "damping_Nms_per_rad"):
-            if key not in joints_given:
-                merged["joints"].pop(key, None)
+    # A region layout takes its values from the regions, not the uniform defaults (the rules of
+    # codesign.design.changes).
+    drop_unchosen(merged, data)
     sections: dict[str, Any] = {}
     for key, parse in _SECTIONS.items():
         given = data.get(key, {})
@@ -949,13 +974,16 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 
 
 def load_morphology(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Morphology:
-    """Read and validate a morphology TOML file; ``overrides`` (file layout) are merged on top.
+    """Read and validate a morphology TOML file; ``overrides`` (changes as
+    :func:`codesign.design.changes.with_changes` takes them) are applied to it first.
 
     Raises:
       SpecError: unreadable file, bad TOML, or any invalid field (message names file and field).
     """
+    from codesign.design.changes import changed_spec  # changes.py builds on this module
+
     source = str(path)
     data = read_toml(path)
     if overrides:
-        data = deep_merge(data, overrides)
+        data = changed_spec(data, overrides, source)
     return morphology_from_dict(data, source)

@@ -27,7 +27,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology, deep_merge, morphology_from_dict
+from codesign.design.changes import changed_spec, with_changes
+from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology
 from codesign.parts.brakes import (
     Brake,
     brake_equivalent_damping_Nms_per_rad,
@@ -64,6 +65,7 @@ __all__ = [
     "ligament_pretension_N",
     "map_design",
     "monte_carlo",
+    "as_built_changes",
     "as_built_dict",
     "buildability",
     "DEFAULT_TOLERANCE_PCT",
@@ -105,8 +107,8 @@ def measure_motion(morph: Morphology, n_initial_states: int = 2, n_kept: int = 2
     from codesign.score.evaluate import FIDELITIES, apply_fidelity
     from codesign.sim.simulate import acquire
 
-    raw = deep_merge(morph.raw, {"sensors": {"channels": ["joint_angles", "beak_force"]}})
-    probe = apply_fidelity(morphology_from_dict(raw, morph.source), FIDELITIES["quick"])
+    probe = with_changes(morph, {"sensors.channels": ["joint_angles", "beak_force"]})
+    probe = apply_fidelity(probe, FIDELITIES["quick"])
     n_periods = probe.acquisition.n_washout + n_kept
     rec = acquire(probe, n_initial_states=n_initial_states, n_periods=n_periods, quantized=False)
     angles = rec.data[..., : len(JOINT_NAMES)]
@@ -557,6 +559,41 @@ def monte_carlo(build: Build, n_samples: int = 1000, seed: int = 0) -> MonteCarl
     return MonteCarlo(seed, stiff, pad_c, tau, damping, lig)
 
 
+def as_built_changes(
+    build: Build,
+    stiffness: Sequence[float] | None = None,
+    pad_damping: Sequence[float] | None = None,
+    brake_torque_Nm: Sequence[float] | None = None,
+    ligament_N_per_m: Sequence[float] | None = None,
+    name: str | None = None,
+) -> dict[str, Any]:
+    """What turns the target into what will be built (changes for
+    :func:`codesign.design.changes.with_changes`): per-joint pad stiffness and hysteretic damping,
+    the brakes as joint friction (``joints.friction_Nm``), the springs' rates as
+    ``ligaments.stiffness_N_per_m``; everything else stays as in the target. Defaults are the
+    nominal build; a Monte Carlo sample passes its own values."""
+    j = build.joints
+    stiffness = [x.predicted_stiffness for x in j] if stiffness is None else stiffness
+    pad_damping = [x.pad_damping for x in j] if pad_damping is None else pad_damping
+    brake_torque_Nm = [x.brake_torque_Nm for x in j] if brake_torque_Nm is None else brake_torque_Nm
+    changes: dict[str, Any] = {
+        "name": name or f"{build.morphology.name}_as_built",
+        "description": (
+            f"As built from {build.morphology.name}: silicone pads, friction brakes, stock springs"
+        ),
+        "joints": {
+            "layout": "per_joint",
+            "stiffness_Nm_per_rad": [float(x) for x in stiffness],
+            "damping_Nms_per_rad": [float(x) for x in pad_damping],
+            "friction_Nm": [float(x) for x in brake_torque_Nm],
+        },
+    }
+    if build.morphology.ligaments.enabled:
+        rates = [x.predicted_ligament_N_per_m for x in j] if ligament_N_per_m is None else ligament_N_per_m
+        changes["ligaments.stiffness_N_per_m"] = [float(x) for x in rates]
+    return changes
+
+
 def as_built_dict(
     build: Build,
     stiffness: Sequence[float] | None = None,
@@ -565,29 +602,9 @@ def as_built_dict(
     ligament_N_per_m: Sequence[float] | None = None,
     name: str | None = None,
 ) -> dict[str, Any]:
-    """The spec (file layout) of what will be built: per-joint pad stiffness and hysteretic
-    damping, the brakes as joint friction (``joints.friction_Nm``), the springs' rates as
-    ``ligaments.stiffness_N_per_m``; everything else as in the target. Defaults are the
-    nominal build; a Monte Carlo sample passes its own values."""
-    j = build.joints
-    stiffness = [x.predicted_stiffness for x in j] if stiffness is None else stiffness
-    pad_damping = [x.pad_damping for x in j] if pad_damping is None else pad_damping
-    brake_torque_Nm = [x.brake_torque_Nm for x in j] if brake_torque_Nm is None else brake_torque_Nm
-    raw = deep_merge(build.morphology.raw, {})
-    raw["name"] = name or f"{build.morphology.name}_as_built"
-    raw["description"] = (
-        f"As built from {build.morphology.name}: silicone pads, friction brakes, stock springs"
-    )
-    raw["joints"] = {
-        "layout": "per_joint",
-        "stiffness_Nm_per_rad": [float(x) for x in stiffness],
-        "damping_Nms_per_rad": [float(x) for x in pad_damping],
-        "friction_Nm": [float(x) for x in brake_torque_Nm],
-    }
-    if build.morphology.ligaments.enabled:
-        rates = [x.predicted_ligament_N_per_m for x in j] if ligament_N_per_m is None else ligament_N_per_m
-        raw["ligaments"]["stiffness_N_per_m"] = [float(x) for x in rates]
-    return raw
+    """The spec (file layout) of what will be built: the target with :func:`as_built_changes`."""
+    changes = as_built_changes(build, stiffness, pad_damping, brake_torque_Nm, ligament_N_per_m, name)
+    return changed_spec(build.morphology.raw, changes, build.morphology.source)
 
 
 def buildability(morph: Morphology, tolerance_pct: float = DEFAULT_TOLERANCE_PCT) -> dict[str, float]:

@@ -18,7 +18,8 @@ from typing import Any
 import mujoco
 import numpy as np
 
-from codesign.design.spec import JOINT_NAMES, WASHOUT_PERIODS, Morphology, deep_merge, morphology_from_dict
+from codesign.design.changes import with_changes
+from codesign.design.spec import JOINT_NAMES, WASHOUT_PERIODS, Morphology
 from codesign.exceptions import SpecError
 from codesign.readout import accuracy as readout
 from codesign.score import metrics
@@ -140,21 +141,17 @@ def resolve_fidelity(fidelity: str | Fidelity, overrides: Mapping[str, Any] | No
 
 def apply_fidelity(morph: Morphology, fid: Fidelity) -> Morphology:
     """The design with the fidelity's plate classes, sensors and acquisition."""
-    raw = deep_merge(
-        morph.raw,
+    return with_changes(
+        morph,
         {
-            "environment": {"class_set": fid.class_set},
-            "sensors": {"sampling_rate_Hz": fid.sampling_rate_Hz, "bits": fid.bits},
-            "acquisition": {
-                "n_initial_states": fid.n_initial_states,
-                "n_periods": fid.n_periods,
-                "n_washout": fid.n_washout,
-            },
+            "environment.class_set": fid.class_set,
+            "sensors.sampling_rate_Hz": fid.sampling_rate_Hz,
+            "sensors.bits": fid.bits,
+            "acquisition.n_initial_states": fid.n_initial_states,
+            "acquisition.n_periods": fid.n_periods,
+            "acquisition.n_washout": fid.n_washout,
         },
     )
-    if fid.class_set != "custom":
-        raw["environment"].pop("contact_damping_per_s", None)
-    return morphology_from_dict(raw, morph.source)
 
 
 @dataclass(frozen=True)

@@ -28,9 +28,7 @@ fidelity preset and its overrides, the sampler and its settings, the trial budge
 
 from __future__ import annotations
 
-import copy
 import itertools
-import math
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -39,13 +37,14 @@ from typing import Any
 
 import numpy as np
 
+from codesign.design.changes import changed_spec
 from codesign.design.spec import (
-    JOINT_NAMES,
-    N_JOINTS,
     PAPER_BEST,
     Morphology,
-    deep_merge,
+    load_morphology,
     morphology_from_dict,
+    read_integer,
+    read_number,
     read_toml,
 )
 from codesign.exceptions import SpecError
@@ -101,7 +100,6 @@ _SAMPLER_OPTIONS = {
     "grid": (),
     "cmaes": ("popsize", "sigma0", "restarts", "bipop"),
 }
-_INDEX = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<index>[A-Za-z0-9]+)\])?$")
 
 
 @dataclass(frozen=True)
@@ -192,64 +190,19 @@ class Study:
         return apply_parameters(self.base, self.parameters, params, self.source)
 
 
-def _set_path(data: dict[str, Any], path: str, value: Any) -> None:
-    parts = path.split(".")
-    node: Any = data
-    for i, part in enumerate(parts):
-        m = _INDEX.match(part)
-        if m is None:
-            raise KeyError(part)
-        key, index = m["key"], m["index"]
-        last = i == len(parts) - 1
-        if index is None:
-            if last:
-                node[key] = value
-            else:
-                node = node.setdefault(key, {})
-                if not isinstance(node, dict):
-                    raise KeyError(part)
-            continue
-        if not last:
-            raise KeyError(part)
-        current = node.get(key)
-        lst = list(current) if isinstance(current, list) else [current] * N_JOINTS
-        k = JOINT_NAMES.index(index) if index in JOINT_NAMES else int(index)
-        if not 0 <= k < len(lst):
-            raise KeyError(part)
-        lst[k] = value
-        node[key] = lst
-
-
 def apply_parameters(
     base: Morphology, parameters: Sequence[Parameter], values: Mapping[str, Any], source: str
 ) -> Morphology:
-    """Set each parameter's value into a copy of the base spec and validate the result."""
-    raw = copy.deepcopy(dict(base.raw))
+    """The base design with each parameter's value set, presets first; validated.
+
+    Every change goes through :func:`codesign.design.changes.changed_spec` (the layout rules)."""
+    spec: Mapping[str, Any] = base.raw
     for p in parameters:
         if p.presets:
-            preset = copy.deepcopy(dict(p.presets[values[p.name]]))
-            joints = preset.pop("joints", None)
-            if isinstance(joints, Mapping) and "layout" in joints:
-                raw["joints"] = dict(joints)
-            elif joints is not None:
-                preset["joints"] = joints
-            raw = deep_merge(raw, preset)
-    for p in parameters:
-        if p.presets:
-            continue
-        try:
-            _set_path(raw, p.path, values[p.name])
-        except (KeyError, ValueError, TypeError):
-            raise SpecError(
-                source, f"parameters.{p.name}.path", p.path, "not a field of the base morphology"
-            ) from None
-        if p.path.startswith("joints.") and "[" in p.path:
-            raw["joints"]["layout"] = (
-                "per_joint"
-                if raw["joints"].get("layout", "uniform") == "uniform"
-                else raw["joints"]["layout"]
-            )
-    return morphology_from_dict(raw, f"{source} (base {base.name})")
+            spec = changed_spec(spec, p.presets[values[p.name]], source)
+    paths = {p.path: values[p.name] for p in parameters if not p.presets}
+    spec = changed_spec(spec, paths, source)
+    return morphology_from_dict(spec, f"{source} (base {base.name})")
 
 
 def _fail(source: str, fieldpath: str, value: Any, allowed: str) -> SpecError:
@@ -296,8 +249,8 @@ def _parameter(source: str, i: int, table: Any) -> Parameter:
     if not isinstance(values, list):
         raise _fail(source, f"{where}.values", values, "expected a list of grid values")
     levels = table.get("levels")
-    if levels is not None and (isinstance(levels, bool) or not isinstance(levels, int) or levels < 1):
-        raise _fail(source, f"{where}.levels", levels, "expected an integer >= 1")
+    if levels is not None:
+        levels = read_integer(source, f"{where}.levels", levels, low=1)
     if kind == "categorical":
         choices = table.get("choices")
         if not isinstance(choices, list) or not choices:
@@ -310,14 +263,13 @@ def _parameter(source: str, i: int, table: Any) -> Parameter:
         low, high = min(values), max(values)
         if low == high:
             raise _fail(source, f"{where}.values", values, "expected at least two grid values")
-    for key, v in (("low", low), ("high", high)):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise _fail(source, f"{where}.{key}", v, "expected a finite number")
+    low = read_number(source, f"{where}.low", low)
+    high = read_number(source, f"{where}.high", high)
     if low >= high:
         raise _fail(source, f"{where}.low", low, f"expected low < high = {high}")
     if log and low <= 0:
         raise _fail(source, f"{where}.low", low, "expected low > 0 on a log scale")
-    return Parameter(name, path, kind, float(low), float(high), log, levels=levels, values=tuple(values))
+    return Parameter(name, path, kind, low, high, log, levels=levels, values=tuple(values))
 
 
 def _table_list(source: str, data: Mapping[str, Any], key: str) -> list[Any]:
@@ -337,12 +289,10 @@ def _constraint(source: str, i: int, table: Any) -> Constraint:
     metric = table.get("metric")
     if metric not in CONSTRAINT_METRICS:
         raise _fail(source, f"{where}.metric", metric, f"expected one of: {', '.join(CONSTRAINT_METRICS)}")
-    bounds = {}
-    for key in ("min", "max"):
-        v = table.get(key)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)):
-            raise _fail(source, f"{where}.{key}", v, "expected a finite number")
-        bounds[key] = None if v is None else float(v)
+    bounds = {
+        key: None if table.get(key) is None else read_number(source, f"{where}.{key}", table[key])
+        for key in ("min", "max")
+    }
     if bounds["min"] is None and bounds["max"] is None:
         raise _fail(source, where, dict(table), "expected min, max or both")
     if bounds["min"] is not None and bounds["max"] is not None and bounds["min"] >= bounds["max"]:
@@ -371,6 +321,23 @@ def _extended(source: str, path: Path, data: dict[str, Any]) -> dict[str, Any]:
     return {**parent, **{k: v for k, v in data.items() if k != "extends"}}
 
 
+#: Top-level keys of a study file.
+_STUDY_KEYS = (
+    "name",
+    "description",
+    "base",
+    "objective",
+    "fidelity",
+    "fidelity_overrides",
+    "sampler",
+    "parameters",
+    "n_trials",
+    "seed",
+    "constraints",
+    "analyses",
+)
+
+
 def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     """Read and validate a study file; ``n_trials`` overrides its budget.
 
@@ -380,41 +347,59 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     path = Path(path)
     source = str(path)
     data = _extended(source, path, read_toml(path))
-    allowed = (
-        "name",
-        "description",
-        "base",
-        "objective",
-        "fidelity",
-        "fidelity_overrides",
-        "sampler",
-        "parameters",
-        "n_trials",
-        "seed",
-        "constraints",
-        "analyses",
-    )
     for key in data:
-        if key not in allowed:
-            raise _fail(source, key, data[key], f"unknown key; allowed: {', '.join(allowed)}")
+        if key not in _STUDY_KEYS:
+            raise _fail(source, key, data[key], f"unknown key; allowed: {', '.join(_STUDY_KEYS)}")
+    name = _study_name(source, path, data)
+    base = _base(source, path, data)
+    objective = _objective(source, data)
+    fidelity = _fidelity(source, data)
+    sampler, options = _sampler(source, data, objective)
+    parameters = _parameters(source, data, sampler)
+    constraints = _constraints(source, data, sampler)
+    budget = data.get("n_trials", 20) if n_trials is None else n_trials
+    budget = read_integer(source, "n_trials", budget, low=1)
+    seed = read_integer(source, "seed", data.get("seed", 0), low=0)
+    analyses = _analyses(source, data)
+    study = Study(
+        name=name, source=source, base=base, objective=objective, fidelity=fidelity, sampler=sampler,
+        sampler_options=options, parameters=parameters, n_trials=budget, seed=seed,
+        description=str(data.get("description", "")), raw=data, constraints=constraints,
+        analyses=analyses,
+    )  # fmt: skip
+    _check_designs(study)
+    return study
+
+
+def _study_name(source: str, path: Path, data: Mapping[str, Any]) -> str:
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
         raise _fail(source, "name", name, "expected letters, digits, '_', '-' or '.'")
+    return name
+
+
+def _base(source: str, path: Path, data: Mapping[str, Any]) -> Morphology:
+    """The base morphology: a file relative to the study file, or the embedded default."""
     base_ref = data.get("base", "default")
     if not isinstance(base_ref, str):
         raise _fail(source, "base", base_ref, 'expected a morphology path or "default"')
     if base_ref == "default":
-        base = morphology_from_dict(PAPER_BEST, "<default: paper_best>")
-    else:
-        from codesign.design.spec import load_morphology
+        return morphology_from_dict(PAPER_BEST, "<default: paper_best>")
+    base_path = (path.parent / base_ref).resolve()
+    if not base_path.is_file():
+        raise _fail(source, "base", base_ref, f"no such morphology file ({base_path})")
+    return load_morphology(base_path)
 
-        base_path = (path.parent / base_ref).resolve()
-        if not base_path.is_file():
-            raise _fail(source, "base", base_ref, f"no such morphology file ({base_path})")
-        base = load_morphology(base_path)
+
+def _objective(source: str, data: Mapping[str, Any]) -> str:
     objective = data.get("objective", "lp_x_hm")
     if objective not in OBJECTIVES:
         raise _fail(source, "objective", objective, f"expected one of: {', '.join(OBJECTIVES)}")
+    return objective
+
+
+def _fidelity(source: str, data: Mapping[str, Any]) -> Fidelity:
+    """The fidelity preset with the file's ``[fidelity_overrides]``."""
     fid_name = data.get("fidelity", "quick")
     if fid_name not in FIDELITIES:
         raise _fail(source, "fidelity", fid_name, f"expected one of: {', '.join(FIDELITIES)}")
@@ -422,9 +407,13 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     if not isinstance(overrides, Mapping):
         raise _fail(source, "fidelity_overrides", overrides, "expected a table")
     try:
-        fidelity = resolve_fidelity(fid_name, overrides)
+        return resolve_fidelity(fid_name, overrides)
     except SpecError as exc:
         raise _fail(source, f"fidelity_overrides.{exc.field}", exc.value, exc.allowed) from None
+
+
+def _sampler(source: str, data: Mapping[str, Any], objective: str) -> tuple[str, dict[str, Any]]:
+    """The sampler's name and options; one that cannot serve the objective is refused."""
     sampler_t = data.get("sampler", {"name": "tpe"})
     if not isinstance(sampler_t, Mapping):
         raise _fail(source, "sampler", sampler_t, "expected a table")
@@ -458,6 +447,11 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
             sampler,
             'a single-objective sampler; for objective = "pareto" use nsga2, tpe, random or grid',
         )
+    return sampler, options
+
+
+def _parameters(source: str, data: Mapping[str, Any], sampler: str) -> tuple[Parameter, ...]:
+    """The ``[[parameters]]`` tables, distinct by name and searchable by ``sampler``."""
     params_t = data.get("parameters")
     if not isinstance(params_t, list) or not params_t:
         raise _fail(source, "parameters", params_t, "expected at least one [[parameters]] table")
@@ -475,6 +469,11 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
         raise _fail(
             source, "sampler.name", sampler, "CMA-ES searches numbers only; remove categorical parameters"
         )
+    return parameters
+
+
+def _constraints(source: str, data: Mapping[str, Any], sampler: str) -> tuple[Constraint, ...]:
+    """The ``[[constraints]]`` tables; refused for a sampler that would ignore them."""
     constraints = tuple(
         _constraint(source, i, t) for i, t in enumerate(_table_list(source, data, "constraints"))
     )
@@ -485,23 +484,20 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
             [c.metric for c in constraints],
             f"the {sampler} sampler ignores constraints; use tpe, nsga2 or gp",
         )
-    budget = data.get("n_trials", 20) if n_trials is None else n_trials
-    if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
-        raise _fail(source, "n_trials", budget, "expected an integer >= 1")
-    seed = data.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise _fail(source, "seed", seed, "expected an integer >= 0")
+    return constraints
+
+
+def _analyses(source: str, data: Mapping[str, Any]) -> tuple[str, ...]:
     analyses = data.get("analyses", [])
     if not isinstance(analyses, list) or any(a not in ANALYSES for a in analyses):
         raise _fail(source, "analyses", analyses, f"expected a list of: {', '.join(ANALYSES)}")
-    study = Study(
-        name=name, source=source, base=base, objective=objective, fidelity=fidelity, sampler=sampler,
-        sampler_options=options, parameters=parameters, n_trials=budget, seed=seed,
-        description=str(data.get("description", "")), raw=data, constraints=constraints,
-        analyses=tuple(dict.fromkeys(analyses)),
-    )  # fmt: skip
-    # Every parameter must land on a real spec field: try each at the low corner of its range,
-    # under every preset (a preset may define the regions a path names).
+    return tuple(dict.fromkeys(analyses))
+
+
+def _check_designs(study: Study) -> None:
+    """Every parameter must land on a real spec field: try each at the low corner of its range,
+    under every preset (a preset may define the regions a path names), then all together."""
+    source, base, parameters = study.source, study.base, study.parameters
     probes = {
         p.name: p.choices[0] if p.kind == "categorical" else (int(p.low) if p.kind == "int" else p.low)  # type: ignore[arg-type]
         for p in parameters
@@ -529,4 +525,3 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
             raise _fail(
                 source, f"parameters[{i}].presets", where, f"not a valid design ({exc.field}: {exc.allowed})"
             ) from None
-    return study

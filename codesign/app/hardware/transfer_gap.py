@@ -15,9 +15,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from codesign.design.spec import morphology_from_dict
+from codesign.design.changes import with_changes
 from codesign.exceptions import CodesignError
-from codesign.parts.mapping import Build, as_built_dict, monte_carlo
+from codesign.parts.mapping import Build, as_built_changes, monte_carlo
 
 __all__ = ["TransferGap", "GapPlotData", "transfer_gap", "gap_plot_data", "SCORES"]
 
@@ -86,23 +86,23 @@ def transfer_gap(build: Build, fidelity: str = "quick", n_samples: int = 8, seed
 
     src = f"{build.morphology.name} (as built)"
     target = _scores(evaluate(build.morphology, fidelity))
-    nominal = _scores(evaluate(morphology_from_dict(as_built_dict(build), src), fidelity))
-    viscous = as_built_dict(
+    nominal = _scores(evaluate(with_changes(build.morphology, as_built_changes(build), src), fidelity))
+    viscous = as_built_changes(
         build,
         pad_damping=[j.predicted_damping for j in build.joints],
         brake_torque_Nm=[0.0] * len(build.joints),
         name=f"{build.morphology.name}_as_built_viscous",
     )
-    visc = _scores(evaluate(morphology_from_dict(viscous, src), fidelity))
+    visc = _scores(evaluate(with_changes(build.morphology, viscous, src), fidelity))
     mc = monte_carlo(build, n_samples, seed)
     rows, failures = [], []
     for i in range(n_samples):
-        raw = as_built_dict(
+        changes = as_built_changes(
             build, mc.stiffness[i], mc.pad_damping[i], mc.brake_torque_Nm[i], mc.ligament_N_per_m[i],
             name=f"{build.morphology.name}_as_built_mc{i}",
         )  # fmt: skip
         try:
-            ev = evaluate(morphology_from_dict(raw, src), fidelity)
+            ev = evaluate(with_changes(build.morphology, changes, src), fidelity)
         except CodesignError as exc:
             failures.append(f"sample {i}: {exc}")
             continue

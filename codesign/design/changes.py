@@ -1,0 +1,149 @@
+"""Changing a design: the one owner of the rules that keep a changed spec a valid spec.
+
+A change names a spec field by its path in the spec file's layout and gives its new value:
+
+- a dotted path sets one field: ``"input.period_s": 2.0``,
+  ``"joints.regions.cranial.stiffness_ratio": 0.5``;
+- an index on the last field sets one element of a list: ``"joints.stiffness_Nm_per_rad[C5]": 1.2``
+  names a joint (``C2`` ... ``C18``), ``"geometry.joint_range_deg[1]"`` a position; a scalar is
+  first repeated for the 17 joints;
+- a table is merged into the table at its path, tables within it recursively (like
+  :func:`codesign.design.spec.deep_merge`): ``"sensors": {"channels": ["joint_angles"]}``.
+
+Some fields are choices that decide which other keys belong in the spec. The rules, applied
+after every change (and, by :func:`codesign.design.spec.morphology_from_dict`, when the defaults
+fill a file in):
+
+1. A ``joints`` table that names its ``layout`` describes the joints whole: it replaces the
+   design's ``joints`` table (what it leaves out takes the defaults again), it is not merged.
+2. An indexed path into ``joints`` (``joints.stiffness_Nm_per_rad[C5]``) on a uniform layout
+   switches the layout to ``per_joint``: the other joints keep the uniform value.
+3. Keys of a choice not taken are dropped, unless the change (or the file) gives them itself,
+   so that the reader reports the conflict: the uniform and ``per_joint`` layouts hold the
+   top-level ``stiffness_Nm_per_rad`` and ``damping_Nms_per_rad``, the region layouts
+   (``two_region``, ``three_region``, ``custom``) hold ``regions``;
+   ``environment.contact_damping_per_s`` belongs to ``class_set = "custom"`` only.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+from collections.abc import Mapping
+from typing import Any
+
+from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology, deep_merge, morphology_from_dict
+from codesign.exceptions import SpecError
+
+__all__ = ["with_changes", "changed_spec", "drop_unchosen"]
+
+#: One part of a path: a key, optionally indexed by a joint name or a position.
+_PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<index>[A-Za-z0-9]+)\])?$")
+_Part = tuple[str, str | None]  # (key, index or None)
+
+#: The joints keys each layout choice holds (rule 3); ``layout`` and ``friction_Nm`` belong to all.
+_UNIFORM_KEYS = ("stiffness_Nm_per_rad", "damping_Nms_per_rad")
+_REGION_KEYS = ("regions",)
+
+
+def with_changes(morph: Morphology, changes: Mapping[str, Any], source: str | None = None) -> Morphology:
+    """The design with ``changes`` (field path -> value) applied under the layout rules; validated.
+
+    ``source`` names the result in error messages (default: the design's own source). The
+    result equals parsing by hand the design's spec with the changes merged in; ``morph`` is
+    left untouched.
+
+    Raises:
+      SpecError: a path that names no field (naming ``source``, the path and what is allowed),
+        or a changed design that is not valid (as :func:`codesign.design.spec.morphology_from_dict`).
+    """
+    src = morph.source if source is None else source
+    return morphology_from_dict(changed_spec(morph.raw, changes, src), src)
+
+
+def changed_spec(spec: Mapping[str, Any], changes: Mapping[str, Any], source: str) -> dict[str, Any]:
+    """A copy of ``spec`` (file layout) with ``changes`` applied under the layout rules, not
+    validated: what :func:`with_changes` parses, or what a build sheet writes to a file.
+
+    Raises:
+      SpecError: a path that names no field, naming ``source``, the path and what is allowed.
+    """
+    out = copy.deepcopy(dict(spec))
+    given: dict[str, set[str]] = {}
+    for path, value in changes.items():
+        parts = _parse(source, path, value)
+        table = parts[0][0]
+        if len(parts) == 1:
+            if isinstance(value, Mapping):
+                given.setdefault(table, set()).update(value)
+        else:
+            given.setdefault(table, set()).add(parts[1][0])
+        _apply(out, source, path, parts, value)
+    drop_unchosen(out, given)
+    return out
+
+
+def drop_unchosen(spec: dict[str, Any], given: Mapping[str, Any]) -> None:
+    """Rule 3, in place: remove from ``spec`` the keys of every choice not taken, except those
+    ``given`` holds (a table name -> the keys given in it, e.g. the file itself)."""
+    joints, env = spec.get("joints"), spec.get("environment")
+    if isinstance(joints, dict):
+        layout = joints.get("layout", "uniform")
+        unchosen = _REGION_KEYS if layout in ("uniform", "per_joint") else _UNIFORM_KEYS
+        _drop(joints, unchosen, given.get("joints"))
+    if isinstance(env, dict) and env.get("class_set") != "custom":
+        _drop(env, ("contact_damping_per_s",), given.get("environment"))
+
+
+def _drop(table: dict[str, Any], keys: tuple[str, ...], given: Any) -> None:
+    kept = given if isinstance(given, (Mapping, set, frozenset)) else ()
+    for key in keys:
+        if key not in kept:
+            table.pop(key, None)
+
+
+def _parse(source: str, path: str, value: Any) -> list[_Part]:
+    """``path`` as (key, index) parts; an index only on the last part."""
+    if not isinstance(path, str) or not path:
+        raise SpecError(
+            source, str(path), value, "expected a dotted spec field, e.g. joints.stiffness_Nm_per_rad"
+        )
+    parts = []
+    for part in path.split("."):
+        m = _PART.match(part)
+        if m is None:
+            raise SpecError(
+                source, path, value, f"{part!r} is not a field name (letters, digits, '_'; then [C5] or [0])"
+            )
+        parts.append((m["key"], m["index"]))
+    if any(index is not None for _, index in parts[:-1]):
+        raise SpecError(source, path, value, "an index [C5] or [0] is only allowed on the last field")
+    return parts
+
+
+def _apply(spec: dict[str, Any], source: str, path: str, parts: list[_Part], value: Any) -> None:
+    node: Any = spec
+    for depth, (key, _) in enumerate(parts[:-1]):
+        node = node.setdefault(key, {})
+        if not isinstance(node, dict):
+            where = ".".join(k for k, _ in parts[: depth + 1])
+            raise SpecError(source, path, value, f"{where} is not a table")
+    key, index = parts[-1]
+    if index is not None:
+        current = node.get(key)
+        values = list(current) if isinstance(current, list) else [current] * N_JOINTS
+        k = JOINT_NAMES.index(index) if index in JOINT_NAMES else int(index) if index.isdigit() else -1
+        if not 0 <= k < len(values):
+            raise SpecError(
+                source, path, value, f"expected a joint C2 ... C18 or a position 0 ... {len(values) - 1}"
+            )
+        values[k] = copy.deepcopy(value)
+        node[key] = values
+        if parts[0][0] == "joints" and spec["joints"].get("layout", "uniform") == "uniform":
+            spec["joints"]["layout"] = "per_joint"  # rule 2
+    elif len(parts) == 1 and key == "joints" and isinstance(value, Mapping) and "layout" in value:
+        node[key] = copy.deepcopy(dict(value))  # rule 1
+    elif isinstance(value, Mapping) and isinstance(node.get(key), Mapping):
+        node[key] = deep_merge(node[key], value)
+    else:
+        node[key] = copy.deepcopy(value)
