@@ -6,7 +6,7 @@ A change names a spec field by its path in the spec file's layout and gives its 
   ``"joints.regions.cranial.stiffness_ratio": 0.5``;
 - an index on the last field sets one element of a list: ``"joints.stiffness_Nm_per_rad[C5]": 1.2``
   names a joint (``C2`` ... ``C18``), ``"geometry.joint_range_deg[1]"`` a position; a scalar is
-  first repeated for the 17 joints;
+  first repeated for the 17 joints, and a field the spec leaves out takes its default first;
 - a table is merged into the table at its path, tables within it recursively (like
   :func:`codesign.design.spec.deep_merge`): ``"sensors": {"channels": ["joint_angles"]}``.
 
@@ -32,7 +32,7 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
-from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology, deep_merge, morphology_from_dict
+from codesign.design.spec import DEFAULTS, JOINT_NAMES, N_JOINTS, Morphology, deep_merge, morphology_from_dict
 from codesign.exceptions import SpecError
 
 __all__ = ["with_changes", "changed_spec", "drop_unchosen"]
@@ -102,6 +102,16 @@ def _drop(table: dict[str, Any], keys: tuple[str, ...], given: Any) -> None:
             table.pop(key, None)
 
 
+def _default(keys: list[str]) -> Any:
+    """The default of a field (None where :data:`codesign.design.spec.DEFAULTS` has none)."""
+    node: Any = DEFAULTS
+    for key in keys:
+        if not isinstance(node, Mapping) or key not in node:
+            return None
+        node = node[key]
+    return copy.deepcopy(node)
+
+
 def _parse(source: str, path: str, value: Any) -> list[_Part]:
     """``path`` as (key, index) parts; an index only on the last part."""
     if not isinstance(path, str) or not path:
@@ -130,7 +140,7 @@ def _apply(spec: dict[str, Any], source: str, path: str, parts: list[_Part], val
             raise SpecError(source, path, value, f"{where} is not a table")
     key, index = parts[-1]
     if index is not None:
-        current = node.get(key)
+        current = node[key] if key in node else _default([k for k, _ in parts])
         values = list(current) if isinstance(current, list) else [current] * N_JOINTS
         k = JOINT_NAMES.index(index) if index in JOINT_NAMES else int(index) if index.isdigit() else -1
         if not 0 <= k < len(values):

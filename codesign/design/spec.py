@@ -974,16 +974,14 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 
 
 def load_morphology(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Morphology:
-    """Read and validate a morphology TOML file; ``overrides`` (changes as
-    :func:`codesign.design.changes.with_changes` takes them) are applied to it first.
+    """Read and validate a morphology TOML file; ``overrides`` (field path -> value, as
+    :func:`codesign.design.changes.with_changes` takes them) are then applied to it.
 
     Raises:
       SpecError: unreadable file, bad TOML, or any invalid field (message names file and field).
     """
-    from codesign.design.changes import changed_spec  # changes.py builds on this module
+    from codesign.design.changes import with_changes  # changes.py builds on this module
 
     source = str(path)
-    data = read_toml(path)
-    if overrides:
-        data = changed_spec(data, overrides, source)
-    return morphology_from_dict(data, source)
+    morph = morphology_from_dict(read_toml(path), source)
+    return with_changes(morph, overrides) if overrides else morph
