@@ -899,12 +899,12 @@ def morphology_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Mor
     Raises:
       SpecError: on any unknown key, wrong type or value out of bounds.
     """
+    from codesign.design.changes import drop_unchosen  # changes.py builds on this module
+
     top = _Reader(source, "", data)
     top.check_keys(_TOP_KEYS)
     name = top.string("name") if "name" in data else Path(source).stem
     description = top.string("description") if "description" in data else ""
-    from codesign.design.changes import drop_unchosen  # changes.py builds on this module
-
     merged = deep_merge(DEFAULTS, {k: v for k, v in data.items() if k in DEFAULTS})
     # A region layout takes its values from the regions, not the uniform defaults (the rules of
     # codesign.design.changes).

@@ -39,8 +39,8 @@ import numpy as np
 
 from codesign.design.changes import changed_spec
 from codesign.design.spec import (
-    PAPER_BEST,
     Morphology,
+    default_morphology,
     load_morphology,
     morphology_from_dict,
     read_integer,
@@ -384,7 +384,7 @@ def _base(source: str, path: Path, data: Mapping[str, Any]) -> Morphology:
     if not isinstance(base_ref, str):
         raise _fail(source, "base", base_ref, 'expected a morphology path or "default"')
     if base_ref == "default":
-        return morphology_from_dict(PAPER_BEST, "<default: paper_best>")
+        return default_morphology()
     base_path = (path.parent / base_ref).resolve()
     if not base_path.is_file():
         raise _fail(source, "base", base_ref, f"no such morphology file ({base_path})")
