@@ -182,8 +182,10 @@ def test_reading_a_region_file_drops_the_uniform_defaults() -> None:
     assert with_changes(m, {"input.period_s": 2.0}).joints == m.joints  # its raw is a valid spec
 
 
-def test_load_morphology_applies_overrides_as_changes() -> None:
+def test_a_loaded_design_changes_like_any_other() -> None:
     path = ROOT / "morphologies/paper_best.toml"
-    m = load_morphology(path, {"joints.layout": "per_joint", "joints.stiffness_Nm_per_rad[C2]": 0.1})
+    m = with_changes(
+        load_morphology(path), {"joints.layout": "per_joint", "joints.stiffness_Nm_per_rad[C2]": 0.1}
+    )
     assert m.joints.layout == "per_joint" and m.joints.stiffness_Nm_per_rad[:2] == (0.1, 0.633)
     assert m.source == str(path)

@@ -32,18 +32,22 @@ import re
 from collections.abc import Mapping
 from typing import Any
 
-from codesign.design.spec import DEFAULTS, JOINT_NAMES, N_JOINTS, Morphology, deep_merge, morphology_from_dict
+from codesign.design.spec import (
+    DEFAULTS,
+    JOINT_NAMES,
+    N_JOINTS,
+    Morphology,
+    deep_merge,
+    drop_unchosen,
+    morphology_from_dict,
+)
 from codesign.exceptions import SpecError
 
-__all__ = ["with_changes", "changed_spec", "drop_unchosen"]
+__all__ = ["with_changes", "changed_spec"]
 
 #: One part of a path: a key, optionally indexed by a joint name or a position.
 _PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<index>[A-Za-z0-9]+)\])?$")
 _Part = tuple[str, str | None]  # (key, index or None)
-
-#: The joints keys each layout choice holds (rule 3); ``layout`` and ``friction_Nm`` belong to all.
-_UNIFORM_KEYS = ("stiffness_Nm_per_rad", "damping_Nms_per_rad")
-_REGION_KEYS = ("regions",)
 
 
 def with_changes(morph: Morphology, changes: Mapping[str, Any], source: str | None = None) -> Morphology:
@@ -81,25 +85,6 @@ def changed_spec(spec: Mapping[str, Any], changes: Mapping[str, Any], source: st
         _apply(out, source, path, parts, value)
     drop_unchosen(out, given)
     return out
-
-
-def drop_unchosen(spec: dict[str, Any], given: Mapping[str, Any]) -> None:
-    """Rule 3, in place: remove from ``spec`` the keys of every choice not taken, except those
-    ``given`` holds (a table name -> the keys given in it, e.g. the file itself)."""
-    joints, env = spec.get("joints"), spec.get("environment")
-    if isinstance(joints, dict):
-        layout = joints.get("layout", "uniform")
-        unchosen = _REGION_KEYS if layout in ("uniform", "per_joint") else _UNIFORM_KEYS
-        _drop(joints, unchosen, given.get("joints"))
-    if isinstance(env, dict) and env.get("class_set") != "custom":
-        _drop(env, ("contact_damping_per_s",), given.get("environment"))
-
-
-def _drop(table: dict[str, Any], keys: tuple[str, ...], given: Any) -> None:
-    kept = given if isinstance(given, (Mapping, set, frozenset)) else ()
-    for key in keys:
-        if key not in kept:
-            table.pop(key, None)
 
 
 def _default(keys: list[str]) -> Any:

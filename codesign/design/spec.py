@@ -47,6 +47,7 @@ __all__ = [
     "PAPER_BEST",
     "morphology_from_dict",
     "deep_merge",
+    "drop_unchosen",
     "read_number",
     "read_integer",
 ]
@@ -790,12 +791,12 @@ def _environment(r: _Reader) -> Environment:
                 'only allowed with class_set = "custom"',
             )
         damping = CLASS_SETS[class_set]
-    half_size = r.numbers("plate_half_size_m", 3, "expected 3 numbers > 0 [m]", positive=True)
+    half_x, half_y, half_z = r.numbers("plate_half_size_m", 3, "expected 3 numbers > 0 [m]", positive=True)
     return Environment(
         plate_x_m=r.number("plate_x_m"),
         plate_z_m=r.number("plate_z_m", nonnegative=True),
         plate_pitch_deg=r.number("plate_pitch_deg", low=-60.0, high=60.0),
-        plate_half_size_m=half_size,  # type: ignore[arg-type]
+        plate_half_size_m=(half_x, half_y, half_z),
         contact_stiffness_per_s2=r.number("contact_stiffness_per_s2", positive=True),
         class_set=class_set,
         contact_damping_per_s=damping,
@@ -832,7 +833,7 @@ def _noise(r: _Reader) -> Noise:
     for key, (lo, hi) in (("joint_range_deg", joint_range), ("force_range_N", force_range)):
         if not lo < 0.0 < hi:
             raise r.fail(key, [lo, hi], "expected min < 0 < max")
-    force_rms = r.numbers(
+    force_x_rms, force_z_rms = r.numbers(
         "force_noise_rms_N", 2, "expected 2 numbers >= 0 [N] (tangential, vertical)", nonnegative=True
     )
     joint_step = r.number("joint_resolution_deg", positive=True)
@@ -850,7 +851,7 @@ def _noise(r: _Reader) -> Noise:
         joint_noise_rms_deg=r.number("joint_noise_rms_deg", nonnegative=True),
         joint_bias_drift_deg_per_sqrt_s=r.number("joint_bias_drift_deg_per_sqrt_s", nonnegative=True),
         joint_range_deg=joint_range,
-        force_noise_rms_N=force_rms,  # type: ignore[arg-type]
+        force_noise_rms_N=(force_x_rms, force_z_rms),
         force_resolution_N=force_step,
         force_bias_drift_N_per_sqrt_s=r.number("force_bias_drift_N_per_sqrt_s", nonnegative=True),
         force_range_N=force_range,
@@ -891,6 +892,32 @@ _SECTIONS = {
 }
 
 
+#: The joints keys each layout choice holds (:func:`drop_unchosen`); ``layout`` and ``friction_Nm``
+#: belong to all.
+_UNIFORM_KEYS = ("stiffness_Nm_per_rad", "damping_Nms_per_rad")
+_REGION_KEYS = ("regions",)
+
+
+def drop_unchosen(spec: dict[str, Any], given: Mapping[str, Any]) -> None:
+    """Rule 3 of :mod:`codesign.design.changes`, in place: remove from ``spec`` the keys of every
+    choice not taken, except those ``given`` holds (a table name -> the keys given in it, e.g. the
+    file itself)."""
+    joints, env = spec.get("joints"), spec.get("environment")
+    if isinstance(joints, dict):
+        layout = joints.get("layout", "uniform")
+        unchosen = _REGION_KEYS if layout in ("uniform", "per_joint") else _UNIFORM_KEYS
+        _drop(joints, unchosen, given.get("joints"))
+    if isinstance(env, dict) and env.get("class_set") != "custom":
+        _drop(env, ("contact_damping_per_s",), given.get("environment"))
+
+
+def _drop(table: dict[str, Any], keys: tuple[str, ...], given: Any) -> None:
+    kept = given if isinstance(given, (Mapping, set, frozenset)) else ()
+    for key in keys:
+        if key not in kept:
+            table.pop(key, None)
+
+
 def morphology_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Morphology:
     """Validate a spec dictionary (file layout) and return the :class:`Morphology`.
 
@@ -899,8 +926,6 @@ def morphology_from_dict(data: Mapping[str, Any], source: str = "<dict>") -> Mor
     Raises:
       SpecError: on any unknown key, wrong type or value out of bounds.
     """
-    from codesign.design.changes import drop_unchosen  # changes.py builds on this module
-
     top = _Reader(source, "", data)
     top.check_keys(_TOP_KEYS)
     name = top.string("name") if "name" in data else Path(source).stem
@@ -973,15 +998,11 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise SpecError(source, "<file>", str(exc), "expected valid TOML") from None
 
 
-def load_morphology(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Morphology:
-    """Read and validate a morphology TOML file; ``overrides`` (field path -> value, as
-    :func:`codesign.design.changes.with_changes` takes them) are then applied to it.
+def load_morphology(path: str | Path) -> Morphology:
+    """Read and validate a morphology TOML file (change it with
+    :func:`codesign.design.changes.with_changes`).
 
     Raises:
       SpecError: unreadable file, bad TOML, or any invalid field (message names file and field).
     """
-    from codesign.design.changes import with_changes  # changes.py builds on this module
-
-    source = str(path)
-    morph = morphology_from_dict(read_toml(path), source)
-    return with_changes(morph, overrides) if overrides else morph
+    return morphology_from_dict(read_toml(path), str(path))

@@ -259,8 +259,8 @@ def _pad_table(
     w = motion.omega_rad_per_s
     E = np.array([m.nominal_modulus_Pa for m in materials])[:, None]
     loss = np.array([tan_delta(m, motion.frequency_Hz) for m in materials])[:, None]
-    k = joint_pad_stiffness_Nm_per_rad(E, d[None], t[None], r[None])  # (M, G)
-    c_pad = hysteretic_damping_Nms_per_rad(k, loss, w)
+    k = np.asarray(joint_pad_stiffness_Nm_per_rad(E, d[None], t[None], r[None]))  # (M, G)
+    c_pad = np.asarray(hysteretic_damping_Nms_per_rad(k, loss, w))
     S = np.array(morph.joints.stiffness_Nm_per_rad)
     D = np.array(morph.joints.damping_Nms_per_rad)
     amp = motion.equivalent_amplitude_rad
@@ -534,7 +534,8 @@ class MonteCarlo:
 
     def band(self, name: str) -> np.ndarray:
         """(3, 17): median, 5 % and 95 % of one sampled quantity per joint."""
-        return np.percentile(getattr(self, name), [50.0, 5.0, 95.0], axis=0)
+        bands: np.ndarray = np.percentile(getattr(self, name), [50.0, 5.0, 95.0], axis=0)
+        return bands
 
 
 def monte_carlo(build: Build, n_samples: int = 1000, seed: int = 0) -> MonteCarlo:

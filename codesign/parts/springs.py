@@ -153,11 +153,17 @@ _COLUMNS = (
 )  # fmt: skip
 
 
-def _num(where: str, field: str, text: str, *, required: bool) -> float | None:
+def _optional_num(where: str, field: str, text: str | None) -> float | None:
+    """A number > 0, or None for an empty cell."""
     if text is None or text.strip() == "":
-        if required:
-            raise SpecError(where, field, text, "expected a number")
         return None
+    return _required_num(where, field, text)
+
+
+def _required_num(where: str, field: str, text: str | None) -> float:
+    """A number > 0 [in the column's unit]."""
+    if text is None or text.strip() == "":
+        raise SpecError(where, field, text, "expected a number")
     try:
         v = float(text)
     except ValueError:
@@ -189,15 +195,15 @@ def parse_springs(text: str, where: str) -> list[Spring]:
         if mat not in wires:
             raise SpecError(where, f"{field}.material", mat, f"expected one of: {', '.join(wires)}")
         wire = wires[mat]
-        od = 1e-3 * _num(where, f"{field}.outside_diameter_mm", row["outside_diameter_mm"], required=True)  # type: ignore[operator]
-        d = 1e-3 * _num(where, f"{field}.wire_diameter_mm", row["wire_diameter_mm"], required=True)  # type: ignore[operator]
+        od = 1e-3 * _required_num(where, f"{field}.outside_diameter_mm", row["outside_diameter_mm"])
+        d = 1e-3 * _required_num(where, f"{field}.wire_diameter_mm", row["wire_diameter_mm"])
         if d >= od / 2:
             raise SpecError(
                 where, f"{field}.wire_diameter_mm", row["wire_diameter_mm"], "expected less than half the OD"
             )
         mean = od - d
-        rate_mm = _num(where, f"{field}.rate_N_per_mm", row["rate_N_per_mm"], required=False)
-        coils = _num(where, f"{field}.body_coils", row["body_coils"], required=False)
+        rate_mm = _optional_num(where, f"{field}.rate_N_per_mm", row["rate_N_per_mm"])
+        coils = _optional_num(where, f"{field}.body_coils", row["body_coils"])
         for key in ("rate_status", "max_load_status"):
             if row[key] not in ("listed", "computed"):
                 raise SpecError(where, f"{field}.{key}", row[key], "expected listed or computed")
@@ -210,7 +216,7 @@ def parse_springs(text: str, where: str) -> list[Spring]:
             rate_status = "computed"
         else:
             rate, rate_status = 1e3 * rate_mm, row["rate_status"]
-        load = _num(where, f"{field}.max_load_N", row["max_load_N"], required=False)
+        load = _optional_num(where, f"{field}.max_load_N", row["max_load_N"])
         if load is None:
             if wire.tensile_A_MPa_mm_m is None or wire.tensile_m is None:
                 raise SpecError(
@@ -223,9 +229,9 @@ def parse_springs(text: str, where: str) -> list[Spring]:
             )
         else:
             load_status = row["max_load_status"]
-        it = _num(where, f"{field}.initial_tension_N", row["initial_tension_N"], required=True)
-        fl = _num(where, f"{field}.free_length_mm", row["free_length_mm"], required=False)
-        ml = _num(where, f"{field}.max_extended_length_mm", row["max_extended_length_mm"], required=False)
+        it = _required_num(where, f"{field}.initial_tension_N", row["initial_tension_N"])
+        fl = _optional_num(where, f"{field}.free_length_mm", row["free_length_mm"])
+        ml = _optional_num(where, f"{field}.max_extended_length_mm", row["max_extended_length_mm"])
         out.append(
             Spring(
                 part=row["part"],
@@ -233,7 +239,7 @@ def parse_springs(text: str, where: str) -> list[Spring]:
                 material=mat,
                 outside_diameter_m=od,
                 wire_m=d,
-                initial_tension_N=float(it),  # type: ignore[arg-type]
+                initial_tension_N=it,
                 rate_N_per_m=rate,
                 rate_status=rate_status,
                 max_load_N=load,

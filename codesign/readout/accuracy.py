@@ -61,6 +61,13 @@ from codesign.readout.solver import (
 )
 
 __all__ = [
+    "DEFAULT_C",
+    "DEFAULT_DELTA_T",
+    "DEFAULT_MAX_ITER",
+    "DEFAULT_N_COMBINATIONS",
+    "DEFAULT_TOL",
+    "REFERENCE_MAX_ITER",
+    "REFERENCE_TOL",
     "AccuracyCurve",
     "SoftmaxReadout",
     "accuracy_curve",
@@ -184,12 +191,14 @@ class AccuracyCurve(NamedTuple):
     @property
     def probability(self) -> FloatArray:
         """``(L,)`` mean over combinations of the true-class probability."""
-        return self.probability_per_combination.mean(axis=0)
+        mean: FloatArray = self.probability_per_combination.mean(axis=0)
+        return mean
 
     @property
     def cross_entropy_bits(self) -> FloatArray:
         """``(L,)`` mean over combinations of the held-out cross-entropy [bit]."""
-        return self.cross_entropy_bits_per_combination.mean(axis=0)
+        mean: FloatArray = self.cross_entropy_bits_per_combination.mean(axis=0)
+        return mean
 
     def information_bits(self, n_class: int) -> FloatArray:
         """``(L,)`` information [bit] about the class, ``max(0, log2 K - CE)`` of the mean

@@ -127,7 +127,8 @@ def softmax(scores: FloatArray) -> FloatArray:
     shifted = scores - scores.max(axis=1, keepdims=True)
     np.exp(shifted, out=shifted)
     shifted /= shifted.sum(axis=1, keepdims=True)
-    return shifted
+    out: FloatArray = shifted
+    return out
 
 
 def orthogonal_basis(
@@ -320,7 +321,8 @@ class SoftmaxReadout(ClassifierMixin, BaseEstimator):
 
     def decision_function(self, X: ArrayLike) -> FloatArray:
         """Scores ``(n_sample, n_class)`` (eq. ``softmax score``)."""
-        return self._check_x(X) @ self.coef_.T + self.intercept_
+        scores: FloatArray = self._check_x(X) @ self.coef_.T + self.intercept_
+        return scores
 
     def predict_proba(self, X: ArrayLike) -> FloatArray:
         """Class probabilities ``(n_sample, n_class)`` (eq. ``softmax``)."""
@@ -329,7 +331,8 @@ class SoftmaxReadout(ClassifierMixin, BaseEstimator):
     def predict(self, X: ArrayLike) -> NDArray[np.generic]:
         """Labels ``(n_sample,)`` with the highest probability (eq. ``probability estimation``)."""
         scores = self.decision_function(X)  # refuses to run before fit
-        return self.classes_[np.argmax(scores, axis=1)]
+        labels: NDArray[np.generic] = self.classes_[np.argmax(scores, axis=1)]
+        return labels
 
 
 # ---------------------------------------------------------------------------------------------
@@ -405,6 +408,7 @@ def fit_node_sets(
         x_test = None if xs_test is None else xs_test[:, nodes, :].reshape(-1, d)
         if d <= n_train:
             z, lam, v, q_scaled = orthogonal_basis(x)
+            assert v is not None  # the primal route
             z_test = None if x_test is None else x_test @ v
             kernel = kernel_test = None
         else:
@@ -421,6 +425,7 @@ def fit_node_sets(
                         kernel_test += sign * (xs_test[:, k, :] @ xs[:, k, :].T)
             current = wanted
             z, lam, v, q_scaled = orthogonal_basis(x, kernel=kernel)
+            assert q_scaled is not None  # the kernel route
             z_test = None if kernel_test is None else kernel_test @ q_scaled
         # Warm start: the coefficients whose training scores are closest (least squares) to
         # the previous model's; exact when the node set only grew.
@@ -445,7 +450,7 @@ def fit_node_sets(
             if true_probability is not None and cross_entropy_bits is not None:
                 true_probability[i], cross_entropy_bits[i] = true_class_scores(scores, y_test)
         if coefs is not None and intercepts is not None:
-            weights = v @ w_z if v is not None else x.T @ (q_scaled @ w_z)
+            weights = v @ w_z if v is not None else x.T @ (np.asarray(q_scaled) @ w_z)
             coefs.append(weights)
             intercepts[i] = b
     return NodeSetFit(

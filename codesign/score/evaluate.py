@@ -395,7 +395,8 @@ def _realtime(
 def _first_contacts(rec: Recording) -> np.ndarray:
     """Sample of the first beak-plate contact in every kept period that has one (n_hit,)."""
     contact = rec.diagnostics["contact"] > 0  # (C, N, P, S)
-    return contact.argmax(axis=-1)[contact.any(axis=-1)]
+    first: np.ndarray = contact.argmax(axis=-1)[contact.any(axis=-1)]
+    return first
 
 
 def _collision_time(first: np.ndarray, f_s: float) -> float:

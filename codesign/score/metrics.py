@@ -326,7 +326,8 @@ def esp_sigma(x: ArrayLike) -> FloatArray:
     if arr.ndim != 3 or arr.shape[0] < 1:
         raise ValueError(f"x has shape {arr.shape}: expected (n_initial_state, n_time, n_joint)")
     dev = arr - arr[:1]  # relative to one state: exactly 0 for identical trajectories
-    return np.abs(dev - dev.mean(axis=0)).mean(axis=0)
+    sigma: FloatArray = np.abs(dev - dev.mean(axis=0)).mean(axis=0)
+    return sigma
 
 
 def esp_index(x: ArrayLike) -> float:
@@ -402,7 +403,8 @@ def _silhouette_1d(v: FloatArray, labels: IntArray, n_cluster: int) -> FloatArra
         a = own_sum / (own_size - 1)
         sil = (nearest - a) / np.maximum(a, nearest)
     sil = np.where(own_size > 1, np.nan_to_num(sil), 0.0)  # scikit-learn's conventions
-    return sil.mean(axis=1)
+    mean: FloatArray = sil.mean(axis=1)
+    return mean
 
 
 def _silhouette_from_sums(dist: FloatArray, onehot: FloatArray, size: FloatArray) -> FloatArray:
@@ -417,7 +419,8 @@ def _silhouette_from_sums(dist: FloatArray, onehot: FloatArray, size: FloatArray
         b = mean_other.min(axis=-1)
         s = (b - a) / np.maximum(a, b)
     s = np.where(own_size > 1, np.nan_to_num(s), 0.0)
-    return s.mean(axis=0)
+    mean: FloatArray = s.mean(axis=0)
+    return mean
 
 
 def _silhouette_nd(x: FloatArray, labels: IntArray, n_cluster: int) -> FloatArray:

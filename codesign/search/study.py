@@ -395,7 +395,7 @@ def _objective(source: str, data: Mapping[str, Any]) -> str:
     objective = data.get("objective", "lp_x_hm")
     if objective not in OBJECTIVES:
         raise _fail(source, "objective", objective, f"expected one of: {', '.join(OBJECTIVES)}")
-    return objective
+    return str(objective)
 
 
 def _fidelity(source: str, data: Mapping[str, Any]) -> Fidelity:
