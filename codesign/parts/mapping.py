@@ -53,6 +53,7 @@ from codesign.parts.pads import (
     pad_strain,
 )
 from codesign.parts.springs import Spring, ligament_joint_stiffness_Nm_per_rad, load_springs, load_wire
+from codesign.serialize import json_ready
 
 __all__ = [
     "JointMotion",
@@ -198,7 +199,7 @@ class JointBuild:
         out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "flags"}
         out["flags"] = "; ".join(self.flags)
         out["reachable"] = self.reachable
-        return {k: round(v, 6) if isinstance(v, float) else v for k, v in out.items()}
+        return json_ready(out)
 
 
 @dataclass(frozen=True)

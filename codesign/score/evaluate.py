@@ -22,6 +22,7 @@ from codesign.design.spec import JOINT_NAMES, WASHOUT_PERIODS, Morphology, deep_
 from codesign.exceptions import SpecError
 from codesign.readout import accuracy as readout
 from codesign.score import metrics
+from codesign.serialize import json_ready
 from codesign.sim.model import BuiltModel, build
 from codesign.sim.simulate import Recording, acquire, free_modes
 
@@ -258,24 +259,10 @@ class Evaluation:
             },
             "seconds_simulation": round(self.seconds_simulation, 3),
             "seconds_readout": round(self.seconds_readout, 3),
-            **{k: _json_ready(v) for k, v in self.extras.items()},
+            **{k: json_ready(v) for k, v in self.extras.items()},
         }
-        return {k: None if isinstance(v, float) and not np.isfinite(v) else v for k, v in out.items()}
-
-
-def _json_ready(value: Any) -> Any:
-    """Arrays to lists and NaN to None, recursively."""
-    if isinstance(value, Mapping):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if isinstance(value, (list, tuple)):
-        return [_json_ready(v) for v in value]
-    if isinstance(value, (float, np.floating)):
-        return None if not np.isfinite(value) else round(float(value), 6)
-    if isinstance(value, np.integer):
-        return int(value)
-    return value
+        # The scalars keep every digit (the trial record stores them); only NaN becomes null.
+        return {k: json_ready(v, digits=None) if isinstance(v, float) else v for k, v in out.items()}
 
 
 #: What :func:`evaluate` can add to ``Evaluation.extras`` besides the scores.

@@ -18,6 +18,7 @@ import numpy as np
 from codesign.design.spec import morphology_from_dict
 from codesign.exceptions import CodesignError
 from codesign.parts.mapping import Build, as_built_dict, monte_carlo
+from codesign.serialize import json_ready
 
 __all__ = ["TransferGap", "GapPlotData", "transfer_gap", "gap_plot_data", "SCORES"]
 
@@ -52,20 +53,17 @@ class TransferGap:
         return out
 
     def to_json(self) -> dict[str, Any]:
-        def clean(d: dict[str, float]) -> dict[str, float | None]:
-            return {k: (round(v, 6) if np.isfinite(v) else None) for k, v in d.items()}
-
         return {
             "design": self.design,
             "fidelity": self.fidelity,
             "seed": self.seed,
             "n_samples": int(len(self.samples)),
-            "target": clean(self.target),
-            "as_built": clean(self.as_built),
-            "as_built_viscous": clean(self.as_built_viscous),
-            "monte_carlo": {k: clean(v) for k, v in self.stats().items()},
-            "gap": clean({k: self.as_built[k] - self.target[k] for k in SCORES}),
-            "samples": [[round(float(v), 6) for v in row] for row in self.samples],
+            "target": json_ready(self.target),
+            "as_built": json_ready(self.as_built),
+            "as_built_viscous": json_ready(self.as_built_viscous),
+            "monte_carlo": json_ready(self.stats()),
+            "gap": json_ready({k: self.as_built[k] - self.target[k] for k in SCORES}),
+            "samples": json_ready(self.samples),
             "failures": self.failures,
         }
 

@@ -28,6 +28,7 @@ import numpy as np
 from codesign.app.report.results import Row, StudyResults
 from codesign.design.spec import JOINT_NAMES
 from codesign.score.metrics import spearman
+from codesign.serialize import json_ready
 
 __all__ = ["CLAIMS", "Claim", "ESP_HOLDS_RAD", "MARGIN", "evaluate_claims"]
 
@@ -118,15 +119,8 @@ def _made(
 
 
 def _r(x: Any, n: int = 3) -> Any:
-    """Numbers rounded to ``n`` digits for the evidence (lists element-wise); NaN and None
-    become None; anything else is kept."""
-    if x is None:
-        return None
-    if isinstance(x, (list, tuple)):
-        return [_r(v, n) for v in x]
-    if isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(x, bool):
-        return round(float(x), n) if math.isfinite(x) else None
-    return x
+    """Evidence numbers rounded to ``n`` digits, NaN as None (:func:`codesign.serialize.json_ready`)."""
+    return json_ready(x, n)
 
 
 CLAIMS: dict[int, tuple[str, str]] = {

@@ -12,8 +12,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-from codesign.app.report.claims import _r
 from codesign.app.report.results import Row, StudyResults
+from codesign.serialize import json_ready
 
 __all__ = ["MODEL_NOTES", "findings"]
 
@@ -33,6 +33,11 @@ MODEL_NOTES: tuple[dict[str, str], ...] = (
         ),
     },
 )
+
+
+def _r(x: Any, n: int = 3) -> Any:
+    """Table numbers rounded to ``n`` digits, NaN as None (:func:`codesign.serialize.json_ready`)."""
+    return json_ready(x, n)
 
 
 def _scores(row: Row) -> dict[str, Any]:
