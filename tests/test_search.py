@@ -248,8 +248,8 @@ def test_constraints_steer_tpe_and_filter_the_best(tmp_path: Path) -> None:
         assert summary["best"]["number"] in {t.number for t in feasible}
     else:
         assert summary["best"] is None
-    # TPE received the constraint values (Optuna stores them as a system attribute).
-    assert all("constraints" in t.system_attrs for t in trials)
+    # TPE received the constraint values (set through Trial.set_constraint, read as trial.constraints).
+    assert all(list(t.constraints.values()) == t.user_attrs["constraint_violations"] for t in trials)
 
 
 def test_bad_constraints(tmp_path: Path) -> None:

@@ -19,6 +19,7 @@ from optuna.trial import TrialState
 
 from codesign.search.optimize import open_study, optimize, run_worker
 from codesign.search.study import load_study
+from codesign.store.record import OBJECTIVE, TrialRecord
 
 __all__ = ["sample_efficiency", "parallel_efficiency"]
 
@@ -67,7 +68,7 @@ def _value(t: Any, value: str) -> float:
     """A complete trial's ``value``: its objective value, or a recorded user attribute."""
     if t.state != TrialState.COMPLETE:
         return float("nan")
-    v = t.values[0] if value == "objective" else t.user_attrs.get(value)
+    v = t.values[0] if value == OBJECTIVE else TrialRecord.from_trial(t).get(value)
     return float(v) if v is not None else float("nan")
 
 
@@ -100,14 +101,14 @@ def _replay(study: Any, value: Any, budget: int) -> list[float]:
     """Run ``study``'s sampler in memory for ``budget`` trials on a tabulated objective."""
     import optuna
 
-    from codesign.search.optimize import _distributions, _sampler, _suggest
+    from codesign.search.optimize import make_sampler, search_space, suggest
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    ostudy = optuna.create_study(direction="maximize", sampler=_sampler(study))
-    dists = _distributions(study)
+    ostudy = optuna.create_study(direction="maximize", sampler=make_sampler(study))
+    dists = search_space(study)
 
     def objective(trial: optuna.Trial) -> float:
-        return value({name: _suggest(trial, name, d) for name, d in dists.items()})
+        return value({name: suggest(trial, name, d) for name, d in dists.items()})
 
     ostudy.optimize(objective, n_trials=budget)
     return [t.values[0] for t in sorted(ostudy.trials, key=lambda t: t.number)]

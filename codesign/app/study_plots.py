@@ -16,6 +16,7 @@ import optuna
 
 from codesign.app.plotting import pyplot, save_figure
 from codesign.search.analysis import (
+    VALUES,
     HeatmapData,
     HistoryData,
     ImportanceData,
@@ -29,6 +30,7 @@ from codesign.search.analysis import (
 from codesign.search.study import Study
 
 __all__ = [
+    "HEATMAP_LABELS",
     "HEATMAP_VALUES",
     "draw_heatmap",
     "draw_history",
@@ -37,14 +39,16 @@ __all__ = [
     "write_study_plots",
 ]
 
-# File suffix -> (user attribute, colour-bar label).
-HEATMAP_VALUES = {
-    "lp": ("learning_performance", "learning performance LP"),
-    "hm": ("haptic_memory", "haptic memory HM"),
-    "esp": ("esp_index", "ESP index"),
-    "lp_x_hm": ("objective", "LP x HM"),
-    "info_lp_x_hm": ("information_objective", "information LP x HM (of log2 K each)"),
+#: Colour-bar label of each heatmap, by the short name of :data:`codesign.search.analysis.VALUES`.
+HEATMAP_LABELS = {
+    "lp": "learning performance LP",
+    "hm": "haptic memory HM",
+    "esp": "ESP index",
+    "lp_x_hm": "LP x HM",
+    "info_lp_x_hm": "information LP x HM (of log2 K each)",
 }
+#: File suffix (a short name of VALUES) -> (trial attribute, colour-bar label).
+HEATMAP_VALUES = {name: (VALUES[name], label) for name, label in HEATMAP_LABELS.items()}
 
 
 def _edges(values: Sequence[Any], log: bool) -> tuple[np.ndarray, bool]:

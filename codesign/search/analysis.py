@@ -1,9 +1,9 @@
 """The data behind a study's plots, computed from an ``optuna.Study`` (no matplotlib here).
 
 Each function returns a NamedTuple of arrays that :mod:`codesign.app.study_plots` only
-draws, so tests check numbers, not pixels. Every function reads COMPLETE trials and their user
-attributes (``learning_performance``, ``haptic_memory``, ``objective``, ``esp_index``,
-``silhouette_max``), so a study of any sampler or objective works.
+draws, so tests check numbers, not pixels. Every function reads COMPLETE trials and their
+records (:class:`codesign.store.record.TrialRecord`: LP, HM, LP x HM, the ESP index, ...), so a
+study of any sampler or objective works.
 """
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from optuna.trial import FrozenTrial, TrialState
 
 from codesign.exceptions import SpecError
 from codesign.search.study import OBJECTIVE_KEYS, Study, load_study
+from codesign.store.record import ESP_INDEX, TrialRecord
+from codesign.store.storage import default_url, read_storage
 
 __all__ = [
     "VALUES",
@@ -45,7 +47,7 @@ __all__ = [
 
 # Short names of the scores a trial records: every single study objective and the ESP index;
 # any other user attribute name works too.
-VALUES = {name: keys[0] for name, keys in OBJECTIVE_KEYS.items() if len(keys) == 1} | {"esp": "esp_index"}
+VALUES = {name: keys[0] for name, keys in OBJECTIVE_KEYS.items() if len(keys) == 1} | {"esp": ESP_INDEX}
 
 
 class HeatmapData(NamedTuple):
@@ -104,9 +106,7 @@ class ImportanceData(NamedTuple):
 
 def storage_url(name: str, storage: str | None = None) -> str:
     """``storage``, or the default storage of study ``name``: ``sqlite:///runs/<name>/study.db``."""
-    from codesign.search.optimize import RUNS_DIR
-
-    return storage or f"sqlite:///{RUNS_DIR / name / 'study.db'}"
+    return default_url(name, storage)
 
 
 def load_results(ref: str, storage: str | None = None) -> tuple[optuna.Study, Study | None]:
@@ -131,10 +131,11 @@ def load_results(ref: str, storage: str | None = None) -> tuple[optuna.Study, St
             ref, "storage", url, "no such study database; run codesign optimize or sweep, or pass --storage"
         )
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    rdb = read_storage(url)
     try:
-        return optuna.load_study(study_name=name, storage=url), study
+        return optuna.load_study(study_name=name, storage=rdb), study
     except KeyError:
-        held = ", ".join(optuna.get_all_study_names(url)) or "none"
+        held = ", ".join(optuna.get_all_study_names(rdb)) or "none"
         raise SpecError(ref, "study", name, f"not in storage {url}; it holds: {held}") from None
 
 
@@ -191,11 +192,12 @@ def heatmap_data(
         raise ValueError(f"at most two outer parameters, got {outer}")
     key = _attr(value)
     names = (x, y, *outer)
-    trials = [
-        t
-        for t in complete_trials(ostudy)
-        if all(n in t.params for n in names) and _finite(t.user_attrs.get(key))
-    ]
+    trials, values = [], []
+    for t in complete_trials(ostudy):
+        v = TrialRecord.from_trial(t).get(key)
+        if all(n in t.params for n in names) and _finite(v):
+            trials.append(t)
+            values.append(float(v))
     axes = [_sorted({t.params[n] for t in trials}) for n in names]
     outer_axes = tuple(axes[2:])
     shape = (
@@ -206,11 +208,11 @@ def heatmap_data(
     )
     total = np.zeros(shape)
     count = np.zeros(shape, dtype=int)
-    for t in trials:
+    for t, v in zip(trials, values, strict=True):
         ix, iy = axes[0].index(t.params[x]), axes[1].index(t.params[y])
         r = axes[2].index(t.params[outer[0]]) if len(outer) >= 1 else 0
         c = axes[3].index(t.params[outer[1]]) if len(outer) == 2 else 0
-        total[r, c, iy, ix] += float(t.user_attrs[key])
+        total[r, c, iy, ix] += v
         count[r, c, iy, ix] += 1
     with np.errstate(invalid="ignore", divide="ignore"):
         z = np.where(count > 0, total / np.maximum(count, 1), np.nan)
@@ -246,7 +248,7 @@ def history_data(ostudy: optuna.Study, value: str | None = None) -> HistoryData:
             direction = "minimize"
     else:
         name = _attr(value or "objective")
-        vals = [t.user_attrs.get(name, math.nan) for t in trials]
+        vals = [TrialRecord.from_trial(t).get(name, math.nan) for t in trials]
     number = np.array([t.number for t in trials], dtype=int)
     values = np.array(vals, dtype=float)
     filled = np.where(np.isnan(values), -np.inf if direction == "maximize" else np.inf, values)
@@ -270,10 +272,11 @@ def pareto_mask(points: np.ndarray) -> np.ndarray:
 def pareto_data(ostudy: optuna.Study) -> ParetoData:
     """LP and HM of every COMPLETE trial and the Pareto set of the two (whatever the study's
     own objective was)."""
+    records = [(t.number, TrialRecord.from_trial(t)) for t in complete_trials(ostudy)]
     rows = [
-        (t.number, t.user_attrs["learning_performance"], t.user_attrs["haptic_memory"])
-        for t in complete_trials(ostudy)
-        if _finite(t.user_attrs.get("learning_performance")) and _finite(t.user_attrs.get("haptic_memory"))
+        (n, r.learning_performance, r.haptic_memory)
+        for n, r in records
+        if _finite(r.learning_performance) and _finite(r.haptic_memory)
     ]
     number = np.array([r[0] for r in rows], dtype=int)
     lp = np.array([r[1] for r in rows], dtype=float)
@@ -299,7 +302,7 @@ def importance_data(ostudy: optuna.Study, value: str | None = None, seed: int = 
         target_name = _attr(value or "objective")
 
         def target(t: FrozenTrial) -> float:
-            return float(t.user_attrs.get(target_name, math.nan))
+            return float(TrialRecord.from_trial(t).get(target_name, math.nan))
 
     if len(trials) < 2:
         return ImportanceData(target_name, [], [], f"needs at least 2 complete trials, found {len(trials)}")
@@ -346,12 +349,13 @@ def _design_values(
 ) -> dict[tuple, tuple[float, float, dict]]:
     out = {}
     for t in complete_trials(ostudy):
-        v = t.user_attrs.get(attr)
+        record = TrialRecord.from_trial(t)
+        v = record.get(attr)
         if not _finite(v):
             continue
         params = {k: p for k, p in t.params.items() if k not in ignore}
         key = tuple(sorted(params.items()))
-        se = t.user_attrs.get(f"{attr}_se")
+        se = record.get(f"{attr}_se")
         out[key] = (float(v), float(se) if _finite(se) else float("nan"), params)
     return out
 

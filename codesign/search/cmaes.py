@@ -7,7 +7,8 @@ fresh, seeded ``cma.CMAEvolutionStrategy`` asks each generation (the same points
 and is told the stored values. So an interrupted CMA-ES study rerun goes on exactly where it
 was. Restarts: IPOP (population doubles after each stop) or, with ``bipop``, alternating with
 small-population restarts of random step size (Hansen 2009). The search runs on [0, 1]^d
-(log-scaled parameters in log space) with pycma's box bounds.
+(log-scaled parameters in log space) with pycma's box bounds. Parameters outside the relative
+search space (categorical ones) are drawn at random from (study seed, trial number).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import optuna
 from optuna.distributions import BaseDistribution, FloatDistribution, IntDistribution
 from optuna.trial import FrozenTrial, TrialState
 
+from codesign.search.adapter import set_trial_user_attr, trial_seed
 from codesign.search.study import Parameter
 
 __all__ = ["PycmaSampler", "distributions"]
@@ -68,7 +70,6 @@ class PycmaSampler(optuna.samplers.BaseSampler):
         self._sigma0 = sigma0
         self._restarts = restarts
         self._bipop = bipop
-        self._fallback = optuna.samplers.RandomSampler(seed=seed)
 
     # -- Optuna sampler interface
     def infer_relative_search_space(
@@ -80,13 +81,15 @@ class PycmaSampler(optuna.samplers.BaseSampler):
         self, study: optuna.Study, trial: FrozenTrial, search_space: dict[str, BaseDistribution]
     ) -> dict[str, Any]:
         x, tag = self._next_point(study)
-        study._storage.set_trial_user_attr(trial._trial_id, _KEY, tag)
+        set_trial_user_attr(study, trial, _KEY, tag)  # seen by the next trial's replay at once
         return self._decode(x)
 
     def sample_independent(
         self, study: optuna.Study, trial: FrozenTrial, name: str, dist: BaseDistribution
     ) -> Any:
-        return self._fallback.sample_independent(study, trial, name, dist)
+        # Random numbers of (study seed, trial number): workers sharing the study draw apart.
+        fallback = optuna.samplers.RandomSampler(seed=trial_seed(self._seed, trial.number))
+        return fallback.sample_independent(study, trial, name, dist)
 
     # -- replay
     def _strategy(self, restart: int, large_runs: int) -> cma.CMAEvolutionStrategy:

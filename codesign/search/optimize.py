@@ -8,10 +8,9 @@ evaluates nothing more, an interrupted one only what is missing; trials left RUN
 worker are failed by the heartbeat and retried. Several ``codesign optimize`` processes (on one
 machine with ``--n-jobs``, or on many machines through one PostgreSQL URL) share a study.
 
-The heartbeat of a running trial is written every ``HEARTBEAT_S`` = 10 s; a trial whose
-heartbeat is older than ``GRACE_S`` = 30 s is failed and retried by the next worker. The
-environment variables ``CODESIGN_HEARTBEAT_S`` and ``CODESIGN_GRACE_S`` (seconds, read when the
-storage is opened) override both, e.g. for tests that kill a worker.
+The storage, its heartbeat (every 10 s, a silent trial failed after 30 s; the variables
+``CODESIGN_HEARTBEAT_S`` and ``CODESIGN_GRACE_S`` override both) and the artifact store are
+:mod:`codesign.store.storage`'s; what a trial records is :class:`codesign.store.record.TrialRecord`.
 """
 
 from __future__ import annotations
@@ -21,7 +20,6 @@ import os
 import sys
 import tempfile
 import time
-import warnings
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
@@ -33,63 +31,42 @@ from optuna.distributions import BaseDistribution, CategoricalDistribution, Floa
 from optuna.trial import FrozenTrial, TrialState
 
 from codesign.exceptions import CodesignError
-from codesign.score.evaluate import SCORE_KEYS, evaluate
+from codesign.score.evaluate import evaluate
+from codesign.search.adapter import SeededPerTrial, grid_point
 from codesign.search.cmaes import PycmaSampler, distributions
 from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, Study
+from codesign.store.record import (
+    ESP_INDEX,
+    HM,
+    INFORMATION_OBJECTIVE,
+    LP,
+    OBJECTIVE,
+    SILHOUETTE_MAX,
+    TrialRecord,
+    fail_reason,
+)
+from codesign.store.storage import RUNS_DIR, artifact_store, default_url, grace_s, heartbeat_s, open_storage
 
-__all__ = ["default_storage", "open_study", "run_worker", "optimize", "best_summary", "RUNS_DIR"]
-
-RUNS_DIR = Path("runs")
-HEARTBEAT_S = 10
-GRACE_S = 30
+__all__ = [
+    "default_storage",
+    "open_study",
+    "run_worker",
+    "optimize",
+    "best_summary",
+    "search_space",
+    "make_sampler",
+    "suggest",
+    "RUNS_DIR",
+]
 
 
 def default_storage(study: Study) -> str:
-    folder = RUNS_DIR / study.name
-    folder.mkdir(parents=True, exist_ok=True)
-    return f"sqlite:///{folder / 'study.db'}"
+    """``sqlite:///runs/<name>/study.db``, its folder made."""
+    return default_url(study.name, create=True)
 
 
-def _seconds(variable: str, default: int) -> int:
-    value = os.environ.get(variable, "")
-    if not value:
-        return default
-    try:
-        seconds = int(value)
-    except ValueError:
-        seconds = 0
-    if seconds < 1:
-        raise CodesignError(f"{variable}={value!r}: expected a whole number of seconds >= 1")
-    return seconds
-
-
-def _storage(url: str) -> optuna.storages.BaseStorage:
-    import sqlalchemy.exc
-
-    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-    # Workers started at the same moment on a new database race to create its tables ("already
-    # exists" or a unique constraint fails in one of them); the loser finds them made next time.
-    for attempt in range(5):
-        try:
-            return optuna.storages.RDBStorage(
-                url,
-                engine_kwargs={"connect_args": {"timeout": 60}} if url.startswith("sqlite") else None,
-                heartbeat_interval=_seconds("CODESIGN_HEARTBEAT_S", HEARTBEAT_S),
-                grace_period=_seconds("CODESIGN_GRACE_S", GRACE_S),
-                heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3),
-            )
-        except (
-            sqlalchemy.exc.IntegrityError,
-            sqlalchemy.exc.OperationalError,
-            sqlalchemy.exc.ProgrammingError,
-        ):
-            if attempt == 4:
-                raise
-            time.sleep(0.2 * (attempt + 1))
-    raise AssertionError("unreachable")
-
-
-def _distributions(study: Study) -> dict[str, BaseDistribution]:
+def search_space(study: Study) -> dict[str, BaseDistribution]:
+    """The Optuna distribution of every parameter of the study, in the study's order."""
     out: dict[str, BaseDistribution] = {}
     numeric = [p for p in study.parameters if p.kind != "categorical"]
     out.update(distributions(numeric))
@@ -99,69 +76,37 @@ def _distributions(study: Study) -> dict[str, BaseDistribution]:
     return {p.name: out[p.name] for p in study.parameters}
 
 
-def _sampler(study: Study) -> optuna.samplers.BaseSampler:
+def make_sampler(study: Study) -> optuna.samplers.BaseSampler:
+    """The study's sampler with its options. Each trial draws its random numbers from (study
+    seed, trial number) (:class:`~codesign.search.adapter.SeededPerTrial`), so workers sharing a
+    study do not propose the same points and one worker is reproducible. The grid sampler keeps
+    the study seed's order of the grid (trial k gets its k-th point); CMA-ES replays its run
+    from the storage with the study seed."""
     o, seed = dict(study.sampler_options), study.seed
-    if study.constraints:
-        o["constraints_func"] = _constraints_func
-    if study.sampler == "tpe":
-        sampler: optuna.samplers.BaseSampler = optuna.samplers.TPESampler(seed=seed, **o)
-    elif study.sampler == "nsga2":
-        sampler = optuna.samplers.NSGAIISampler(seed=seed, **o)
-    elif study.sampler == "gp":
-        sampler = optuna.samplers.GPSampler(seed=seed, **o)
-    elif study.sampler == "random":
-        sampler = optuna.samplers.RandomSampler(seed=seed)
-    elif study.sampler == "grid":
+    if study.sampler == "grid":
         sampler = optuna.samplers.GridSampler({p.name: p.grid() for p in study.parameters}, seed=seed)
-    else:
-        sampler = PycmaSampler(study.parameters, seed=seed, **o)
-    return _seeded_per_trial(sampler, seed)
-
-
-def _constraints_func(trial: FrozenTrial) -> list[float]:
-    """The violations each trial recorded (<= 0 is feasible); unevaluated trials violate."""
-    return list(trial.user_attrs.get("constraint_violations", [1.0]))
-
-
-def _reseed(obj: Any, entropy: list[int], seen: set[int]) -> None:
-    """Reseed every random state held by a sampler (and by the samplers it holds)."""
-    if id(obj) in seen:
-        return
-    seen.add(id(obj))
-    for i, value in enumerate(vars(obj).values()):
-        state = int(np.random.SeedSequence([*entropy, i]).generate_state(1)[0])
-        if isinstance(value, np.random.RandomState):
-            value.seed(state)
-        elif isinstance(value, optuna.samplers.BaseSampler):
-            _reseed(value, [*entropy, i], seen)
-        elif isinstance(getattr(value, "rng", None), np.random.RandomState):  # Optuna's LazyRandomState
-            value.rng.seed(state)
-
-
-def _seeded_per_trial(sampler: optuna.samplers.BaseSampler, seed: int) -> optuna.samplers.BaseSampler:
-    """Draw each trial's random numbers from (study seed, trial number), not from a per-process
-    stream: every worker starts from the same seed, so per-process streams would make two workers
-    propose the same points (each point evaluated once per worker). One worker stays reproducible:
-    the same seed gives the same trials."""
-    before_trial = sampler.before_trial
-
-    def seeded_before_trial(ostudy: optuna.Study, trial: FrozenTrial) -> None:
-        _reseed(sampler, [seed, trial.number], set())
-        before_trial(ostudy, trial)
-
-    sampler.before_trial = seeded_before_trial  # type: ignore[method-assign]
-    return sampler
+        sampler.reseed_rng()  # only picks among points left free by other workers
+        return sampler
+    if study.sampler == "cmaes":
+        return PycmaSampler(study.parameters, seed=seed, **o)
+    samplers: dict[str, Callable[[int], optuna.samplers.BaseSampler]] = {
+        "tpe": lambda s: optuna.samplers.TPESampler(seed=s, **o),
+        "nsga2": lambda s: optuna.samplers.NSGAIISampler(seed=s, **o),
+        "gp": lambda s: optuna.samplers.GPSampler(seed=s, **o),
+        "random": lambda s: optuna.samplers.RandomSampler(seed=s),
+    }
+    return SeededPerTrial(samplers[study.sampler], seed)
 
 
 def open_study(study: Study, storage_url: str | None = None) -> tuple[optuna.Study, str]:
     """Create or load the Optuna study (same name, same storage)."""
     url = storage_url or default_storage(study)
-    storage = _storage(url)
+    storage = open_storage(url)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     ostudy = optuna.create_study(
         study_name=study.name,
         storage=storage,
-        sampler=_sampler(study),
+        sampler=make_sampler(study),
         directions=study.directions,
         load_if_exists=True,
     )
@@ -170,7 +115,8 @@ def open_study(study: Study, storage_url: str | None = None) -> tuple[optuna.Stu
     return ostudy, url
 
 
-def _suggest(trial: optuna.Trial, name: str, dist: BaseDistribution) -> Any:
+def suggest(trial: optuna.Trial, name: str, dist: BaseDistribution) -> Any:
+    """Ask ``trial`` for parameter ``name`` from its distribution ``dist`` (see :func:`search_space`)."""
     if isinstance(dist, FloatDistribution):
         return trial.suggest_float(name, dist.low, dist.high, log=dist.log)
     if isinstance(dist, IntDistribution):
@@ -187,7 +133,7 @@ def _counted(trials: list[FrozenTrial]) -> int:
     for t in trials:
         if t.state in (TrialState.COMPLETE, TrialState.RUNNING):
             n += 1
-        elif t.state == TrialState.FAIL and "fail_reason" in t.user_attrs:
+        elif t.state == TrialState.FAIL and fail_reason(t) is not None:
             n += 1
     return n
 
@@ -196,17 +142,8 @@ def _values(study: Study, ev: Any) -> list[float]:
     return [float(getattr(ev, key)) for key in OBJECTIVE_KEYS[study.objective]]
 
 
-def _artifact_store(url: str) -> optuna.artifacts.FileSystemArtifactStore | None:
-    if url.startswith("sqlite:///"):
-        folder = Path(url.removeprefix("sqlite:///")).parent / "artifacts"
-    else:
-        folder = Path(os.environ.get("CODESIGN_ARTIFACTS", RUNS_DIR / "artifacts"))
-    folder.mkdir(parents=True, exist_ok=True)
-    return optuna.artifacts.FileSystemArtifactStore(str(folder))
-
-
 def _evaluate_trial(
-    study: Study, ostudy: optuna.Study, trial: optuna.Trial, store: Any, nthread_jobs: int
+    study: Study, trial: optuna.Trial, store: optuna.artifacts.FileSystemArtifactStore, nthread_jobs: int
 ) -> list[float]:
     from codesign.sim.model import export_mjcf
 
@@ -214,32 +151,25 @@ def _evaluate_trial(
     fidelity = replace(study.fidelity, n_jobs=nthread_jobs)
     ev = evaluate(morph, fidelity, analyses=study.analyses)
     summary = ev.to_json()
-    for key in (*SCORE_KEYS, "esp_index", "silhouette_max", "noise_enabled", "peak_force_vertical_N",
-                "chance", "collision_time_s", "haptic_memory_precontact", "memory_window_contact_fraction",
-                "seconds_simulation", "seconds_readout", *ev.extras):  # fmt: skip
-        trial.set_user_attr(key, summary[key])
-    trial.set_user_attr("fidelity", summary["fidelity"])
-    if any(c.metric in HARDWARE_METRICS for c in study.constraints):
+    hardware = any(c.metric in HARDWARE_METRICS for c in study.constraints)
+    if hardware:
         from codesign.parts.mapping import buildability
 
         summary.update(buildability(morph))  # map the design to real parts (codesign.parts)
-        for key in HARDWARE_METRICS:
-            trial.set_user_attr(key, summary[key])
-    if study.constraints:
-        trial.set_user_attr(
-            "constraint_violations", [c.violation(summary[c.metric]) for c in study.constraints]
-        )
-    if store is not None:
-        with tempfile.TemporaryDirectory() as tmp:
-            paths = export_mjcf(morph, Path(tmp) / "mjcf")
-            metrics = Path(tmp) / "metrics.json"
-            metrics.write_text(json.dumps(summary))
-            extra = []
-            if "series" in study.analyses:
-                extra.append(Path(tmp) / "series.npz")
-                np.savez_compressed(extra[0], **ev.series())
-            for p in (*paths, metrics, *extra):
-                optuna.artifacts.upload_artifact(artifact_store=store, file_path=str(p), study_or_trial=trial)
+    violations = [c.violation(summary[c.metric]) for c in study.constraints] if study.constraints else None
+    TrialRecord.of_evaluation(summary, ev.extras, hardware, violations).write(trial)
+    for i, v in enumerate(violations or ()):
+        trial.set_constraint(str(i), v)  # what the samplers read (<= 0 feasible)
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = export_mjcf(morph, Path(tmp) / "mjcf")
+        metrics = Path(tmp) / "metrics.json"
+        metrics.write_text(json.dumps(summary))
+        extra = []
+        if "series" in study.analyses:
+            extra.append(Path(tmp) / "series.npz")
+            np.savez_compressed(extra[0], **ev.series())
+        for p in (*paths, metrics, *extra):
+            optuna.artifacts.upload_artifact(artifact_store=store, file_path=str(p), study_or_trial=trial)
     return _values(study, ev)
 
 
@@ -254,8 +184,8 @@ def run_worker(
     evaluated. Runs Optuna's own ``Study.optimize`` loop, which keeps the heartbeat of each
     running trial and fails (then retries) trials whose worker died."""
     ostudy, url = open_study(study, storage_url)
-    store = _artifact_store(url)
-    dists = _distributions(study)
+    store = artifact_store(url)
+    dists = search_space(study)
     done_here = 0
 
     def objective(trial: optuna.Trial) -> list[float] | float:
@@ -268,16 +198,16 @@ def run_worker(
         if study.sampler == "grid" and _grid_point_taken(trials, trial.number):
             raise optuna.TrialPruned("grid point taken by another worker")
         for name, dist in dists.items():
-            _suggest(trial, name, dist)
+            suggest(trial, name, dist)
         t0 = time.perf_counter()
         try:
-            values = _evaluate_trial(study, ostudy, trial, store, n_jobs_readout)
+            values = _evaluate_trial(study, trial, store, n_jobs_readout)
         except CodesignError as exc:  # a diverged simulation or an unbuildable design
-            trial.set_user_attr("fail_reason", str(exc))
+            TrialRecord(fail_reason=str(exc)).write(trial)
             raise
         finally:
             done_here += 1
-            trial.set_user_attr("seconds_trial", time.perf_counter() - t0)
+            TrialRecord(seconds_trial=time.perf_counter() - t0).write(trial)
         return values if len(values) > 1 else values[0]
 
     def used_up(trials: list[FrozenTrial]) -> bool:
@@ -288,14 +218,14 @@ def run_worker(
     def stop_at_budget(s: optuna.Study, t: FrozenTrial) -> None:
         trials = s.get_trials(deepcopy=False)
         if progress is not None and t.state != TrialState.PRUNED:
-            progress(_progress_line(study, s, t.user_attrs.get("seconds_trial", 0.0)))
+            progress(_progress_line(study, s, TrialRecord.from_trial(t).seconds_trial or 0.0))
         if used_up(trials):
             s.stop()
 
     # Trials RUNNING when the budget looks used up may belong to a dead worker (kill -9): wait
     # until they finish or their heartbeat lapses (then they are failed, retried and run here).
     # Trials of live workers keep their heartbeat; after one grace period they are left to them.
-    heartbeat, grace = _seconds("CODESIGN_HEARTBEAT_S", HEARTBEAT_S), _seconds("CODESIGN_GRACE_S", GRACE_S)
+    heartbeat, grace = heartbeat_s(), grace_s()
     deadline = None
     while True:
         trials = ostudy.get_trials(deepcopy=False)
@@ -322,12 +252,10 @@ def _grid_point_taken(trials: list[FrozenTrial], number: int) -> bool:
     that start trials at the same moment near the end of the grid may both be handed the last
     point; the later trial then gives way."""
     mine = next((t for t in trials if t.number == number), None)
-    if mine is None or "grid_id" not in mine.system_attrs:
+    point = None if mine is None else grid_point(mine)
+    if point is None:
         return False
-    return any(
-        t.number < number and t.system_attrs.get("grid_id") == mine.system_attrs["grid_id"] and _counted([t])
-        for t in trials
-    )
+    return any(t.number < number and grid_point(t) == point and _counted([t]) for t in trials)
 
 
 def _grid_exhausted(study: Study, trials: list[FrozenTrial]) -> bool:
@@ -345,12 +273,25 @@ def _progress_line(study: Study, ostudy: optuna.Study, seconds: float) -> str:
         best = f"Pareto set {len(ostudy.best_trials)}" if complete else "no result yet"
     else:
         best = f"best {max(t.values[0] for t in complete):.4f}" if complete else "no result yet"
-    failed = sum(1 for t in trials if t.state == TrialState.FAIL and "fail_reason" in t.user_attrs)
+    failed = sum(1 for t in trials if t.state == TrialState.FAIL and fail_reason(t) is not None)
     width = 24
     filled = int(width * min(n, study.n_trials) / study.n_trials)
     bar = "#" * filled + "." * (width - filled)
     done = min(n, study.n_trials)
     return f"[{bar}] {done}/{study.n_trials} trials, {best}, {failed} failed, {seconds:.1f} s/trial"
+
+
+#: What :func:`best_summary` shows of each best trial's record.
+_BEST_KEYS = (
+    LP,
+    HM,
+    OBJECTIVE,
+    f"{OBJECTIVE}_se",
+    INFORMATION_OBJECTIVE,
+    f"{INFORMATION_OBJECTIVE}_se",
+    ESP_INDEX,
+    SILHOUETTE_MAX,
+)
 
 
 def best_summary(study: Study, ostudy: optuna.Study) -> dict[str, Any]:
@@ -361,19 +302,16 @@ def best_summary(study: Study, ostudy: optuna.Study) -> dict[str, Any]:
     }
 
     def row(t: FrozenTrial) -> dict[str, Any]:
-        keep = (
-            *("learning_performance", "haptic_memory", "objective", "objective_se"),
-            *("information_objective", "information_objective_se", "esp_index", "silhouette_max"),
-        )
+        record = TrialRecord.from_trial(t)
         return {
             "number": t.number,
             "params": t.params,
             "values": t.values,
-            **{k: t.user_attrs.get(k) for k in keep},
+            **{k: record.get(k) for k in _BEST_KEYS},
         }
 
     # Only feasible trials (every constraint violation <= 0) can be best or on the front.
-    feasible = [t for t in complete if all(v <= 0 for v in t.user_attrs.get("constraint_violations", []))]
+    feasible = [t for t in complete if TrialRecord.from_trial(t).feasible]
     out: dict[str, Any] = {"study": study.name, "objective": study.objective, "trials": counts}
     if study.constraints:
         out["feasible"] = len(feasible)

@@ -29,6 +29,18 @@ from codesign.app.report.results import Row, StudyResults
 from codesign.design.spec import JOINT_NAMES
 from codesign.score.metrics import spearman
 from codesign.serialize import json_ready
+from codesign.store.record import (
+    CHANCE,
+    COLLISION_TIME,
+    CONTACT_FRACTION,
+    ESP_INDEX,
+    HM,
+    HM_PRECONTACT,
+    LP,
+    OBJECTIVE,
+    PER_JOINT,
+    REALTIME,
+)
 
 __all__ = ["CLAIMS", "Claim", "ESP_HOLDS_RAD", "MARGIN", "evaluate_claims"]
 
@@ -171,7 +183,7 @@ def _best_rows_by_speed(grid: StudyResults) -> dict[float, Row]:
     out: dict[float, Row] = {}
     for r in grid.rows:
         s = _speed(r)
-        if s not in out or _a(r, "learning_performance") > _a(out[s], "learning_performance"):
+        if s not in out or _a(r, LP) > _a(out[s], LP):
             out[s] = r
     return dict(sorted(out.items()))
 
@@ -199,12 +211,12 @@ def claim_1(grid: StudyResults | None) -> Claim:
     if grid is None:
         return _missing(1, ["input_grid"])
     rows = _best_rows_by_speed(grid)
-    best = {s: _a(r, "learning_performance") for s, r in rows.items()}
+    best = {s: _a(r, LP) for s, r in rows.items()}
     mid_speed = max((s for s in best if 45 <= s <= 90), key=lambda s: best[s], default=None)
     mid = best[mid_speed] if mid_speed is not None else float("nan")
     mid_row = rows.get(mid_speed) if mid_speed is not None else None
     slow, fast = best.get(15.0, float("nan")), best.get(240.0, float("nan"))
-    lp = "learning_performance"
+    lp = LP
     checks = {
         f"best LP at 15 deg/s ({slow:.3f}) below the 45-90 best ({mid:.3f})": mid - slow
         >= _margin(mid_row, rows.get(15.0), lp),
@@ -212,7 +224,7 @@ def claim_1(grid: StudyResults | None) -> Claim:
         >= _margin(mid_row, rows.get(240.0), lp),
         f"45-90 best LP {mid:.3f} >= 0.8 (paper about 0.9)": mid >= 0.8,
     }
-    chance = _a(grid.rows[0], "chance") if grid.rows else float("nan")
+    chance = _a(grid.rows[0], CHANCE) if grid.rows else float("nan")
     return _made(
         1,
         checks,
@@ -226,7 +238,7 @@ def claim_1(grid: StudyResults | None) -> Claim:
             "speed": list(best),
             "best_lp": list(best.values()),
             "chance": chance,
-            "lp_map": _cell_map(grid, "learning_performance", 1.0, 90.0),
+            "lp_map": _cell_map(grid, LP, 1.0, 90.0),
         },
         (grid.name,),
     )
@@ -234,7 +246,7 @@ def claim_1(grid: StudyResults | None) -> Claim:
 
 def _best_stiffness(rows: list[Row]) -> float:
     """Stiffness [Nm/rad] of the best LP; ties (within 0.005) give their geometric mean."""
-    lp = np.array([_a(r, "learning_performance") for r in rows])
+    lp = np.array([_a(r, LP) for r in rows])
     s = np.array([r.params["stiffness"] for r in rows], dtype=float)
     tied = lp >= np.nanmax(lp) - 0.005
     return float(np.exp(np.mean(np.log(s[tied]))))
@@ -251,9 +263,7 @@ def claim_2(grid: StudyResults | None) -> Claim:
         for A in grid.values("amplitude"):
             rows = grid.where(period=T, amplitude=A)
             if rows:
-                per_input.append(
-                    (A / T, T, A, _best_stiffness(rows), max(_a(r, "learning_performance") for r in rows))
-                )
+                per_input.append((A / T, T, A, _best_stiffness(rows), max(_a(r, LP) for r in rows)))
     per_input.sort()
     sp = np.array([p[0] for p in per_input])
     st = np.array([p[3] for p in per_input])
@@ -302,14 +312,14 @@ def claim_3(grid: StudyResults | None) -> Claim:
             rows = grid.where(period=T, amplitude=A)
             if not rows:
                 continue
-            top = max(_a(r, "learning_performance") for r in rows)
+            top = max(_a(r, LP) for r in rows)
             for r in rows:
-                if _a(r, "learning_performance") >= top - MARGIN:
+                if _a(r, LP) >= top - MARGIN:
                     high += 1
-                    high_ok += _a(r, "esp_index") < ESP_HOLDS_RAD
+                    high_ok += _a(r, ESP_INDEX) < ESP_HOLDS_RAD
     share = high_ok / high if high else float("nan")
-    esp_map = _cell_map(grid, "esp_index", 1.0, 90.0)
-    lp_map = _cell_map(grid, "learning_performance", 1.0, 90.0)
+    esp_map = _cell_map(grid, ESP_INDEX, 1.0, 90.0)
+    lp_map = _cell_map(grid, LP, 1.0, 90.0)
     esp, lp = np.array(esp_map["z"]), np.array(lp_map["z"])
     broken = esp >= ESP_HOLDS_RAD
     low_d, high_d = bool(broken[:, 0].any()), bool(broken[:, -1].any())
@@ -379,7 +389,7 @@ def claim_4(bodies: StudyResults | None) -> Claim:
         return _missing(4, ["bodies"])
     table = []
     for r in bodies.rows:
-        if not r.series or not math.isfinite(_a(r, "collision_time_s")):
+        if not r.series or not math.isfinite(_a(r, COLLISION_TIME)):
             continue
         tk, at, after, tm = _silhouette_at_impulse(r)
         table.append(
@@ -439,13 +449,13 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
     rigid = next(iter(bodies.where(body="rigid", input="rapid")), None)
     if flex is None or rigid is None:
         return _missing(5, ["bodies (flex and rigid at the rapid input)"])
-    chance = _a(flex, "chance")
-    hm_f, hm_r = _a(flex, "haptic_memory"), _a(rigid, "haptic_memory")
+    chance = _a(flex, CHANCE)
+    hm_f, hm_r = _a(flex, HM), _a(rigid, HM)
     grid_flex = grid_rigid = float("nan")
     if grid is not None:
         rows = grid.where(period=1.0, amplitude=90.0)
-        f = [_a(r, "haptic_memory") for r in rows if r.params["stiffness"] < RIGID_STIFFNESS]
-        g = [_a(r, "haptic_memory") for r in rows if r.params["stiffness"] >= RIGID_STIFFNESS]
+        f = [_a(r, HM) for r in rows if r.params["stiffness"] < RIGID_STIFFNESS]
+        g = [_a(r, HM) for r in rows if r.params["stiffness"] >= RIGID_STIFFNESS]
         grid_flex, grid_rigid = (
             float(np.mean(f)) if f else float("nan"),
             float(np.mean(g)) if g else float("nan"),
@@ -454,16 +464,15 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
     if flex.series:
         d = _mean_silhouette(flex)
         dur_c, dur_k = float(d[:4].mean()), float(d[12:].mean())
-    pj_f = flex.attrs.get("per_joint", {}).get("haptic_memory")
-    pj_r = rigid.attrs.get("per_joint", {}).get("haptic_memory")
+    pj_f = flex.attrs.get(PER_JOINT, {}).get(HM)
+    pj_r = rigid.attrs.get(PER_JOINT, {}).get(HM)
     head_f = float(np.mean(pj_f[:4])) if pj_f else float("nan")
     head_r = float(np.mean(pj_r[:4])) if pj_r else float("nan")
     checks = {
-        f"flex HM {hm_f:.3f} above chance {chance:.3f}": hm_f - chance
-        >= _margin(flex, None, "haptic_memory"),
+        f"flex HM {hm_f:.3f} above chance {chance:.3f}": hm_f - chance >= _margin(flex, None, HM),
         f"flex HM {hm_f:.3f} above rigid {hm_r:.3f}, and grid mean HM flexible {grid_flex:.3f} "
         f"> rigid {grid_rigid:.3f}": (
-            hm_f - hm_r >= _margin(flex, rigid, "haptic_memory") and (grid is None or grid_flex > grid_rigid)
+            hm_f - hm_r >= _margin(flex, rigid, HM) and (grid is None or grid_flex > grid_rigid)
         ),
         f"flex: mean joint silhouette cranial {dur_c:.3f} vs caudal {dur_k:.3f}; "
         f"cranial per-joint HM flex {head_f:.3f} vs rigid {head_r:.3f}": dur_c - dur_k >= MARGIN
@@ -473,17 +482,17 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
         {
             "body": r.params.get("body"),
             "input": r.params.get("input"),
-            "hm": _r(_a(r, "haptic_memory")),
-            "hm_precontact": _r(_a(r, "haptic_memory_precontact")),
-            "lp": _r(_a(r, "learning_performance")),
-            "collision_time_s": _r(_a(r, "collision_time_s")),
-            "memory_window_contact_fraction": _r(_a(r, "memory_window_contact_fraction")),
+            "hm": _r(_a(r, HM)),
+            "hm_precontact": _r(_a(r, HM_PRECONTACT)),
+            "lp": _r(_a(r, LP)),
+            "collision_time_s": _r(_a(r, COLLISION_TIME)),
+            "memory_window_contact_fraction": _r(_a(r, CONTACT_FRACTION)),
         }
         for r in bodies.rows
     ]
     fig: dict[str, Any] = {"joints": list(JOINT_NAMES), "flex_per_joint_hm": pj_f, "rigid_per_joint_hm": pj_r}
     if grid is not None:
-        fig["hm_map"] = _cell_map(grid, "haptic_memory", 1.0, 90.0)
+        fig["hm_map"] = _cell_map(grid, HM, 1.0, 90.0)
     # Accuracy curves (the paper's figure 5(a)): flex and rigid at the rapid and the slow input.
     fig["curves"] = []
     for r in bodies.rows:
@@ -495,7 +504,7 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
                     "label": f"{r.params.get('body')}, {r.params.get('input')}",
                     "phase": (r.series["time_s"] / period).tolist(),
                     "accuracy": r.series["accuracy_mean"].tolist(),
-                    "collision_phase": _a(r, "collision_time_s") / period,
+                    "collision_phase": _a(r, COLLISION_TIME) / period,
                 }
             )
     fig["chance"] = chance
@@ -545,35 +554,35 @@ def claim_6(two: StudyResults | None, three: StudyResults | None) -> Claim:
     fig: dict[str, Any] = {}
     if two is not None:
         rows = two.rows
-        best = max(rows, key=lambda r: _a(r, "haptic_memory"))
+        best = max(rows, key=lambda r: _a(r, HM))
         uni = [r for r in rows if _uniform_ratios(r)]
-        best_u = max(uni, key=lambda r: _a(r, "haptic_memory")) if uni else None
-        hm_b = _a(best, "haptic_memory")
-        hm_u = _a(best_u, "haptic_memory") if best_u else float("nan")
+        best_u = max(uni, key=lambda r: _a(r, HM)) if uni else None
+        hm_b = _a(best, HM)
+        hm_u = _a(best_u, HM) if best_u else float("nan")
         d_b = best.params["caudal_damping"]
         d_u = best_u.params["caudal_damping"] if best_u else float("nan")
         sr = best.params["cranial_stiffness_ratio"]
         checks[f"best HM {hm_b:.3f} at cranial stiffness ratio {sr} (< 1)"] = sr < 1
         checks[f"best heterogeneous HM {hm_b:.3f} above best uniform {hm_u:.3f}"] = hm_b - hm_u >= _margin(
-            best, best_u, "haptic_memory"
+            best, best_u, HM
         )
         checks[f"at caudal damping {d_b} >= uniform best's {d_u} Nms/rad"] = d_b >= d_u
         per_d = []
         for d in two.values("caudal_damping"):
             rr = two.where(caudal_damping=d)
             u = [r for r in rr if _uniform_ratios(r)]
-            top = max(rr, key=lambda r: _a(r, "haptic_memory"))
+            top = max(rr, key=lambda r: _a(r, HM))
             per_d.append(
                 {
                     "caudal_damping_Nms_per_rad": d,
-                    "best_hm": _r(_a(top, "haptic_memory")),
+                    "best_hm": _r(_a(top, HM)),
                     "best_stiffness_ratio": top.params["cranial_stiffness_ratio"],
                     "best_damping_ratio": top.params["cranial_damping_ratio"],
-                    "uniform_hm": _r(_a(u[0], "haptic_memory")) if u else None,
+                    "uniform_hm": _r(_a(u[0], HM)) if u else None,
                 }
             )
         evidence["two_region"] = {
-            "best": {**best.params, "hm": _r(hm_b), "lp": _r(_a(best, "learning_performance"))},
+            "best": {**best.params, "hm": _r(hm_b), "lp": _r(_a(best, LP))},
             "best_uniform": {**best_u.params, "hm": _r(hm_u)} if best_u else None,
             "by_caudal_damping": per_d,
         }
@@ -584,7 +593,7 @@ def claim_6(two: StudyResults | None, three: StudyResults | None) -> Claim:
         ):
             z[
                 sr_v.index(r.params["cranial_stiffness_ratio"]), dr_v.index(r.params["cranial_damping_ratio"])
-            ] = _a(r, "haptic_memory")
+            ] = _a(r, HM)
         fig["two_region"] = {
             "stiffness_ratio": sr_v,
             "damping_ratio": dr_v,
@@ -596,7 +605,7 @@ def claim_6(two: StudyResults | None, three: StudyResults | None) -> Claim:
         for r in three.rows:
             region, cond = str(r.params["fixed"]).split("_", 1)
             by.setdefault(region, {})
-            by[region][cond] = max(by[region].get(cond, -1.0), _a(r, "objective"))
+            by[region][cond] = max(by[region].get(cond, -1.0), _a(r, OBJECTIVE))
         best_fixed = {k: max(v.values()) for k, v in by.items()}
         others = [best_fixed[k] for k in ("cranial", "middle") if k in best_fixed]
         cd = best_fixed.get("caudal", float("nan"))
@@ -630,18 +639,16 @@ def claim_7(lig: StudyResults | None) -> Claim:
         return _missing(7, ["ligaments (all four conditions)"])
 
     def caudal_lp(k: str) -> float:
-        pj = get[k].attrs.get("per_joint", {}).get("learning_performance")
+        pj = get[k].attrs.get(PER_JOINT, {}).get(LP)
         return float(np.mean(pj[12:])) if pj else float("nan")
 
     c = {k: caudal_lp(k) for k in needed}
-    lp = {k: _a(get[k], "learning_performance") for k in needed}
-    hm = {k: _a(get[k], "haptic_memory") for k in needed}
+    lp = {k: _a(get[k], LP) for k in needed}
+    hm = {k: _a(get[k], HM) for k in needed}
     caudal_up = c["ligament"] > c["uniform"] and c["muscle_ligament"] > c["muscle"]
     memory_up = hm["muscle_ligament"] - hm["uniform"] >= _margin(
-        get["muscle_ligament"], get["uniform"], "haptic_memory"
-    ) and lp["muscle_ligament"] >= lp["uniform"] - _margin(
-        get["muscle_ligament"], get["uniform"], "learning_performance"
-    )
+        get["muscle_ligament"], get["uniform"], HM
+    ) and lp["muscle_ligament"] >= lp["uniform"] - _margin(get["muscle_ligament"], get["uniform"], LP)
     checks = {
         f"caudal per-joint LP uniform {c['uniform']:.3f} -> ligament {c['ligament']:.3f}, "
         f"muscle {c['muscle']:.3f} -> muscle + ligament {c['muscle_ligament']:.3f} "
@@ -649,7 +656,7 @@ def claim_7(lig: StudyResults | None) -> Claim:
         f"HM uniform {hm['uniform']:.3f} -> muscle + ligament {hm['muscle_ligament']:.3f} with LP "
         f"{lp['uniform']:.3f} -> {lp['muscle_ligament']:.3f}": memory_up,
     }
-    fig = {k: get[k].attrs.get("per_joint", {}).get("learning_performance") for k in needed}
+    fig = {k: get[k].attrs.get(PER_JOINT, {}).get(LP) for k in needed}
     return _made(
         7,
         checks,
@@ -677,7 +684,7 @@ def claim_8(rt: StudyResults | None) -> Claim:
     table, holds, graceful = [], [], []
     fig: dict[str, Any] = {}
     for r in rt.rows:
-        info = r.attrs.get("realtime")
+        info = r.attrs.get(REALTIME)
         if not info:
             continue
         w = list(info["windows"])

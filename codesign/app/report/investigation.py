@@ -14,6 +14,19 @@ from typing import Any
 
 from codesign.app.report.results import Row, StudyResults
 from codesign.serialize import json_ready
+from codesign.store.record import (
+    COLLISION_TIME,
+    CONTACT_FRACTION,
+    ESP_INDEX,
+    HM,
+    HM_PRECONTACT,
+    INFORMATION_OBJECTIVE,
+    LP,
+    MODES,
+    OBJECTIVE,
+    OBJECTIVE_SE,
+    PEAK_FORCE,
+)
 
 __all__ = ["MODEL_NOTES", "findings"]
 
@@ -43,13 +56,13 @@ def _r(x: Any, n: int = 3) -> Any:
 def _scores(row: Row) -> dict[str, Any]:
     a = row.attrs
     return {
-        "LP": _r(a.get("learning_performance")),
-        "HM": _r(a.get("haptic_memory")),
-        "LP_x_HM": _r(a.get("objective")),
-        "LP_x_HM_se": _r(a.get("objective_se")),
-        "information_objective": _r(a.get("information_objective")),
-        "ESP_index_rad": _r(a.get("esp_index"), 6),
-        "collision_time_s": _r(a.get("collision_time_s")),
+        "LP": _r(a.get(LP)),
+        "HM": _r(a.get(HM)),
+        "LP_x_HM": _r(a.get(OBJECTIVE)),
+        "LP_x_HM_se": _r(a.get(OBJECTIVE_SE)),
+        "information_objective": _r(a.get(INFORMATION_OBJECTIVE)),
+        "ESP_index_rad": _r(a.get(ESP_INDEX), 6),
+        "collision_time_s": _r(a.get(COLLISION_TIME)),
     }
 
 
@@ -85,7 +98,7 @@ def _washout(by: dict[str, StudyResults]) -> dict[str, Any] | None:
 def _modes(bodies: StudyResults) -> dict[str, Any] | None:
     table = []
     for row in bodies.rows:
-        m = row.attrs.get("modes")
+        m = row.attrs.get(MODES)
         if not m or row.params.get("input") != "rapid":
             continue
         table.append(
@@ -123,16 +136,16 @@ def _contact(bodies: StudyResults) -> dict[str, Any]:
     early = 0
     for row in bodies.rows:
         a = row.attrs
-        share = a.get("memory_window_contact_fraction")
+        share = a.get(CONTACT_FRACTION)
         early += share is not None and share > 0
         table.append(
             {
                 "body": row.params.get("body"),
                 "input": row.params.get("input"),
                 "contact_share_0_to_T/4": _r(share),
-                "HM": _r(a.get("haptic_memory")),
-                "HM_before_any_contact": _r(a.get("haptic_memory_precontact")),
-                "collision_time_s": _r(a.get("collision_time_s")),
+                "HM": _r(a.get(HM)),
+                "HM_before_any_contact": _r(a.get(HM_PRECONTACT)),
+                "collision_time_s": _r(a.get(COLLISION_TIME)),
             }
         )
     return {
@@ -155,18 +168,18 @@ FORCE_RATING_N = 40.0
 
 def _beak_force(results: Sequence[StudyResults]) -> dict[str, Any] | None:
     """The exact peak vertical beak force of every design that recorded it, against the rating."""
-    rows = [(r.name, row) for r in results for row in r.rows if row.attrs.get("peak_force_vertical_N")]
+    rows = [(r.name, row) for r in results for row in r.rows if row.attrs.get(PEAK_FORCE)]
     if not rows:
         return None
-    peaks = sorted(float(row.attrs["peak_force_vertical_N"]) for _, row in rows)
+    peaks = sorted(float(row.attrs[PEAK_FORCE]) for _, row in rows)
     over = sum(p > FORCE_RATING_N for p in peaks)
     table = [
         {
             "study": name,
             "design": ", ".join(f"{k}={v}" for k, v in row.params.items()),
-            "peak_force_vertical_N": _r(row.attrs["peak_force_vertical_N"], 1),
+            "peak_force_vertical_N": _r(row.attrs[PEAK_FORCE], 1),
         }
-        for name, row in sorted(rows, key=lambda nr: -float(nr[1].attrs["peak_force_vertical_N"]))[:5]
+        for name, row in sorted(rows, key=lambda nr: -float(nr[1].attrs[PEAK_FORCE]))[:5]
     ]
     return {
         "title": "Beak force against the MMS101's rating (checked, contact unchanged)",
@@ -255,7 +268,7 @@ def findings(results: Sequence[StudyResults]) -> list[dict[str, Any]]:
         out.append(force)
     grid = by.get("input_grid")
     if grid is not None:
-        sat = sum(1 for r in grid.rows if (r.attrs.get("objective") or 0) >= 0.999)
+        sat = sum(1 for r in grid.rows if (r.attrs.get(OBJECTIVE) or 0) >= 0.999)
         out.append(
             {
                 "title": "Saturation",

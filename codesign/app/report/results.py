@@ -19,7 +19,9 @@ import optuna
 from optuna.trial import TrialState
 
 from codesign.exceptions import SpecError
-from codesign.search.analysis import load_results, storage_url
+from codesign.search.analysis import load_results
+from codesign.store.record import TrialRecord, fail_reason
+from codesign.store.storage import artifact_store, default_url, read_storage
 
 __all__ = ["ROLES", "Row", "StudyResults", "load_study_results", "role_of"]
 
@@ -43,13 +45,19 @@ ROLES = {
 
 
 class Row(NamedTuple):
-    """One COMPLETE trial: ``params`` (name -> value), ``attrs`` (user attributes) and
-    ``series`` (name -> array, empty where the study kept none)."""
+    """One COMPLETE trial: ``params`` (name -> value), ``attrs`` (its user attributes, named as
+    :class:`~codesign.store.record.TrialRecord` names them) and ``series`` (name -> array, empty
+    where the study kept none)."""
 
     number: int
     params: dict[str, Any]
     attrs: dict[str, Any]
     series: dict[str, np.ndarray]
+
+    @property
+    def record(self) -> TrialRecord:
+        """The trial's record, read from ``attrs``."""
+        return TrialRecord.from_attrs(self.attrs)
 
 
 class StudyResults(NamedTuple):
@@ -89,12 +97,14 @@ def role_of(name: str) -> str:
     return ROLES[key]
 
 
-def _series(ostudy: optuna.Study, trial: optuna.trial.FrozenTrial, store: Any) -> dict[str, np.ndarray]:
-    if store is None:
-        return {}
+def _series(
+    storage: optuna.storages.BaseStorage,
+    trial: optuna.trial.FrozenTrial,
+    store: optuna.artifacts.FileSystemArtifactStore,
+) -> dict[str, np.ndarray]:
     metas = [
         m
-        for m in optuna.artifacts.get_all_artifact_meta(trial, storage=ostudy._storage)
+        for m in optuna.artifacts.get_all_artifact_meta(trial, storage=storage)
         if m.filename == "series.npz"
     ]
     if not metas:
@@ -114,18 +124,17 @@ def load_study_results(ref: str, storage: str | None = None) -> StudyResults:
     Raises:
       SpecError: no such study, or one the report does not know (:data:`ROLES`).
     """
-    from codesign.search.optimize import _artifact_store
-
     ostudy, _ = load_results(ref, storage)
     role = role_of(ostudy.study_name)
-    store = _artifact_store(storage_url(ostudy.study_name, storage))
+    url = default_url(ostudy.study_name, storage)
+    rdb, store = read_storage(url), artifact_store(url)
     trials = ostudy.get_trials(deepcopy=False)
     rows = []
     for t in trials:
         if t.state != TrialState.COMPLETE:
             continue
-        rows.append(Row(t.number, dict(t.params), dict(t.user_attrs), _series(ostudy, t, store)))
-    failed = sum(1 for t in trials if t.state == TrialState.FAIL and "fail_reason" in t.user_attrs)
-    seconds = float(sum(t.user_attrs.get("seconds_trial", 0.0) for t in trials))
-    fidelity = next((r.attrs.get("fidelity", {}).get("name", "?") for r in rows), "?")
+        rows.append(Row(t.number, dict(t.params), dict(t.user_attrs), _series(rdb, t, store)))
+    failed = sum(1 for t in trials if t.state == TrialState.FAIL and fail_reason(t) is not None)
+    seconds = float(sum(TrialRecord.from_trial(t).seconds_trial or 0.0 for t in trials))
+    fidelity = next(((r.record.fidelity or {}).get("name", "?") for r in rows), "?")
     return StudyResults(ostudy.study_name, role, fidelity, rows, failed, seconds)

@@ -1,0 +1,96 @@
+"""The one place that knows more of Optuna than its public API (``optuna>=5.1,<6``).
+
+Everything here either uses Optuna's public API in a way the rest of the package should not
+repeat (:class:`SeededPerTrial`), or reaches into what Optuna keeps private because no public
+call does the job (:func:`set_trial_user_attr`, :func:`grid_point`). ``tests/test_adapter.py``
+fails loudly when an Optuna release changes what these rely on; no other module reads a private
+attribute of an Optuna object (``tests/test_architecture.py``).
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+import optuna
+from optuna.distributions import BaseDistribution
+from optuna.trial import FrozenTrial, TrialState
+
+__all__ = ["SeededPerTrial", "trial_seed", "set_trial_user_attr", "grid_point"]
+
+
+def trial_seed(seed: int, number: int) -> int:
+    """The seed of trial ``number`` of a study seeded ``seed`` (a 32-bit integer)."""
+    return int(np.random.SeedSequence([seed, number]).generate_state(1)[0])
+
+
+class SeededPerTrial(optuna.samplers.BaseSampler):
+    """A sampler whose random numbers for a trial come from (study seed, trial number), not
+    from a per-process stream.
+
+    Every worker starts from the same seed, so per-process streams would make two workers
+    propose the same points (each point evaluated once per worker); one worker stays
+    reproducible: the same seed gives the same trials. Each trial gets a fresh sampler from
+    ``make(trial_seed(seed, trial.number))``, which is equivalent to one long-lived sampler for
+    Optuna's samplers (TPE, NSGA-II, GP, random): they keep their state in the storage (GP's
+    cache of kernel parameters only warm-starts its fit).
+
+    Args:
+      make: builds the inner sampler from a seed.
+      seed: the study's seed.
+    """
+
+    def __init__(self, make: Callable[[int], optuna.samplers.BaseSampler], seed: int) -> None:
+        self._make = make
+        self._seed = seed
+        self._inner: dict[int, optuna.samplers.BaseSampler] = {}
+        self._lock = threading.Lock()
+
+    def _sampler(self, trial: FrozenTrial) -> optuna.samplers.BaseSampler:
+        with self._lock:
+            if trial.number not in self._inner:
+                self._inner[trial.number] = self._make(trial_seed(self._seed, trial.number))
+            return self._inner[trial.number]
+
+    def before_trial(self, study: optuna.Study, trial: FrozenTrial) -> None:
+        self._sampler(trial).before_trial(study, trial)
+
+    def infer_relative_search_space(
+        self, study: optuna.Study, trial: FrozenTrial
+    ) -> dict[str, BaseDistribution]:
+        return self._sampler(trial).infer_relative_search_space(study, trial)
+
+    def sample_relative(
+        self, study: optuna.Study, trial: FrozenTrial, search_space: dict[str, BaseDistribution]
+    ) -> dict[str, Any]:
+        return self._sampler(trial).sample_relative(study, trial, search_space)
+
+    def sample_independent(
+        self, study: optuna.Study, trial: FrozenTrial, param_name: str, param_distribution: BaseDistribution
+    ) -> Any:
+        return self._sampler(trial).sample_independent(study, trial, param_name, param_distribution)
+
+    def after_trial(
+        self, study: optuna.Study, trial: FrozenTrial, state: TrialState, values: Sequence[float] | None
+    ) -> None:
+        sampler = self._sampler(trial)
+        with self._lock:
+            self._inner.pop(trial.number, None)
+        sampler.after_trial(study, trial, state, values)
+
+    def reseed_rng(self) -> None:
+        """Nothing to reseed: each trial's seed is fixed by its number."""
+
+
+def set_trial_user_attr(study: optuna.Study, trial: FrozenTrial, key: str, value: Any) -> None:
+    """Record a user attribute on a running trial from inside a sampler, which is handed a
+    ``FrozenTrial`` (Optuna has no public call for it; its own samplers do the same)."""
+    study._storage.set_trial_user_attr(trial._trial_id, key, value)
+
+
+def grid_point(trial: FrozenTrial) -> int | None:
+    """The index of the grid point Optuna's ``GridSampler`` gave ``trial`` (its system
+    attribute ``grid_id``), None before the sampler gave one."""
+    return trial.system_attrs.get("grid_id")

@@ -1,0 +1,209 @@
+"""What a trial records, written once and read back as one typed object.
+
+Every evaluated trial of a study stores, as Optuna user attributes under the names of the
+fields of :class:`TrialRecord`: the scores of :data:`codesign.score.evaluate.SCORE_KEYS` (LP,
+HM, LP x HM, their companions and standard errors), the ESP index [rad], the best silhouette,
+the collision time [s] and the other scalars of the evaluation, the timings [s], the fidelity,
+the results of the study's ``analyses`` (``per_joint``, ``realtime``, ``modes``), where a
+constraint needs them the hardware metrics, and the constraint violations (<= 0 feasible). A
+diverged or unbuildable design records its ``fail_reason``; every trial its ``seconds_trial``.
+The names are those of the stored studies in ``runs/``: they never change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import optuna
+from optuna.trial import FrozenTrial
+
+from codesign.score.evaluate import SCORE_KEYS
+
+__all__ = [
+    "TrialRecord",
+    "EVALUATION_KEYS",
+    "LP",
+    "HM",
+    "OBJECTIVE",
+    "OBJECTIVE_SE",
+    "INFORMATION_OBJECTIVE",
+    "ESP_INDEX",
+    "SILHOUETTE_MAX",
+    "CHANCE",
+    "COLLISION_TIME",
+    "HM_PRECONTACT",
+    "CONTACT_FRACTION",
+    "PEAK_FORCE",
+    "FAIL_REASON",
+    "PER_JOINT",
+    "REALTIME",
+    "MODES",
+    "fail_reason",
+]
+
+#: Stored names of the attributes readers pick by name.
+LP = "learning_performance"
+HM = "haptic_memory"
+OBJECTIVE = "objective"
+OBJECTIVE_SE = "objective_se"
+INFORMATION_OBJECTIVE = "information_objective"
+ESP_INDEX = "esp_index"
+SILHOUETTE_MAX = "silhouette_max"
+CHANCE = "chance"
+COLLISION_TIME = "collision_time_s"
+HM_PRECONTACT = "haptic_memory_precontact"
+CONTACT_FRACTION = "memory_window_contact_fraction"
+PEAK_FORCE = "peak_force_vertical_N"
+FAIL_REASON = "fail_reason"
+PER_JOINT = "per_joint"
+REALTIME = "realtime"
+MODES = "modes"
+
+#: What every evaluated trial records from :meth:`codesign.score.evaluate.Evaluation.to_json`,
+#: in this order (None where the value is NaN).
+EVALUATION_KEYS: tuple[str, ...] = (
+    *SCORE_KEYS,
+    ESP_INDEX,
+    SILHOUETTE_MAX,
+    "noise_enabled",
+    PEAK_FORCE,
+    CHANCE,
+    COLLISION_TIME,
+    HM_PRECONTACT,
+    CONTACT_FRACTION,
+    "seconds_simulation",
+    "seconds_readout",
+)
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """The user attributes of one trial; None where the trial did not record a field (or
+    recorded NaN). ``other`` holds any attribute that is not a field (e.g. the CMA-ES tag).
+
+    Scores are dimensionless (LP, HM, probabilities), in bits (``*_information_bits``) or as
+    named; the ESP index [rad]; times [s]; the peak vertical force [N]."""
+
+    learning_performance: float | None = None
+    learning_performance_se: float | None = None
+    haptic_memory: float | None = None
+    haptic_memory_se: float | None = None
+    objective: float | None = None
+    objective_se: float | None = None
+    learning_probability: float | None = None
+    learning_probability_se: float | None = None
+    haptic_probability: float | None = None
+    haptic_probability_se: float | None = None
+    learning_information_bits: float | None = None
+    learning_information_bits_se: float | None = None
+    haptic_information_bits: float | None = None
+    haptic_information_bits_se: float | None = None
+    information_objective: float | None = None
+    information_objective_se: float | None = None
+    esp_index: float | None = None
+    silhouette_max: float | None = None
+    noise_enabled: bool | None = None
+    peak_force_vertical_N: float | None = None
+    chance: float | None = None
+    collision_time_s: float | None = None
+    haptic_memory_precontact: float | None = None
+    memory_window_contact_fraction: float | None = None
+    seconds_simulation: float | None = None
+    seconds_readout: float | None = None
+    #: Results of the study's ``analyses`` (see :data:`codesign.score.evaluate.ANALYSES`).
+    per_joint: Mapping[str, Any] | None = None
+    realtime: Mapping[str, Any] | None = None
+    modes: Mapping[str, Any] | None = None
+    #: The :class:`codesign.score.evaluate.Fidelity` as a dict; set on every evaluated trial.
+    fidelity: Mapping[str, Any] | None = None
+    #: Worst per cent error of any joint's S, D or ligament, and the joints missing the tolerance.
+    hardware_error_pct: float | None = None
+    hardware_unreachable: float | None = None
+    #: One violation per study constraint, <= 0 where satisfied.
+    constraint_violations: tuple[float, ...] | None = None
+    fail_reason: str | None = None
+    seconds_trial: float | None = None
+    other: Mapping[str, Any] = field(default_factory=dict)
+
+    # -- writing
+    @classmethod
+    def of_evaluation(
+        cls,
+        summary: Mapping[str, Any],
+        analyses: Iterable[str] = (),
+        hardware: bool = False,
+        constraint_violations: Iterable[float] | None = None,
+    ) -> TrialRecord:
+        """The record of an evaluated trial from its ``Evaluation.to_json()`` ``summary`` (plus
+        the hardware metrics of :func:`codesign.parts.mapping.buildability` where ``hardware``):
+        :data:`EVALUATION_KEYS`, the fidelity and the ``analyses`` the evaluation added."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        values: dict[str, Any] = {k: summary[k] for k in EVALUATION_KEYS}
+        other: dict[str, Any] = {}
+        for name in analyses:
+            (values if name in known else other)[name] = summary[name]
+        values["fidelity"] = summary["fidelity"]
+        if hardware:
+            values["hardware_error_pct"] = summary["hardware_error_pct"]
+            values["hardware_unreachable"] = summary["hardware_unreachable"]
+        if constraint_violations is not None:
+            values["constraint_violations"] = tuple(constraint_violations)
+        return cls(**values, other=other)
+
+    def attrs(self) -> dict[str, Any]:
+        """The user attributes this record stores, in the order they are written: on an
+        evaluated trial (``fidelity`` set) every key of :data:`EVALUATION_KEYS`, None included;
+        any other field where set; then ``other``."""
+        evaluated = self.fidelity is not None
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            if f.name == "other":
+                continue
+            value = getattr(self, f.name)
+            if value is not None or (evaluated and f.name in EVALUATION_KEYS):
+                out[f.name] = list(value) if f.name == "constraint_violations" else value
+        out.update(self.other)
+        return out
+
+    def write(self, trial: optuna.Trial) -> None:
+        """Store the record on the running ``trial`` (see :meth:`attrs`)."""
+        for key, value in self.attrs().items():
+            trial.set_user_attr(key, value)
+
+    # -- reading
+    @classmethod
+    def from_attrs(cls, attrs: Mapping[str, Any]) -> TrialRecord:
+        """The record of stored user attributes (a trial's ``user_attrs``, a report row's)."""
+        known = {f.name for f in dataclasses.fields(cls)} - {"other"}
+        values = {k: v for k, v in attrs.items() if k in known}
+        if values.get("constraint_violations") is not None:
+            values["constraint_violations"] = tuple(values["constraint_violations"])
+        return cls(**values, other={k: v for k, v in attrs.items() if k not in known})
+
+    @classmethod
+    def from_trial(cls, trial: FrozenTrial) -> TrialRecord:
+        return cls.from_attrs(trial.user_attrs)
+
+    def get(self, name: str, default: Any = None) -> Any:
+        """The attribute stored as ``name`` (a field or one of ``other``); ``default`` where the
+        trial recorded none (or None)."""
+        if name != "other" and name in self.__dataclass_fields__:
+            value = getattr(self, name)
+        else:
+            value = self.other.get(name)
+        return default if value is None else value
+
+    @property
+    def feasible(self) -> bool:
+        """Every constraint violation <= 0 (True without constraints)."""
+        return all(v <= 0 for v in self.constraint_violations or ())
+
+
+def fail_reason(trial: FrozenTrial) -> str | None:
+    """Why the trial failed, where it recorded a reason (a diverged or unbuildable design; a
+    worker killed mid-trial leaves none). Reads that one attribute only: for loops over every
+    trial of a study."""
+    return trial.user_attrs.get(FAIL_REASON)
