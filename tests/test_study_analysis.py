@@ -84,7 +84,7 @@ def test_heatmap_cell_is_the_trials_objective(tiny: Tiny) -> None:
     data = heatmap_data(tiny.ostudy, "stiffness", "damping")
     assert data.x_values == [0.1, 17.5] and data.y_values == [0.02, 1.5]
     assert data.x_log and data.y_log and data.z.shape == (1, 1, 2, 2)
-    assert np.all(data.count == 1)
+    assert np.all(data.counts == 1)
     for t in tiny.ostudy.get_trials(states=(TrialState.COMPLETE,)):
         ix = data.x_values.index(t.params["stiffness"])
         iy = data.y_values.index(t.params["damping"])
@@ -103,7 +103,7 @@ def test_heatmap_means_duplicates_leaves_nan_and_nests_outer_cells() -> None:
     data = heatmap_data(synthetic(rows), "s", "d", outer=("T", "A"))
     assert data.outer_values == ([1.0, 2.0], [1.0, 5.0])
     assert data.z.shape == (2, 2, 2, 2)
-    assert data.z[0, 0, 0, 0] == pytest.approx(0.3) and data.count[0, 0, 0, 0] == 2
+    assert data.z[0, 0, 0, 0] == pytest.approx(0.3) and data.counts[0, 0, 0, 0] == 2
     assert data.z[0, 0, 0, 1] == 0.5
     assert data.z[1, 1, 1, 1] == 0.9
     assert np.isnan(data.z[0, 0, 1, 0]) and np.isnan(data.z[0, 1]).all() and np.isnan(data.z[1, 0]).all()

@@ -86,7 +86,7 @@ def _lookup(grid: Any, trials: list[Any], value: str = "objective") -> Any:
     axes = [np.array(p.grid(), dtype=float) for p in grid.parameters]
     logs = [p.log for p in grid.parameters]
 
-    def value(params: dict[str, float]) -> float:
+    def lookup(params: dict[str, float]) -> float:
         key = []
         for p, ax, log in zip(grid.parameters, axes, logs, strict=True):
             x = float(params[p.name]) if p.name in params else float(ax[0])  # a fixed setting
@@ -94,7 +94,7 @@ def _lookup(grid: Any, trials: list[Any], value: str = "objective") -> Any:
             key.append(float(ax[int(np.argmin(dist))]))
         return float(table.get(tuple(key), float("nan")))
 
-    return value
+    return lookup
 
 
 def _replay(study: Any, value: Any, budget: int) -> list[float]:
@@ -108,10 +108,10 @@ def _replay(study: Any, value: Any, budget: int) -> list[float]:
     dists = search_space(study)
 
     def objective(trial: optuna.Trial) -> float:
-        return value({name: suggest(trial, name, d) for name, d in dists.items()})
+        return float(value({name: suggest(trial, name, d) for name, d in dists.items()}))
 
     ostudy.optimize(objective, n_trials=budget)
-    return [t.values[0] for t in sorted(ostudy.trials, key=lambda t: t.number)]
+    return [float(t.values[0]) for t in sorted(ostudy.trials, key=lambda t: t.number)]
 
 
 def sample_efficiency(

@@ -194,7 +194,8 @@ class JointBuild:
         out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "flags"}
         out["flags"] = "; ".join(self.flags)
         out["reachable"] = self.reachable
-        return json_ready(out)
+        row: dict[str, Any] = json_ready(out)
+        return row
 
 
 @dataclass(frozen=True)

@@ -68,7 +68,7 @@ class HeatmapData(NamedTuple):
     outer: tuple[str, ...]
     outer_values: tuple[list[Any], ...]
     z: np.ndarray
-    count: np.ndarray
+    counts: np.ndarray  # trials per cell
 
 
 class HistoryData(NamedTuple):
@@ -227,7 +227,7 @@ def heatmap_data(
         outer=outer,
         outer_values=outer_axes,
         z=z,
-        count=count,
+        counts=count,
     )
 
 
@@ -346,7 +346,7 @@ class DiscriminationData(NamedTuple):
 
 def _design_values(
     ostudy: optuna.Study, attr: str, ignore: Sequence[str]
-) -> dict[tuple, tuple[float, float, dict]]:
+) -> dict[tuple[Any, ...], tuple[float, float, dict[str, Any]]]:
     out = {}
     for t in complete_trials(ostudy):
         record = TrialRecord.from_trial(t)

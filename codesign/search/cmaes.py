@@ -122,13 +122,14 @@ class PycmaSampler(optuna.samplers.BaseSampler):
             if free:
                 i = free[0]
                 return np.asarray(xs[i]), [restart, gen, i]
-            if any(s.state not in (TrialState.COMPLETE, TrialState.FAIL) for s in slots):  # type: ignore[union-attr]
+            taken = [s for s in slots if s is not None]  # every slot (no free one)
+            if any(s.state not in (TrialState.COMPLETE, TrialState.FAIL) for s in taken):
                 # The generation is handed out but not yet finished (parallel workers): sample
                 # around the current mean without changing the replayed run.
                 x = np.clip(es.mean + es.sigma * np.random.default_rng().standard_normal(len(xs[0])), 0, 1)
                 return x, [-1, gen, -1]
             # CMA-ES minimizes: tell minus the objective; a failed trial gets worse than the worst.
-            fit = [-(s.values[0]) if s.state == TrialState.COMPLETE else -(worst - 1.0) for s in slots]  # type: ignore[union-attr,index]
+            fit = [-(s.values[0]) if s.state == TrialState.COMPLETE else -(worst - 1.0) for s in taken]
             es.tell(xs, fit)
             gen += 1
             if es.stop():

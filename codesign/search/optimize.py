@@ -167,7 +167,7 @@ def _evaluate_trial(
         extra = []
         if "series" in study.analyses:
             extra.append(Path(tmp) / "series.npz")
-            np.savez_compressed(extra[0], **ev.series())
+            np.savez_compressed(extra[0], **ev.series())  # type: ignore[arg-type]  # numpy's stub: **kwds as allow_pickle
         for p in (*paths, metrics, *extra):
             optuna.artifacts.upload_artifact(artifact_store=store, file_path=str(p), study_or_trial=trial)
     return _values(study, ev)

@@ -33,7 +33,7 @@ import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -182,7 +182,7 @@ class Study:
     analyses: tuple[str, ...] = ()
 
     @property
-    def directions(self) -> list[str]:
+    def directions(self) -> list[Literal["maximize"]]:
         return ["maximize"] * len(OBJECTIVE_KEYS[self.objective])
 
     def morphology(self, params: Mapping[str, Any]) -> Morphology:
@@ -494,14 +494,19 @@ def _analyses(source: str, data: Mapping[str, Any]) -> tuple[str, ...]:
     return tuple(dict.fromkeys(analyses))
 
 
+def _low_corner(p: Parameter) -> Any:
+    """The first choice of a categorical parameter, else the low end of its range."""
+    if p.kind == "categorical":
+        return p.choices[0]
+    assert p.low is not None  # a numeric parameter has a range
+    return int(p.low) if p.kind == "int" else p.low
+
+
 def _check_designs(study: Study) -> None:
     """Every parameter must land on a real spec field: try each at the low corner of its range,
     under every preset (a preset may define the regions a path names), then all together."""
     source, base, parameters = study.source, study.base, study.parameters
-    probes = {
-        p.name: p.choices[0] if p.kind == "categorical" else (int(p.low) if p.kind == "int" else p.low)  # type: ignore[arg-type]
-        for p in parameters
-    }
+    probes = {p.name: _low_corner(p) for p in parameters}
     preset_params = [p for p in parameters if p.presets]
     for combo in itertools.product(*(p.choices for p in preset_params)):
         chosen = dict(probes, **{p.name: c for p, c in zip(preset_params, combo, strict=True)})

@@ -50,7 +50,8 @@ def load_design(
     from codesign.search.analysis import load_results
     from codesign.search.optimize import best_summary
 
-    path = _study_file(study)  # type: ignore[arg-type]
+    assert study is not None  # exactly one of spec and study is given
+    path = _study_file(study)
     ostudy, s = load_results(path, storage)
     assert s is not None
     if trial is None:

@@ -115,7 +115,7 @@ def _margin(a: Row | None, b: Row | None, key: str) -> float:
 
 
 def _speed(row: Row) -> float:
-    return round(row.params["amplitude"] / row.params["period"], 6)
+    return round(float(row.params["amplitude"]) / float(row.params["period"]), 6)
 
 
 def _made(
@@ -432,7 +432,8 @@ def claim_4(bodies: StudyResults | None) -> Claim:
 
 def _mean_silhouette(row: Row) -> np.ndarray:
     """Each joint's silhouette averaged over the period (17,)."""
-    return row.series["silhouette_joints"].astype(float).mean(axis=1)
+    mean: np.ndarray = row.series["silhouette_joints"].astype(float).mean(axis=1)
+    return mean
 
 
 def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
