@@ -15,7 +15,7 @@ from codesign.design.spec import (
     morphology_from_dict,
 )
 from codesign.exceptions import SpecError
-from codesign.score.evaluate import FIDELITIES, apply_fidelity
+from codesign.score.fidelity import FIDELITIES, apply_fidelity
 from tests.conftest import ROOT
 
 S, D = "stiffness_Nm_per_rad", "damping_Nms_per_rad"

@@ -11,7 +11,8 @@ import pytest
 from codesign.design.spec import default_morphology
 from codesign.exceptions import SpecError
 from codesign.score import metrics
-from codesign.score.evaluate import FIDELITIES, evaluate, resolve_fidelity
+from codesign.score.evaluate import evaluate
+from codesign.score.fidelity import FIDELITIES, resolve_fidelity
 from tests.conftest import ROOT
 
 TINY = {"n_initial_states": 3, "n_periods": 3, "n_washout": 1, "n_train": 2, "n_combinations": 2}
@@ -46,7 +47,7 @@ def test_same_seed_same_scores(tiny_eval) -> None:
 
 def test_esp_index_matches_the_metric_on_recorded_joints() -> None:
     # Direct oracle: the evaluation's ESP index is the class mean of metrics.esp_index.
-    from codesign.score.evaluate import apply_fidelity
+    from codesign.score.fidelity import apply_fidelity
     from codesign.sim.simulate import acquire
 
     fid = resolve_fidelity("quick", TINY)

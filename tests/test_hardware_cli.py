@@ -14,7 +14,7 @@ from codesign.app.hardware.build_sheet import FILES, dump_toml
 from codesign.app.hardware.transfer_gap import gap_plot_data, transfer_gap
 from codesign.design.spec import JOINT_NAMES, load_morphology, morphology_from_dict
 from codesign.parts.mapping import given_motion, map_design
-from codesign.score.evaluate import FIDELITIES
+from codesign.score.fidelity import FIDELITIES
 from tests.conftest import ROOT, TINY
 
 PAPER_BEST = str(ROOT / "morphologies/paper_best.toml")

@@ -16,7 +16,8 @@ from codesign.app.report import claims as C
 from codesign.app.report.results import ROLES, Row, StudyResults, role_of
 from codesign.design.spec import load_morphology
 from codesign.exceptions import SpecError
-from codesign.score.evaluate import evaluate, resolve_fidelity
+from codesign.score.evaluate import evaluate
+from codesign.score.fidelity import resolve_fidelity
 from codesign.search import load_study, run_worker
 from tests.conftest import ROOT, TINY
 

@@ -126,7 +126,7 @@ def bench_readout(
     and the accuracy difference is the largest gap between its mean curve and the fast readout's
     on the same combinations."""
     from codesign.readout import accuracy as readout
-    from codesign.score.evaluate import apply_fidelity, resolve_fidelity
+    from codesign.score.fidelity import apply_fidelity, resolve_fidelity
 
     fid = resolve_fidelity(fidelity)
     m = apply_fidelity(morph, fid)
@@ -175,7 +175,7 @@ def readout_strength(
     from codesign.design.changes import with_changes
     from codesign.readout import accuracy as readout
     from codesign.score import metrics
-    from codesign.score.evaluate import apply_fidelity, resolve_fidelity
+    from codesign.score.fidelity import apply_fidelity, resolve_fidelity
 
     fid = resolve_fidelity(fidelity)
     bodies = STRENGTH_BODIES if bodies is None else bodies

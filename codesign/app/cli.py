@@ -313,7 +313,8 @@ class Evaluate(Command):
         parser.add_argument("--plots", type=Path, help="write PNG figures into this folder")
 
     def run(self, args: argparse.Namespace) -> int:
-        from codesign.score.evaluate import evaluate, resolve_fidelity
+        from codesign.score.evaluate import evaluate
+        from codesign.score.fidelity import resolve_fidelity
 
         morph = _load(args.spec)
         fidelity = resolve_fidelity(args.fidelity, dict(args.overrides))  # validate before simulating
@@ -404,7 +405,7 @@ class Bench(Command):
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.app.bench import bench_readout, bench_simulation
-        from codesign.score.evaluate import resolve_fidelity
+        from codesign.score.fidelity import resolve_fidelity
 
         morph = _load(args.spec)
         result: dict[str, object] = dict(bench_simulation(morph, repeat=args.repeat))
@@ -566,7 +567,7 @@ class TransferGap(Command):
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.app.hardware.transfer_gap import map_and_measure
-        from codesign.score.evaluate import resolve_fidelity
+        from codesign.score.fidelity import resolve_fidelity
 
         resolve_fidelity(args.fidelity)  # refuse a bad preset before simulating
         morph = _design(args)

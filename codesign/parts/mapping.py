@@ -106,7 +106,7 @@ def measure_motion(morph: Morphology, n_initial_states: int = 2, n_kept: int = 2
     Raises:
       SimulationDiverged: the design blew up.
     """
-    from codesign.score.evaluate import FIDELITIES, apply_fidelity
+    from codesign.score.fidelity import FIDELITIES, apply_fidelity
     from codesign.sim.simulate import acquire
 
     probe = with_changes(morph, {"sensors.channels": ["joint_angles", "beak_force"]})

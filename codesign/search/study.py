@@ -48,7 +48,8 @@ from codesign.design.spec import (
     read_toml,
 )
 from codesign.exceptions import SpecError
-from codesign.score.evaluate import ANALYSES, FIDELITIES, Fidelity, resolve_fidelity
+from codesign.score.evaluate import ANALYSES
+from codesign.score.fidelity import FIDELITIES, Fidelity, resolve_fidelity
 
 __all__ = [
     "ANALYSES",

@@ -117,7 +117,7 @@ class TrialRecord:
     per_joint: Mapping[str, Any] | None = None
     realtime: Mapping[str, Any] | None = None
     modes: Mapping[str, Any] | None = None
-    #: The :class:`codesign.score.evaluate.Fidelity` as a dict; set on every evaluated trial.
+    #: The :class:`codesign.score.fidelity.Fidelity` as a dict; set on every evaluated trial.
     fidelity: Mapping[str, Any] | None = None
     #: Worst per cent error of any joint's S, D or ligament, and the joints missing the tolerance.
     hardware_error_pct: float | None = None
