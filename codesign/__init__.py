@@ -1,5 +1,6 @@
 """codesign: co-design the body of a tendon-driven neck with what that body computes."""
 
+from codesign.design.changes import with_changes
 from codesign.design.spec import (
     JOINT_NAMES,
     Morphology,
@@ -29,5 +30,6 @@ __all__ = [
     "load_morphology",
     "default_morphology",
     "morphology_from_dict",
+    "with_changes",
 ]
 __version__ = "0.1.0"

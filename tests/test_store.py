@@ -11,7 +11,7 @@ import pytest
 
 from codesign.exceptions import CodesignError
 from codesign.score.evaluate import ANALYSES, SCORE_KEYS
-from codesign.search.study import CONSTRAINT_METRICS, HARDWARE_METRICS
+from codesign.search.study import CONSTRAINT_METRICS, HARDWARE_METRICS, OBJECTIVE_KEYS
 from codesign.store.record import EVALUATION_KEYS, TrialRecord, fail_reason
 from codesign.store.storage import artifact_store, default_url, grace_s, heartbeat_s, open_storage
 
@@ -30,6 +30,7 @@ def test_record_fields_are_the_stored_names() -> None:
     assert names == STORED_NAMES
     assert set(EVALUATION_KEYS) <= set(names)
     assert set(HARDWARE_METRICS) | set(CONSTRAINT_METRICS) <= set(names)
+    assert {k for keys in OBJECTIVE_KEYS.values() for k in keys} <= set(names)  # what a study maximizes
     assert set(ANALYSES) - {"series"} <= set(names)  # the series is an artifact, not an attribute
 
 

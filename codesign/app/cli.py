@@ -18,6 +18,7 @@ import numpy as np
 
 from codesign.design.spec import Morphology, default_morphology, load_morphology
 from codesign.exceptions import CodesignError, SimulationDiverged, SpecError
+from codesign.serialize import json_ready
 
 if TYPE_CHECKING:  # the commands import what they run when they run (fast start)
     from codesign.sim.simulate import Recording
@@ -232,9 +233,7 @@ class Discrimination(Command):
         out: dict[str, dict[str, Any]] = {}
         for value in args.value or ["lp_x_hm", "info_lp_x_hm"]:
             data = discrimination_data(ostudy, other, value, args.within)
-            out[value] = {
-                k: (None if isinstance(v, float) and v != v else v) for k, v in data._asdict().items()
-            }
+            out[value] = json_ready(data._asdict(), digits=None)  # NaN becomes null
         if args.json:
             print(json.dumps(out))
         else:

@@ -50,6 +50,7 @@ from codesign.design.spec import (
 from codesign.exceptions import SpecError
 from codesign.score.evaluate import ANALYSES
 from codesign.score.fidelity import FIDELITIES, Fidelity, resolve_fidelity
+from codesign.store import record
 
 __all__ = [
     "ANALYSES",
@@ -64,17 +65,17 @@ __all__ = [
 
 #: Constraint metrics the hardware mapping computes (codesign.parts.mapping.buildability): the
 #: worst per cent error of any joint's S, D or ligament, and how many joints miss 10 %.
-HARDWARE_METRICS = ("hardware_error_pct", "hardware_unreachable")
+HARDWARE_METRICS = record.HARDWARE_KEYS
 
-#: Trial results a constraint may bound (the user attributes every trial records).
+#: Trial results a constraint may bound (fields of the trial record every trial writes).
 CONSTRAINT_METRICS = (
-    "learning_performance",
-    "haptic_memory",
-    "objective",
-    "esp_index",
-    "silhouette_max",
-    "collision_time_s",
-    "seconds_simulation",
+    record.LP,
+    record.HM,
+    record.OBJECTIVE,
+    record.ESP_INDEX,
+    record.SILHOUETTE_MAX,
+    record.COLLISION_TIME,
+    record.SECONDS_SIMULATION,
     *HARDWARE_METRICS,
 )
 

@@ -41,6 +41,8 @@ __all__ = [
     "PER_JOINT",
     "REALTIME",
     "MODES",
+    "HARDWARE_KEYS",
+    "SECONDS_SIMULATION",
     "fail_reason",
 ]
 
@@ -61,6 +63,10 @@ FAIL_REASON = "fail_reason"
 PER_JOINT = "per_joint"
 REALTIME = "realtime"
 MODES = "modes"
+SECONDS_SIMULATION = "seconds_simulation"
+#: What :func:`codesign.parts.mapping.buildability` adds: the worst per cent error of any
+#: joint's S, D or ligament, and how many joints miss the tolerance.
+HARDWARE_KEYS = ("hardware_error_pct", "hardware_unreachable")
 
 #: What every evaluated trial records from :meth:`codesign.score.evaluate.Evaluation.to_json`,
 #: in this order (None where the value is NaN).
@@ -74,7 +80,7 @@ EVALUATION_KEYS: tuple[str, ...] = (
     COLLISION_TIME,
     HM_PRECONTACT,
     CONTACT_FRACTION,
-    "seconds_simulation",
+    SECONDS_SIMULATION,
     "seconds_readout",
 )
 
@@ -147,8 +153,7 @@ class TrialRecord:
             (values if name in known else other)[name] = summary[name]
         values["fidelity"] = summary["fidelity"]
         if hardware:
-            values["hardware_error_pct"] = summary["hardware_error_pct"]
-            values["hardware_unreachable"] = summary["hardware_unreachable"]
+            values.update({k: summary[k] for k in HARDWARE_KEYS})
         if constraint_violations is not None:
             values["constraint_violations"] = tuple(constraint_violations)
         return cls(**values, other=other)
