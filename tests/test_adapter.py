@@ -7,12 +7,19 @@ names the internal it guards.
 
 from __future__ import annotations
 
+import numpy as np
 import optuna
 import pytest
 from optuna.distributions import FloatDistribution
 from optuna.trial import TrialState
 
-from codesign.search.adapter import SeededPerTrial, grid_point, set_trial_user_attr, trial_seed
+from codesign.search.adapter import (
+    SeededPerTrial,
+    grid_point,
+    seeded_grid_sampler,
+    set_trial_user_attr,
+    trial_seed,
+)
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 X = FloatDistribution(0.0, 1.0)
@@ -41,6 +48,29 @@ def test_grid_point_reads_the_grid_samplers_system_attribute() -> None:
     points = [grid_point(t) for t in study.trials]
     assert sorted(points) == [0, 1, 2]
     assert grid_point(optuna.trial.create_trial(params={}, distributions={}, value=0.0)) is None
+
+
+def test_grid_sampler_keeps_the_seeds_order_and_picks_free_points_per_trial() -> None:
+    """GridSampler holds its random state as ``_rng.rng`` (a RandomState); the adapter reseeds
+    it per trial. Trial k gets the k-th point of the study seed's shuffle; points left free (here
+    by three enqueued trials) are picked by (seed, trial number): the same on a rerun."""
+    assert isinstance(optuna.samplers.GridSampler({"x": [0.0]})._rng.rng, np.random.RandomState)
+    space = {"x": [0.0, 0.25, 0.5, 0.75, 1.0]}
+    plain = optuna.create_study(sampler=optuna.samplers.GridSampler(space, seed=3))
+    plain.optimize(lambda t: t.suggest_float("x", 0.0, 1.0), n_trials=5)
+    ours = optuna.create_study(sampler=seeded_grid_sampler(space, 3))
+    ours.optimize(lambda t: t.suggest_float("x", 0.0, 1.0), n_trials=5)
+    assert [t.params["x"] for t in ours.trials] == [t.params["x"] for t in plain.trials]
+
+    def run() -> list[float]:
+        study = optuna.create_study(sampler=seeded_grid_sampler(space, 3))
+        for x in (0.1, 0.2, 0.3):
+            study.enqueue_trial({"x": x})
+        study.optimize(lambda t: t.suggest_float("x", 0.0, 1.0), n_trials=8)
+        return [t.params["x"] for t in study.trials]
+
+    first = run()
+    assert sorted(first[3:]) == space["x"] and first == run()
 
 
 def test_trial_seed_depends_on_seed_and_number() -> None:

@@ -18,7 +18,7 @@ import optuna
 from optuna.distributions import BaseDistribution
 from optuna.trial import FrozenTrial, TrialState
 
-__all__ = ["SeededPerTrial", "trial_seed", "set_trial_user_attr", "grid_point"]
+__all__ = ["SeededPerTrial", "trial_seed", "seeded_grid_sampler", "set_trial_user_attr", "grid_point"]
 
 
 def trial_seed(seed: int, number: int) -> int:
@@ -82,6 +82,23 @@ class SeededPerTrial(optuna.samplers.BaseSampler):
 
     def reseed_rng(self) -> None:
         """Nothing to reseed: each trial's seed is fixed by its number."""
+
+
+def seeded_grid_sampler(search_space: dict[str, list[Any]], seed: int) -> SeededPerTrial:
+    """Optuna's ``GridSampler`` with the grid shuffled by the study ``seed`` (trial k gets the
+    k-th point of that order) and, per trial, its pick among the points still free (after the
+    grid's first pass, or when workers collide) drawn from (study seed, trial number).
+
+    The grid sampler draws both from one random state, which it seeds at construction only;
+    the per-trial pick reseeds that state (``GridSampler._rng``; no public call takes a seed).
+    """
+
+    def make(choice_seed: int) -> optuna.samplers.BaseSampler:
+        sampler = optuna.samplers.GridSampler(search_space, seed=seed)
+        sampler._rng.rng.seed(choice_seed)
+        return sampler
+
+    return SeededPerTrial(make, seed)
 
 
 def set_trial_user_attr(study: optuna.Study, trial: FrozenTrial, key: str, value: Any) -> None:

@@ -80,7 +80,7 @@ class PycmaSampler(optuna.samplers.BaseSampler):
     def sample_relative(
         self, study: optuna.Study, trial: FrozenTrial, search_space: dict[str, BaseDistribution]
     ) -> dict[str, Any]:
-        x, tag = self._next_point(study)
+        x, tag = self._next_point(study, trial.number)
         set_trial_user_attr(study, trial, _KEY, tag)  # seen by the next trial's replay at once
         return self._decode(x)
 
@@ -103,7 +103,7 @@ class PycmaSampler(optuna.samplers.BaseSampler):
         opts = {"bounds": [0.0, 1.0], "seed": self._seed + 1 + restart, "popsize": popsize, "verbose": -9}
         return cma.CMAEvolutionStrategy(x0, sigma, opts)
 
-    def _next_point(self, study: optuna.Study) -> tuple[np.ndarray, list[int]]:
+    def _next_point(self, study: optuna.Study, number: int) -> tuple[np.ndarray, list[int]]:
         trials = study.get_trials(deepcopy=False)
         tagged: dict[tuple[int, int, int], FrozenTrial] = {}
         for t in trials:
@@ -126,7 +126,8 @@ class PycmaSampler(optuna.samplers.BaseSampler):
             if any(s.state not in (TrialState.COMPLETE, TrialState.FAIL) for s in taken):
                 # The generation is handed out but not yet finished (parallel workers): sample
                 # around the current mean without changing the replayed run.
-                x = np.clip(es.mean + es.sigma * np.random.default_rng().standard_normal(len(xs[0])), 0, 1)
+                rng = np.random.default_rng(trial_seed(self._seed, number))
+                x = np.clip(es.mean + es.sigma * rng.standard_normal(len(xs[0])), 0, 1)
                 return x, [-1, gen, -1]
             # CMA-ES minimizes: tell minus the objective; a failed trial gets worse than the worst.
             fit = [-(s.values[0]) if s.state == TrialState.COMPLETE else -(worst - 1.0) for s in taken]

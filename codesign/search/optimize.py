@@ -32,7 +32,7 @@ from optuna.trial import FrozenTrial, TrialState
 
 from codesign.exceptions import CodesignError
 from codesign.score.evaluate import evaluate
-from codesign.search.adapter import SeededPerTrial, grid_point
+from codesign.search.adapter import SeededPerTrial, grid_point, seeded_grid_sampler
 from codesign.search.cmaes import PycmaSampler, distributions
 from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, Study
 from codesign.store.record import (
@@ -80,13 +80,11 @@ def make_sampler(study: Study) -> optuna.samplers.BaseSampler:
     """The study's sampler with its options. Each trial draws its random numbers from (study
     seed, trial number) (:class:`~codesign.search.adapter.SeededPerTrial`), so workers sharing a
     study do not propose the same points and one worker is reproducible. The grid sampler keeps
-    the study seed's order of the grid (trial k gets its k-th point); CMA-ES replays its run
-    from the storage with the study seed."""
+    the study seed's order of the grid (trial k gets its k-th point) and picks a free point by
+    (study seed, trial number); CMA-ES replays its run from the storage with the study seed."""
     o, seed = dict(study.sampler_options), study.seed
     if study.sampler == "grid":
-        sampler = optuna.samplers.GridSampler({p.name: p.grid() for p in study.parameters}, seed=seed)
-        sampler.reseed_rng()  # only picks among points left free by other workers
-        return sampler
+        return seeded_grid_sampler({p.name: p.grid() for p in study.parameters}, seed)
     if study.sampler == "cmaes":
         return PycmaSampler(study.parameters, seed=seed, **o)
     samplers: dict[str, Callable[[int], optuna.samplers.BaseSampler]] = {
