@@ -56,45 +56,33 @@ class Fidelity:
     n_noise_draws: int = 1
 
 
+#: For tests and the quickstart: 3 plate classes (the robot's set), 3 kept periods.
+_QUICK = Fidelity(
+    name="quick",
+    class_set="three",
+    sampling_rate_Hz=700.0,
+    bits=12,
+    n_initial_states=4,
+    n_periods=WASHOUT_PERIODS + 3,
+    n_washout=WASHOUT_PERIODS,
+    delta_t=10,
+    n_train=3,
+    n_combinations=4,
+)
+
 FIDELITIES: dict[str, Fidelity] = {
-    # For tests and the quickstart: 3 plate classes (the robot's set), 3 kept periods.
-    "quick": Fidelity(
-        name="quick",
-        class_set="three",
-        sampling_rate_Hz=700.0,
-        bits=12,
-        n_initial_states=4,
-        n_periods=WASHOUT_PERIODS + 3,
-        n_washout=WASHOUT_PERIODS,
-        delta_t=10,
-        n_train=3,
-        n_combinations=4,
-    ),
+    "quick": _QUICK,
     # The paper's nine classes at the quick acquisition: what the paper reproduction runs on 2
     # cores (about 8 s a design); three classes saturate LP and HM at 1.0 for most bodies.
-    "reduced": Fidelity(
-        name="reduced",
-        class_set="nine",
-        sampling_rate_Hz=700.0,
-        bits=12,
-        n_initial_states=4,
-        n_periods=WASHOUT_PERIODS + 3,
-        n_washout=WASHOUT_PERIODS,
-        delta_t=10,
-        n_train=3,
-        n_combinations=4,
-    ),
+    "reduced": dataclasses.replace(_QUICK, name="reduced", class_set="nine"),
     # The paper's simulation setup: 9 classes, f_s 700 Hz, Delta t 10, 12 bits. N, P and the
     # washout are not given in the paper; 10 initial states (8 train, 2 held out), 8 kept periods.
-    "paper": Fidelity(
+    "paper": dataclasses.replace(
+        _QUICK,
         name="paper",
         class_set="nine",
-        sampling_rate_Hz=700.0,
-        bits=12,
         n_initial_states=10,
         n_periods=WASHOUT_PERIODS + 8,
-        n_washout=WASHOUT_PERIODS,
-        delta_t=10,
         n_train=8,
         n_combinations=5,
     ),

@@ -390,33 +390,15 @@ def _add_sensors(spec: mujoco.MjSpec) -> None:
         1 << int(f) for f in (mujoco.mjtConDataField.mjCONDATA_FOUND, mujoco.mjtConDataField.mjCONDATA_FORCE)
     )
     # geom1 = plate, geom2 = beak: the force the plate exerts on the beak, world frame.
-    spec.add_sensor(
-        name="contact",
-        type=mujoco.mjtSensor.mjSENS_CONTACT,
-        objtype=mujoco.mjtObj.mjOBJ_GEOM,
-        objname="plate",
-        reftype=mujoco.mjtObj.mjOBJ_GEOM,
-        refname="beak_tip",
-        intprm=[force, 3, 1],
-    )
-    spec.add_sensor(
-        name="contact_found",
-        type=mujoco.mjtSensor.mjSENS_CONTACT,
-        objtype=mujoco.mjtObj.mjOBJ_GEOM,
-        objname="plate",
-        reftype=mujoco.mjtObj.mjOBJ_GEOM,
-        refname="beak_tip",
-        intprm=[found, 0, 1],
-    )
-    spec.add_sensor(
-        name="penetration",
-        type=mujoco.mjtSensor.mjSENS_GEOMDIST,
-        objtype=mujoco.mjtObj.mjOBJ_GEOM,
-        objname="plate",
-        reftype=mujoco.mjtObj.mjOBJ_GEOM,
-        refname="beak_tip",
-        cutoff=1.0,
-    )
+    pair = {
+        "objtype": mujoco.mjtObj.mjOBJ_GEOM,
+        "objname": "plate",
+        "reftype": mujoco.mjtObj.mjOBJ_GEOM,
+        "refname": "beak_tip",
+    }
+    spec.add_sensor(name="contact", type=mujoco.mjtSensor.mjSENS_CONTACT, intprm=[force, 3, 1], **pair)
+    spec.add_sensor(name="contact_found", type=mujoco.mjtSensor.mjSENS_CONTACT, intprm=[found, 0, 1], **pair)
+    spec.add_sensor(name="penetration", type=mujoco.mjtSensor.mjSENS_GEOMDIST, cutoff=1.0, **pair)
     spec.add_sensor(
         name="tendon_length",
         type=mujoco.mjtSensor.mjSENS_TENDONPOS,
