@@ -4,6 +4,7 @@ Static checks on the source (``ast``), so they fail on the line that breaks a ru
 
 - a module imports only from its own package or from packages below it in :data:`LAYERS`;
 - no module imports another module's private name (``from x import _y``, ``x._y``);
+- no import cycles between modules (imports inside ``if TYPE_CHECKING:`` are types only);
 - no attribute of a private name on another object (``study._storage``, ``trial._trial_id``)
   outside the one Optuna adapter, :mod:`codesign.search.adapter`.
 """
@@ -62,9 +63,28 @@ def _modules() -> list[tuple[str, Path, ast.Module]]:
 MODULES = _modules()
 
 
-def _imports(tree: ast.Module) -> list[tuple[int, str, list[str]]]:
+def _runtime_nodes(tree: ast.Module) -> list[ast.AST]:
+    """Every node of ``tree`` except those under ``if TYPE_CHECKING:``."""
+    out: list[ast.AST] = []
+    todo: list[ast.AST] = [tree]
+    while todo:
+        node = todo.pop()
+        out.append(node)
+        for child in ast.iter_child_nodes(node):
+            if (
+                isinstance(child, ast.If)
+                and isinstance(child.test, ast.Name)
+                and child.test.id == "TYPE_CHECKING"
+            ):
+                todo.extend(child.orelse)
+                continue
+            todo.append(child)
+    return out
+
+
+def _imports(tree: ast.Module, runtime: bool = False) -> list[tuple[int, str, list[str]]]:
     found = []
-    for node in ast.walk(tree):
+    for node in _runtime_nodes(tree) if runtime else ast.walk(tree):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             found.append((node.lineno, node.module, [a.name for a in node.names]))
         elif isinstance(node, ast.Import):
@@ -108,6 +128,37 @@ def test_no_private_names_across_modules(rel: str) -> None:
         raise AssertionError(
             f"{path}:{node.lineno}: reads the private attribute {node.attr} of another object"
         )
+
+
+def test_no_import_cycles_between_modules() -> None:
+    names = {
+        rel.removesuffix(".py").removesuffix("/__init__").replace("/", "."): tree for rel, _, tree in MODULES
+    }
+    graph: dict[str, set[str]] = {}
+    for name, tree in names.items():
+        edges = set()
+        for _, module, imported in _imports(tree, runtime=True):
+            for target in [f"{module}.{n}" for n in imported] + [module]:
+                short = target.removeprefix("codesign.")
+                if target.startswith("codesign.") and short in names and short != name:
+                    edges.add(short)
+                    break
+        graph[name] = edges
+    state: dict[str, int] = {}  # 1 on the current path, 2 done
+
+    def visit(node: str, path: list[str]) -> None:
+        state[node] = 1
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                cycle = path[path.index(nxt) :] + [nxt]
+                raise AssertionError("import cycle: " + " -> ".join(cycle))
+            if nxt not in state:
+                visit(nxt, [*path, nxt])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
 
 
 def test_every_package_has_a_layer() -> None:

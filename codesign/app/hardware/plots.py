@@ -4,13 +4,16 @@ They draw precomputed data: nothing here simulates or maps."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from codesign.app.hardware.transfer_gap import GapPlotData
 from codesign.app.plotting import pyplot, save_figure
 from codesign.design.spec import JOINT_NAMES
 from codesign.parts.mapping import Build, MonteCarlo
+
+if TYPE_CHECKING:  # transfer_gap draws with this module: the data type only, no import cycle
+    from codesign.app.hardware.transfer_gap import GapPlotData
 
 __all__ = ["plot_transfer_gap", "plot_joint_targets"]
 
