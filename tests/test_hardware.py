@@ -139,6 +139,19 @@ def test_ligament_geometry_and_the_pretension_term():
     assert springs.ligament_joint_stiffness_Nm_per_rad(1000.0, 10.0, a, b, r) == pytest.approx(0.1625)
 
 
+def _ligament_lengths_m(model, data, joint: str, angles_rad) -> list[float]:
+    """Length [m] of joint ``joint``'s ligament tendon with only that joint at each angle [rad]."""
+    adr = model.jnt_qposadr[model.joint(joint).id]
+    out = []
+    for q in angles_rad:
+        data.qpos[:] = 0
+        data.qpos[adr] = q
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_tendon(model, data)
+        out.append(float(data.ten_length[model.tendon(f"lig_{joint}").id]))
+    return out
+
+
 def test_ligament_geometry_is_the_models():
     from codesign.sim.model import build
 
@@ -147,15 +160,7 @@ def test_ligament_geometry_is_the_models():
     model = built.models[0]
     data = mujoco.MjData(model)
     k = JOINT_NAMES.index("C9")
-    tid = model.tendon("lig_C9").id
-    adr = model.jnt_qposadr[model.joint("C9").id]
-    lengths = []
-    for q in (0.1, 0.0, -0.1):
-        data.qpos[:] = 0
-        data.qpos[adr] = q
-        mujoco.mj_kinematics(model, data)
-        mujoco.mj_tendon(model, data)
-        lengths.append(float(data.ten_length[tid]))
+    lengths = _ligament_lengths_m(model, data, "C9", (0.1, 0.0, -0.1))
     quarter = 0.25 * morph.geometry.link_length_m[k]
     expected = [
         springs.ligament_length_m(q, quarter, quarter, morph.ligaments.lever_arm_m) for q in (0.1, 0.0, -0.1)
@@ -180,14 +185,7 @@ def test_the_build_sheets_ligament_geometry_is_the_built_models():
     for k, name in enumerate(JOINT_NAMES):
         anchor = "lig_anchor_base" if k == len(JOINT_NAMES) - 1 else f"lig_{name}_a"
         body = model.body(name).id  # the joint sits at the origin of its body
-        adr = model.jnt_qposadr[model.joint(name).id]
-        lengths = []
-        for q in (0.1, 0.0, -0.1):
-            data.qpos[:] = 0
-            data.qpos[adr] = q
-            mujoco.mj_kinematics(model, data)
-            mujoco.mj_tendon(model, data)
-            lengths.append(float(data.ten_length[model.tendon(f"lig_{name}").id]))
+        lengths = _ligament_lengths_m(model, data, name, (0.1, 0.0, -0.1))
         data.qpos[:] = 0
         mujoco.mj_kinematics(model, data)
         frame = data.xmat[body].reshape(3, 3)
