@@ -450,11 +450,12 @@ class Report(Command):
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.app.report import load_study_results, write_report
+        from codesign.store.storage import redact_url
 
         results = [load_study_results(ref, args.storage) for ref in args.studies]  # all read before writing
         command = "codesign report " + " ".join(args.studies) + f" --out {args.out}"
         if args.storage:
-            command += f" --storage {args.storage}"
+            command += f" --storage {redact_url(args.storage)}"  # written into report.html
         claims = write_report(results, args.out, command)
         if args.json:
             print(

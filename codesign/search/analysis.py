@@ -9,7 +9,6 @@ study of any sampler or objective works.
 from __future__ import annotations
 
 import math
-import re
 import warnings
 from collections.abc import Sequence
 from numbers import Real
@@ -24,7 +23,7 @@ from optuna.trial import FrozenTrial, TrialState
 from codesign.exceptions import SpecError
 from codesign.search.study import OBJECTIVE_KEYS, Study, load_study
 from codesign.store.record import ESP_INDEX, TrialRecord
-from codesign.store.storage import default_url, read_storage
+from codesign.store.storage import STUDY_NAME, default_url, read_storage, redact_url
 
 __all__ = [
     "VALUES",
@@ -121,14 +120,17 @@ def load_results(ref: str, storage: str | None = None) -> tuple[optuna.Study, St
     if ref.endswith(".toml") or Path(ref).is_file():
         study = load_study(ref)
         name = study.name
-    elif re.fullmatch(r"[A-Za-z0-9_.-]+", ref):
+    elif STUDY_NAME.fullmatch(ref):
         name = ref
     else:
         raise SpecError(ref, "study", ref, "expected a study TOML path or a study name")
     url = storage_url(name, storage)
     if url.startswith("sqlite:///") and not Path(url.removeprefix("sqlite:///")).is_file():
         raise SpecError(
-            ref, "storage", url, "no such study database; run codesign optimize or sweep, or pass --storage"
+            ref,
+            "storage",
+            redact_url(url),
+            "no such study database; run codesign optimize or sweep, or pass --storage",
         )
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     rdb = read_storage(url)
@@ -136,7 +138,7 @@ def load_results(ref: str, storage: str | None = None) -> tuple[optuna.Study, St
         return optuna.load_study(study_name=name, storage=rdb), study
     except KeyError:
         held = ", ".join(optuna.get_all_study_names(rdb)) or "none"
-        raise SpecError(ref, "study", name, f"not in storage {url}; it holds: {held}") from None
+        raise SpecError(ref, "study", name, f"not in storage {redact_url(url)}; it holds: {held}") from None
 
 
 def complete_trials(ostudy: optuna.Study) -> list[FrozenTrial]:

@@ -29,7 +29,6 @@ fidelity preset and its overrides, the sampler and its settings, the trial budge
 from __future__ import annotations
 
 import itertools
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -51,6 +50,7 @@ from codesign.exceptions import SpecError
 from codesign.score.evaluate import ANALYSES
 from codesign.score.fidelity import FIDELITIES, Fidelity, resolve_fidelity
 from codesign.store import record
+from codesign.store.storage import check_study_name
 
 __all__ = [
     "ANALYSES",
@@ -374,10 +374,7 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
 
 
 def _study_name(source: str, path: Path, data: Mapping[str, Any]) -> str:
-    name = data.get("name", path.stem)
-    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.-]+", name):
-        raise _fail(source, "name", name, "expected letters, digits, '_', '-' or '.'")
-    return name
+    return check_study_name(source, data.get("name", path.stem))
 
 
 def _base(source: str, path: Path, data: Mapping[str, Any]) -> Morphology:

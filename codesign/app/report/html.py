@@ -18,6 +18,7 @@ from typing import Any
 from codesign.app.report.claims import Claim, evaluate_claims
 from codesign.app.report.investigation import findings
 from codesign.app.report.results import StudyResults
+from codesign.store.storage import redact_url
 
 __all__ = ["write_report"]
 
@@ -54,8 +55,11 @@ def _entry(c: Claim) -> dict[str, Any]:
 
 
 def write_report(results: Sequence[StudyResults], out: str | Path, command: str = "") -> list[Claim]:
-    """Measure every claim on ``results`` and write the report into ``out``; returns the claims."""
+    """Measure every claim on ``results`` and write the report into ``out``; returns the claims.
+    ``command`` (how to regenerate it) is written with any URL's password masked."""
     from codesign.app.report.figures import draw
+
+    command = " ".join(redact_url(word) if "://" in word else word for word in command.split(" "))
 
     claims = evaluate_claims(results)
     notes = findings(results)
