@@ -142,3 +142,41 @@ def test_two_processes_share_one_study_on_postgresql(tmp_path: Path, postgres_ur
     assert all("learning_performance" in t.user_attrs for t in complete)
     assert not (tmp_path / "runs").exists() or not list((tmp_path / "runs").glob("*/study.db"))
     assert len(list((tmp_path / "artifacts").iterdir())) == 6 * 3  # MJCF (2 files) + metrics per trial
+
+
+def test_the_readme_url_works_and_never_shows_its_password(
+    tmp_path: Path, postgres_url: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The README's recipe as written: a plain ``postgresql://user:password@...`` URL with the
+    ``postgres`` extra (psycopg2, no psycopg 3), ``--n-jobs 2``; the password (trust
+    authentication ignores it) appears in no output, message or file."""
+    from codesign.app.cli import main
+
+    secret = "pw-s3cr3t"
+    plain = postgres_url.replace("postgresql+psycopg2://codesign@", f"postgresql://codesign:{secret}@")
+    assert plain.startswith("postgresql://codesign:")
+    path = write_study(tmp_path, "n_trials = 2\nseed = 3\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
+    env = {**os.environ, "CODESIGN_ARTIFACTS": str(tmp_path / "artifacts")}
+    result = subprocess.run(
+        [sys.executable, "-m", "codesign.app.cli", "optimize", str(path), "--storage", plain, "--n-jobs", "2"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert secret not in result.stdout + result.stderr
+    storage = optuna.storages.RDBStorage(postgres_url)
+    try:
+        ts = optuna.load_study(study_name="s", storage=storage).get_trials(deepcopy=False)
+    finally:
+        storage.remove_session()
+        storage.engine.dispose()
+    assert sum(t.state == TrialState.COMPLETE for t in ts) == 2
+
+    # A study the server does not hold: one line naming the storage without its password.
+    monkeypatch.chdir(tmp_path)
+    assert main(["plot", "nosuchstudy", "--storage", plain, "--out", str(tmp_path / "plots")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and secret not in err
+    assert (
+        "nosuchstudy: study = 'nosuchstudy': not in storage postgresql://codesign:***@/codesign?host=" in err
+    )
+    assert err.rstrip().endswith("; it holds: s")

@@ -33,6 +33,7 @@ __all__ = [
     "STUDY_NAME",
     "HEARTBEAT_S",
     "GRACE_S",
+    "CONNECT_TIMEOUT_S",
     "default_url",
     "check_study_name",
     "redact_url",
@@ -233,7 +234,7 @@ def _rdb(url: str, create: bool, **kwargs: Any) -> optuna.storages.RDBStorage:
             sqlalchemy.exc.ProgrammingError,
         ) as exc:
             race = not isinstance(exc, sqlalchemy.exc.OperationalError) or any(
-                word in str(exc) for word in ("already exists", "locked")
+                word in str(exc) for word in ("already exists", "locked", "deadlock")
             )
             if attempt == 4 or not race:
                 raise _refuse(given, f"cannot open it: {_first_line(exc, url)}") from None
