@@ -181,6 +181,51 @@ def test_bad_specs_give_one_line_naming_file_field_value(write_toml, text: str, 
         assert message == expected
 
 
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        # The sensors and the physics bound what a spec may ask (issue 16): 1e12 Hz or a period of
+        # 1e12 s passed and died in numpy asking for 19 PiB.
+        (
+            "[sensors]\nsampling_rate_Hz = 1e12\n",
+            "FILE: sensors.sampling_rate_Hz = 1000000000000.0: expected a number > 0 and <= 10000 [Hz]",
+        ),
+        (
+            "[input]\nperiod_s = 1e12\n",
+            "FILE: input.period_s = 1000000000000.0: expected a number > 0 and <= 60 [s]",
+        ),
+        (
+            "[input]\namplitude_deg = 400.0\n",
+            "FILE: input.amplitude_deg = 400.0: expected a number >= 0 and <= 360 [deg]",
+        ),
+        ("[input]\namplitude_deg = -1.0\n", "FILE: input.amplitude_deg = -1.0: expected a number >= 0"),
+        (
+            "[acquisition]\nsubsteps = 1000\n",
+            "FILE: acquisition.substeps = 1000: expected an integer >= 1 and <= 100",
+        ),
+        (
+            "[acquisition]\nn_periods = 100000\n",
+            "FILE: acquisition.n_periods = 100000: expected an integer >= 1 and <= 1000",
+        ),
+        (
+            "[acquisition]\nn_initial_states = 5000\n",
+            "FILE: acquisition.n_initial_states = 5000: expected an integer >= 1 and <= 1000",
+        ),
+        (
+            "[acquisition]\ninitial_angle_spread_deg = 120.0\n",
+            "FILE: acquisition.initial_angle_spread_deg = 120.0: expected a number >= 0 and <= 90 [deg]",
+        ),
+    ],
+)
+def test_spec_values_have_physical_upper_bounds(write_toml, text: str, expected: str) -> None:
+    assert _error(write_toml, text) == expected
+
+
+def test_every_shipped_spec_is_inside_the_bounds() -> None:
+    for path in sorted((ROOT / "morphologies").glob("*.toml")):
+        load_morphology(path)
+
+
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(SpecError, match="file not found"):
         load_morphology(tmp_path / "nope.toml")

@@ -63,6 +63,32 @@ N_JOINTS = 17
 #: HM 0.93).
 WASHOUT_PERIODS = 5
 
+# Upper bounds of the spec's values where physics or the robot's sensors give one (a value above
+# is refused at load with the usual one line; the memory estimate of an acquisition,
+# codesign.sim.simulate.acquisition_memory_bytes, bounds what is left: their product).
+#: f_s [Hz]: the AS5600 encoder samples the magnet every 150 us (6.7 kHz, ams datasheet): a
+#: faster f_s only repeats its readings. Every preset and the paper use 700 Hz.
+MAX_SAMPLING_RATE_HZ = 10_000.0
+#: Physics steps per sample: the timestep is 1 / (f_s substeps); the default 4 at 700 Hz (357 us)
+#: already takes about 40 steps per period of the contact's oscillation (sqrt(2e5 / s^2) / 2 pi
+#: = 71 Hz) and 28 of the tendon servo's (sqrt(2e4 N/m / 0.05 kg) / 2 pi = 101 Hz); 100 is 25
+#: times finer than that.
+MAX_SUBSTEPS = 100
+#: T [s]: the slowest free mode of the hanging neck decays in at most 20 s (S = 0.1 Nm/rad,
+#: D = 0.02 Nms/rad); a period three times as long is quasi-static (the body forgets each strike
+#: within the period). The paper's inputs are 0.5 ... 2 s.
+MAX_PERIOD_S = 60.0
+#: A [deg] of eq. 1 is a motor angle: u = A R cos(2 pi t / T) winds the tendon on the pulley at
+#: radius R, one layer, which holds within one turn each way. The paper's inputs are 30 ... 120 deg.
+MAX_AMPLITUDE_DEG = 360.0
+#: Initial joint angles are uniform in +-spread and clipped to the joint ranges, which are
+#: within +-90 deg.
+MAX_INITIAL_SPREAD_DEG = 90.0
+#: Periods (washout included) and initial states of one acquisition: no physics bound, a sanity
+#: bound far above every preset (paper: 13 periods, 10 states) and study.
+MAX_PERIODS = 1000
+MAX_INITIAL_STATES = 1000
+
 #: Joint (and vertebra) names, cranial first: C2 is next to the head, C18 at the base.
 JOINT_NAMES: tuple[str, ...] = tuple(f"C{k}" for k in range(2, 2 + N_JOINTS))
 
@@ -757,11 +783,21 @@ def _ligaments(r: _Reader) -> Ligaments:
     )
 
 
+def _bounded(r: _Reader, key: str, high: float, unit: str, *, positive: bool = True) -> float:
+    """A number in (0, high] (``positive``) or [0, high] [unit]: the lower bound's message
+    first (unchanged), then the upper bound's."""
+    value = r.number(key, positive=positive, nonnegative=not positive)
+    if value > high:
+        low = "> 0" if positive else ">= 0"
+        raise r.fail(key, value, f"expected a number {low} and <= {high:g} [{unit}]")
+    return value
+
+
 def _input(r: _Reader) -> Input:
     r.check_keys(list(DEFAULTS["input"]))
     return Input(
-        amplitude_deg=r.number("amplitude_deg", nonnegative=True),
-        period_s=r.number("period_s", positive=True),
+        amplitude_deg=_bounded(r, "amplitude_deg", MAX_AMPLITUDE_DEG, "deg", positive=False),
+        period_s=_bounded(r, "period_s", MAX_PERIOD_S, "s"),
         drift_m=r.number("drift_m"),
     )
 
@@ -818,7 +854,7 @@ def _sensors(r: _Reader) -> Sensors:
         )
     return Sensors(
         channels=tuple(c for c in SENSOR_CHANNELS if c in ch),
-        sampling_rate_Hz=r.number("sampling_rate_Hz", positive=True),
+        sampling_rate_Hz=_bounded(r, "sampling_rate_Hz", MAX_SAMPLING_RATE_HZ, "Hz"),
         bits=r.integer("bits", low=1, high=32),
         joint_angle_range_deg=r.interval("joint_angle_range_deg"),
         force_tangential_range_N=r.interval("force_tangential_range_N"),
@@ -864,17 +900,19 @@ def _noise(r: _Reader) -> Noise:
 
 def _acquisition(r: _Reader) -> Acquisition:
     r.check_keys(list(DEFAULTS["acquisition"]))
-    n_periods = r.integer("n_periods", low=1)
+    n_periods = r.integer("n_periods", low=1, high=MAX_PERIODS)
     n_washout = r.integer("n_washout", low=0)
     if n_washout >= n_periods:
         raise r.fail("n_washout", n_washout, f"expected fewer washout periods than n_periods = {n_periods}")
     return Acquisition(
-        n_initial_states=r.integer("n_initial_states", low=1),
+        n_initial_states=r.integer("n_initial_states", low=1, high=MAX_INITIAL_STATES),
         n_periods=n_periods,
         n_washout=n_washout,
-        initial_angle_spread_deg=r.number("initial_angle_spread_deg", nonnegative=True),
+        initial_angle_spread_deg=_bounded(
+            r, "initial_angle_spread_deg", MAX_INITIAL_SPREAD_DEG, "deg", positive=False
+        ),
         seed=r.integer("seed", low=0),
-        substeps=r.integer("substeps", low=1),
+        substeps=r.integer("substeps", low=1, high=MAX_SUBSTEPS),
         integrator=r.string("integrator", INTEGRATORS),
     )
 
