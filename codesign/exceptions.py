@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CodesignError", "SpecError", "ModelError", "SimulationDiverged"]
+__all__ = ["CodesignError", "SpecError", "ModelError", "SimulationDiverged", "ResourceLimitError"]
 
 
 class CodesignError(Exception):
@@ -44,3 +44,32 @@ class SimulationDiverged(CodesignError):
             f"design {design!r} diverged at step {step} "
             f"(plate class {plate_class}, initial state {initial_state}): {reason}"
         )
+
+
+class ResourceLimitError(CodesignError):
+    """A run that would need more memory than the limit: refused before it allocates.
+
+    ``needed_bytes`` is the run's estimate, ``limit_bytes`` the limit and ``limit_source`` where
+    the limit comes from (the available memory, or the variable that overrides it)."""
+
+    def __init__(
+        self, what: str, needed_bytes: int, detail: str, limit_bytes: int, limit_source: str
+    ) -> None:
+        self.what = what
+        self.needed_bytes = needed_bytes
+        self.limit_bytes = limit_bytes
+        self.limit_source = limit_source
+        super().__init__(
+            f"{what} needs about {_bytes(needed_bytes)} of memory ({detail}); "
+            f"the limit is {_bytes(limit_bytes)} ({limit_source})"
+        )
+
+
+def _bytes(n: int) -> str:
+    """``n`` bytes in the largest decimal unit that keeps a number >= 1, three digits."""
+    value, unit = float(n), "B"
+    for next_unit in ("kB", "MB", "GB", "TB", "PB", "EB"):
+        if value < 1000:
+            break
+        value, unit = value / 1000, next_unit
+    return f"{value:.3g} {unit}"

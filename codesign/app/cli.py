@@ -34,6 +34,22 @@ def _load(spec: str | None) -> Morphology:
     return load_morphology(spec)
 
 
+def _json(value: object, indent: int | None = None) -> str:
+    """``value`` as valid JSON: NaN and infinities become null (codesign.serialize.json_ready,
+    every digit kept), and ``allow_nan=False`` makes sure none is ever printed as ``NaN``."""
+    return json.dumps(json_ready(value, digits=None), indent=indent, allow_nan=False)
+
+
+def _check_jobs(n_jobs: int) -> None:
+    """Refuse more parallel jobs than this machine has CPUs: each is a process with its own
+    acquisition and readout, so more add memory, not speed."""
+    from codesign.score.fidelity import max_jobs
+
+    cores = max_jobs()
+    if n_jobs > cores:
+        raise SpecError("--n-jobs", "n_jobs", n_jobs, f"expected at most {cores}, the CPUs of this machine")
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -88,7 +104,7 @@ class Simulate(Command):
             _write_recording(args.out, rec, summary)
             summary["out"] = str(args.out)
         if args.json:
-            print(json.dumps(summary))
+            print(_json(summary))
         else:
             for key, value in summary.items():
                 if key != "channels":
@@ -142,12 +158,13 @@ class Optimize(Command):
     def run(self, args: argparse.Namespace) -> int:
         from codesign.search import load_study, optimize
 
+        _check_jobs(args.n_jobs)
         study = load_study(args.study, n_trials=args.n_trials)
         summary = optimize(study, args.storage, args.n_jobs, progress=_progress)
         if args.json:
-            print(json.dumps(summary))
+            print(_json(summary))
         else:
-            print(json.dumps(summary, indent=2))
+            print(_json(summary, indent=2))
         return 0
 
 
@@ -172,10 +189,11 @@ class Sweep(Command):
         from codesign.search import load_study
         from codesign.search.grid import grid_study, sweep
 
+        _check_jobs(args.n_jobs)
         study = load_study(args.study)
         grid_study(study)  # refuse a non-grid study before opening any storage
         summary = sweep(study, args.storage, args.n_jobs, progress=_progress)
-        print(json.dumps(summary) if args.json else json.dumps(summary, indent=2))
+        print(_json(summary) if args.json else _json(summary, indent=2))
         return 0
 
 
@@ -222,7 +240,9 @@ class Discrimination(Command):
             help="score to judge: lp_x_hm, info_lp_x_hm, lp, hm, ... or a trial attribute "
             "(repeatable; default lp_x_hm and info_lp_x_hm)",
         )
-        parser.add_argument("--within", type=float, default=0.05, help="relative margin to the best (0.05)")
+        parser.add_argument(
+            "--within", type=_nonnegative_float, default=0.05, help="relative margin to the best (0.05)"
+        )
         parser.add_argument("--json", action="store_true", help="print one JSON object")
 
     def run(self, args: argparse.Namespace) -> int:
@@ -235,7 +255,7 @@ class Discrimination(Command):
             data = discrimination_data(ostudy, other, value, args.within)
             out[value] = json_ready(data._asdict(), digits=None)  # NaN becomes null
         if args.json:
-            print(json.dumps(out))
+            print(_json(out))
         else:
             for value, d in out.items():
                 se = d["best_se"] if d["best_se"] is not None else float("nan")
@@ -324,7 +344,7 @@ class Evaluate(Command):
 
             result["plots"] = [str(p) for p in write_evaluation_plots(ev, args.plots)]
         if args.json:
-            print(json.dumps(result))
+            print(_json(result))
         else:
             from codesign.score.evaluate import SCORE_KEYS
 
@@ -428,7 +448,7 @@ class Bench(Command):
 
             result["readout_strength"] = readout_strength(morph)
         if args.json:
-            print(json.dumps(result))
+            print(_json(result))
         else:
             for key, value in result.items():
                 print(f"{key:>40}: {value:,.3f}" if isinstance(value, float) else f"{key:>40}: {value}")
@@ -457,11 +477,7 @@ class Report(Command):
             command += f" --storage {args.storage}"
         claims = write_report(results, args.out, command)
         if args.json:
-            print(
-                json.dumps(
-                    [{"claim": c.number, "verdict": c.verdict, "evidence": c.evidence} for c in claims]
-                )
-            )
+            print(_json([{"claim": c.number, "verdict": c.verdict, "evidence": c.evidence} for c in claims]))
         else:
             for c in claims:
                 print(f"claim {c.number} ({c.title}): {c.verdict}: {c.reason}")
@@ -474,7 +490,7 @@ def _nonnegative_float(text: str) -> float:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
-    if not value >= 0:
+    if not 0 <= value < float("inf"):  # NaN and infinity too
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
     return value
 
@@ -544,7 +560,7 @@ class BuildSheet(Command):
             seed=args.seed,
         )  # fmt: skip
         if args.json:
-            print(json.dumps(summary["joints"]))
+            print(_json(summary["joints"]))
         else:
             print(f"materials: {summary['region_material']}; unreachable: {summary['unreachable'] or 'none'}")
             for path in paths:
@@ -576,7 +592,7 @@ class TransferGap(Command):
             amplitude_rad=args.amplitude_rad,
         )  # fmt: skip
         if args.json:
-            print(json.dumps(result))
+            print(_json(result))
         else:
             for key in ("target", "as_built", "as_built_viscous", "monte_carlo", "gap", "failures"):
                 print(f"{key:>18}: {result[key]}")

@@ -10,6 +10,7 @@ read without simulating.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -22,12 +23,12 @@ from codesign.design.spec import JOINT_NAMES, Morphology
 from codesign.exceptions import SpecError
 from codesign.readout import accuracy as readout
 from codesign.score import metrics
-from codesign.score.fidelity import Fidelity, apply_fidelity, resolve_fidelity
+from codesign.score.fidelity import Fidelity, apply_fidelity, max_jobs, resolve_fidelity
 from codesign.serialize import json_ready
 from codesign.sim.model import BuiltModel, build
-from codesign.sim.simulate import Recording, acquire, free_modes
+from codesign.sim.simulate import Recording, acquire, acquisition_memory_bytes, check_memory, free_modes
 
-__all__ = ["Evaluation", "SCORE_KEYS", "evaluate"]
+__all__ = ["Evaluation", "SCORE_KEYS", "evaluate", "evaluation_memory_bytes"]
 
 #: Every scalar score of an :class:`Evaluation` (each also with ``_se``, its standard error,
 #: where one is defined), in the order ``evaluate --json`` and a trial record list them.
@@ -276,6 +277,31 @@ def _posture(built: BuiltModel, rec: Recording, n_frame: int = 24) -> np.ndarray
     return out
 
 
+def evaluation_memory_bytes(morph: Morphology, fidelity: str | Fidelity = "quick") -> int:
+    """An upper estimate of the memory [bytes] :func:`evaluate` needs at its peak (analyses
+    aside): the acquisition's peak (:func:`codesign.sim.simulate.acquisition_memory_bytes`), the
+    recording kept while another noise draw is acquired, a noisy copy of it for the silhouette,
+    and the readout: the node bank (one sample in ``delta_t``, float64) and, in each of the
+    parallel jobs (``n_jobs``, at most one per held-out combination), its standardized train and
+    test split, the picked features and the trial kernels (n_train_trials^2, float64, three of
+    them). Raises SpecError on a bad fidelity, like :func:`evaluate`."""
+    fid = resolve_fidelity(fidelity)
+    morph = apply_fidelity(morph, fid)
+    n_class = morph.environment.n_classes
+    n_keep = fid.n_periods - fid.n_washout
+    spp = morph.samples_per_period
+    n_ch = len(morph.sensors.channel_names)
+    trials = n_class * fid.n_initial_states * n_keep
+    data = 8 * trials * spp * n_ch + 18 * trials * spp  # the recording and its diagnostics
+    bank = 8 * trials * math.ceil(spp / fid.delta_t) * n_ch
+    n_tr = n_class * fid.n_train * n_keep
+    n_te = trials - n_tr
+    jobs = min(max_jobs() if fid.n_jobs == -1 else fid.n_jobs, fid.n_combinations)
+    per_job = 3 * bank + 8 * (3 * n_tr * n_tr + n_te * n_tr)
+    more_draws = data if morph.noise.enabled and fid.n_noise_draws > 1 else 0
+    return acquisition_memory_bytes(morph) + more_draws + 2 * data + bank + jobs * per_job
+
+
 def evaluate(
     morph: Morphology,
     fidelity: str | Fidelity = "quick",
@@ -308,11 +334,19 @@ def evaluate(
 
     Raises:
       SpecError: bad fidelity overrides. SimulationDiverged: the simulation blew up.
+      ResourceLimitError: :func:`evaluation_memory_bytes` is above the memory limit
+        (:func:`codesign.sim.simulate.memory_limit_bytes`), checked before simulating.
     """
     unknown = [a for a in analyses if a not in ANALYSES]
     if unknown:
         raise SpecError("evaluate", "analyses", unknown, f"expected any of: {', '.join(ANALYSES)}")
     fid = resolve_fidelity(fidelity, overrides)
+    check_memory(
+        evaluation_memory_bytes(morph, fid),
+        f"evaluating design {morph.name!r} at fidelity {fid.name!r}",
+        f"{fid.n_initial_states} initial states x {fid.n_periods} periods, readout with "
+        f"Delta t = {fid.delta_t}, {fid.n_jobs} jobs",
+    )
     morph = apply_fidelity(morph, fid)
     built = build(morph)
     rec = acquire(morph, built=built)

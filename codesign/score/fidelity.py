@@ -9,15 +9,25 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from codesign.design.changes import with_changes
-from codesign.design.spec import WASHOUT_PERIODS, Morphology
+from codesign.design.spec import (
+    CLASS_SETS,
+    MAX_INITIAL_STATES,
+    MAX_PERIODS,
+    MAX_SAMPLING_RATE_HZ,
+    WASHOUT_PERIODS,
+    Morphology,
+    read_integer,
+    read_number,
+)
 from codesign.exceptions import SpecError
 
-__all__ = ["Fidelity", "FIDELITIES", "apply_fidelity", "resolve_fidelity"]
+__all__ = ["Fidelity", "FIDELITIES", "apply_fidelity", "max_jobs", "resolve_fidelity"]
 
 
 @dataclass(frozen=True)
@@ -89,17 +99,28 @@ FIDELITIES: dict[str, Fidelity] = {
 }
 
 
+def max_jobs() -> int:
+    """The most parallel jobs (processes) worth running here: the CPUs this process may use.
+    More only add memory (each job holds its own acquisition and readout), not speed."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def resolve_fidelity(fidelity: str | Fidelity, overrides: Mapping[str, Any] | None = None) -> Fidelity:
-    """A preset by name (or a Fidelity) with ``overrides`` applied and validated.
+    """A preset by name (or a Fidelity) with ``overrides`` applied and validated: every field
+    finite and in its range (:func:`check_fidelity`), before anything is simulated.
 
     Raises:
-      SpecError: unknown preset, unknown field or a value of the wrong type.
+      SpecError: unknown preset, unknown field, a value of the wrong type or out of range.
     """
     if isinstance(fidelity, str):
         if fidelity not in FIDELITIES:
             raise SpecError("--fidelity", "fidelity", fidelity, f"expected one of: {', '.join(FIDELITIES)}")
         fidelity = FIDELITIES[fidelity]
     if not overrides:
+        check_fidelity(fidelity)
         return fidelity
     fields = {f.name: f for f in dataclasses.fields(Fidelity)}
     clean: dict[str, Any] = {}
@@ -114,25 +135,71 @@ def resolve_fidelity(fidelity: str | Fidelity, overrides: Mapping[str, Any] | No
             raise SpecError("fidelity", key, value, f"expected {kind.__name__}")
         clean[key] = value
     out = dataclasses.replace(fidelity, **clean)
-    if not 1 <= out.n_train < out.n_initial_states:
-        raise SpecError(
-            "fidelity",
-            "n_train",
-            out.n_train,
-            f"expected 1 <= n_train < n_initial_states = {out.n_initial_states}",
-        )
-    if out.delta_t < 1 or out.n_combinations < 1:
-        raise SpecError("fidelity", "delta_t", out.delta_t, "expected delta_t >= 1 and n_combinations >= 1")
-    if not (math.isfinite(out.C) and out.C > 0):
-        raise SpecError("fidelity", "C", out.C, "expected a finite number > 0")
-    if not 1 <= out.n_noise_draws <= 64:
-        raise SpecError("fidelity", "n_noise_draws", out.n_noise_draws, "expected an integer in [1, 64]")
+    check_fidelity(out)
     return out
 
 
+def check_fidelity(fid: Fidelity) -> None:
+    """Every field of ``fid`` finite and in its documented range (``delta_t`` against a
+    period's samples is :func:`apply_fidelity`'s, which knows the period).
+
+    Raises:
+      SpecError: ``fidelity: FIELD = VALUE: what is allowed``, for the first field out of range.
+    """
+    src = "fidelity"
+    if fid.class_set not in CLASS_SETS:
+        raise SpecError(src, "class_set", fid.class_set, f"expected one of: {', '.join(CLASS_SETS)}")
+    rate = read_number(src, "sampling_rate_Hz", fid.sampling_rate_Hz, positive=True)
+    if rate > MAX_SAMPLING_RATE_HZ:
+        raise SpecError(
+            src, "sampling_rate_Hz", rate, f"expected a number > 0 and <= {MAX_SAMPLING_RATE_HZ:g} [Hz]"
+        )
+    read_integer(src, "bits", fid.bits, low=1, high=32)
+    read_integer(src, "n_initial_states", fid.n_initial_states, low=1, high=MAX_INITIAL_STATES)
+    read_integer(src, "n_periods", fid.n_periods, low=1, high=MAX_PERIODS)
+    read_integer(src, "n_washout", fid.n_washout, low=0)
+    if fid.n_washout >= fid.n_periods:
+        raise SpecError(
+            src,
+            "n_washout",
+            fid.n_washout,
+            f"expected fewer washout periods than n_periods = {fid.n_periods}",
+        )
+    if not 1 <= fid.n_train < fid.n_initial_states:
+        raise SpecError(
+            src,
+            "n_train",
+            fid.n_train,
+            f"expected 1 <= n_train < n_initial_states = {fid.n_initial_states}",
+        )
+    if fid.delta_t < 1 or fid.n_combinations < 1:
+        raise SpecError(src, "delta_t", fid.delta_t, "expected delta_t >= 1 and n_combinations >= 1")
+    read_integer(src, "seed", fid.seed, low=0)
+    read_number(src, "joint_noise_rad", fid.joint_noise_rad, nonnegative=True)
+    read_number(src, "force_noise_N", fid.force_noise_N, nonnegative=True)
+    cores = max_jobs()
+    if (
+        isinstance(fid.n_jobs, bool)
+        or not isinstance(fid.n_jobs, int)
+        or not (fid.n_jobs == -1 or 1 <= fid.n_jobs <= cores)
+    ):
+        raise SpecError(
+            src, "n_jobs", fid.n_jobs, f"expected -1 (every CPU) or 1 ... {cores}, the CPUs of this machine"
+        )
+    if not (math.isfinite(fid.C) and fid.C > 0):
+        raise SpecError(src, "C", fid.C, "expected a finite number > 0")
+    if not 1 <= fid.n_noise_draws <= 64:
+        raise SpecError(src, "n_noise_draws", fid.n_noise_draws, "expected an integer in [1, 64]")
+
+
 def apply_fidelity(morph: Morphology, fid: Fidelity) -> Morphology:
-    """The design with the fidelity's plate classes, sensors and acquisition."""
-    return with_changes(
+    """The design with the fidelity's plate classes, sensors and acquisition.
+
+    Raises:
+      SpecError: ``delta_t`` longer than the design's period (``fidelity: delta_t = ...``), or a
+        change the design refuses.
+    """
+    out = with_changes(
         morph,
         {
             "environment.class_set": fid.class_set,
@@ -143,3 +210,13 @@ def apply_fidelity(morph: Morphology, fid: Fidelity) -> Morphology:
             "acquisition.n_washout": fid.n_washout,
         },
     )
+    spp = out.samples_per_period
+    if fid.delta_t > spp:
+        raise SpecError(
+            "fidelity",
+            "delta_t",
+            fid.delta_t,
+            f"expected at most the {spp} samples of one period "
+            f"({out.input.period_s:g} s at {out.sensors.sampling_rate_Hz:g} Hz)",
+        )
+    return out

@@ -39,6 +39,7 @@ import numpy as np
 
 from codesign.design.changes import changed_spec
 from codesign.design.spec import (
+    JOINT_NAMES,
     Morphology,
     default_morphology,
     load_morphology,
@@ -49,7 +50,7 @@ from codesign.design.spec import (
 )
 from codesign.exceptions import SpecError
 from codesign.score.evaluate import ANALYSES
-from codesign.score.fidelity import FIDELITIES, Fidelity, resolve_fidelity
+from codesign.score.fidelity import FIDELITIES, Fidelity, apply_fidelity, resolve_fidelity
 from codesign.store import record
 
 __all__ = [
@@ -355,7 +356,7 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     name = _study_name(source, path, data)
     base = _base(source, path, data)
     objective = _objective(source, data)
-    fidelity = _fidelity(source, data)
+    fidelity = _fidelity(source, data, base)
     sampler, options = _sampler(source, data, objective)
     parameters = _parameters(source, data, sampler)
     constraints = _constraints(source, data, sampler)
@@ -400,8 +401,9 @@ def _objective(source: str, data: Mapping[str, Any]) -> str:
     return str(objective)
 
 
-def _fidelity(source: str, data: Mapping[str, Any]) -> Fidelity:
-    """The fidelity preset with the file's ``[fidelity_overrides]``."""
+def _fidelity(source: str, data: Mapping[str, Any], base: Morphology) -> Fidelity:
+    """The fidelity preset with the file's ``[fidelity_overrides]``, every field checked
+    (:func:`codesign.score.fidelity.resolve_fidelity`) and ``delta_t`` against the base's period."""
     fid_name = data.get("fidelity", "quick")
     if fid_name not in FIDELITIES:
         raise _fail(source, "fidelity", fid_name, f"expected one of: {', '.join(FIDELITIES)}")
@@ -409,9 +411,13 @@ def _fidelity(source: str, data: Mapping[str, Any]) -> Fidelity:
     if not isinstance(overrides, Mapping):
         raise _fail(source, "fidelity_overrides", overrides, "expected a table")
     try:
-        return resolve_fidelity(fid_name, overrides)
+        fidelity = resolve_fidelity(fid_name, overrides)
+        apply_fidelity(base, fidelity)
     except SpecError as exc:
+        if exc.source != "fidelity":
+            raise
         raise _fail(source, f"fidelity_overrides.{exc.field}", exc.value, exc.allowed) from None
+    return fidelity
 
 
 def _sampler(source: str, data: Mapping[str, Any], objective: str) -> tuple[str, dict[str, Any]]:
@@ -461,6 +467,21 @@ def _parameters(source: str, data: Mapping[str, Any], sampler: str) -> tuple[Par
     names = [p.name for p in parameters]
     if len(set(names)) != len(names):
         raise _fail(source, "parameters", names, "expected distinct parameter names")
+    seen: dict[str, int] = {}
+    for i, p in enumerate(parameters):
+        if p.presets:
+            continue
+        key = _field_key(p.path)
+        if key in seen:
+            j = seen[key]
+            raise _fail(
+                source,
+                f"parameters[{i}].path",
+                p.path,
+                f"the same field as parameters[{j}] ({parameters[j].name!r}, path {parameters[j].path!r}): "
+                f"{p.name!r} would override it; search each field once",
+            )
+        seen[key] = i
     if sampler == "grid":
         for i, p in enumerate(parameters):
             if p.kind != "categorical" and not p.values and p.levels is None:
@@ -472,6 +493,16 @@ def _parameters(source: str, data: Mapping[str, Any], sampler: str) -> tuple[Par
             source, "sampler.name", sampler, "CMA-ES searches numbers only; remove categorical parameters"
         )
     return parameters
+
+
+def _field_key(path: str) -> str:
+    """A spec field path with a joint index as its position (``[C5]`` is ``[3]``): two paths
+    with the same key set the same value."""
+    head, sep, index = path.partition("[")
+    index = index.rstrip("]")
+    if sep and index in JOINT_NAMES:
+        index = str(JOINT_NAMES.index(index))
+    return f"{head}[{index}]" if sep else head
 
 
 def _constraints(source: str, data: Mapping[str, Any], sampler: str) -> tuple[Constraint, ...]:
@@ -504,9 +535,18 @@ def _low_corner(p: Parameter) -> Any:
     return int(p.low) if p.kind == "int" else p.low
 
 
+def _high_corner(p: Parameter) -> Any:
+    """The high end of a numeric parameter's range (None for a categorical one)."""
+    if p.kind == "categorical" or p.high is None:
+        return None
+    return int(p.high) if p.kind == "int" else p.high
+
+
 def _check_designs(study: Study) -> None:
     """Every parameter must land on a real spec field: try each at the low corner of its range,
-    under every preset (a preset may define the regions a path names), then all together."""
+    under every preset (a preset may define the regions a path names), then all together. A
+    numeric parameter whose low end fails but whose high end holds has a bad ``low`` (and the
+    other way round a bad ``high``): the message names that bound, not the path."""
     source, base, parameters = study.source, study.base, study.parameters
     probes = {p.name: _low_corner(p) for p in parameters}
     preset_params = [p for p in parameters if p.presets]
@@ -515,15 +555,30 @@ def _check_designs(study: Study) -> None:
         for i, p in enumerate(parameters):
             if p.presets:
                 continue
-            try:
-                apply_parameters(base, [*preset_params, p], chosen, source)
-            except SpecError as exc:
+            low_error = _probe(base, preset_params, p, chosen, probes[p.name], source)
+            high = _high_corner(p)
+            high_error = None if high is None else _probe(base, preset_params, p, chosen, high, source)
+            if low_error is not None and high is not None and high_error is None:
+                raise _fail(
+                    source,
+                    f"parameters[{i}].low",
+                    p.low,
+                    f"not a valid value of {p.path} ({low_error.field}: {low_error.allowed})",
+                )
+            if low_error is not None:
                 raise _fail(
                     source,
                     f"parameters[{i}].path",
                     p.path,
-                    f"not a valid field of the base morphology ({exc.field}: {exc.allowed})",
-                ) from None
+                    f"not a valid field of the base morphology ({low_error.field}: {low_error.allowed})",
+                )
+            if high_error is not None:
+                raise _fail(
+                    source,
+                    f"parameters[{i}].high",
+                    p.high,
+                    f"not a valid value of {p.path} ({high_error.field}: {high_error.allowed})",
+                )
         try:
             apply_parameters(base, parameters, chosen, source)
         except SpecError as exc:
@@ -532,3 +587,19 @@ def _check_designs(study: Study) -> None:
             raise _fail(
                 source, f"parameters[{i}].presets", where, f"not a valid design ({exc.field}: {exc.allowed})"
             ) from None
+
+
+def _probe(
+    base: Morphology,
+    preset_params: list[Parameter],
+    p: Parameter,
+    chosen: Mapping[str, Any],
+    value: Any,
+    source: str,
+) -> SpecError | None:
+    """The error of the design with ``p`` at ``value`` (the presets as ``chosen``), or None."""
+    try:
+        apply_parameters(base, [*preset_params, p], {**chosen, p.name: value}, source)
+    except SpecError as exc:
+        return exc
+    return None

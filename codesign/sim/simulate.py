@@ -10,17 +10,19 @@ Models disable the solver warmstart, so chunking changes no number: the result e
 from __future__ import annotations
 
 import copy
+import math
 import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from codesign.design.spec import JOINT_NAMES, Acquisition, Morphology
-from codesign.exceptions import SimulationDiverged
+from codesign.design.spec import JOINT_NAMES, N_JOINTS, Acquisition, Morphology
+from codesign.exceptions import ResourceLimitError, SimulationDiverged, SpecError
 from codesign.sim import noise as noise_model
 from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build
 
@@ -29,6 +31,10 @@ __all__ = [
     "SwitchingRun",
     "acquire",
     "acquire_switching",
+    "acquisition_memory_bytes",
+    "check_memory",
+    "memory_limit_bytes",
+    "MEMORY_LIMIT_ENV",
     "control_signal",
     "initial_states",
     "simulate_reference",
@@ -36,6 +42,8 @@ __all__ = [
     "raw_channels",
     "summarize",
     "MAX_JOINT_SPEED_RAD_S",
+    "SENSOR_SIZE",
+    "STATE_SIZE",
 ]
 
 #: A joint faster than this [rad/s] is a runaway simulation, not a neck.
@@ -47,6 +55,13 @@ _FATAL_WARNINGS = (
     mujoco.mjtWarning.mjWARN_CNSTRFULL,
 )
 _STRIKE_GAP_S = 0.05  # contacts closer than this belong to one strike (bounces)
+#: Size of a physics state (mjSTATE_FULLPHYSICS): time, qpos and qvel of the 17 joints and the
+#: spool (no actuator state, no plugins); and of MuJoCo's sensordata (SENSOR_LAYOUT). A test
+#: checks both against built models.
+STATE_SIZE = 1 + 2 * (N_JOINTS + 1)
+SENSOR_SIZE = sum(n for _, n in SENSOR_LAYOUT.values())
+#: An environment variable that replaces the memory limit [bytes] (tests, shared machines).
+MEMORY_LIMIT_ENV = "CODESIGN_MEMORY_LIMIT_BYTES"
 
 
 @dataclass(frozen=True)
@@ -217,6 +232,126 @@ def _check(
                 raise SimulationDiverged(built.morphology.name, f"MuJoCo warning {w.name}", step0, -1, -1)
 
 
+def _available_memory_bytes() -> int | None:
+    """The memory this process may still take: MemAvailable of /proc/meminfo (free pages
+    and reclaimable cache), else the free physical pages, and at most what is left below a
+    cgroup v2 limit; None where none of these can be read."""
+    available: int | None = None
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                available = int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        available = None
+    if available is None:
+        try:
+            available = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES")
+        except (OSError, ValueError, AttributeError):
+            return None
+    try:
+        cgroup = Path("/sys/fs/cgroup")
+        high = (cgroup / "memory.max").read_text().strip()
+        if high != "max":
+            left = int(high) - int((cgroup / "memory.current").read_text())
+            available = min(available, max(0, left))
+    except (OSError, ValueError):
+        pass
+    return available
+
+
+def memory_limit_bytes() -> tuple[int | None, str]:
+    """The memory limit [bytes] of a run and where it comes from: ``CODESIGN_MEMORY_LIMIT_BYTES``
+    if set, else the memory available now (None: unknown, nothing is refused).
+
+    Raises:
+      SpecError: the variable is set but is not a number of bytes > 0.
+    """
+    text = os.environ.get(MEMORY_LIMIT_ENV)
+    if text:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not (math.isfinite(value) and value > 0):
+            raise SpecError("environment", MEMORY_LIMIT_ENV, text, "expected a number of bytes > 0")
+        return int(value), MEMORY_LIMIT_ENV
+    return _available_memory_bytes(), f"available memory; {MEMORY_LIMIT_ENV} sets another"
+
+
+def check_memory(needed_bytes: int, what: str, detail: str) -> None:
+    """Refuse a run whose estimate ``needed_bytes`` exceeds :func:`memory_limit_bytes`.
+
+    Raises:
+      ResourceLimitError: one line with ``what``, the estimate, ``detail`` and the limit.
+    """
+    limit, source = memory_limit_bytes()
+    if limit is not None and needed_bytes > limit:
+        raise ResourceLimitError(what, needed_bytes, detail, limit, source)
+
+
+def _run_bytes(morph: Morphology, nbatch: int, n_periods: int, n_keep: int) -> int:
+    """Upper estimate [bytes] of what :func:`_run_periods` and :func:`_sense` allocate at once."""
+    spp = morph.samples_per_period
+    steps_per_period = spp * morph.acquisition.substeps
+    n_ch = len(morph.sensors.channel_names)
+    periods_per_chunk = max(1, min(n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * STATE_SIZE)))
+    chunk_steps = periods_per_chunk * steps_per_period
+    kept = nbatch * n_keep * spp  # kept samples of every trajectory
+    data = 8 * kept * n_ch  # the float64 channels
+    # Rollout buffers (state and sensordata) twice (the last, shorter chunk gets its own pair)
+    # and the control sequence (motor, plate position: at most 8 values a step).
+    buffers = 8 * nbatch * chunk_steps * (2 * (STATE_SIZE + SENSOR_SIZE) + 8)
+    # A chunk's samples: the subsampled sensordata, the picked channels and their concatenation.
+    samples = 8 * nbatch * periods_per_chunk * spp * (SENSOR_SIZE + 2 * n_ch)
+    # Diagnostics, 18 bytes a kept sample (int8 contact, bool slack, four float32), twice while
+    # the chunks are concatenated.
+    diagnostics = 2 * 18 * kept
+    # The raw channels, the sensor model's copy, its codes and two temporaries of the same size.
+    return 5 * data + buffers + samples + diagnostics
+
+
+def _with_acquisition(morph: Morphology, n_initial_states: int | None, n_periods: int | None) -> Morphology:
+    """``morph`` with the acquisition's counts overridden (the washout shortened to fit)."""
+    acq = morph.acquisition
+    if n_initial_states is None and n_periods is None:
+        return morph
+    acq = replace(
+        acq,
+        n_initial_states=n_initial_states or acq.n_initial_states,
+        n_periods=n_periods or acq.n_periods,
+    )
+    if acq.n_washout >= acq.n_periods:
+        acq = replace(acq, n_washout=acq.n_periods - 1)
+    return replace(morph, acquisition=acq)
+
+
+def acquisition_memory_bytes(
+    morph: Morphology,
+    *,
+    n_classes: int | None = None,
+    n_initial_states: int | None = None,
+    n_periods: int | None = None,
+) -> int:
+    """An upper estimate of the memory [bytes] :func:`acquire` needs at its peak, with the same
+    arguments: from the batch (classes x initial states), the periods, the samples per period
+    (T f_s), the substeps and the channels. It counts the float64 arrays the acquisition
+    allocates: the channels (five arrays of their size at the sensor model's peak: the raw
+    channels, the sensed copy, its codes, two temporaries), the rollout's chunk buffers
+    (states, sensordata, control; at least one period, 64 MiB of states otherwise) and the
+    diagnostics; MuJoCo's own data (a few MB per thread) is left out."""
+    morph = _with_acquisition(morph, n_initial_states, n_periods)
+    acq = morph.acquisition
+    n_cls = morph.environment.n_classes if n_classes is None else n_classes
+    return _run_bytes(morph, n_cls * acq.n_initial_states, acq.n_periods, acq.n_periods - acq.n_washout)
+
+
+def _size_detail(morph: Morphology, nbatch: int, n_periods: int) -> str:
+    return (
+        f"{nbatch} trajectories x {n_periods} periods x {morph.samples_per_period} samples x "
+        f"{morph.acquisition.substeps} substeps, {len(morph.sensors.channel_names)} channels"
+    )
+
+
 def acquire(
     morph: Morphology,
     *,
@@ -243,18 +378,20 @@ def acquire(
 
     Raises:
       SimulationDiverged: NaN, a MuJoCo reset (bad QACC) or runaway speed, naming the step.
+      ResourceLimitError: :func:`acquisition_memory_bytes` is above :func:`memory_limit_bytes`
+        (checked before anything is built or allocated).
     """
     t_start = time.perf_counter()
+    morph = _with_acquisition(morph, n_initial_states, n_periods)
     acq = morph.acquisition
-    if n_initial_states is not None or n_periods is not None:
-        acq = replace(
-            acq,
-            n_initial_states=n_initial_states or acq.n_initial_states,
-            n_periods=n_periods or acq.n_periods,
-        )
-        if acq.n_washout >= acq.n_periods:
-            acq = replace(acq, n_washout=acq.n_periods - 1)
-        morph = replace(morph, acquisition=acq)
+    n_cls = morph.environment.n_classes if n_classes is None else n_classes
+    if not 1 <= n_cls <= morph.environment.n_classes:
+        raise ValueError(f"n_classes must be in 1 ... {morph.environment.n_classes}, got {n_cls}")
+    check_memory(
+        acquisition_memory_bytes(morph, n_classes=n_cls),
+        f"the acquisition of design {morph.name!r}",
+        _size_detail(morph, n_cls * acq.n_initial_states, acq.n_periods),
+    )
     # The model does not depend on the acquisition settings: reuse a given build when only those differ.
     # Another noise seed keeps the model too, unless the plate's being a mocap body changes.
     if (
@@ -263,9 +400,6 @@ def acquire(
         or (built.morphology.noise.moves_plate != morph.noise.moves_plate)
     ):
         built = build(morph)
-    n_cls = morph.environment.n_classes if n_classes is None else n_classes
-    if not 1 <= n_cls <= morph.environment.n_classes:
-        raise ValueError(f"n_classes must be in 1 ... {morph.environment.n_classes}, got {n_cls}")
     states0, q0 = initial_states(built, acq)
     n_states = len(states0)
     models = [built.models[c] for c in range(n_cls) for _ in range(n_states)]
@@ -426,13 +560,18 @@ def acquire_switching(
     n_cls = morph.environment.n_classes
     if any(not 0 <= c < n_cls for c in class_sequence):
         raise ValueError(f"classes must be in 0 ... {n_cls - 1}, got {list(class_sequence)}")
-    built = build(morph) if built is None else built
     acq = morph.acquisition
-    init, _ = initial_states(built, acq)
-    n_states = len(init)
     schedule = [class_sequence[0]] * acq.n_washout + [
         c for c in class_sequence for _ in range(periods_per_class)
     ]
+    check_memory(
+        _run_bytes(morph, acq.n_initial_states, len(schedule), len(schedule) - acq.n_washout),
+        f"the plate-switching run of design {morph.name!r}",
+        _size_detail(morph, acq.n_initial_states, len(schedule)),
+    )
+    built = build(morph) if built is None else built
+    init, _ = initial_states(built, acq)
+    n_states = len(init)
     nthread = _default_nthread() if nthread is None else nthread
     # The plate changes within a run: its draws are keyed by "no class" (-1) and the state.
     classes = np.full(n_states, -1)
