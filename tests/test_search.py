@@ -98,6 +98,85 @@ def test_bad_study_files_give_one_line(tmp_path: Path, body: str, expected: str)
     assert "\n" not in message and message.startswith(str(path)) and expected in message
 
 
+ONE_PARAMETER = '[[parameters]]\nname = "S"\npath = "joints.stiffness_Nm_per_rad"\nlow = 0.1\nhigh = 1.0\n'
+
+
+@pytest.mark.parametrize(
+    ("body", "expected"),
+    [
+        # Issue 16: each of these used to fail at the first trial (an 84-line traceback for the
+        # seed), or silently.
+        (
+            "[fidelity_overrides]\nseed = -1\n" + ONE_PARAMETER,
+            "fidelity_overrides.seed = -1: expected an integer >= 0",
+        ),
+        (
+            "[fidelity_overrides]\nn_jobs = 0\n" + ONE_PARAMETER,
+            "fidelity_overrides.n_jobs = 0: expected -1 (every CPU) or 1 ...",
+        ),
+        (
+            "[fidelity_overrides]\nforce_noise_N = inf\n" + ONE_PARAMETER,
+            "fidelity_overrides.force_noise_N = inf: expected a finite number",
+        ),
+        (
+            "[fidelity_overrides]\njoint_noise_rad = -1.0\n" + ONE_PARAMETER,
+            "fidelity_overrides.joint_noise_rad = -1.0: expected a number >= 0",
+        ),
+        (
+            "[fidelity_overrides]\ndelta_t = 100000\n" + ONE_PARAMETER,
+            "fidelity_overrides.delta_t = 100000: expected at most the 700 samples of one period (1 s at 700 Hz)",
+        ),
+        # A bad bound is named as the bound, not as the path.
+        (
+            '[[parameters]]\npath = "joints.stiffness_Nm_per_rad"\nlow = 0.0\nhigh = 1.0\n',
+            "parameters[0].low = 0.0: not a valid value of joints.stiffness_Nm_per_rad "
+            "(joints.stiffness_Nm_per_rad: expected a number > 0)",
+        ),
+        (
+            '[[parameters]]\npath = "ligaments.gravity_compensation"\nlow = 0.5\nhigh = 3.0\n',
+            "parameters[0].high = 3.0: not a valid value of ligaments.gravity_compensation "
+            "(ligaments.gravity_compensation: expected a number in [0.0, 2.0])",
+        ),
+        # Two parameters on one field: the first would have no effect.
+        (
+            ONE_PARAMETER
+            + '[[parameters]]\nname = "S2"\npath = "joints.stiffness_Nm_per_rad"\nlow = 2.0\nhigh = 3.0\n',
+            "parameters[1].path = 'joints.stiffness_Nm_per_rad': the same field as parameters[0] "
+            "('S', path 'joints.stiffness_Nm_per_rad'): 'S2' would override it; search each field once",
+        ),
+        (
+            '[[parameters]]\nname = "a"\npath = "joints.stiffness_Nm_per_rad[C5]"\nlow = 0.1\nhigh = 1.0\n'
+            '[[parameters]]\nname = "b"\npath = "joints.stiffness_Nm_per_rad[3]"\nlow = 0.1\nhigh = 1.0\n',
+            "parameters[1].path = 'joints.stiffness_Nm_per_rad[3]': the same field as parameters[0] "
+            "('a', path 'joints.stiffness_Nm_per_rad[C5]')",
+        ),
+    ],
+)
+def test_study_values_are_checked_at_load(tmp_path: Path, body: str, expected: str) -> None:
+    path = write_study(tmp_path, body)
+    with pytest.raises(SpecError) as info:
+        load_study(path)
+    message = str(info.value)
+    assert "\n" not in message and message.startswith(f"{path}: {expected}")
+
+
+def test_distinct_joints_of_one_field_are_two_parameters(tmp_path: Path) -> None:
+    body = (
+        '[[parameters]]\nname = "a"\npath = "joints.stiffness_Nm_per_rad[C5]"\nlow = 0.1\nhigh = 1.0\n'
+        '[[parameters]]\nname = "b"\npath = "joints.stiffness_Nm_per_rad[C6]"\nlow = 0.1\nhigh = 1.0\n'
+    )
+    assert len(load_study(write_study(tmp_path, body)).parameters) == 2
+
+
+def test_cli_study_with_a_bad_fidelity_override_exits_2_before_any_trial(tmp_path: Path) -> None:
+    from codesign.app.cli import main
+
+    path = write_study(tmp_path, "[fidelity_overrides]\nseed = -1\n" + ONE_PARAMETER)
+    db = tmp_path / "x.db"
+    assert main(["optimize", str(path), "--storage", f"sqlite:///{db}"]) == 2
+    assert not db.exists() and not (tmp_path / "runs").exists()
+
+
 def test_cli_bad_study_exits_2_and_writes_nothing(tmp_path: Path) -> None:
     path = write_study(tmp_path, "n_trials = -1\n" + S_AND_D)
     result = subprocess.run(
