@@ -214,3 +214,88 @@ def test_bad_readout_and_draw_settings(overrides: dict, message: str) -> None:
     with pytest.raises(SpecError) as info:
         resolve_fidelity("quick", overrides)
     assert str(info.value) == message
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        # Issue 16: each of these was accepted; the first three failed after simulating with a
+        # traceback, inf printed "Infinity" in --json, a Delta t past the period gave one node.
+        ({"seed": -1}, "fidelity: seed = -1: expected an integer >= 0"),
+        ({"n_jobs": 0}, "fidelity: n_jobs = 0: expected -1 (every CPU) or 1 ... "),
+        ({"n_jobs": 100_000}, "fidelity: n_jobs = 100000: expected -1 (every CPU) or 1 ... "),
+        ({"joint_noise_rad": float("nan")}, "fidelity: joint_noise_rad = nan: expected a finite number"),
+        ({"joint_noise_rad": -1.0}, "fidelity: joint_noise_rad = -1.0: expected a number >= 0"),
+        ({"force_noise_N": float("inf")}, "fidelity: force_noise_N = inf: expected a finite number"),
+        (
+            {"sampling_rate_Hz": 1e12},
+            "fidelity: sampling_rate_Hz = 1000000000000.0: expected a number > 0 and <= 10000 [Hz]",
+        ),
+        ({"n_periods": 100_000}, "fidelity: n_periods = 100000: expected an integer >= 1 and <= 1000"),
+        ({"n_washout": 8}, "fidelity: n_washout = 8: expected fewer washout periods than n_periods = 8"),
+        ({"bits": 0}, "fidelity: bits = 0: expected an integer >= 1 and <= 32"),
+        ({"class_set": "five"}, "fidelity: class_set = 'five': expected one of: nine, three"),
+    ],
+)
+def test_every_fidelity_field_is_finite_and_in_range(overrides: dict, message: str) -> None:
+    with pytest.raises(SpecError) as info:
+        resolve_fidelity("quick", overrides)
+    assert str(info.value).startswith(message) and "\n" not in str(info.value)
+
+
+def test_delta_t_longer_than_a_period_is_refused_before_simulating(monkeypatch: pytest.MonkeyPatch) -> None:
+    import codesign.score.evaluate as evaluation
+
+    def no_simulation(*args: object, **kwargs: object) -> None:
+        raise AssertionError("simulated")
+
+    monkeypatch.setattr(evaluation, "acquire", no_simulation)
+    with pytest.raises(SpecError) as info:
+        evaluate(default_morphology(), "quick", {"delta_t": 100_000})
+    assert str(info.value) == (
+        "fidelity: delta_t = 100000: expected at most the 700 samples of one period (1 s at 700 Hz)"
+    )
+
+
+@pytest.mark.parametrize(
+    "setting",
+    [
+        "force_noise_N=inf",
+        "seed=-1",
+        "n_jobs=0",
+        "joint_noise_rad=nan",
+        "joint_noise_rad=-1",
+        "delta_t=100000",
+    ],
+)
+def test_cli_bad_fidelity_value_is_one_line_before_simulating(
+    setting: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import codesign.score.evaluate as evaluation
+    from codesign.app.cli import main
+
+    monkeypatch.setattr(evaluation, "acquire", None)  # simulating would be a TypeError
+    assert main(["evaluate", "--set", setting, "--json"]) == 2
+    out, err = capsys.readouterr()
+    key = setting.partition("=")[0]
+    assert out == "" and err.startswith(f"codesign: error: fidelity: {key} = ") and err.count("\n") == 1
+
+
+def test_cli_json_is_valid_json_even_with_nan_and_infinity(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import codesign.score.evaluate as evaluation
+    from codesign.app.cli import main
+
+    class Fake:
+        def to_json(self) -> dict:
+            return {"objective": float("nan"), "curve": [1.0, float("inf")], "n": np.int64(3)}
+
+    monkeypatch.setattr(evaluation, "evaluate", lambda *args, **kwargs: Fake())
+    assert main(["evaluate", "--json"]) == 0
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"not JSON: {constant}")
+
+    out = json.loads(capsys.readouterr().out, parse_constant=refuse)
+    assert out == {"objective": None, "curve": [1.0, None], "n": 3}
