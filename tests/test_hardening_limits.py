@@ -1,0 +1,138 @@
+"""Issue 16, point 4: bounded memory and processes. An acquisition or evaluation that cannot fit
+is refused before it allocates (exit 2, one line with the estimate and the limit); --n-jobs is
+capped at the CPUs."""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+from pathlib import Path
+
+import mujoco
+import pytest
+
+from codesign.app.cli import main
+from codesign.design.changes import with_changes
+from codesign.design.spec import default_morphology
+from codesign.exceptions import ResourceLimitError, SpecError
+from codesign.score.evaluate import evaluate, evaluation_memory_bytes
+from codesign.score.fidelity import max_jobs, resolve_fidelity
+from codesign.sim.model import build
+from codesign.sim.simulate import (
+    MEMORY_LIMIT_ENV,
+    SENSOR_SIZE,
+    STATE_SIZE,
+    acquire,
+    acquisition_memory_bytes,
+    memory_limit_bytes,
+)
+from tests.conftest import ROOT
+
+
+def test_simulate_over_the_memory_limit_is_one_line_and_exit_2(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, "1e6")
+    assert main(["simulate", "--classes", "1", "--initial-states", "1", "--periods", "7", "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1
+    assert err.startswith("codesign: error: the acquisition of design 'paper_best' needs about ")
+    assert err.endswith(
+        "of memory (1 trajectories x 7 periods x 700 samples x 4 substeps, 19 channels); "
+        f"the limit is 1 MB ({MEMORY_LIMIT_ENV})\n"
+    )
+
+
+def test_100000_periods_are_refused_before_anything_is_allocated(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The issue's case: it grew without limit (about 21 GB of output on a 23 GB machine).
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, str(16 * 10**9))
+    t0 = time.perf_counter()
+    tracemalloc.start()
+    code = main(["simulate", "--periods", "100000"])
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert code == 2 and time.perf_counter() - t0 < 10 and peak < 50 * 10**6
+    err = capsys.readouterr().err
+    assert "needs about 2.01 TB of memory (36 trajectories x 100000 periods" in err
+    assert err.endswith(f"the limit is 16 GB ({MEMORY_LIMIT_ENV})\n")
+
+
+def test_the_default_limit_is_the_available_memory(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv(MEMORY_LIMIT_ENV, raising=False)
+    limit, source = memory_limit_bytes()
+    assert limit is not None and limit > 0 and source.startswith("available memory")
+    with pytest.raises(ResourceLimitError, match="available memory"):
+        acquire(default_morphology(), n_periods=100_000)
+
+
+@pytest.mark.parametrize("text", ["abc", "-5", "0", "nan"])
+def test_a_bad_memory_limit_variable_is_one_line(monkeypatch: pytest.MonkeyPatch, text: str) -> None:
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, text)
+    with pytest.raises(SpecError) as info:
+        memory_limit_bytes()
+    assert str(info.value) == f"environment: {MEMORY_LIMIT_ENV} = {text!r}: expected a number of bytes > 0"
+
+
+def test_state_and_sensor_sizes_of_the_estimate_are_the_models() -> None:
+    for changes in ({}, {"noise.plate_height_rms_m": 0.001}, {"ligaments.enabled": False}):
+        model = build(with_changes(default_morphology(), changes)).models[0]
+        assert mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS) == STATE_SIZE
+        assert model.nsensordata == SENSOR_SIZE
+
+
+@pytest.mark.parametrize(
+    ("changes", "counts"),
+    [
+        ({}, {"n_classes": 2, "n_initial_states": 2, "n_periods": 7}),
+        ({"noise.enabled": False}, {"n_classes": 2, "n_initial_states": 2, "n_periods": 7}),
+        ({"noise.plate_height_rms_m": 0.001}, {"n_classes": 2, "n_initial_states": 2, "n_periods": 7}),
+    ],
+)
+def test_the_acquisition_estimate_bounds_what_numpy_allocates(changes: dict, counts: dict) -> None:
+    morph = with_changes(default_morphology(), changes) if changes else default_morphology()
+    built = build(morph)
+    tracemalloc.start()
+    acquire(morph, built=built, **counts)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    estimate = acquisition_memory_bytes(morph, **counts)
+    assert peak <= estimate <= 3 * peak  # an upper estimate, not a wild one
+
+
+def test_the_evaluation_estimate_bounds_what_numpy_allocates() -> None:
+    fid = resolve_fidelity("quick", {"n_initial_states": 3, "n_periods": 7, "n_train": 2, "n_jobs": 1})
+    tracemalloc.start()
+    evaluate(default_morphology(), fid)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert peak <= evaluation_memory_bytes(default_morphology(), fid) <= 3 * peak
+
+
+def test_evaluate_over_the_memory_limit_is_refused_before_simulating(monkeypatch: pytest.MonkeyPatch) -> None:
+    import codesign.score.evaluate as evaluation
+
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, "1e6")
+    monkeypatch.setattr(evaluation, "build", None)  # building would be a TypeError
+    with pytest.raises(ResourceLimitError) as info:
+        evaluate(default_morphology(), "quick")
+    message = str(info.value)
+    assert message.startswith("evaluating design 'paper_best' at fidelity 'quick' needs about ")
+    assert "\n" not in message and message.endswith(f"the limit is 1 MB ({MEMORY_LIMIT_ENV})")
+
+
+@pytest.mark.parametrize("command", ["optimize", "sweep"])
+def test_n_jobs_beyond_the_cpus_is_one_line_and_exit_2(
+    command: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The issue's optimize --n-jobs 1000 reached 4.3 GB in 14 s.
+    monkeypatch.chdir(tmp_path)
+    db = tmp_path / "x.db"
+    n = max_jobs() + 1
+    study = ROOT / "studies" / ("quickstart.toml" if command == "optimize" else "paper_grid_small.toml")
+    assert main([command, str(study), "--n-jobs", str(n), "--storage", f"sqlite:///{db}"]) == 2
+    assert capsys.readouterr().err == (
+        f"codesign: error: --n-jobs: n_jobs = {n}: expected at most {max_jobs()}, the CPUs of this machine\n"
+    )
+    assert not db.exists() and not (tmp_path / "runs").exists()
