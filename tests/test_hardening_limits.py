@@ -136,3 +136,20 @@ def test_n_jobs_beyond_the_cpus_is_one_line_and_exit_2(
         f"codesign: error: --n-jobs: n_jobs = {n}: expected at most {max_jobs()}, the CPUs of this machine\n"
     )
     assert not db.exists() and not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["build-sheet", "--tolerance", "inf", "--out", "x"],
+        ["transfer-gap", "--amplitude-rad", "inf", "--out", "x"],
+        ["discrimination", "s", "--within", "nan"],
+        ["discrimination", "s", "--within", "inf"],
+    ],
+)
+def test_cli_numbers_are_finite(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    from codesign.app.cli import build_parser
+
+    with pytest.raises(SystemExit) as info:
+        build_parser().parse_args(argv)
+    assert info.value.code == 2 and "expected a number >= 0, got" in capsys.readouterr().err
