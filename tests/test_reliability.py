@@ -1,5 +1,6 @@
 """Reliability of ``codesign optimize`` shown on real processes: kill -9 in the middle of a study and
-rerun, two workers on one SQLite storage, and a grid shared by two workers.
+rerun, Ctrl-C and SIGTERM in a trial and rerun, two workers on one SQLite storage, and a grid
+shared by two workers.
 
 The heartbeat is shortened through ``CODESIGN_HEARTBEAT_S`` / ``CODESIGN_GRACE_S`` so that a
 killed worker's trial goes stale in seconds instead of 30 s.
@@ -17,9 +18,11 @@ from datetime import datetime
 from pathlib import Path
 
 import optuna
+import pytest
 import sqlalchemy.exc
 from optuna.trial import FrozenTrial, TrialState
 
+from tests.conftest import ROOT
 from tests.test_search import S_AND_D, TINY, write_study
 
 HEARTBEAT = {"CODESIGN_HEARTBEAT_S": "1", "CODESIGN_GRACE_S": "3"}
@@ -31,7 +34,9 @@ def command(path: Path, *args: str) -> list[str]:
 
 
 def environment() -> dict[str, str]:
-    return {**os.environ, **HEARTBEAT}
+    """The heartbeat shortened, and this checkout's ``codesign`` imported (not an installed one)."""
+    path = os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH", "")) if p)
+    return {**os.environ, **HEARTBEAT, "PYTHONPATH": path}
 
 
 def trials(tmp_path: Path, name: str = "s") -> list[FrozenTrial]:
@@ -63,13 +68,21 @@ def point(t: FrozenTrial) -> tuple:
 def kill_while_running(tmp_path: Path, path: Path, n_complete: int) -> list[FrozenTrial]:
     """Start a worker, SIGKILL it as soon as ``n_complete`` trials are COMPLETE and the next one has
     just started (so it dies inside a trial), and return the trials as the kill left them."""
+    returncode, _ = signal_while_running(tmp_path, path, n_complete, signal.SIGKILL)
+    assert returncode == -signal.SIGKILL
+    return trials(tmp_path)
+
+
+def signal_while_running(tmp_path: Path, path: Path, n_complete: int, sig: int) -> tuple[int, str]:
+    """Start a worker, send it ``sig`` as soon as ``n_complete`` trials are COMPLETE and the next one
+    has just started (so it arrives inside a trial); its exit status and stderr."""
     proc = subprocess.Popen(
         command(path), cwd=tmp_path, env=environment(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
     )
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
-            assert proc.poll() is None, f"worker ended before the kill: {proc.stderr.read().decode()}"
+            assert proc.poll() is None, f"worker ended before the signal: {proc.stderr.read().decode()}"
             ts = trials(tmp_path)
             fresh = [
                 t
@@ -80,15 +93,15 @@ def kill_while_running(tmp_path: Path, path: Path, n_complete: int) -> list[Froz
                 break
             time.sleep(0.05)
         else:
-            raise AssertionError("the worker never reached the point to kill it")
-        os.kill(proc.pid, signal.SIGKILL)
+            raise AssertionError("the worker never reached the point to signal it")
+        os.kill(proc.pid, sig)
+        _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
         proc.wait()
         proc.stderr.close()
-    assert proc.returncode == -signal.SIGKILL
-    return trials(tmp_path)
+    return proc.returncode, err.decode()
 
 
 def check_rerun_after_kill(tmp_path: Path, path: Path, budget: int, n_complete: int) -> None:
@@ -132,6 +145,38 @@ def test_kill_9_in_the_last_trial_then_rerun_finishes_it(tmp_path: Path) -> None
     # budget: the worker must wait for its heartbeat to lapse, then retry it (not exit at once).
     path = write_study(tmp_path, "n_trials = 3\nseed = 2\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
     check_rerun_after_kill(tmp_path, path, budget=3, n_complete=2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_interrupted_trial_runs_again_with_its_parameters(tmp_path: Path, sig: int, status: int) -> None:
+    # Ctrl-C (or SIGTERM) inside a trial: one line and exit 130 (143), the trial queued again with
+    # its parameters; the rerun evaluates it and reaches exactly the budget.
+    path = write_study(tmp_path, "n_trials = 5\nseed = 3\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
+    returncode, err = signal_while_running(tmp_path, path, 2, sig)
+    assert returncode == status, err
+    lines = [line for line in err.splitlines() if not line.startswith("[")]  # progress bars aside
+    assert lines == [
+        f"codesign: interrupted ({signal.Signals(sig).name}): "
+        "the trial in flight runs again when the same command is run again"
+    ]
+    before = trials(tmp_path)
+    (interrupted,) = of(TrialState.FAIL, before)
+    assert "fail_reason" not in interrupted.user_attrs
+    (queued,) = of(TrialState.WAITING, before)
+    assert queued.params == interrupted.params and queued.system_attrs["failed_trial"] == interrupted.number
+    assert not of(TrialState.RUNNING, before)
+
+    rerun = subprocess.run(
+        command(path, "--json"), cwd=tmp_path, env=environment(), capture_output=True, text=True, timeout=180
+    )
+    assert rerun.returncode == 0, rerun.stderr
+    after = trials(tmp_path)
+    complete = of(TrialState.COMPLETE, after)
+    assert len(complete) == 5 and len({point(t) for t in complete}) == 5
+    assert not of(TrialState.RUNNING, after) and not of(TrialState.WAITING, after)
+    (retry,) = [t for t in complete if t.system_attrs.get("failed_trial") == interrupted.number]
+    assert retry.params == interrupted.params
 
 
 def run_two_workers(tmp_path: Path, path: Path) -> None:

@@ -1,15 +1,20 @@
 """The ``codesign`` command line: a registry of small commands that parse and delegate.
 
 Every command turns a :class:`~codesign.exceptions.CodesignError` into one line on stderr and
-exit status 2 (bad input) or 1 (a simulation that diverged), and writes nothing on error.
+exit status 2 (bad input) or 1 (a simulation that diverged), and writes nothing on error: files
+are staged beside their folder and moved in when complete (:mod:`codesign.app.staging`). An
+interruption (Ctrl-C, SIGTERM) is one line and exit status 130 (143 for SIGTERM); ``optimize``
+and ``sweep`` run the interrupted trial again when the same command is run again.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import sys
-import tempfile
+import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -48,6 +53,8 @@ class Command:
     name = ""
     help = ""
     example = ""
+    #: What an interruption leaves, in the one line the CLI prints.
+    interrupted = "nothing was written"
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         raise NotImplementedError
@@ -97,10 +104,10 @@ class Simulate(Command):
 
 
 def _write_recording(out: Path, rec: Recording, summary: dict[str, object]) -> None:
-    """Write atomically: into a temporary folder beside ``out``, then move the files in."""
-    out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out) as tmp:
-        npz = Path(tmp) / "recording.npz"
+    """Write ``recording.npz`` and ``summary.json`` through a staging folder (moved in when done)."""
+    from codesign.app.staging import staged
+
+    with staged(out) as tmp:
         arrays: dict[str, np.ndarray] = {
             "data": rec.data,
             "time_s": rec.time_s,
@@ -112,11 +119,8 @@ def _write_recording(out: Path, rec: Recording, summary: dict[str, object]) -> N
             "initial_qpos_rad": rec.initial_qpos_rad,
             **{f"diag_{k}": v for k, v in rec.diagnostics.items()},
         }
-        np.savez_compressed(npz, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle
-        js = Path(tmp) / "summary.json"
-        js.write_text(json.dumps(summary, indent=2))
-        npz.replace(out / "recording.npz")
-        js.replace(out / "summary.json")
+        np.savez_compressed(tmp / "recording.npz", **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle
+        (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
 
 
 class Optimize(Command):
@@ -138,6 +142,8 @@ class Optimize(Command):
         parser.add_argument(
             "--json", action="store_true", help="print the best trial (or Pareto set) as JSON"
         )
+
+    interrupted = "the trial in flight runs again when the same command is run again"
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.search import load_study, optimize
@@ -167,6 +173,8 @@ class Sweep(Command):
             "--n-jobs", type=_positive_int, default=1, help="grid points in parallel on this machine"
         )
         parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+
+    interrupted = "the grid point in flight runs again when the same command is run again"
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.search import load_study
@@ -269,7 +277,11 @@ class ExportMjcf(Command):
                 args.plate_class,
                 f"expected 0 ... {morph.environment.n_classes - 1}",
             )
-        for path in export_mjcf(morph, args.out, args.plate_class):
+        from codesign.app.staging import final_path, staged
+
+        with staged(args.out) as tmp:
+            paths = [final_path(tmp, args.out, p) for p in export_mjcf(morph, tmp, args.plate_class)]
+        for path in paths:
             print(path)
         return 0
 
@@ -321,8 +333,11 @@ class Evaluate(Command):
         result = ev.to_json()
         if args.plots is not None:
             from codesign.app.plotting import write_evaluation_plots
+            from codesign.app.staging import final_path, staged
 
-            result["plots"] = [str(p) for p in write_evaluation_plots(ev, args.plots)]
+            with staged(args.plots) as tmp:
+                plots = [final_path(tmp, args.plots, p) for p in write_evaluation_plots(ev, tmp)]
+            result["plots"] = [str(p) for p in plots]
         if args.json:
             print(json.dumps(result))
         else:
@@ -612,9 +627,47 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The options that name an output folder, by their argparse destination.
+_OUTPUT_FOLDERS = {"out": "--out", "plots": "--plots"}
+
+
+def _check_output_folder(option: str, path: Path) -> None:
+    """Refuse, before any work, an output folder that cannot be one: an existing file, a path
+    through a file, or a place this process cannot write.
+
+    Raises:
+      SpecError: naming the option, the path and what is allowed.
+    """
+    field = option.lstrip("-")
+    if path.exists() and not path.is_dir():
+        raise SpecError(option, field, str(path), "is a file; expected a folder (made if missing)")
+    existing = path.absolute()
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise SpecError(
+            option, field, str(path), f"{existing} is a file; expected a folder (made if missing)"
+        )
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise SpecError(option, field, str(path), f"{existing} is not writable")
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that both unwind the same way."""
+
+
+def _terminate(signum: int, frame: object) -> None:
+    raise _Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
+        for dest, option in _OUTPUT_FOLDERS.items():
+            if getattr(args, dest, None) is not None:
+                _check_output_folder(option, getattr(args, dest))
         code: int = args.handler.run(args)
         return code
     except SimulationDiverged as exc:
@@ -623,6 +676,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CodesignError as exc:
         print(f"codesign: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt as exc:
+        signum = signal.SIGTERM if isinstance(exc, _Terminated) else signal.SIGINT
+        print(f"codesign: interrupted ({signum.name}): {args.handler.interrupted}", file=sys.stderr)
+        return 128 + signum
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

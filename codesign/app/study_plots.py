@@ -15,6 +15,7 @@ import numpy as np
 import optuna
 
 from codesign.app.plotting import pyplot, save_figure
+from codesign.app.staging import final_path, staged
 from codesign.search.analysis import (
     VALUES,
     HeatmapData,
@@ -158,9 +159,7 @@ def draw_importances(data: ImportanceData, path: Path) -> None:
 
 
 def _save(draw: Any, data: Any, path: Path, *extra: Any) -> Path:
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    draw(data, tmp, *extra)
-    tmp.replace(path)
+    draw(data, path, *extra)
     return path
 
 
@@ -179,8 +178,19 @@ def write_study_plots(
     the ``outer`` parameters (default: the next up to two); none with fewer than two parameters.
     Always ``history.png``, ``pareto.png`` and ``importances.png``.
     """
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with staged(out_dir) as tmp:
+        paths = _write_study_plots(ostudy, study, tmp, x, y, outer)
+    return [final_path(tmp, Path(out_dir), p) for p in paths]
+
+
+def _write_study_plots(
+    ostudy: optuna.Study,
+    study: Study | None,
+    out: Path,
+    x: str | None,
+    y: str | None,
+    outer: Sequence[str] | None,
+) -> list[Path]:
     names = [p.name for p in study.parameters] if study is not None else parameter_names(ostudy)
     x = x or (names[0] if names else None)
     y = y or next((n for n in names if n != x), None)

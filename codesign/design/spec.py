@@ -987,13 +987,28 @@ def default_morphology() -> Morphology:
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a missing file or bad TOML is a one-line SpecError naming the file."""
+    """Read a TOML file; a missing, unreadable, non-UTF-8 file, a folder or bad TOML is a one-line
+    SpecError naming the file. A UTF-8 byte order mark at the start is accepted (and dropped)."""
     source = str(path)
     try:
-        with Path(path).open("rb") as fh:
-            return tomllib.load(fh)
+        raw = Path(path).read_bytes()
     except FileNotFoundError:
         raise SpecError(source, "<file>", source, "file not found") from None
+    except IsADirectoryError:
+        raise SpecError(source, "<file>", source, "is a folder; expected a TOML file") from None
+    except OSError as exc:
+        raise SpecError(source, "<file>", source, f"cannot be read ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise SpecError(
+            source,
+            "<file>",
+            f"byte {raw[exc.start]:#04x} at offset {exc.start}",
+            "not UTF-8 text; expected a UTF-8 TOML file",
+        ) from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(source, "<file>", str(exc), "expected valid TOML") from None
 

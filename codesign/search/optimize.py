@@ -16,11 +16,16 @@ The storage, its heartbeat (every 10 s, a silent trial failed after 30 s; the va
 from __future__ import annotations
 
 import json
+import logging
 import os
+import re
+import signal
 import sys
 import tempfile
+import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -51,6 +56,7 @@ __all__ = [
     "default_storage",
     "open_study",
     "run_worker",
+    "retry_later",
     "optimize",
     "best_summary",
     "search_space",
@@ -187,6 +193,18 @@ def run_worker(
     done_here = 0
 
     def objective(trial: optuna.Trial) -> list[float] | float:
+        try:
+            return evaluate_trial(trial)
+        except CodesignError:
+            quiet.numbers.add(trial.number)  # reported in one progress line instead
+            raise
+        except KeyboardInterrupt:  # Ctrl-C, or SIGTERM through the CLI: run it again later
+            quiet.numbers.add(trial.number)
+            with _deferred_signals():
+                retry_later(ostudy, trial.number)
+            raise
+
+    def evaluate_trial(trial: optuna.Trial) -> list[float] | float:
         nonlocal done_here
         trials = ostudy.get_trials(deepcopy=False)
         # The budget is a total over every worker: this trial counts itself as RUNNING.
@@ -216,7 +234,9 @@ def run_worker(
     def stop_at_budget(s: optuna.Study, t: FrozenTrial) -> None:
         trials = s.get_trials(deepcopy=False)
         if progress is not None and t.state != TrialState.PRUNED:
-            progress(_progress_line(study, s, TrialRecord.from_trial(t).seconds_trial or 0.0))
+            line = _progress_line(study, s, TrialRecord.from_trial(t).seconds_trial or 0.0)
+            reason = fail_reason(t) if t.state == TrialState.FAIL else None
+            progress(line if reason is None else f"{line}; trial {t.number} failed: {reason}")
         if used_up(trials):
             s.stop()
 
@@ -225,23 +245,92 @@ def run_worker(
     # Trials of live workers keep their heartbeat; after one grace period they are left to them.
     heartbeat, grace = heartbeat_s(), grace_s()
     deadline = None
-    while True:
-        trials = ostudy.get_trials(deepcopy=False)
-        if not used_up(trials):
-            ostudy.optimize(
-                objective, callbacks=[stop_at_budget], catch=(CodesignError,), gc_after_trial=False
-            )
-            deadline = None
-            continue
-        if not any(t.state == TrialState.RUNNING for t in trials):
-            break
-        if deadline is None:
-            deadline = time.monotonic() + grace + heartbeat
-        if time.monotonic() > deadline:
-            break
-        time.sleep(1.0)
-        optuna.storages.fail_stale_trials(ostudy)
+    with _quiet_failures() as quiet:
+        while True:
+            trials = ostudy.get_trials(deepcopy=False)
+            if not used_up(trials):
+                ostudy.optimize(
+                    objective, callbacks=[stop_at_budget], catch=(CodesignError,), gc_after_trial=False
+                )
+                deadline = None
+                continue
+            if not any(t.state == TrialState.RUNNING for t in trials):
+                break
+            if deadline is None:
+                deadline = time.monotonic() + grace + heartbeat
+            if time.monotonic() > deadline:
+                break
+            time.sleep(1.0)
+            optuna.storages.fail_stale_trials(ostudy)
     return done_here
+
+
+def retry_later(ostudy: optuna.Study, number: int) -> None:
+    """Queue trial ``number`` of ``ostudy`` to run again (an interrupted trial): a WAITING trial
+    with its parameters, as Optuna's ``RetryHeartbeatStaleTrialCallback`` queues a trial whose
+    worker died (its system attributes, the grid point among them, and ``failed_trial``). The
+    interrupted trial is then failed by Optuna without a ``fail_reason``: it uses no budget."""
+    (trial,) = (t for t in ostudy.get_trials(deepcopy=False) if t.number == number)
+    system_attrs: dict[str, Any] = {"failed_trial": number, "retry_history": [], **trial.system_attrs}
+    system_attrs["retry_history"] = [*system_attrs["retry_history"], number]
+    ostudy.add_trial(
+        optuna.trial.create_trial(
+            state=TrialState.WAITING,
+            params=trial.params,
+            distributions=trial.distributions,
+            system_attrs=system_attrs,
+        )
+    )
+
+
+@contextmanager
+def _deferred_signals() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM until the block is done (a second Ctrl-C must not cut the retry
+    short); the held signal's handler runs after it. Only the main thread can do this."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: held.append(signum)) for sig in _SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        for signum in held[:1]:
+            signal.raise_signal(signum)
+
+
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+_FAILED_TRIAL = re.compile(r"Trial (\d+) failed")
+
+
+class _QuietFailures(logging.Filter):
+    """Drops Optuna's log (a warning and a traceback) of the trials in ``numbers``: failures this
+    worker reports itself, in one progress line, or an interruption the CLI reports."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.numbers: set[int] = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        m = _FAILED_TRIAL.match(record.getMessage())
+        return m is None or int(m[1]) not in self.numbers
+
+
+@contextmanager
+def _quiet_failures() -> Iterator[_QuietFailures]:
+    """A :class:`_QuietFailures` on the handlers of Optuna's logger while the block runs."""
+    quiet = _QuietFailures()
+    handlers = list(logging.getLogger("optuna").handlers)
+    for handler in handlers:
+        handler.addFilter(quiet)
+    try:
+        yield quiet
+    finally:
+        for handler in handlers:
+            handler.removeFilter(quiet)
 
 
 def _grid_point_taken(trials: list[FrozenTrial], number: int) -> bool:

@@ -10,6 +10,7 @@ Models disable the solver warmstart, so chunking changes no number: the result e
 from __future__ import annotations
 
 import copy
+import logging
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -36,6 +37,8 @@ __all__ = [
     "raw_channels",
     "summarize",
     "MAX_JOINT_SPEED_RAD_S",
+    "MUJOCO_LOGGER",
+    "route_mujoco_warnings",
 ]
 
 #: A joint faster than this [rad/s] is a runaway simulation, not a neck.
@@ -47,6 +50,25 @@ _FATAL_WARNINGS = (
     mujoco.mjtWarning.mjWARN_CNSTRFULL,
 )
 _STRIKE_GAP_S = 0.05  # contacts closer than this belong to one strike (bounces)
+
+#: Where MuJoCo's warnings go (instead of stderr and a ``MUJOCO_LOG.TXT`` in the working folder):
+#: this logger, at WARNING level. It has a ``NullHandler``, so they are silent unless the program
+#: configures logging; a diverged simulation is reported as one :class:`SimulationDiverged`.
+MUJOCO_LOGGER = logging.getLogger("codesign.sim.mujoco")
+MUJOCO_LOGGER.addHandler(logging.NullHandler())
+
+
+def _mujoco_warning(message: str) -> None:
+    MUJOCO_LOGGER.warning("MuJoCo: %s", message)
+
+
+def route_mujoco_warnings() -> None:
+    """Send MuJoCo's warnings to :data:`MUJOCO_LOGGER` (unless the program set its own handler)."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_mujoco_warning)
+
+
+route_mujoco_warnings()
 
 
 @dataclass(frozen=True)

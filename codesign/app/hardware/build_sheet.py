@@ -3,8 +3,8 @@ of a mapped design, as CSV, Markdown and self-contained HTML, plus ``as_built.to
 
 :func:`write_build_sheet` validates everything (the as-built spec is dumped, read back with
 :mod:`tomllib` and loaded with :func:`codesign.design.spec.morphology_from_dict`) before it writes a
-file, and writes into a temporary folder beside ``out`` that replaces the files at the end:
-on error nothing is half-written.
+file, and writes through a staging folder (:func:`codesign.app.staging.staged`) whose files are
+moved into ``out`` at the end: on error, Ctrl-C or ``kill -9`` nothing is half-written.
 """
 
 from __future__ import annotations
@@ -14,8 +14,6 @@ import html
 import io
 import json
 import math
-import shutil
-import tempfile
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -23,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from codesign.app.staging import staged
 from codesign.design.spec import morphology_from_dict
 from codesign.parts.mapping import Build, MonteCarlo, as_built_dict
 from codesign.parts.materials import load_materials
@@ -345,21 +344,16 @@ def write_build_sheet(build: Build, out: str | Path, mc: MonteCarlo | None = Non
 
 
 def write_files(out: str | Path, texts: Mapping[str, str | bytes]) -> list[Path]:
-    """Write every file into a temporary folder beside ``out``, then move them in."""
+    """Write every file into a staging folder beside ``out``, then move them in."""
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    with tempfile.TemporaryDirectory(dir=out, prefix=".tmp-") as tmp:
+    with staged(out) as tmp:
         for name, content in texts.items():
-            p = Path(tmp) / name
+            p = tmp / name
             if isinstance(content, bytes):
                 p.write_bytes(content)
             else:
                 p.write_text(content, encoding="utf-8")
-        for name in texts:
-            shutil.move(str(Path(tmp) / name), out / name)
-            paths.append(out / name)
-    return paths
+    return [out / name for name in texts]
 
 
 def summary(build: Build, mc: MonteCarlo | None = None) -> dict[str, Any]:

@@ -155,11 +155,10 @@ def map_and_measure(
     """Map ``morph``, measure its transfer gap and write ``transfer_gap.json``,
     ``transfer_gap.png`` and ``joints.png`` into ``out``; returns the JSON and the paths."""
     import json
-    import tempfile
     from pathlib import Path
 
-    from codesign.app.hardware.build_sheet import write_files
     from codesign.app.hardware.plots import plot_joint_targets, plot_transfer_gap
+    from codesign.app.staging import staged
     from codesign.parts.mapping import given_motion, map_design
     from codesign.parts.springs import load_springs
 
@@ -172,12 +171,8 @@ def map_and_measure(
     result = gap.to_json()
     result["region_material"] = dict(build.region_material)
     result["unreachable"] = build.unreachable
-    with tempfile.TemporaryDirectory() as tmp:
-        plot_transfer_gap(gap_plot_data(gap), Path(tmp) / "transfer_gap.png")
-        plot_joint_targets(build, monte_carlo(build, 1000, seed), Path(tmp) / "joints.png")
-        files: dict[str, str | bytes] = {
-            "transfer_gap.json": json.dumps(result, indent=2),
-            "transfer_gap.png": (Path(tmp) / "transfer_gap.png").read_bytes(),
-            "joints.png": (Path(tmp) / "joints.png").read_bytes(),
-        }
-    return result, write_files(out, files)
+    with staged(out) as tmp:
+        plot_transfer_gap(gap_plot_data(gap), tmp / "transfer_gap.png")
+        plot_joint_targets(build, monte_carlo(build, 1000, seed), tmp / "joints.png")
+        (tmp / "transfer_gap.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
+    return result, [Path(out) / name for name in ("transfer_gap.json", "transfer_gap.png", "joints.png")]

@@ -1,7 +1,7 @@
 """Write the paper report: ``report.html`` (figures embedded, opens with no server),
 ``claims.json`` (one entry per claim: ``claim``, ``verdict``, ``evidence``) and the figures as
-PNG beside them. Everything is written to a temporary folder first and moved into place, so a
-failed report leaves nothing half-written."""
+PNG beside them. Everything is written to a staging folder first and moved into place
+(:func:`codesign.app.staging.staged`), so a failed or killed report leaves nothing half-written."""
 
 from __future__ import annotations
 
@@ -9,8 +9,6 @@ import base64
 import html
 import io
 import json
-import shutil
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -18,6 +16,7 @@ from typing import Any
 from codesign.app.report.claims import Claim, evaluate_claims
 from codesign.app.report.investigation import findings
 from codesign.app.report.results import StudyResults
+from codesign.app.staging import staged
 
 __all__ = ["write_report"]
 
@@ -60,8 +59,7 @@ def write_report(results: Sequence[StudyResults], out: str | Path, command: str 
     claims = evaluate_claims(results)
     notes = findings(results)
     out = Path(out)
-    tmp = Path(tempfile.mkdtemp(prefix=".report-", dir=out.parent if out.parent.exists() else None))
-    try:
+    with staged(out) as tmp:
         (tmp / "figures").mkdir()
         images: dict[int, str] = {}
         for c in claims:
@@ -73,16 +71,6 @@ def write_report(results: Sequence[StudyResults], out: str | Path, command: str 
             images[c.number] = base64.b64encode(data).decode()
         (tmp / "claims.json").write_text(json.dumps([_entry(c) for c in claims], indent=1, allow_nan=False))
         (tmp / "report.html").write_text(_html(claims, images, results, notes, command))
-        out.mkdir(parents=True, exist_ok=True)
-        for p in ("report.html", "claims.json", "figures"):
-            target = out / p
-            if target.is_dir():
-                shutil.rmtree(target)
-            elif target.exists():
-                target.unlink()
-            shutil.move(str(tmp / p), str(target))
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return claims
 
 
