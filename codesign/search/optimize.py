@@ -5,8 +5,10 @@ silhouette max, timings and the fidelity as user attributes, the MJCF and the me
 artifacts (a file-system artifact store beside the SQLite file). A diverging simulation is a
 FAIL trial with its reason, and the study goes on. The budget is a total: a finished study
 evaluates nothing more, an interrupted one only what is missing; trials left RUNNING by a killed
-worker are failed by the heartbeat and retried. Several ``codesign optimize`` processes (on one
-machine with ``--n-jobs``, or on many machines through one PostgreSQL URL) share a study.
+worker are failed by the heartbeat and retried, and a trial interrupted by Ctrl-C (or SIGTERM
+through the CLI) is queued again with its parameters (:func:`retry_later`). Several
+``codesign optimize`` processes (on one machine with ``--n-jobs``, or on many machines through one
+PostgreSQL URL) share a study.
 
 The storage, its heartbeat (every 10 s, a silent trial failed after 30 s; the variables
 ``CODESIGN_HEARTBEAT_S`` and ``CODESIGN_GRACE_S`` override both) and the artifact store are
@@ -296,7 +298,7 @@ def _deferred_signals() -> Iterator[None]:
         yield
     finally:
         for sig, handler in previous.items():
-            signal.signal(sig, handler)
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
         for signum in held[:1]:
             signal.raise_signal(signum)
 
