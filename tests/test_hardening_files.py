@@ -83,6 +83,71 @@ def test_byte_order_mark_is_accepted(tmp_path: Path) -> None:
     assert load_study(study).name == "s"
 
 
+def test_a_springs_catalogue_that_is_not_text_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    binary = tmp_path / "springs.csv"
+    binary.write_bytes(b"\xff\xfe\x00garbage")
+    err = one_line_error(
+        capsys, ["build-sheet", str(UNIFORM), "--springs", str(binary), "--out", str(tmp_path / "o")]
+    )
+    assert "not UTF-8 text; expected a UTF-8 CSV file" in err
+    err = one_line_error(
+        capsys, ["build-sheet", str(UNIFORM), "--springs", str(tmp_path), "--out", str(tmp_path / "o")]
+    )
+    assert "is a folder; expected a CSV file" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_full_disk_is_one_line_and_leaves_no_output(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import errno
+
+    import codesign.sim.model
+
+    def full(morph: object, folder: Path, plate_class: int = 0) -> list[Path]:
+        (Path(folder) / "robot.xml").write_text("<mujoco")  # half written, then the disk is full
+        raise OSError(errno.ENOSPC, "No space left on device", str(Path(folder) / "scene.xml"))
+
+    monkeypatch.setattr(codesign.sim.model, "export_mjcf", full)
+    out = tmp_path / "mjcf"
+    err = one_line_error(capsys, ["export-mjcf", str(UNIFORM), "--out", str(out)], code=1)
+    assert err.startswith("codesign: error: No space left on device: ") and err.endswith("scene.xml")
+    assert not out.exists() or not any(out.iterdir())
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(PREFIX)]
+
+
+def test_a_failing_database_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sqlalchemy.exc
+
+    import codesign.search
+
+    def full(*args: object, **kwargs: object) -> None:
+        orig = Exception("database or disk is full")
+        raise sqlalchemy.exc.OperationalError("INSERT INTO trials VALUES (?)", ("secret",), orig)
+
+    monkeypatch.setattr(codesign.search, "optimize", full)
+    study = tmp_path / "s.toml"
+    study.write_text(f'name = "s"\nbase = "{UNIFORM.as_posix()}"\n' + S_AND_D)
+    err = one_line_error(
+        capsys, ["optimize", str(study), "--storage", f"sqlite:///{tmp_path / 's.db'}"], code=1
+    )
+    assert err == "codesign: error: the storage failed: database or disk is full"
+
+
+def test_a_bad_thread_count_is_one_line(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("CODESIGN_NTHREAD", "lots")
+    err = one_line_error(
+        capsys, ["simulate", str(UNIFORM), "--classes", "1", "--initial-states", "1", "--periods", "1"]
+    )
+    assert "CODESIGN_NTHREAD = 'lots': expected a whole number of threads >= 1" in err
+
+
 # --- output folders ---------------------------------------------------------------------------
 
 #: Every command that writes a folder, with what it needs before its output option.

@@ -136,7 +136,7 @@ def _write_recording(out: Path, rec: Recording, summary: dict[str, object]) -> N
             **{f"diag_{k}": v for k, v in rec.diagnostics.items()},
         }
         np.savez_compressed(tmp / "recording.npz", **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle
-        (tmp / "summary.json").write_text(json.dumps(summary, indent=2))
+        (tmp / "summary.json").write_text(_json(summary, indent=2))
 
 
 class Optimize(Command):
@@ -693,6 +693,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except CodesignError as exc:
         print(f"codesign: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        if exc.errno is None:
+            raise
+        # A full disk, a read-only or vanished folder: outputs are staged, so nothing partial is
+        # left under an output's name (codesign.app.staging); finished trials stay stored.
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"codesign: error: {exc.strerror or exc}{where}", file=sys.stderr)
+        return 1
+    except Exception as exc:
+        if not type(exc).__module__.startswith("sqlalchemy"):
+            raise
+        # The database failed during a run (e.g. "database or disk is full"): its own first line,
+        # without the statement or its parameters; the trials it finished stay stored.
+        reason = str(getattr(exc, "orig", None) or exc).splitlines()[0]
+        print(f"codesign: error: the storage failed: {reason}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt as exc:
         signum = signal.SIGTERM if isinstance(exc, _Terminated) else signal.SIGINT
         print(f"codesign: interrupted ({signum.name}): {args.handler.interrupted}", file=sys.stderr)

@@ -1024,31 +1024,37 @@ def default_morphology() -> Morphology:
     return morphology_from_dict(PAPER_BEST, "<default: paper_best>")
 
 
-def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a missing, unreadable, non-UTF-8 file, a folder or bad TOML is a one-line
-    SpecError naming the file. A UTF-8 byte order mark at the start is accepted (and dropped)."""
+def read_text(path: str | Path, kind: str = "TOML") -> str:
+    """The UTF-8 text of a user's file; a missing, unreadable or non-UTF-8 file or a folder is a
+    one-line SpecError naming the file (``kind`` names what was expected, e.g. ``"CSV"``). A
+    UTF-8 byte order mark at the start is accepted (and dropped)."""
     source = str(path)
     try:
         raw = Path(path).read_bytes()
     except FileNotFoundError:
         raise SpecError(source, "<file>", source, "file not found") from None
     except IsADirectoryError:
-        raise SpecError(source, "<file>", source, "is a folder; expected a TOML file") from None
+        raise SpecError(source, "<file>", source, f"is a folder; expected a {kind} file") from None
     except OSError as exc:
         raise SpecError(source, "<file>", source, f"cannot be read ({exc.strerror or exc})") from None
     try:
-        text = raw.decode("utf-8-sig")
+        return raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise SpecError(
             source,
             "<file>",
             f"byte {raw[exc.start]:#04x} at offset {exc.start}",
-            "not UTF-8 text; expected a UTF-8 TOML file",
+            f"not UTF-8 text; expected a UTF-8 {kind} file",
         ) from None
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file (:func:`read_text`); bad TOML is a one-line SpecError naming the file."""
+    text = read_text(path)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise SpecError(source, "<file>", str(exc), "expected valid TOML") from None
+        raise SpecError(str(path), "<file>", str(exc), "expected valid TOML") from None
 
 
 def load_morphology(path: str | Path) -> Morphology:

@@ -13,6 +13,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from codesign.design.spec import read_text
 from codesign.exceptions import SpecError
 
 __all__ = ["Sourced", "STATUSES", "read_data_toml", "read_data_text", "sourced", "data_path"]
@@ -72,7 +73,5 @@ def read_csv_rows(text: str) -> list[dict[str, str]]:
 
 
 def read_user_file(path: str | Path) -> str:
-    try:
-        return Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SpecError(str(path), "<file>", str(path), "file not found") from None
+    """A user's part catalogue (CSV), read like every user file (one-line errors)."""
+    return read_text(path, "CSV")

@@ -114,8 +114,23 @@ class Recording:
 
 def _default_nthread() -> int:
     """Rollout threads: ``CODESIGN_NTHREAD`` if set (parallel study workers share the cores),
-    else one per core."""
-    return int(os.environ.get("CODESIGN_NTHREAD", 0)) or os.cpu_count() or 1
+    else one per core.
+
+    Raises:
+      SpecError: ``CODESIGN_NTHREAD`` that is not a whole number >= 1.
+    """
+    value = os.environ.get("CODESIGN_NTHREAD", "")
+    if not value:
+        return os.cpu_count() or 1
+    try:
+        n = int(value)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise SpecError(
+            "CODESIGN_NTHREAD", "CODESIGN_NTHREAD", value, "expected a whole number of threads >= 1"
+        )
+    return n
 
 
 def control_signal(morph: Morphology, t: np.ndarray) -> np.ndarray:
