@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# Regenerate the published paper reproduction in docs/reproduction/: every study of
+# studies/paper/ (and its checks) and the noise model's checks, then the report, then the
+# provenance (commit, commands, wall time per study). Studies resume: a finished study evaluates
+# nothing, so with the studies already stored under runs/ this only regenerates the report.
+# From scratch: about 65 min on 2 cores. CODESIGN names the codesign command (default .venv's).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+CODESIGN=${CODESIGN:-.venv/bin/codesign}
+PYTHON=${PYTHON:-.venv/bin/python}
+STUDIES=(studies/paper/*.toml studies/paper/checks/*.toml studies/noise/*_sensitivity.toml)
+for f in "${STUDIES[@]}"; do
+    "$CODESIGN" sweep "$f"
+done
+staging=$(mktemp -d)
+trap 'rm -rf "$staging"' EXIT
+"$CODESIGN" report "${STUDIES[@]}" --out "$staging/report"
+"$PYTHON" docs/reproduction/provenance.py "${STUDIES[@]}" > "$staging/PROVENANCE.md"
+cp "$staging/report/claims.json" "$staging/report/report.html" "$staging/PROVENANCE.md" docs/reproduction/
+echo "docs/reproduction/: claims.json, report.html, PROVENANCE.md"
