@@ -12,9 +12,8 @@ STUDIES=(studies/paper/*.toml studies/paper/checks/*.toml studies/noise/*_sensit
 for f in "${STUDIES[@]}"; do
     "$CODESIGN" sweep "$f"
 done
-staging=$(mktemp -d)
-trap 'rm -rf "$staging"' EXIT
-"$CODESIGN" report "${STUDIES[@]}" --out "$staging/report"
-"$PYTHON" docs/reproduction/provenance.py "${STUDIES[@]}" > "$staging/PROVENANCE.md"
-cp "$staging/report/claims.json" "$staging/report/report.html" "$staging/PROVENANCE.md" docs/reproduction/
+# The report is written where the README's recipe writes it, then copied here.
+"$CODESIGN" report "${STUDIES[@]}" --out runs/paper_report
+"$PYTHON" docs/reproduction/provenance.py "${STUDIES[@]}" > runs/paper_report/PROVENANCE.md
+cp runs/paper_report/claims.json runs/paper_report/report.html runs/paper_report/PROVENANCE.md docs/reproduction/
 echo "docs/reproduction/: claims.json, report.html, PROVENANCE.md"
