@@ -617,6 +617,27 @@ class TransferGap(Command):
         return 0
 
 
+class Examples(Command):
+    name = "examples"
+    help = "copy the shipped morphologies/ and studies/ into a folder (for an installed wheel)"
+    example = "codesign examples my_codesign && codesign optimize my_codesign/studies/quickstart.toml"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("out", metavar="DIR", type=Path, help="folder to copy into (made if missing)")
+        parser.add_argument(
+            "--force", action="store_true", help="overwrite example files that already exist there"
+        )
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app.examples import EXAMPLE_FOLDERS, copy_examples
+
+        paths = copy_examples(args.out, force=args.force)
+        for name in EXAMPLE_FOLDERS:
+            count = sum(1 for p in paths if p.relative_to(args.out).parts[0] == name)
+            print(f"{args.out / name}: {count} files")
+        return 0
+
+
 COMMANDS: tuple[Command, ...] = (
     Simulate(),
     Evaluate(),
@@ -629,6 +650,7 @@ COMMANDS: tuple[Command, ...] = (
     Report(),
     BuildSheet(),
     TransferGap(),
+    Examples(),
 )
 
 
