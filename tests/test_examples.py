@@ -140,10 +140,10 @@ def test_the_wheel_ships_the_examples_and_its_examples_command_copies_them(tmp_p
     for name in ("pyproject.toml", "README.md", "LICENSE"):
         shutil.copy2(ROOT / name, src / name)
     before = set(os.listdir(src))
-    isolation = [] if importlib.util.find_spec("setuptools") else ["--use-pep517"]  # else pip fetches it
-    no_isolation = ["--no-build-isolation"] if not isolation else []
+    # This environment's setuptools when it has one, else pip fetches one for an isolated build.
+    no_isolation = ["--no-build-isolation"] if importlib.util.find_spec("setuptools") else []
     built = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", ".", "--no-deps", "-q", *no_isolation, *isolation,
+        [sys.executable, "-m", "pip", "wheel", ".", "--no-deps", "-q", *no_isolation,
          "-w", str(tmp_path / "wheel")],
         cwd=src, capture_output=True, text=True,
     )  # fmt: skip
