@@ -3,8 +3,9 @@
 There is one copy of them, the repository's top-level folders. A wheel ships those folders as the
 package data of ``codesign.examples.morphologies`` and ``codesign.examples.studies``
 (``pyproject.toml`` maps the two names onto them; they hold no Python), read here through
-:mod:`importlib.resources`; a source checkout (an editable install included) reads the folders
-themselves. Study files name their base morphology relative to themselves
+:mod:`importlib.resources`; a source checkout reads the folders themselves (an editable install
+does not make ``codesign.examples.*`` importable: setuptools maps only ``codesign`` there).
+Study files name their base morphology relative to themselves
 (``base = "../morphologies/uniform.toml"``), so the copy keeps the two folders side by side.
 """
 
