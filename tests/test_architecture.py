@@ -28,7 +28,7 @@ LAYERS = (
     ("parts",),  # real parts and the mapping of a design onto them
     ("store",),  # the storage and the trial record
     ("search",),  # study files, samplers, the optimize loop, study analysis
-    ("app",),  # CLI, benchmarks, plots, build sheets, the paper report
+    ("app", "__main__"),  # CLI (and python -m codesign), benchmarks, plots, build sheets, the report
 )
 ADAPTER = "search/adapter.py"
 #: Private-looking names that are public API (namedtuple methods, CPython's documented calls).

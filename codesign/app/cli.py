@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import signal
 import sys
 import threading
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -89,6 +91,11 @@ class Simulate(Command):
         parser.add_argument("--classes", type=_positive_int, help="use the first N plate classes")
         parser.add_argument("--initial-states", type=_positive_int, help="number of initial neck states")
         parser.add_argument("--periods", type=_positive_int, help="pecking periods, washout included")
+        parser.add_argument(
+            "--washout",
+            type=_nonnegative_int,
+            help="of the periods, the first N discarded (default: the spec's acquisition.n_washout)",
+        )
         parser.add_argument("--out", type=Path, help="write recording.npz and summary.json here")
         parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
@@ -103,6 +110,18 @@ class Simulate(Command):
                 args.classes,
                 f"the spec defines {morph.environment.n_classes} plate classes",
             )
+        periods = args.periods or morph.acquisition.n_periods
+        washout = morph.acquisition.n_washout if args.washout is None else args.washout
+        if washout >= periods:  # never shortened behind the user's back
+            if args.periods is None:
+                allowed = f"the spec's {periods} periods (acquisition.n_periods; set --periods)"
+                raise SpecError("--washout", "washout", washout, f"expected fewer than {allowed}")
+            if args.washout is None:
+                allowed = f"the spec's {washout} washout periods (acquisition.n_washout; set --washout)"
+            else:
+                allowed = f"the {washout} washout periods of --washout"
+            raise SpecError("--periods", "periods", periods, f"expected more than {allowed}")
+        morph = replace(morph, acquisition=replace(morph.acquisition, n_washout=washout))
         rec = acquire(
             morph, n_classes=args.classes, n_initial_states=args.initial_states, n_periods=args.periods
         )
@@ -175,7 +194,8 @@ class Optimize(Command):
 
 
 def _progress(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+    if LOGGER.isEnabledFor(logging.WARNING):  # not with -q
+        print(line, file=sys.stderr, flush=True)
 
 
 class Sweep(Command):
@@ -501,6 +521,16 @@ class Report(Command):
         return 0
 
 
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
 def _nonnegative_float(text: str) -> float:
     try:
         value = float(text)
@@ -632,9 +662,34 @@ COMMANDS: tuple[Command, ...] = (
 )
 
 
+def version() -> str:
+    """The installed distribution's version (``codesign.__version__`` when run from a source tree)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("codesign")
+    except PackageNotFoundError:
+        import codesign
+
+        return codesign.__version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="codesign", description="Co-design a tendon-driven neck and its physical reservoir."
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="log what happens on stderr: -v the steps (storage, study, memory estimates, MuJoCo's "
+        "warnings), -vv every trial's parameters too",
+    )
+    parser.add_argument(
+        "-q", "--quiet", action="store_true", help="only errors on stderr: no progress lines, no warnings"
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for cmd in COMMANDS:
@@ -677,8 +732,42 @@ def _terminate(signum: int, frame: object) -> None:
     raise _Terminated
 
 
+#: The logger of the package: every module logs to a child of it (``logging.getLogger(__name__)``).
+LOGGER = logging.getLogger("codesign")
+#: The chosen verbosity for worker processes (``optimize --n-jobs``): -1 quiet ... 2 debug.
+VERBOSITY_ENV = "CODESIGN_VERBOSITY"
+#: MuJoCo's warnings (codesign.sim.simulate.MUJOCO_LOGGER), named here so that the CLI starts fast.
+MUJOCO_LOG = logging.getLogger("codesign.sim.mujoco")
+
+
+def log_level(verbosity: int) -> int:
+    """The level of the ``codesign`` logger for a verbosity: -1 (``-q``) ERROR, 0 WARNING (the
+    default), 1 (``-v``) INFO, 2 or more (``-vv``) DEBUG. Progress lines are shown while the
+    logger is enabled for WARNING, i.e. unless ``-q``."""
+    if verbosity < 0:
+        return logging.ERROR
+    return (logging.WARNING, logging.INFO)[verbosity] if verbosity < 2 else logging.DEBUG
+
+
+def _configure_logging(verbosity: int) -> logging.Handler:
+    """Log the ``codesign`` hierarchy to stderr at :func:`log_level`; returns the handler (removed
+    by :func:`main` when the command ends, so that repeated calls do not stack handlers)."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("codesign: %(levelname)s: %(name)s: %(message)s"))
+    LOGGER.addHandler(handler)
+    LOGGER.setLevel(log_level(verbosity))
+    LOGGER.propagate = False  # one line per record, whatever the root logger does
+    # MuJoCo's warnings come with -v: without it a divergence is its one error line, not more.
+    MUJOCO_LOG.setLevel(logging.WARNING if verbosity >= 1 else logging.ERROR)
+    return handler
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.verbosity = -1 if args.quiet else args.verbose
+    handler = _configure_logging(args.verbosity)
+    previous_env = os.environ.get(VERBOSITY_ENV)
+    os.environ[VERBOSITY_ENV] = str(args.verbosity)  # inherited by worker processes
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
@@ -716,6 +805,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        LOGGER.removeHandler(handler)
+        LOGGER.setLevel(logging.NOTSET)
+        LOGGER.propagate = True
+        MUJOCO_LOG.setLevel(logging.NOTSET)
+        if previous_env is None:
+            os.environ.pop(VERBOSITY_ENV, None)
+        else:
+            os.environ[VERBOSITY_ENV] = previous_env
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ study of any sampler or objective works.
 
 from __future__ import annotations
 
+import logging
 import math
 import warnings
 from collections.abc import Sequence
@@ -31,6 +32,9 @@ __all__ = [
     "HistoryData",
     "ParetoData",
     "ImportanceData",
+    "STUDY_FILE_ATTR",
+    "STUDIES_FOLDER",
+    "resolve_study",
     "load_results",
     "storage_url",
     "complete_trials",
@@ -108,22 +112,61 @@ def storage_url(name: str, storage: str | None = None) -> str:
     return default_url(name, storage)
 
 
+#: The folder (relative to the working folder) where a study name finds its study file.
+STUDIES_FOLDER = Path("studies")
+#: The study attribute where ``codesign optimize`` and ``sweep`` keep the study file they ran.
+STUDY_FILE_ATTR = "study_file"
+
+log = logging.getLogger(__name__)
+
+
+def _named_study_file(name: str) -> Path | None:
+    """The study file under ``studies/`` whose study name is ``name`` (``studies/<name>.toml``
+    looked at first), or None."""
+    import tomllib
+
+    if not STUDIES_FOLDER.is_dir():
+        return None
+    direct = STUDIES_FOLDER / f"{name}.toml"
+    for path in (direct, *sorted(STUDIES_FOLDER.rglob("*.toml"))):
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+        except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+            continue  # no study this name can mean; named by its path, the file reports its error
+        if data.get("name", path.stem) == name:
+            return path
+    return None
+
+
+def resolve_study(ref: str) -> tuple[str, Study | None]:
+    """The one rule by which every command finds a study: ``ref`` is a study TOML path, or a
+    study name; a name reads the study file of that name under ``studies/`` of the working
+    folder (``studies/<name>.toml`` or any other) where there is one, else names only the stored
+    study. Returns the study name and its parsed study file (None: a stored study only;
+    :func:`load_results` then reads the file its run recorded, where that still exists).
+
+    Raises:
+      SpecError: a bad study file, or ``ref`` neither a TOML path nor a study name.
+    """
+    if ref.endswith(".toml") or Path(ref).is_file():
+        study = load_study(ref)
+        return study.name, study
+    if not STUDY_NAME.fullmatch(ref):
+        raise SpecError(ref, "study", ref, "expected a study TOML path or a study name")
+    path = _named_study_file(ref)
+    return ref, None if path is None else load_study(path)
+
+
 def load_results(ref: str, storage: str | None = None) -> tuple[optuna.Study, Study | None]:
-    """The stored Optuna study of ``ref``, a study TOML path or a study name, on ``storage``
-    (default ``sqlite:///runs/<name>/study.db``), and the parsed study file where one was given.
-    Opens the storage only to read: a missing SQLite file is an error, not a new study.
+    """The stored Optuna study of ``ref`` (:func:`resolve_study`: a study TOML path or a study
+    name) on ``storage`` (default ``sqlite:///runs/<name>/study.db``), and the parsed study file
+    where one was found. Opens the storage only to read: a missing SQLite file is an error, not a
+    new study.
 
     Raises:
       SpecError: no such study file, database or study in the storage.
     """
-    study: Study | None = None
-    if ref.endswith(".toml") or Path(ref).is_file():
-        study = load_study(ref)
-        name = study.name
-    elif STUDY_NAME.fullmatch(ref):
-        name = ref
-    else:
-        raise SpecError(ref, "study", ref, "expected a study TOML path or a study name")
+    name, study = resolve_study(ref)
     url = storage_url(name, storage)
     if url.startswith("sqlite:///") and not Path(url.removeprefix("sqlite:///")).is_file():
         raise SpecError(
@@ -134,11 +177,20 @@ def load_results(ref: str, storage: str | None = None) -> tuple[optuna.Study, St
         )
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     rdb = read_storage(url)
+    log.info("reading study %r from %s", name, redact_url(url))
     try:
-        return optuna.load_study(study_name=name, storage=rdb), study
+        ostudy = optuna.load_study(study_name=name, storage=rdb)
     except KeyError:
         held = ", ".join(optuna.get_all_study_names(rdb)) or "none"
         raise SpecError(ref, "study", name, f"not in storage {redact_url(url)}; it holds: {held}") from None
+    recorded = ostudy.user_attrs.get(STUDY_FILE_ATTR)
+    if study is None and isinstance(recorded, str) and Path(recorded).is_file():
+        study = load_study(recorded)  # the file the run recorded (another working folder)
+    log.info(
+        "study %r: %d trials; study file %s", name, len(ostudy.get_trials(deepcopy=False)),
+        study.source if study is not None else "none",
+    )  # fmt: skip
+    return ostudy, study
 
 
 def complete_trials(ostudy: optuna.Study) -> list[FrozenTrial]:

@@ -40,6 +40,7 @@ from optuna.trial import FrozenTrial, TrialState
 from codesign.exceptions import CodesignError
 from codesign.score.evaluate import evaluate
 from codesign.search.adapter import SeededPerTrial, grid_point, seeded_grid_sampler
+from codesign.search.analysis import STUDY_FILE_ATTR
 from codesign.search.cmaes import PycmaSampler, distributions
 from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, Study
 from codesign.store.record import (
@@ -52,7 +53,15 @@ from codesign.store.record import (
     TrialRecord,
     fail_reason,
 )
-from codesign.store.storage import RUNS_DIR, artifact_store, default_url, grace_s, heartbeat_s, open_storage
+from codesign.store.storage import (
+    RUNS_DIR,
+    artifact_store,
+    default_url,
+    grace_s,
+    heartbeat_s,
+    open_storage,
+    redact_url,
+)
 
 __all__ = [
     "default_storage",
@@ -118,6 +127,13 @@ def open_study(study: Study, storage_url: str | None = None) -> tuple[optuna.Stu
     )
     keys = OBJECTIVE_KEYS[study.objective]
     ostudy.set_metric_names(list(keys) if len(keys) > 1 else [study.objective])
+    ostudy.set_user_attr(STUDY_FILE_ATTR, str(Path(study.source).resolve()))  # for names elsewhere
+    log.info(
+        "study %r on %s: %d trials stored",
+        study.name,
+        redact_url(url),
+        len(ostudy.get_trials(deepcopy=False)),
+    )
     return ostudy, url
 
 
@@ -217,6 +233,7 @@ def run_worker(
             raise optuna.TrialPruned("grid point taken by another worker")
         for name, dist in dists.items():
             suggest(trial, name, dist)
+        log.debug("trial %d: %s", trial.number, trial.params)
         t0 = time.perf_counter()
         try:
             values = _evaluate_trial(study, trial, store, n_jobs_readout)
@@ -303,6 +320,7 @@ def _deferred_signals() -> Iterator[None]:
             signal.raise_signal(signum)
 
 
+log = logging.getLogger(__name__)
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 _FAILED_TRIAL = re.compile(r"Trial (\d+) failed")

@@ -71,6 +71,7 @@ MEMORY_LIMIT_ENV = "CODESIGN_MEMORY_LIMIT_BYTES"
 #: configures logging; a diverged simulation is reported as one :class:`SimulationDiverged`.
 MUJOCO_LOGGER = logging.getLogger("codesign.sim.mujoco")
 MUJOCO_LOGGER.addHandler(logging.NullHandler())
+log = logging.getLogger(__name__)
 
 
 def _mujoco_warning(message: str) -> None:
@@ -322,6 +323,8 @@ def check_memory(needed_bytes: int, what: str, detail: str) -> None:
       ResourceLimitError: one line with ``what``, the estimate, ``detail`` and the limit.
     """
     limit, source = memory_limit_bytes()
+    shown = "none" if limit is None else f"{limit / 2**20:,.0f} MiB ({source.split(';')[0]})"
+    log.info("%s: needs about %.0f MiB (%s); limit %s", what, needed_bytes / 2**20, detail, shown)
     if limit is not None and needed_bytes > limit:
         raise ResourceLimitError(what, needed_bytes, detail, limit, source)
 
@@ -348,7 +351,8 @@ def _run_bytes(morph: Morphology, nbatch: int, n_periods: int, n_keep: int) -> i
 
 
 def _with_acquisition(morph: Morphology, n_initial_states: int | None, n_periods: int | None) -> Morphology:
-    """``morph`` with the acquisition's counts overridden (the washout shortened to fit)."""
+    """``morph`` with the acquisition's counts overridden (the washout shortened to fit, with a
+    note on the log: the CLI refuses such a request instead)."""
     acq = morph.acquisition
     if n_initial_states is None and n_periods is None:
         return morph
@@ -358,6 +362,10 @@ def _with_acquisition(morph: Morphology, n_initial_states: int | None, n_periods
         n_periods=n_periods or acq.n_periods,
     )
     if acq.n_washout >= acq.n_periods:
+        log.info(
+            "%s: washout shortened from %d to %d periods to fit n_periods = %d",
+            morph.name, acq.n_washout, acq.n_periods - 1, acq.n_periods,
+        )  # fmt: skip
         acq = replace(acq, n_washout=acq.n_periods - 1)
     return replace(morph, acquisition=acq)
 

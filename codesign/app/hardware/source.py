@@ -3,24 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 from codesign.design.spec import Morphology, load_morphology
 from codesign.exceptions import SpecError
 
 __all__ = ["load_design"]
-
-
-def _study_file(ref: str) -> str:
-    """A study TOML path, or ``studies/<name>.toml`` for a bare name."""
-    if ref.endswith(".toml") or Path(ref).is_file():
-        return ref
-    candidate = Path("studies") / f"{ref}.toml"
-    if candidate.is_file():
-        return str(candidate)
-    raise SpecError(
-        ref, "--study", ref, f"expected a study TOML or the name of one in studies/ (no {candidate})"
-    )
 
 
 def load_design(
@@ -31,7 +18,8 @@ def load_design(
     best: bool = False,
 ) -> Morphology:
     """The design of a morphology file, or of trial ``trial`` (or the best feasible trial) of a
-    study on its storage (default ``sqlite:///runs/<study>/study.db``).
+    study on its storage (default ``sqlite:///runs/<study>/study.db``); ``study`` is a study TOML
+    or a study name, found as by every command (:func:`codesign.search.analysis.resolve_study`).
 
     Raises:
       SpecError: both or neither of spec and study, a trial that does not exist or did not
@@ -51,9 +39,14 @@ def load_design(
     from codesign.search.optimize import best_summary
 
     assert study is not None  # exactly one of spec and study is given
-    path = _study_file(study)
-    ostudy, s = load_results(path, storage)
-    assert s is not None
+    ostudy, s = load_results(study, storage)  # the rule of every command (resolve_study)
+    if s is None:
+        raise SpecError(
+            study, "--study", study,
+            "a trial's design is rebuilt from its study file: give the study TOML (none named "
+            f"{study!r} under studies/, and the stored study records none that exists)",
+        )  # fmt: skip
+    path = s.source
     if trial is None:
         if len(s.directions) > 1:
             raise SpecError(
