@@ -30,6 +30,8 @@ def test_simulate_json_and_npz(tmp_path: Path, capsys) -> None:
             "2",
             "--periods",
             "3",
+            "--washout",
+            "2",
             "--out",
             str(out),
             "--json",

@@ -143,7 +143,19 @@ def test_a_bad_thread_count_is_one_line(
 ) -> None:
     monkeypatch.setenv("CODESIGN_NTHREAD", "lots")
     err = one_line_error(
-        capsys, ["simulate", str(UNIFORM), "--classes", "1", "--initial-states", "1", "--periods", "1"]
+        capsys,
+        [
+            "simulate",
+            str(UNIFORM),
+            "--classes",
+            "1",
+            "--initial-states",
+            "1",
+            "--periods",
+            "1",
+            "--washout",
+            "0",
+        ],
     )
     assert "CODESIGN_NTHREAD = 'lots': expected a whole number of threads >= 1" in err
 
@@ -264,7 +276,7 @@ def test_simulate_killed_while_writing_never_leaves_a_truncated_recording(tmp_pa
     # whole files, and the next run leaves no staging behind.
     out = tmp_path / "sim"
     argv = [sys.executable, "-m", "codesign.app.cli", "simulate", str(UNIFORM), "--classes", "2"]
-    argv += ["--initial-states", "2", "--periods", "3", "--out", str(out)]
+    argv += ["--initial-states", "2", "--periods", "3", "--washout", "2", "--out", str(out)]
     for delay in (2.0, 2.5, 3.0):
         proc = subprocess.Popen(argv, cwd=tmp_path, env=environment(), stdout=subprocess.DEVNULL)
         time.sleep(delay)

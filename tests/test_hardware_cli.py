@@ -67,8 +67,8 @@ def test_build_sheet_cli_writes_every_file_and_prints_the_rows(tmp_path, capsys)
         ),
         (
             ["build-sheet", "--study", "no_such_study"],
-            "codesign: error: no_such_study: --study = 'no_such_study': expected a study TOML or the name of one in "
-            "studies/ (no studies/no_such_study.toml)",
+            "codesign: error: no_such_study: storage = 'sqlite:///runs/no_such_study/study.db': no such study "
+            "database; run codesign optimize or sweep, or pass --storage",
         ),
         (
             ["transfer-gap", PAPER_BEST, "--fidelity", "slow"],

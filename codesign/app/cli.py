@@ -132,9 +132,9 @@ class Simulate(Command):
         if args.json:
             print(_json(summary))
         else:
-            for key, value in summary.items():
-                if key != "channels":
-                    print(f"{key:>30}: {value}")
+            from codesign.app.tables import fields
+
+            print(fields({k: v for k, v in summary.items() if k != "channels"}))
         return 0
 
 
@@ -186,11 +186,47 @@ class Optimize(Command):
         _check_jobs(args.n_jobs)
         study = load_study(args.study, n_trials=args.n_trials)
         summary = optimize(study, args.storage, args.n_jobs, progress=_progress)
-        if args.json:
-            print(_json(summary))
-        else:
-            print(_json(summary, indent=2))
+        print(_json(summary) if args.json else _study_summary(summary))
         return 0
+
+
+def _study_summary(summary: dict[str, Any]) -> str:
+    """The summary of ``optimize`` and ``sweep`` for a terminal: the counts, then the best trial
+    (its parameters and scores) or the Pareto set as a table."""
+    from codesign.app.tables import cell, fields, table
+
+    head: dict[str, object] = {
+        "study": summary["study"],
+        "objective": summary["objective"],
+        "trials": {k: v for k, v in summary["trials"].items() if v} or "none",
+    }
+    if "feasible" in summary:
+        head["feasible"] = summary["feasible"]
+    lines = [fields(head)]
+    scores = ("learning_performance", "haptic_memory", "objective", "information_objective", "esp_index")
+    if "pareto" in summary:
+        rows = summary["pareto"]
+        params = list(rows[0]["params"]) if rows else []
+        lines += ["", f"Pareto set ({len(rows)} trials)"]
+        lines.append(
+            table(
+                ["trial", *params, "values", *scores],
+                [[r["number"], *(r["params"].get(p) for p in params), r["values"],
+                  *(r.get(k) for k in scores)] for r in rows],
+            )
+        )  # fmt: skip
+    elif summary.get("best") is None:
+        lines += ["", "best: none (no complete feasible trial yet)"]
+    else:
+        best = summary["best"]
+        lines += ["", f"best: trial {best['number']}"]
+        rows_ = [[name, value, None] for name, value in best["params"].items()]
+        for key in ("objective", "learning_performance", "haptic_memory", "information_objective"):
+            if best.get(key) is not None:
+                rows_.append([key, best[key], best.get(f"{key}_se")])
+        rows_ += [[key, best.get(key), None] for key in ("esp_index", "silhouette_max") if key in best]
+        lines.append(table(["", "value", "+- SE"], [[n, cell(v), cell(se)] for n, v, se in rows_]))
+    return "\n".join(lines)
 
 
 def _progress(line: str) -> None:
@@ -221,7 +257,7 @@ class Sweep(Command):
         study = load_study(args.study)
         grid_study(study)  # refuse a non-grid study before opening any storage
         summary = sweep(study, args.storage, args.n_jobs, progress=_progress)
-        print(_json(summary) if args.json else _json(summary, indent=2))
+        print(_json(summary) if args.json else _study_summary(summary))
         return 0
 
 
@@ -285,14 +321,21 @@ class Discrimination(Command):
         if args.json:
             print(_json(out))
         else:
-            for value, d in out.items():
-                se = d["best_se"] if d["best_se"] is not None else float("nan")
-                print(
-                    f"{value}: {d['n_designs']} designs, best {d['best']:.4f} +- {se:.4f} "
-                    f"at {d['best_params']}; {100 * d['share_within']:.1f} % within {100 * args.within:g} %; "
-                    f"{d['n_indistinguishable']} within 2 SE; Spearman {d['spearman']} over {d['n_common']}; "
-                    f"spread between draws {d['draw_sd']} vs mean recorded SE {d['mean_se']}"
+            from codesign.app.tables import table
+
+            within = f"% within {100 * args.within:g} %"
+            header = ["value", "designs", "best", "+- SE", within, "within 2 SE", "Spearman", "common"]
+            header += ["draw SD", "mean SE", "best at"]
+            print(
+                table(
+                    header,
+                    [[value, d["n_designs"], d["best"], d["best_se"],
+                      None if d["share_within"] is None else 100 * d["share_within"],
+                      d["n_indistinguishable"],
+                      d["spearman"], d["n_common"], d["draw_sd"], d["mean_se"], d["best_params"]]
+                     for value, d in out.items()],
                 )
+            )  # fmt: skip
         return 0
 
 
@@ -381,16 +424,16 @@ class Evaluate(Command):
         if args.json:
             print(_json(result))
         else:
+            from codesign.app.tables import cell, fields
             from codesign.score.evaluate import SCORE_KEYS
 
+            shown: dict[str, object] = {}
             for key, value in result.items():
                 if key in ("accuracy_curve", "fidelity") or key.endswith("_se") and key in SCORE_KEYS:
                     continue
                 se = result.get(f"{key}_se") if key in SCORE_KEYS else None
-                if isinstance(value, float) and isinstance(se, float):
-                    print(f"{key:>30}: {value:.4f} +- {se:.4f}")
-                else:
-                    print(f"{key:>30}: {value}")
+                shown[key] = f"{cell(value)} +- {cell(se)}" if isinstance(se, float) else value
+            print(fields(shown))
         return 0
 
 
@@ -485,8 +528,9 @@ class Bench(Command):
         if args.json:
             print(_json(result))
         else:
-            for key, value in result.items():
-                print(f"{key:>40}: {value:,.3f}" if isinstance(value, float) else f"{key:>40}: {value}")
+            from codesign.app.tables import fields
+
+            print(fields(result))
         return 0
 
 
@@ -515,8 +559,14 @@ class Report(Command):
         if args.json:
             print(_json([{"claim": c.number, "verdict": c.verdict, "evidence": c.evidence} for c in claims]))
         else:
-            for c in claims:
-                print(f"claim {c.number} ({c.title}): {c.verdict}: {c.reason}")
+            from codesign.app.tables import table
+
+            print(
+                table(
+                    ["claim", "verdict", "title", "why"],
+                    [[c.number, c.verdict, c.title, c.reason] for c in claims],
+                )
+            )
             print(args.out / "report.html")
         return 0
 
@@ -544,7 +594,7 @@ def _nonnegative_float(text: str) -> float:
 def _design_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments shared by the hardware commands: the design, the mapping's settings."""
     parser.add_argument("spec", nargs="?", help="morphology TOML (or give --study)")
-    parser.add_argument("--study", help="a study TOML, or the name of one in studies/")
+    parser.add_argument("--study", help="a study TOML or a study name (studies/ or its stored study)")
     parser.add_argument("--storage", help="Optuna storage URL (default: sqlite:///runs/<study>/study.db)")
     parser.add_argument("--trial", type=int, help="trial number of the study (default: --best)")
     parser.add_argument("--best", action="store_true", help="the study's best feasible trial (the default)")
@@ -608,7 +658,25 @@ class BuildSheet(Command):
         if args.json:
             print(_json(summary["joints"]))
         else:
-            print(f"materials: {summary['region_material']}; unreachable: {summary['unreachable'] or 'none'}")
+            from codesign.app.tables import fields, table
+
+            print(fields({"design": summary["design"], "materials": summary["region_material"],
+                          "unreachable": summary["unreachable"] or "none",
+                          "max error [%]": summary["max_error_pct"]}))  # fmt: skip
+            print()
+            print(
+                table(
+                    ["joint", "region", "material", "S target", "S built", "S err %", "D target", "D built",
+                     "D err %", "brake [Nm]", "springs", "flags"],
+                    [[j["joint"], j["region"], j["material"], j["target_stiffness"], j["predicted_stiffness"],
+                      j["stiffness_error"], j["target_damping"], j["predicted_damping"], j["damping_error"],
+                      j["brake_torque_Nm"],
+                      f"{j['spring_count']} x {j['spring_part']}" if j.get("spring_part") else None,
+                      j["flags"] or None]
+                     for j in summary["joints"]],
+                )
+            )  # fmt: skip
+            print()
             for path in paths:
                 print(path)
         return 0
@@ -640,8 +708,22 @@ class TransferGap(Command):
         if args.json:
             print(_json(result))
         else:
-            for key in ("target", "as_built", "as_built_viscous", "monte_carlo", "gap", "failures"):
-                print(f"{key:>18}: {result[key]}")
+            from codesign.app.tables import table
+
+            mc = result["monte_carlo"]
+            print(
+                table(
+                    ["score", "target", "as built", "viscous", "gap", f"MC mean (n={result['n_samples']})",
+                     "MC 5 %", "MC 95 %"],
+                    [[k, result["target"][k], result["as_built"][k], result["as_built_viscous"][k],
+                      result["gap"][k], mc[k]["mean"], mc[k]["p5"], mc[k]["p95"]]
+                     for k in result["target"]],
+                )
+            )  # fmt: skip
+            print(f"failed samples: {len(result['failures'])}")
+            for failure in result["failures"]:
+                print(f"  {failure}")
+            print()
             for path in paths:
                 print(path)
         return 0
