@@ -200,8 +200,7 @@ def _study_summary(summary: dict[str, Any]) -> str:
         "objective": summary["objective"],
         "trials": {k: v for k, v in summary["trials"].items() if v} or "none",
     }
-    if "feasible" in summary:
-        head["feasible"] = summary["feasible"]
+    head.update({k: v for k, v in summary.items() if k not in (*head, "best", "pareto")})  # grid_size, ...
     lines = [fields(head)]
     scores = ("learning_performance", "haptic_memory", "objective", "information_objective", "esp_index")
     if "pareto" in summary:
