@@ -143,19 +143,7 @@ def test_a_bad_thread_count_is_one_line(
 ) -> None:
     monkeypatch.setenv("CODESIGN_NTHREAD", "lots")
     err = one_line_error(
-        capsys,
-        [
-            "simulate",
-            str(UNIFORM),
-            "--classes",
-            "1",
-            "--initial-states",
-            "1",
-            "--periods",
-            "1",
-            "--washout",
-            "0",
-        ],
+        capsys, ["simulate", str(UNIFORM), "--classes", "1", "--initial-states", "1", "--periods", "6"]
     )
     assert "CODESIGN_NTHREAD = 'lots': expected a whole number of threads >= 1" in err
 
