@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import os
 import signal
 import sys
 import threading
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -89,6 +91,11 @@ class Simulate(Command):
         parser.add_argument("--classes", type=_positive_int, help="use the first N plate classes")
         parser.add_argument("--initial-states", type=_positive_int, help="number of initial neck states")
         parser.add_argument("--periods", type=_positive_int, help="pecking periods, washout included")
+        parser.add_argument(
+            "--washout",
+            type=_nonnegative_int,
+            help="of the periods, the first N discarded (default: the spec's acquisition.n_washout)",
+        )
         parser.add_argument("--out", type=Path, help="write recording.npz and summary.json here")
         parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
 
@@ -103,6 +110,18 @@ class Simulate(Command):
                 args.classes,
                 f"the spec defines {morph.environment.n_classes} plate classes",
             )
+        periods = args.periods or morph.acquisition.n_periods
+        washout = morph.acquisition.n_washout if args.washout is None else args.washout
+        if washout >= periods:  # never shortened behind the user's back
+            if args.periods is None:
+                allowed = f"the spec's {periods} periods (acquisition.n_periods; set --periods)"
+                raise SpecError("--washout", "washout", washout, f"expected fewer than {allowed}")
+            if args.washout is None:
+                allowed = f"the spec's {washout} washout periods (acquisition.n_washout; set --washout)"
+            else:
+                allowed = f"the {washout} washout periods of --washout"
+            raise SpecError("--periods", "periods", periods, f"expected more than {allowed}")
+        morph = replace(morph, acquisition=replace(morph.acquisition, n_washout=washout))
         rec = acquire(
             morph, n_classes=args.classes, n_initial_states=args.initial_states, n_periods=args.periods
         )
@@ -113,9 +132,9 @@ class Simulate(Command):
         if args.json:
             print(_json(summary))
         else:
-            for key, value in summary.items():
-                if key != "channels":
-                    print(f"{key:>30}: {value}")
+            from codesign.app.tables import fields
+
+            print(fields({k: v for k, v in summary.items() if k != "channels"}))
         return 0
 
 
@@ -167,15 +186,51 @@ class Optimize(Command):
         _check_jobs(args.n_jobs)
         study = load_study(args.study, n_trials=args.n_trials)
         summary = optimize(study, args.storage, args.n_jobs, progress=_progress)
-        if args.json:
-            print(_json(summary))
-        else:
-            print(_json(summary, indent=2))
+        print(_json(summary) if args.json else _study_summary(summary))
         return 0
 
 
+def _study_summary(summary: dict[str, Any]) -> str:
+    """The summary of ``optimize`` and ``sweep`` for a terminal: the counts, then the best trial
+    (its parameters and scores) or the Pareto set as a table."""
+    from codesign.app.tables import cell, fields, table
+
+    head: dict[str, object] = {
+        "study": summary["study"],
+        "objective": summary["objective"],
+        "trials": {k: v for k, v in summary["trials"].items() if v} or "none",
+    }
+    head.update({k: v for k, v in summary.items() if k not in (*head, "best", "pareto")})  # grid_size, ...
+    lines = [fields(head)]
+    scores = ("learning_performance", "haptic_memory", "objective", "information_objective", "esp_index")
+    if "pareto" in summary:
+        rows = summary["pareto"]
+        params = list(rows[0]["params"]) if rows else []
+        lines += ["", f"Pareto set ({len(rows)} trials)"]
+        lines.append(
+            table(
+                ["trial", *params, "values", *scores],
+                [[r["number"], *(r["params"].get(p) for p in params), r["values"],
+                  *(r.get(k) for k in scores)] for r in rows],
+            )
+        )  # fmt: skip
+    elif summary.get("best") is None:
+        lines += ["", "best: none (no complete feasible trial yet)"]
+    else:
+        best = summary["best"]
+        lines += ["", f"best: trial {best['number']}"]
+        rows_ = [[name, value, None] for name, value in best["params"].items()]
+        for key in ("objective", "learning_performance", "haptic_memory", "information_objective"):
+            if best.get(key) is not None:
+                rows_.append([key, best[key], best.get(f"{key}_se")])
+        rows_ += [[key, best.get(key), None] for key in ("esp_index", "silhouette_max") if key in best]
+        lines.append(table(["", "value", "+- SE"], [[n, cell(v), cell(se)] for n, v, se in rows_]))
+    return "\n".join(lines)
+
+
 def _progress(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+    if LOGGER.isEnabledFor(logging.WARNING):  # not with -q
+        print(line, file=sys.stderr, flush=True)
 
 
 class Sweep(Command):
@@ -201,7 +256,7 @@ class Sweep(Command):
         study = load_study(args.study)
         grid_study(study)  # refuse a non-grid study before opening any storage
         summary = sweep(study, args.storage, args.n_jobs, progress=_progress)
-        print(_json(summary) if args.json else _json(summary, indent=2))
+        print(_json(summary) if args.json else _study_summary(summary))
         return 0
 
 
@@ -265,14 +320,21 @@ class Discrimination(Command):
         if args.json:
             print(_json(out))
         else:
-            for value, d in out.items():
-                se = d["best_se"] if d["best_se"] is not None else float("nan")
-                print(
-                    f"{value}: {d['n_designs']} designs, best {d['best']:.4f} +- {se:.4f} "
-                    f"at {d['best_params']}; {100 * d['share_within']:.1f} % within {100 * args.within:g} %; "
-                    f"{d['n_indistinguishable']} within 2 SE; Spearman {d['spearman']} over {d['n_common']}; "
-                    f"spread between draws {d['draw_sd']} vs mean recorded SE {d['mean_se']}"
+            from codesign.app.tables import table
+
+            within = f"% within {100 * args.within:g} %"
+            header = ["value", "designs", "best", "+- SE", within, "within 2 SE", "Spearman", "common"]
+            header += ["draw SD", "mean SE", "best at"]
+            print(
+                table(
+                    header,
+                    [[value, d["n_designs"], d["best"], d["best_se"],
+                      None if d["share_within"] is None else 100 * d["share_within"],
+                      d["n_indistinguishable"],
+                      d["spearman"], d["n_common"], d["draw_sd"], d["mean_se"], d["best_params"]]
+                     for value, d in out.items()],
                 )
+            )  # fmt: skip
         return 0
 
 
@@ -361,16 +423,16 @@ class Evaluate(Command):
         if args.json:
             print(_json(result))
         else:
+            from codesign.app.tables import cell, fields
             from codesign.score.evaluate import SCORE_KEYS
 
+            shown: dict[str, object] = {}
             for key, value in result.items():
                 if key in ("accuracy_curve", "fidelity") or key.endswith("_se") and key in SCORE_KEYS:
                     continue
                 se = result.get(f"{key}_se") if key in SCORE_KEYS else None
-                if isinstance(value, float) and isinstance(se, float):
-                    print(f"{key:>30}: {value:.4f} +- {se:.4f}")
-                else:
-                    print(f"{key:>30}: {value}")
+                shown[key] = f"{cell(value)} +- {cell(se)}" if isinstance(se, float) else value
+            print(fields(shown))
         return 0
 
 
@@ -465,8 +527,9 @@ class Bench(Command):
         if args.json:
             print(_json(result))
         else:
-            for key, value in result.items():
-                print(f"{key:>40}: {value:,.3f}" if isinstance(value, float) else f"{key:>40}: {value}")
+            from codesign.app.tables import fields
+
+            print(fields(result))
         return 0
 
 
@@ -495,10 +558,26 @@ class Report(Command):
         if args.json:
             print(_json([{"claim": c.number, "verdict": c.verdict, "evidence": c.evidence} for c in claims]))
         else:
-            for c in claims:
-                print(f"claim {c.number} ({c.title}): {c.verdict}: {c.reason}")
+            from codesign.app.tables import table
+
+            print(
+                table(
+                    ["claim", "verdict", "title", "why"],
+                    [[c.number, c.verdict, c.title, c.reason] for c in claims],
+                )
+            )
             print(args.out / "report.html")
         return 0
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
 
 
 def _nonnegative_float(text: str) -> float:
@@ -514,7 +593,7 @@ def _nonnegative_float(text: str) -> float:
 def _design_arguments(parser: argparse.ArgumentParser) -> None:
     """Arguments shared by the hardware commands: the design, the mapping's settings."""
     parser.add_argument("spec", nargs="?", help="morphology TOML (or give --study)")
-    parser.add_argument("--study", help="a study TOML, or the name of one in studies/")
+    parser.add_argument("--study", help="a study TOML or a study name (studies/ or its stored study)")
     parser.add_argument("--storage", help="Optuna storage URL (default: sqlite:///runs/<study>/study.db)")
     parser.add_argument("--trial", type=int, help="trial number of the study (default: --best)")
     parser.add_argument("--best", action="store_true", help="the study's best feasible trial (the default)")
@@ -578,7 +657,25 @@ class BuildSheet(Command):
         if args.json:
             print(_json(summary["joints"]))
         else:
-            print(f"materials: {summary['region_material']}; unreachable: {summary['unreachable'] or 'none'}")
+            from codesign.app.tables import fields, table
+
+            print(fields({"design": summary["design"], "materials": summary["region_material"],
+                          "unreachable": summary["unreachable"] or "none",
+                          "max error [%]": summary["max_error_pct"]}))  # fmt: skip
+            print()
+            print(
+                table(
+                    ["joint", "region", "material", "S target", "S built", "S err %", "D target", "D built",
+                     "D err %", "brake [Nm]", "springs", "flags"],
+                    [[j["joint"], j["region"], j["material"], j["target_stiffness"], j["predicted_stiffness"],
+                      j["stiffness_error"], j["target_damping"], j["predicted_damping"], j["damping_error"],
+                      j["brake_torque_Nm"],
+                      f"{j['spring_count']} x {j['spring_part']}" if j.get("spring_part") else None,
+                      j["flags"] or None]
+                     for j in summary["joints"]],
+                )
+            )  # fmt: skip
+            print()
             for path in paths:
                 print(path)
         return 0
@@ -610,8 +707,22 @@ class TransferGap(Command):
         if args.json:
             print(_json(result))
         else:
-            for key in ("target", "as_built", "as_built_viscous", "monte_carlo", "gap", "failures"):
-                print(f"{key:>18}: {result[key]}")
+            from codesign.app.tables import table
+
+            mc = result["monte_carlo"]
+            print(
+                table(
+                    ["score", "target", "as built", "viscous", "gap", f"MC mean (n={result['n_samples']})",
+                     "MC 5 %", "MC 95 %"],
+                    [[k, result["target"][k], result["as_built"][k], result["as_built_viscous"][k],
+                      result["gap"][k], mc[k]["mean"], mc[k]["p5"], mc[k]["p95"]]
+                     for k in result["target"]],
+                )
+            )  # fmt: skip
+            print(f"failed samples: {len(result['failures'])}")
+            for failure in result["failures"]:
+                print(f"  {failure}")
+            print()
             for path in paths:
                 print(path)
         return 0
@@ -654,9 +765,34 @@ COMMANDS: tuple[Command, ...] = (
 )
 
 
+def version() -> str:
+    """The installed distribution's version (``codesign.__version__`` when run from a source tree)."""
+    from importlib.metadata import PackageNotFoundError
+    from importlib.metadata import version as dist_version
+
+    try:
+        return dist_version("codesign")
+    except PackageNotFoundError:
+        import codesign
+
+        return codesign.__version__
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="codesign", description="Co-design a tendon-driven neck and its physical reservoir."
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
+    parser.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="log what happens on stderr: -v the steps (storage, study, memory estimates, MuJoCo's "
+        "warnings), -vv every trial's parameters too",
+    )
+    parser.add_argument(
+        "-q", "--quiet", action="store_true", help="only errors on stderr: no progress lines, no warnings"
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for cmd in COMMANDS:
@@ -699,8 +835,42 @@ def _terminate(signum: int, frame: object) -> None:
     raise _Terminated
 
 
+#: The logger of the package: every module logs to a child of it (``logging.getLogger(__name__)``).
+LOGGER = logging.getLogger("codesign")
+#: The chosen verbosity for worker processes (``optimize --n-jobs``): -1 quiet ... 2 debug.
+VERBOSITY_ENV = "CODESIGN_VERBOSITY"
+#: MuJoCo's warnings (codesign.sim.simulate.MUJOCO_LOGGER), named here so that the CLI starts fast.
+MUJOCO_LOG = logging.getLogger("codesign.sim.mujoco")
+
+
+def log_level(verbosity: int) -> int:
+    """The level of the ``codesign`` logger for a verbosity: -1 (``-q``) ERROR, 0 WARNING (the
+    default), 1 (``-v``) INFO, 2 or more (``-vv``) DEBUG. Progress lines are shown while the
+    logger is enabled for WARNING, i.e. unless ``-q``."""
+    if verbosity < 0:
+        return logging.ERROR
+    return (logging.WARNING, logging.INFO)[verbosity] if verbosity < 2 else logging.DEBUG
+
+
+def _configure_logging(verbosity: int) -> logging.Handler:
+    """Log the ``codesign`` hierarchy to stderr at :func:`log_level`; returns the handler (removed
+    by :func:`main` when the command ends, so that repeated calls do not stack handlers)."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("codesign: %(levelname)s: %(name)s: %(message)s"))
+    LOGGER.addHandler(handler)
+    LOGGER.setLevel(log_level(verbosity))
+    LOGGER.propagate = False  # one line per record, whatever the root logger does
+    # MuJoCo's warnings come with -v: without it a divergence is its one error line, not more.
+    MUJOCO_LOG.setLevel(logging.WARNING if verbosity >= 1 else logging.ERROR)
+    return handler
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.verbosity = -1 if args.quiet else args.verbose
+    handler = _configure_logging(args.verbosity)
+    previous_env = os.environ.get(VERBOSITY_ENV)
+    os.environ[VERBOSITY_ENV] = str(args.verbosity)  # inherited by worker processes
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
@@ -738,6 +908,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        LOGGER.removeHandler(handler)
+        LOGGER.setLevel(logging.NOTSET)
+        LOGGER.propagate = True
+        MUJOCO_LOG.setLevel(logging.NOTSET)
+        if previous_env is None:
+            os.environ.pop(VERBOSITY_ENV, None)
+        else:
+            os.environ[VERBOSITY_ENV] = previous_env
 
 
 if __name__ == "__main__":
