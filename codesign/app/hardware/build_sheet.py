@@ -152,7 +152,7 @@ def _fmt(v: Any) -> str:
     if isinstance(v, float):
         if not math.isfinite(v):
             return "n/a"
-        return f"{v:.4g}"
+        return f"{v + 0.0:.4g}"  # + 0.0: a rounded -0.0 reads as 0
     return str(v)
 
 
