@@ -418,3 +418,35 @@ def test_sample_efficiency_replays_a_stored_grid_on_any_value(tmp_path: Path) ->
         and out["grid_best_objective"] == best
     )
     assert out["grid_evaluations"] == 4
+
+
+def test_failed_and_retried_trials_are_counted_the_same_way_in_the_progress_and_the_summary(
+    tmp_path: Path,
+) -> None:
+    """An interrupted trial (FAIL without a reason, queued again) is "retried", a diverged one
+    (FAIL with its reason) "failed": the progress line and the summary say the same counts."""
+    from codesign.search.optimize import TrialCounts, trial_counts
+
+    unstable = tmp_path / "unstable.toml"
+    unstable.write_text('[acquisition]\nintegrator = "Euler"\n')
+    path = tmp_path / "cnt.toml"
+    path.write_text(
+        f'name = "cnt"\nbase = "{unstable.as_posix()}"\nn_trials = 2\n' + TINY
+        + '[sampler]\nname = "grid"\n[[parameters]]\npath = "joints.stiffness_Nm_per_rad"\nvalues = [1.0e6, 0.633]\nlow = 0.1\nhigh = 2.0e6\n'
+    )  # fmt: skip
+    study = load_study(path)
+    ostudy, _ = open_study(study)
+    # What an interruption leaves: a FAIL trial without a fail_reason (it uses no budget).
+    dist = optuna.distributions.FloatDistribution(0.1, 2.0e6)
+    ostudy.add_trial(
+        optuna.trial.create_trial(
+            state=TrialState.FAIL, params={"stiffness_Nm_per_rad": 0.633}, distributions={"stiffness_Nm_per_rad": dist}
+        )
+    )
+    seen: list = []
+    summary = optimize(study, progress=seen.append)
+    assert summary["trials"] == {"complete": 1, "failed": 1, "retried": 1, "running": 0, "waiting": 0, "pruned": 0}
+    last = seen[-1]
+    assert last.counts == TrialCounts(**summary["trials"])
+    assert "1 failed, 1 retried" in str(last) and str(last).startswith("[") and "2/2 trials" in str(last)
+    assert trial_counts(ostudy.get_trials()).describe() == "1 complete, 1 failed, 1 retried"

@@ -166,16 +166,15 @@ class Optimize(Command):
 
         _check_jobs(args.n_jobs)
         study = load_study(args.study, n_trials=args.n_trials)
-        summary = optimize(study, args.storage, args.n_jobs, progress=_progress)
+        from codesign.app.progress import SearchProgress
+
+        with SearchProgress(study.name, study.n_trials) as bar:
+            summary = optimize(study, args.storage, args.n_jobs, progress=bar.callback)
         if args.json:
             print(_json(summary))
         else:
             print(_json(summary, indent=2))
         return 0
-
-
-def _progress(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
 
 
 class Sweep(Command):
@@ -199,8 +198,11 @@ class Sweep(Command):
 
         _check_jobs(args.n_jobs)
         study = load_study(args.study)
-        grid_study(study)  # refuse a non-grid study before opening any storage
-        summary = sweep(study, args.storage, args.n_jobs, progress=_progress)
+        size = grid_study(study).n_trials  # refuse a non-grid study before opening any storage
+        from codesign.app.progress import SearchProgress
+
+        with SearchProgress(study.name, size) as bar:
+            summary = sweep(study, args.storage, args.n_jobs, progress=bar.callback)
         print(_json(summary) if args.json else _json(summary, indent=2))
         return 0
 
@@ -349,15 +351,19 @@ class Evaluate(Command):
 
         morph = _load(args.spec)
         fidelity = resolve_fidelity(args.fidelity, dict(args.overrides))  # validate before simulating
-        ev = evaluate(morph, fidelity)
-        result = ev.to_json()
-        if args.plots is not None:
-            from codesign.app.plotting import write_evaluation_plots
-            from codesign.app.staging import final_path, staged
+        from codesign.app.progress import Progress
 
-            with staged(args.plots) as tmp:
-                plots = [final_path(tmp, args.plots, p) for p in write_evaluation_plots(ev, tmp)]
-            result["plots"] = [str(p) for p in plots]
+        with Progress(f"evaluate {morph.name}") as bar:  # on a terminal: the stage it is in
+            ev = evaluate(morph, fidelity, progress=bar.stage)
+            result = ev.to_json()
+            if args.plots is not None:
+                from codesign.app.plotting import write_evaluation_plots
+                from codesign.app.staging import final_path, staged
+
+                bar.stage("plots")
+                with staged(args.plots) as tmp:
+                    plots = [final_path(tmp, args.plots, p) for p in write_evaluation_plots(ev, tmp)]
+                result["plots"] = [str(p) for p in plots]
         if args.json:
             print(_json(result))
         else:
@@ -439,29 +445,36 @@ class Bench(Command):
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.app.bench import bench_readout, bench_simulation
+        from codesign.app.progress import Progress
         from codesign.score.fidelity import resolve_fidelity
 
         morph = _load(args.spec)
-        result: dict[str, object] = dict(bench_simulation(morph, repeat=args.repeat))
-        if args.readout != "none":
-            result.update(bench_readout(morph, args.readout))
-        if args.search:
-            from codesign.app.search_bench import parallel_efficiency, sample_efficiency
+        with Progress("bench") as bar:  # on a terminal: the benchmark it is in
+            bar.stage("simulation")
+            result: dict[str, object] = dict(bench_simulation(morph, repeat=args.repeat))
+            if args.readout != "none":
+                bar.stage(f"readout ({args.readout})")
+                result.update(bench_readout(morph, args.readout))
+            if args.search:
+                from codesign.app.search_bench import parallel_efficiency, sample_efficiency
 
-            result["sample_efficiency"] = sample_efficiency(
-                seeds=tuple(range(args.search_seeds)),
-                fidelity=resolve_fidelity(args.search_fidelity).name,
-                live=args.search_live,
-                grid_study=args.search_grid,
-                value=args.search_value,
-                budget=args.search_budget,
-            )
-            if not args.search_grid:
-                result.update(parallel_efficiency())
-        if args.readout_strength:
-            from codesign.app.bench import readout_strength
+                bar.stage("search: sample efficiency")
+                result["sample_efficiency"] = sample_efficiency(
+                    seeds=tuple(range(args.search_seeds)),
+                    fidelity=resolve_fidelity(args.search_fidelity).name,
+                    live=args.search_live,
+                    grid_study=args.search_grid,
+                    value=args.search_value,
+                    budget=args.search_budget,
+                )
+                if not args.search_grid:
+                    bar.stage("search: parallel efficiency")
+                    result.update(parallel_efficiency())
+            if args.readout_strength:
+                from codesign.app.bench import readout_strength
 
-            result["readout_strength"] = readout_strength(morph)
+                bar.stage("readout strength")
+                result["readout_strength"] = readout_strength(morph)
         if args.json:
             print(_json(result))
         else:
@@ -484,14 +497,21 @@ class Report(Command):
         parser.add_argument("--json", action="store_true", help="print the claims as one JSON list")
 
     def run(self, args: argparse.Namespace) -> int:
+        from codesign.app.progress import Progress
         from codesign.app.report import load_study_results, write_report
         from codesign.store.storage import redact_url
 
-        results = [load_study_results(ref, args.storage) for ref in args.studies]  # all read before writing
+        with Progress("report: read", len(args.studies), unit="study") as bar:  # all read before writing
+            results = []
+            for ref in args.studies:
+                bar.stage(ref)
+                results.append(load_study_results(ref, args.storage))
+            bar.advance()
         command = "codesign report " + " ".join(args.studies) + f" --out {args.out}"
         if args.storage:
             command += f" --storage {redact_url(args.storage)}"  # written into report.html
-        claims = write_report(results, args.out, command)
+        with Progress("report: write") as bar:
+            claims = write_report(results, args.out, command, progress=bar.stage)
         if args.json:
             print(_json([{"claim": c.number, "verdict": c.verdict, "evidence": c.evidence} for c in claims]))
         else:

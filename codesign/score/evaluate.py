@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -307,6 +307,7 @@ def evaluate(
     fidelity: str | Fidelity = "quick",
     overrides: Mapping[str, Any] | None = None,
     analyses: tuple[str, ...] = (),
+    progress: Callable[[str], None] | None = None,
 ) -> Evaluation:
     """Simulate ``morph`` at ``fidelity`` and score it.
 
@@ -332,6 +333,9 @@ def evaluate(
     (:func:`codesign.sim.simulate.free_modes`); ``"series"`` needs nothing extra (see
     :meth:`Evaluation.series`).
 
+    ``progress``, when given, is called with the name of each stage as it starts: ``"simulate"``,
+    ``"read out"``, ``"ESP and separability"``, then ``"analyses"`` if any were asked for.
+
     Raises:
       SpecError: bad fidelity overrides. SimulationDiverged: the simulation blew up.
       ResourceLimitError: :func:`evaluation_memory_bytes` is above the memory limit
@@ -347,7 +351,9 @@ def evaluate(
         f"{fid.n_initial_states} initial states x {fid.n_periods} periods, readout with "
         f"Delta t = {fid.delta_t}, {fid.n_jobs} jobs",
     )
+    stage = progress or (lambda name: None)
     morph = apply_fidelity(morph, fid)
+    stage("simulate")
     built = build(morph)
     rec = acquire(morph, built=built)
     t0 = time.perf_counter()
@@ -355,7 +361,9 @@ def evaluate(
     f_s = morph.sensors.sampling_rate_Hz
     period = morph.input.period_s
     n_class, _, _, n_sample, _ = data.shape
+    stage("read out")
     curve, scores, seconds_more_draws = _read_out(morph, built, rec, fid)
+    stage("ESP and separability")
     joints = [rec.channels.index(j) for j in JOINT_NAMES if j in rec.channels]
     esp, sigma = metrics.esp_by_class(data, joints)
     forces = [i for i, c in enumerate(rec.channels) if c.startswith("force")]
@@ -371,6 +379,8 @@ def evaluate(
     first = _first_contacts(rec)
     collision = _collision_time(first, f_s)
     precontact, contact_share = _precontact_memory(rec, first, curve.mean, fid.delta_t, period)
+    if analyses:
+        stage("analyses")
     extras = _analyses(analyses, morph, built, rec, joints, fid, collision)
     seconds_readout = time.perf_counter() - t0 - seconds_more_draws
     nodes = readout.node_indices(n_sample, fid.delta_t)

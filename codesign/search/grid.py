@@ -14,7 +14,7 @@ from dataclasses import replace
 from typing import Any
 
 from codesign.exceptions import SpecError
-from codesign.search.optimize import optimize
+from codesign.search.optimize import TrialProgress, optimize
 from codesign.search.study import Study
 
 __all__ = ["grid_size", "grid_study", "sweep"]
@@ -46,7 +46,7 @@ def sweep(
     study: Study,
     storage_url: str | None = None,
     n_jobs: int = 1,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[TrialProgress], None] | None = None,
 ) -> dict[str, Any]:
     """Evaluate every grid point not yet evaluated; the summary of
     :func:`~codesign.search.optimize.best_summary` plus ``grid_size``."""

@@ -30,7 +30,7 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import optuna
@@ -61,6 +61,9 @@ __all__ = [
     "retry_later",
     "optimize",
     "best_summary",
+    "TrialCounts",
+    "trial_counts",
+    "TrialProgress",
     "search_space",
     "make_sampler",
     "suggest",
@@ -131,17 +134,88 @@ def suggest(trial: optuna.Trial, name: str, dist: BaseDistribution) -> Any:
     return trial.suggest_categorical(name, dist.choices)
 
 
-def _counted(trials: list[FrozenTrial]) -> int:
-    """Trials that use up the budget: finished ones (a divergence is a result too) and ones in
-    flight. Stale trials failed by the heartbeat (no ``fail_reason``) are retried, so they do not
-    count; neither do trials pruned because the budget was already used."""
-    n = 0
+class TrialCounts(NamedTuple):
+    """The trials of a study by what they mean, the one count every output uses (the progress
+    line, the summary's ``trials``, the CLI's text): ``complete``; ``failed``, FAIL with a
+    ``fail_reason`` (a diverged simulation or an unbuildable design: a result, it uses budget);
+    ``retried``, FAIL without one (interrupted, or failed by the heartbeat after its worker died:
+    queued again with its parameters, no budget used); ``running``; ``waiting`` (queued); ``pruned``
+    (a worker that found the budget used up or its grid point taken)."""
+
+    complete: int = 0
+    failed: int = 0
+    retried: int = 0
+    running: int = 0
+    waiting: int = 0
+    pruned: int = 0
+
+    @property
+    def counted(self) -> int:
+        """Trials that use up the budget: finished with a result, or in flight."""
+        return self.complete + self.failed + self.running
+
+    def describe(self) -> str:
+        """``"3 complete, 1 failed"``, then each other count that is not zero."""
+        words = [f"{self.complete} complete", f"{self.failed} failed"]
+        words += [f"{v} {k}" for k, v in self._asdict().items() if k not in ("complete", "failed") and v]
+        return ", ".join(words)
+
+
+def trial_counts(trials: list[FrozenTrial]) -> TrialCounts:
+    """The :class:`TrialCounts` of ``trials`` (``ostudy.get_trials(deepcopy=False)``)."""
+    n = dict.fromkeys(TrialCounts._fields, 0)
     for t in trials:
-        if t.state in (TrialState.COMPLETE, TrialState.RUNNING):
-            n += 1
-        elif t.state == TrialState.FAIL and fail_reason(t) is not None:
-            n += 1
-    return n
+        if t.state == TrialState.FAIL:
+            n["failed" if fail_reason(t) is not None else "retried"] += 1
+        elif t.state == TrialState.COMPLETE:
+            n["complete"] += 1
+        elif t.state == TrialState.RUNNING:
+            n["running"] += 1
+        elif t.state == TrialState.WAITING:
+            n["waiting"] += 1
+        elif t.state == TrialState.PRUNED:
+            n["pruned"] += 1
+    return TrialCounts(**n)
+
+
+class TrialProgress(NamedTuple):
+    """What a worker reports after each trial it finished (to ``progress``): the study's budget
+    used (``done`` of ``total``), its :class:`TrialCounts`, the best value so far (or the size
+    of the Pareto set), the trial's time and, for a failed trial, its number and reason.
+    ``str()`` is the one progress line."""
+
+    done: int
+    total: int
+    counts: TrialCounts
+    best: str
+    seconds: float
+    number: int
+    failure: str | None = None
+
+    def note(self) -> str:
+        """What follows the bar: best, the counts that are not complete, seconds per trial."""
+        return f"{self.best}, {self._failures()}, {self.seconds:.1f} s/trial"
+
+    def _failures(self) -> str:
+        words = [f"{self.counts.failed} failed"]
+        if self.counts.retried:
+            words.append(f"{self.counts.retried} retried")
+        return ", ".join(words)
+
+    def __str__(self) -> str:
+        width = 24
+        filled = int(width * self.done / self.total)
+        bar = "#" * filled + "." * (width - filled)
+        line = f"[{bar}] {self.done}/{self.total} trials, {self.note()}"
+        return line if self.failure is None else f"{line}; trial {self.number} failed: {self.failure}"
+
+
+def _counted(trials: list[FrozenTrial]) -> int:
+    """Trials that use up the budget (:attr:`TrialCounts.counted`): finished ones (a divergence
+    is a result too) and ones in flight. Stale or interrupted trials (FAIL without a
+    ``fail_reason``) are retried, so they do not count; neither do trials pruned because the
+    budget was already used."""
+    return trial_counts(trials).counted
 
 
 def _values(study: Study, ev: Any) -> list[float]:
@@ -184,7 +258,7 @@ def run_worker(
     storage_url: str | None = None,
     *,
     n_jobs_readout: int = 1,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[TrialProgress], None] | None = None,
 ) -> int:
     """Evaluate trials until the study's total budget is used up; returns how many this worker
     evaluated. Runs Optuna's own ``Study.optimize`` loop, which keeps the heartbeat of each
@@ -236,9 +310,7 @@ def run_worker(
     def stop_at_budget(s: optuna.Study, t: FrozenTrial) -> None:
         trials = s.get_trials(deepcopy=False)
         if progress is not None and t.state != TrialState.PRUNED:
-            line = _progress_line(study, s, TrialRecord.from_trial(t).seconds_trial or 0.0)
-            reason = fail_reason(t) if t.state == TrialState.FAIL else None
-            progress(line if reason is None else f"{line}; trial {t.number} failed: {reason}")
+            progress(_progress(study, s, t))
         if used_up(trials):
             s.stop()
 
@@ -354,20 +426,19 @@ def _grid_exhausted(study: Study, trials: list[FrozenTrial]) -> bool:
     return _counted(trials) >= size
 
 
-def _progress_line(study: Study, ostudy: optuna.Study, seconds: float) -> str:
+def _progress(study: Study, ostudy: optuna.Study, t: FrozenTrial) -> TrialProgress:
+    """The :class:`TrialProgress` after trial ``t`` finished."""
     trials = ostudy.get_trials(deepcopy=False)
-    n = _counted(trials)
+    counts = trial_counts(trials)
     complete = [t for t in trials if t.state == TrialState.COMPLETE]
     if len(study.directions) > 1:
         best = f"Pareto set {len(ostudy.best_trials)}" if complete else "no result yet"
     else:
         best = f"best {max(t.values[0] for t in complete):.4f}" if complete else "no result yet"
-    failed = sum(1 for t in trials if t.state == TrialState.FAIL and fail_reason(t) is not None)
-    width = 24
-    filled = int(width * min(n, study.n_trials) / study.n_trials)
-    bar = "#" * filled + "." * (width - filled)
-    done = min(n, study.n_trials)
-    return f"[{bar}] {done}/{study.n_trials} trials, {best}, {failed} failed, {seconds:.1f} s/trial"
+    seconds = TrialRecord.from_trial(t).seconds_trial or 0.0
+    reason = fail_reason(t) if t.state == TrialState.FAIL else None
+    done = min(counts.counted, study.n_trials)
+    return TrialProgress(done, study.n_trials, counts, best, seconds, t.number, reason)
 
 
 #: What :func:`best_summary` shows of each best trial's record.
@@ -386,9 +457,7 @@ _BEST_KEYS = (
 def best_summary(study: Study, ostudy: optuna.Study) -> dict[str, Any]:
     """The best trial (single objective) or the Pareto set, as a JSON-ready dict."""
     complete = ostudy.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
-    counts = {
-        s.name.lower(): sum(1 for t in ostudy.get_trials(deepcopy=False) if t.state == s) for s in TrialState
-    }
+    counts = trial_counts(ostudy.get_trials(deepcopy=False))._asdict()
 
     def row(t: FrozenTrial) -> dict[str, Any]:
         record = TrialRecord.from_trial(t)
@@ -425,7 +494,7 @@ def optimize(
     study: Study,
     storage_url: str | None = None,
     n_jobs: int = 1,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[TrialProgress], None] | None = None,
 ) -> dict[str, Any]:
     """Run ``n_jobs`` workers (processes) on the study until its budget is used; summary."""
     url = storage_url or default_storage(study)
@@ -441,7 +510,8 @@ def optimize(
         os.environ["CODESIGN_NTHREAD"] = str(cores)  # inherited by the worker processes
         try:
             Parallel(n_jobs=n_jobs, backend="loky")(
-                delayed(run_worker)(study, url, n_jobs_readout=1, progress=_stderr) for _ in range(n_jobs)
+                delayed(run_worker)(study, url, n_jobs_readout=1, progress=_stderr if progress else None)
+                for _ in range(n_jobs)
             )
         finally:
             if previous is None:
@@ -452,5 +522,6 @@ def optimize(
     return best_summary(study, ostudy)
 
 
-def _stderr(line: str) -> None:
-    print(line, file=sys.stderr, flush=True)
+def _stderr(p: TrialProgress) -> None:
+    """The progress of a worker process: its one line per trial (no bar across processes)."""
+    print(p, file=sys.stderr, flush=True)

@@ -80,31 +80,39 @@ def transfer_gap(build: Build, fidelity: str = "quick", n_samples: int = 8, seed
       CodesignError: the target or the nominal as-built design cannot be simulated (a sample
         that fails is recorded in ``failures`` instead).
     """
+    from codesign.app.progress import Progress
     from codesign.score.evaluate import evaluate
 
     src = f"{build.morphology.name} (as built)"
-    target = _scores(evaluate(build.morphology, fidelity))
-    nominal = _scores(evaluate(with_changes(build.morphology, as_built_changes(build), src), fidelity))
     viscous = as_built_changes(
         build,
         pad_damping=[j.predicted_damping for j in build.joints],
         brake_torque_Nm=[0.0] * len(build.joints),
         name=f"{build.morphology.name}_as_built_viscous",
     )
-    visc = _scores(evaluate(with_changes(build.morphology, viscous, src), fidelity))
     mc = monte_carlo(build, n_samples, seed)
     rows, failures = [], []
-    for i in range(n_samples):
-        changes = as_built_changes(
-            build, mc.stiffness[i], mc.pad_damping[i], mc.brake_torque_Nm[i], mc.ligament_N_per_m[i],
-            name=f"{build.morphology.name}_as_built_mc{i}",
-        )  # fmt: skip
-        try:
-            ev = evaluate(with_changes(build.morphology, changes, src), fidelity)
-        except CodesignError as exc:
-            failures.append(f"sample {i}: {exc}")
-            continue
-        rows.append([float(getattr(ev, k)) for k in SCORES])
+    # On a terminal, a bar over the evaluations: target, as built, viscous, then each sample.
+    with Progress(f"transfer gap of {build.morphology.name}", 3 + n_samples, unit="evaluation") as bar:
+        bar.stage("target")
+        target = _scores(evaluate(build.morphology, fidelity))
+        bar.stage("as built")
+        nominal = _scores(evaluate(with_changes(build.morphology, as_built_changes(build), src), fidelity))
+        bar.stage("as built, viscous brakes")
+        visc = _scores(evaluate(with_changes(build.morphology, viscous, src), fidelity))
+        for i in range(n_samples):
+            bar.stage(f"Monte Carlo sample {i + 1}/{n_samples}")
+            changes = as_built_changes(
+                build, mc.stiffness[i], mc.pad_damping[i], mc.brake_torque_Nm[i], mc.ligament_N_per_m[i],
+                name=f"{build.morphology.name}_as_built_mc{i}",
+            )  # fmt: skip
+            try:
+                ev = evaluate(with_changes(build.morphology, changes, src), fidelity)
+            except CodesignError as exc:
+                failures.append(f"sample {i}: {exc}")
+                continue
+            rows.append([float(getattr(ev, k)) for k in SCORES])
+        bar.advance()  # the last one done
     samples = np.array(rows).reshape(-1, len(SCORES))
     return TransferGap(build.morphology.name, str(fidelity), seed, target, nominal, visc, samples, failures)
 

@@ -9,7 +9,7 @@ import base64
 import html
 import io
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -53,13 +53,21 @@ def _entry(c: Claim) -> dict[str, Any]:
     }
 
 
-def write_report(results: Sequence[StudyResults], out: str | Path, command: str = "") -> list[Claim]:
+def write_report(
+    results: Sequence[StudyResults],
+    out: str | Path,
+    command: str = "",
+    progress: Callable[[str], None] | None = None,
+) -> list[Claim]:
     """Measure every claim on ``results`` and write the report into ``out``; returns the claims.
-    ``command`` (how to regenerate it) is written with any URL's password masked."""
+    ``command`` (how to regenerate it) is written with any URL's password masked; ``progress``,
+    when given, is called with the name of each stage as it starts (the claims, each figure)."""
     from codesign.app.report.figures import draw
 
     command = " ".join(redact_url(word) if "://" in word else word for word in command.split(" "))
 
+    stage = progress or (lambda name: None)
+    stage("measure the claims")
     claims = evaluate_claims(results)
     notes = findings(results)
     out = Path(out)
@@ -67,6 +75,7 @@ def write_report(results: Sequence[StudyResults], out: str | Path, command: str 
         (tmp / "figures").mkdir()
         images: dict[int, str] = {}
         for c in claims:
+            stage(f"figure of claim {c.number}")
             fig = draw(c)
             if fig is None:
                 continue
