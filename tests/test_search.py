@@ -440,12 +440,21 @@ def test_failed_and_retried_trials_are_counted_the_same_way_in_the_progress_and_
     dist = optuna.distributions.FloatDistribution(0.1, 2.0e6)
     ostudy.add_trial(
         optuna.trial.create_trial(
-            state=TrialState.FAIL, params={"stiffness_Nm_per_rad": 0.633}, distributions={"stiffness_Nm_per_rad": dist}
+            state=TrialState.FAIL,
+            params={"stiffness_Nm_per_rad": 0.633},
+            distributions={"stiffness_Nm_per_rad": dist},
         )
     )
     seen: list = []
     summary = optimize(study, progress=seen.append)
-    assert summary["trials"] == {"complete": 1, "failed": 1, "retried": 1, "running": 0, "waiting": 0, "pruned": 0}
+    assert summary["trials"] == {
+        "complete": 1,
+        "failed": 1,
+        "retried": 1,
+        "running": 0,
+        "waiting": 0,
+        "pruned": 0,
+    }
     last = seen[-1]
     assert last.counts == TrialCounts(**summary["trials"])
     assert "1 failed, 1 retried" in str(last) and str(last).startswith("[") and "2/2 trials" in str(last)

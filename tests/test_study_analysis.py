@@ -230,7 +230,7 @@ def test_notebook_runs_against_the_tiny_study(name: str, tiny: Tiny, monkeypatch
     )
     client.execute()  # raises CellExecutionError on any failing cell
     text = "".join(o.get("text", "") for c in code for o in c.outputs if o.output_type == "stream")
-    assert "tiny: 4 trials" in text
+    assert "tiny: 4 trials" in text and "TqdmWarning" not in text
     images = sum("image/png" in o.get("data", {}) for c in code for o in c.outputs)
     assert images == (3 if name == "pareto_front" else 5)
 
