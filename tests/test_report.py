@@ -358,3 +358,13 @@ def test_findings_show_the_noise_model_and_its_sensitivity_checks() -> None:
     force = next(f for f in findings([hard]) if f["title"].startswith("Beak force"))
     assert force["text"].startswith("2 of 4 designs strike harder than the sensor's 40 N load rating")
     assert force["table"][0]["peak_force_vertical_N"] == 60.0
+
+
+def test_a_model_note_table_may_wrap_its_headers():
+    """The free-modes note has 15 snake_case columns; its headers may break after each "_" so
+    the table fits the page (it was 1706 px wide in a 1280 px window)."""
+    from codesign.app.report.html import _html
+
+    note = {"title": "t", "text": "x", "table": [{"slowest_mode_Hz": 0.6, "left_after_one_period": 0.2}]}
+    page = _html([], {}, [], [note], "")
+    assert "<th>slowest_<wbr>mode_<wbr>Hz</th>" in page and "th { overflow-wrap: anywhere; }" in page

@@ -25,6 +25,7 @@ _CSS = """
 body { font-family: system-ui, sans-serif; max-width: 1100px; margin: 2em auto; color: #222; }
 table { border-collapse: collapse; margin: 0.5em 0; font-size: 0.9em; }
 td, th { border: 1px solid #bbb; padding: 3px 8px; text-align: left; vertical-align: top; }
+th { overflow-wrap: anywhere; }  /* long snake_case headers wrap instead of widening the page */
 .reproduced { background: #cfc; } .partly { background: #ffd; }
 .not-reproduced { background: #fcc; } .not-evaluated { background: #ddd; }
 pre { background: #f6f6f6; padding: 0.6em; overflow-x: auto; font-size: 0.8em; }
@@ -139,7 +140,9 @@ def _html(
         if n.get("table"):
             rows = n["table"]
             keys = list(rows[0])
-            parts.append("<table><tr>" + "".join(f"<th>{e(k)}</th>" for k in keys) + "</tr>")
+            # A header may break after each "_" (<wbr>): many columns still fit the page.
+            heads = "".join(f"<th>{e(k).replace('_', '_<wbr>')}</th>" for k in keys)
+            parts.append(f"<table><tr>{heads}</tr>")
             for row in rows:
                 parts.append("<tr>" + "".join(f"<td>{e(str(row[k]))}</td>" for k in keys) + "</tr>")
             parts.append("</table>")
