@@ -4,6 +4,7 @@ command of the README."""
 
 from __future__ import annotations
 
+import importlib.metadata
 import importlib.util
 import os
 import re
@@ -130,6 +131,14 @@ def test_build_outputs_are_ignored() -> None:
         assert _ignored(path), path
 
 
+def _setuptools_major() -> int:
+    """The major version of this environment's setuptools, 0 when it has none."""
+    try:
+        return int(importlib.metadata.version("setuptools").split(".")[0])
+    except (importlib.metadata.PackageNotFoundError, ValueError):
+        return 0
+
+
 def test_the_wheel_ships_the_examples_and_its_examples_command_copies_them(tmp_path: Path) -> None:
     """Build a wheel from a copy of the source, install it into a folder of its own and run
     ``codesign examples`` from there, outside any checkout (importlib.resources)."""
@@ -140,8 +149,9 @@ def test_the_wheel_ships_the_examples_and_its_examples_command_copies_them(tmp_p
     for name in ("pyproject.toml", "README.md", "LICENSE"):
         shutil.copy2(ROOT / name, src / name)
     before = set(os.listdir(src))
-    # This environment's setuptools when it has one, else pip fetches one for an isolated build.
-    no_isolation = ["--no-build-isolation"] if importlib.util.find_spec("setuptools") else []
+    # This environment's setuptools when it is new enough for pyproject.toml (PEP 639 license:
+    # setuptools >= 77; a fresh venv's may be older), else pip fetches one for an isolated build.
+    no_isolation = ["--no-build-isolation"] if _setuptools_major() >= 77 else []
     built = subprocess.run(
         [sys.executable, "-m", "pip", "wheel", ".", "--no-deps", "-q", *no_isolation,
          "-w", str(tmp_path / "wheel")],

@@ -108,10 +108,10 @@ def test_evaluate_on_a_terminal_shows_its_stages_and_on_a_pipe_nothing(monkeypat
     assert "\r" in text
 
 
-def test_quiet_evaluate_on_a_terminal_writes_nothing(monkeypatch, quiet) -> None:
+def test_quiet_evaluate_on_a_terminal_writes_nothing(monkeypatch) -> None:
     tty = FakeTerminal()
     monkeypatch.setattr(sys, "stderr", tty)
-    assert main(["evaluate", str(ROOT / "morphologies/uniform.toml"), "--json", *TINY_SET]) == 0
+    assert main(["-q", "evaluate", str(ROOT / "morphologies/uniform.toml"), "--json", *TINY_SET]) == 0
     assert tty.getvalue() == ""
 
 
