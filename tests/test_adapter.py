@@ -111,16 +111,15 @@ def test_two_workers_on_one_storage_do_not_propose_the_same_point() -> None:
     storage = optuna.storages.InMemoryStorage()
     make = SAMPLERS["random"]
 
-    def first_points(sampler_a, sampler_b) -> tuple[float, float]:
-        name = f"s{id(sampler_a)}"
+    def first_points(name: str, sampler_a, sampler_b) -> tuple[float, float]:
         a = optuna.create_study(study_name=name, storage=storage, sampler=sampler_a)
         b = optuna.load_study(study_name=name, storage=storage, sampler=sampler_b)
         ta, tb = a.ask({"x": X}), b.ask({"x": X})
         return ta.params["x"], tb.params["x"]
 
-    same = first_points(make(0), make(0))
+    same = first_points("per process", make(0), make(0))
     assert same[0] == same[1]  # what per-process seeding did
-    xa, xb = first_points(SeededPerTrial(make, 0), SeededPerTrial(make, 0))
+    xa, xb = first_points("per trial", SeededPerTrial(make, 0), SeededPerTrial(make, 0))
     assert xa != xb
 
 
