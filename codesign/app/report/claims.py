@@ -610,7 +610,8 @@ def claim_6(two: StudyResults | None, three: StudyResults | None) -> Claim:
         best_fixed = {k: max(v.values()) for k, v in by.items()}
         others = [best_fixed[k] for k in ("cranial", "middle") if k in best_fixed]
         cd = best_fixed.get("caudal", float("nan"))
-        checks[f"best LP x HM with caudal fixed {cd:.3f} <= with cranial / middle fixed {others}"] = (
+        shown = ", ".join(f"{x:.3f}" for x in others)
+        checks[f"best LP x HM with caudal fixed {cd:.3f} <= with cranial / middle fixed {shown}"] = (
             bool(others) and cd <= min(others) + 1e-12
         )
         evidence["three_region_best_lp_x_hm"] = {k: {c: _r(x) for c, x in v.items()} for k, v in by.items()}
