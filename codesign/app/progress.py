@@ -20,17 +20,15 @@ from __future__ import annotations
 
 import logging
 import sys
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable
 from types import TracebackType
-from typing import IO, Any, Self, TypeVar
+from typing import IO, Any, Self
 
 from tqdm import tqdm
 
 from codesign.search.optimize import TrialProgress
 
-__all__ = ["Progress", "SearchProgress", "enabled", "is_terminal", "iterate"]
-
-T = TypeVar("T")
+__all__ = ["Progress", "SearchProgress", "enabled", "is_terminal"]
 
 
 def enabled() -> bool:
@@ -117,8 +115,8 @@ class Progress:
         """A message that stays: above the bar on a terminal, a line elsewhere with ``lines``."""
         if self.bar is not None:
             self.bar.write(text, file=self.stream)
-        elif self.lines:
-            print(text, file=self.stream, flush=True)
+        else:
+            self.line(text)
 
 
 class SearchProgress(Progress):
@@ -141,12 +139,3 @@ class SearchProgress(Progress):
         self.goto(p.done, p.note())
         if p.failure is not None:
             self.message(f"trial {p.number} failed: {p.failure}")
-
-
-def iterate(items: Iterable[T], desc: str, total: int | None = None, unit: str = "step") -> Iterator[T]:
-    """``items``, one step of a :class:`Progress` on stderr per item."""
-    seq = list(items)
-    with Progress(desc, len(seq) if total is None else total, unit=unit) as p:
-        for item in seq:
-            yield item
-            p.advance()
