@@ -159,15 +159,20 @@ def channel_model(morph: Morphology) -> ChannelModel:
     return ChannelModel(*(arr[:, k].copy() for k in range(5)))
 
 
-def _all_channel_index(morph: Morphology) -> list[int]:
-    """Index of each recorded channel among all 19 (17 joints, 2 forces): draws are made for
-    all 19, so that recording fewer channels does not change the others' noise."""
+#: Noise is drawn for all 17 joint angles and both force components, whatever is recorded.
+_N_DRAWN = len(JOINT_NAMES) + 2
+
+
+def _all_channel_index(morph: Morphology) -> list[int] | slice:
+    """Index of each recorded channel among all :data:`_N_DRAWN` (17 joints, 2 forces): draws
+    are made for all of them, so that recording fewer channels does not change the others'
+    noise. All recorded: ``slice(None)``, which selects them as a view (no copy)."""
     idx: list[int] = []
     if "joint_angles" in morph.sensors.channels:
         idx += list(range(len(JOINT_NAMES)))
     if "beak_force" in morph.sensors.channels:
         idx += [len(JOINT_NAMES), len(JOINT_NAMES) + 1]
-    return idx
+    return slice(None) if idx == list(range(_N_DRAWN)) else idx
 
 
 def sense(
@@ -191,18 +196,16 @@ def sense(
     out = np.array(raw, dtype=float, copy=True)
     dt = 1.0 / morph.sensors.sampling_rate_Hz
     drifting = bool(np.any(model.bias_drift_per_sqrt_s > 0))
-    every = pick == list(range(19))  # all channels recorded: no copy to select them
     for b, (c, n) in enumerate(zip(classes, states, strict=True)):
         for p in range(n_period):
-            z = _rng(nz, _STREAM_SENSOR, c, n, first_period + p).standard_normal((n_sample, 19))
-            if every:
-                z *= model.noise_rms
-                out[b, p] += z
-            else:
-                out[b, p] += z[:, pick] * model.noise_rms
+            z = _rng(nz, _STREAM_SENSOR, c, n, first_period + p).standard_normal((n_sample, _N_DRAWN))[
+                :, pick
+            ]
+            z *= model.noise_rms
+            out[b, p] += z
         if drifting:
             total = (first_period + n_period) * n_sample
-            walk = np.cumsum(_rng(nz, _STREAM_BIAS, c, n).standard_normal((total, 19))[:, pick], axis=0)
+            walk = np.cumsum(_rng(nz, _STREAM_BIAS, c, n).standard_normal((total, _N_DRAWN))[:, pick], axis=0)
             walk = walk[first_period * n_sample :].reshape(n_period, n_sample, n_ch)
             out[b] += walk * model.bias_drift_per_sqrt_s * np.sqrt(dt)
     # Saturate, then quantize to the nearest level of the channel's step (codes relative to the
