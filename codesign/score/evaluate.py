@@ -286,7 +286,11 @@ def evaluation_memory_bytes(morph: Morphology, fidelity: str | Fidelity = "quick
     test split, the picked features and the trial kernels (n_train_trials^2, float64, three of
     them). Raises SpecError on a bad fidelity, like :func:`evaluate`."""
     fid = resolve_fidelity(fidelity)
-    morph = apply_fidelity(morph, fid)
+    return _evaluation_bytes(apply_fidelity(morph, fid), fid)
+
+
+def _evaluation_bytes(morph: Morphology, fid: Fidelity) -> int:
+    """:func:`evaluation_memory_bytes` of a design the fidelity is already applied to."""
     n_class = morph.environment.n_classes
     n_keep = fid.n_periods - fid.n_washout
     spp = morph.samples_per_period
@@ -345,14 +349,14 @@ def evaluate(
     if unknown:
         raise SpecError("evaluate", "analyses", unknown, f"expected any of: {', '.join(ANALYSES)}")
     fid = resolve_fidelity(fidelity, overrides)
+    morph = apply_fidelity(morph, fid)
     check_memory(
-        evaluation_memory_bytes(morph, fid),
+        _evaluation_bytes(morph, fid),
         f"evaluating design {morph.name!r} at fidelity {fid.name!r}",
         f"{fid.n_initial_states} initial states x {fid.n_periods} periods, readout with "
         f"Delta t = {fid.delta_t}, {fid.n_jobs} jobs",
     )
     stage = progress or (lambda name: None)
-    morph = apply_fidelity(morph, fid)
     stage("simulate")
     built = build(morph)
     rec = acquire(morph, built=built)

@@ -329,12 +329,18 @@ def check_memory(needed_bytes: int, what: str, detail: str) -> None:
         raise ResourceLimitError(what, needed_bytes, detail, limit, source)
 
 
+def _periods_per_chunk(nbatch: int, steps_per_period: int, n_periods: int, nstate: int) -> int:
+    """Periods per rollout call: as many as keep the float64 states under ``_CHUNK_BYTES``, at
+    least one (what :func:`_run_periods` runs and :func:`_run_bytes` counts)."""
+    return max(1, min(n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * nstate)))
+
+
 def _run_bytes(morph: Morphology, nbatch: int, n_periods: int, n_keep: int) -> int:
     """Upper estimate [bytes] of what :func:`_run_periods` and :func:`_sense` allocate at once."""
     spp = morph.samples_per_period
     steps_per_period = spp * morph.acquisition.substeps
     n_ch = len(morph.sensors.channel_names)
-    periods_per_chunk = max(1, min(n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * STATE_SIZE)))
+    periods_per_chunk = _periods_per_chunk(nbatch, steps_per_period, n_periods, STATE_SIZE)
     chunk_steps = periods_per_chunk * steps_per_period
     kept = nbatch * n_keep * spp  # kept samples of every trajectory
     data = 8 * kept * n_ch  # the float64 channels
@@ -433,7 +439,7 @@ def acquire(
     if not 1 <= n_cls <= morph.environment.n_classes:
         raise ValueError(f"n_classes must be in 1 ... {morph.environment.n_classes}, got {n_cls}")
     check_memory(
-        acquisition_memory_bytes(morph, n_classes=n_cls),
+        _run_bytes(morph, n_cls * acq.n_initial_states, acq.n_periods, acq.n_periods - acq.n_washout),
         f"the acquisition of design {morph.name!r}",
         _size_detail(morph, n_cls * acq.n_initial_states, acq.n_periods),
     )
@@ -508,7 +514,7 @@ def _run_periods(
     spp = morph.samples_per_period
     steps_per_period = spp * sub
     model = built.models[0]
-    periods_per_chunk = max(1, min(n_periods, _CHUNK_BYTES // (8 * nbatch * steps_per_period * nstate)))
+    periods_per_chunk = _periods_per_chunk(nbatch, steps_per_period, n_periods, nstate)
     datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
     n_keep = n_periods - n_washout
     out = np.empty((nbatch, n_keep, spp, len(morph.sensors.channel_names)))
