@@ -23,7 +23,7 @@ from optuna.trial import FrozenTrial, TrialState
 
 from codesign.exceptions import SpecError
 from codesign.search.study import OBJECTIVE_KEYS, Study, load_study
-from codesign.store.record import ESP_INDEX, TrialRecord
+from codesign.store.record import ESP_INDEX, STUDY_FILE_ATTR, TrialRecord
 from codesign.store.storage import STUDY_NAME, default_url, read_storage, redact_url
 
 __all__ = [
@@ -32,7 +32,6 @@ __all__ = [
     "HistoryData",
     "ParetoData",
     "ImportanceData",
-    "STUDY_FILE_ATTR",
     "STUDIES_FOLDER",
     "resolve_study",
     "load_results",
@@ -114,8 +113,6 @@ def storage_url(name: str, storage: str | None = None) -> str:
 
 #: The folder (relative to the working folder) where a study name finds its study file.
 STUDIES_FOLDER = Path("studies")
-#: The study attribute where ``codesign optimize`` and ``sweep`` keep the study file they ran.
-STUDY_FILE_ATTR = "study_file"
 
 log = logging.getLogger(__name__)
 
@@ -186,10 +183,11 @@ def load_results(ref: str, storage: str | None = None) -> tuple[optuna.Study, St
     recorded = ostudy.user_attrs.get(STUDY_FILE_ATTR)
     if study is None and isinstance(recorded, str) and Path(recorded).is_file():
         study = load_study(recorded)  # the file the run recorded (another working folder)
-    log.info(
-        "study %r: %d trials; study file %s", name, len(ostudy.get_trials(deepcopy=False)),
-        study.source if study is not None else "none",
-    )  # fmt: skip
+    if log.isEnabledFor(logging.INFO):  # counting the trials reads them all
+        log.info(
+            "study %r: %d trials; study file %s", name, len(ostudy.get_trials(deepcopy=False)),
+            study.source if study is not None else "none",
+        )  # fmt: skip
     return ostudy, study
 
 

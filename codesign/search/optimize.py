@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import os
 import re
 import signal
@@ -40,9 +41,9 @@ from optuna.trial import FrozenTrial, TrialState
 from codesign.exceptions import CodesignError
 from codesign.score.evaluate import evaluate
 from codesign.search.adapter import SeededPerTrial, grid_point, seeded_grid_sampler
-from codesign.search.analysis import STUDY_FILE_ATTR
 from codesign.search.cmaes import PycmaSampler, distributions
 from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, Study
+from codesign.serialize import json_ready
 from codesign.store.record import (
     ESP_INDEX,
     HM,
@@ -50,6 +51,7 @@ from codesign.store.record import (
     LP,
     OBJECTIVE,
     SILHOUETTE_MAX,
+    STUDY_FILE_ATTR,
     TrialRecord,
     fail_reason,
 )
@@ -131,12 +133,13 @@ def open_study(study: Study, storage_url: str | None = None) -> tuple[optuna.Stu
     keys = OBJECTIVE_KEYS[study.objective]
     ostudy.set_metric_names(list(keys) if len(keys) > 1 else [study.objective])
     ostudy.set_user_attr(STUDY_FILE_ATTR, str(Path(study.source).resolve()))  # for names elsewhere
-    log.info(
-        "study %r on %s: %d trials stored",
-        study.name,
-        redact_url(url),
-        len(ostudy.get_trials(deepcopy=False)),
-    )
+    if log.isEnabledFor(logging.INFO):  # counting the trials reads them all
+        log.info(
+            "study %r on %s: %d trials stored",
+            study.name,
+            redact_url(url),
+            len(ostudy.get_trials(deepcopy=False)),
+        )
     return ostudy, url
 
 
@@ -259,7 +262,7 @@ def _evaluate_trial(
     with tempfile.TemporaryDirectory() as tmp:
         paths = export_mjcf(morph, Path(tmp) / "mjcf")
         metrics = Path(tmp) / "metrics.json"
-        metrics.write_text(json.dumps(summary))
+        metrics.write_text(json.dumps(json_ready(summary, digits=None), allow_nan=False))  # valid JSON
         extra = []
         if "series" in study.analyses:
             extra.append(Path(tmp) / "series.npz")
@@ -320,14 +323,13 @@ def run_worker(
         return values if len(values) > 1 else values[0]
 
     def used_up(trials: list[FrozenTrial]) -> bool:
-        return _counted(trials) >= study.n_trials or (
-            study.sampler == "grid" and _grid_exhausted(study, trials)
-        )
+        n = _counted(trials)
+        return n >= study.n_trials or (study.sampler == "grid" and n >= _grid_size(study))
 
     def stop_at_budget(s: optuna.Study, t: FrozenTrial) -> None:
         trials = s.get_trials(deepcopy=False)
         if progress is not None and t.state != TrialState.PRUNED:
-            progress(_progress(study, s, t))
+            progress(_progress(study, s, t, trials))
         if used_up(trials):
             s.stop()
 
@@ -437,16 +439,13 @@ def _grid_point_taken(trials: list[FrozenTrial], number: int) -> bool:
     return any(t.number < number and grid_point(t) == point and _counted([t]) for t in trials)
 
 
-def _grid_exhausted(study: Study, trials: list[FrozenTrial]) -> bool:
-    size = 1
-    for p in study.parameters:
-        size *= len(p.grid())
-    return _counted(trials) >= size
+def _grid_size(study: Study) -> int:
+    """The number of points of a grid study's grid."""
+    return math.prod(len(p.grid()) for p in study.parameters)
 
 
-def _progress(study: Study, ostudy: optuna.Study, t: FrozenTrial) -> TrialProgress:
-    """The :class:`TrialProgress` after trial ``t`` finished."""
-    trials = ostudy.get_trials(deepcopy=False)
+def _progress(study: Study, ostudy: optuna.Study, t: FrozenTrial, trials: list[FrozenTrial]) -> TrialProgress:
+    """The :class:`TrialProgress` after trial ``t`` finished; ``trials``: the study's trials now."""
     counts = trial_counts(trials)
     complete = [t for t in trials if t.state == TrialState.COMPLETE]
     if len(study.directions) > 1:

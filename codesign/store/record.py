@@ -42,6 +42,7 @@ __all__ = [
     "REALTIME",
     "MODES",
     "HARDWARE_KEYS",
+    "STUDY_FILE_ATTR",
     "SECONDS_SIMULATION",
     "fail_reason",
 ]
@@ -63,6 +64,8 @@ FAIL_REASON = "fail_reason"
 PER_JOINT = "per_joint"
 REALTIME = "realtime"
 MODES = "modes"
+#: The study attribute (not a trial's) holding the absolute path of the study file a run used.
+STUDY_FILE_ATTR = "study_file"
 SECONDS_SIMULATION = "seconds_simulation"
 #: What :func:`codesign.parts.mapping.buildability` adds: the worst per cent error of any
 #: joint's S, D or ligament, and how many joints miss the tolerance.
