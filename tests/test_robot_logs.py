@@ -123,6 +123,23 @@ def test_logs_score_equals_evaluate_on_the_same_data(tmp_path, capsys) -> None:
     assert got["logs"]["runs_per_plate"] == 3 and got["logs"]["periods_per_run"] == 2
 
 
+def test_logs_score_trains_on_all_runs_but_one_when_the_preset_needs_more(capsys, caplog) -> None:
+    """The shipped example holds 3 runs per plate; quick trains on 3: the default command
+    trains on 2 (with a warning) and gives what --set n_train=2 gives; an explicit
+    --set n_train=3 is refused, not changed."""
+    assert resolve_fidelity("quick").n_train == 3
+    assert main(["logs", "score", str(EXAMPLE), "--json"]) == 0
+    captured = capsys.readouterr()
+    adapted = json.loads(captured.out)
+    assert "n_train 3 -> 2" in captured.err + caplog.text
+    assert main(["logs", "score", str(EXAMPLE), "--set", "n_train=2", "--json"]) == 0
+    explicit = json.loads(capsys.readouterr().out)
+    for key in SCORE_KEYS:
+        assert adapted[key] == explicit[key], key
+    assert main(["logs", "score", str(EXAMPLE), "--set", "n_train=3"]) != 0
+    assert "n_train = 3" in capsys.readouterr().err
+
+
 def test_calibrate_recovers_known_noise_levels(noisy, tmp_path) -> None:
     """Tolerance: each estimate within 3 of its own standard errors of the true level, and the
     sensor noise within 5 % (their SE is under 1 %). The motor jitter is 120 knots: the draws'
