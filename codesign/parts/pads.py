@@ -167,12 +167,13 @@ def fits_joint(
     is at most ``max_thickness_link_share`` of the link length thick, and stays inside
     ``max_strain`` at the joint's peak angle."""
     tol = FIT_TOL
-    return (
+    fits: np.ndarray = (
         (offset_m - diameter_m / 2 >= catalog.axle_clearance_m - tol)
         & (offset_m + diameter_m / 2 <= end_plate_radius_m + tol)
         & (thickness_m <= catalog.max_thickness_link_share * link_length_m + tol)
         & (pad_strain(offset_m, thickness_m, peak_angle_rad) <= catalog.max_strain + tol)
     )
+    return fits
 
 
 def mould_grid(catalog: PadCatalog) -> PadGeometry:

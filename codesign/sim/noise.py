@@ -214,4 +214,5 @@ def sense(
     codes = np.rint((out - model.low) / model.step)
     top = np.floor((model.high - model.low) / model.step)
     np.clip(codes, 0, top, out=codes)
-    return model.low + codes * model.step
+    quantized: FloatArray = model.low + codes * model.step
+    return quantized
