@@ -138,6 +138,22 @@ def test_n_jobs_beyond_the_cpus_is_one_line_and_exit_2(
     assert not db.exists() and not (tmp_path / "runs").exists()
 
 
+def test_rollout_threads_and_jobs_count_the_cpus_this_process_may_use(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Under an affinity of one CPU (taskset, a container's cpuset) the rollout defaults to one
+    thread and --n-jobs allows one job, whatever the machine's count."""
+    from codesign.sim import cpus, simulate
+
+    monkeypatch.delenv("CODESIGN_NTHREAD", raising=False)
+    monkeypatch.setattr(cpus.os, "sched_getaffinity", lambda pid: {0}, raising=False)
+    monkeypatch.setattr(cpus.os, "cpu_count", lambda: 64)
+    assert cpus.usable_cpus() == 1 and max_jobs() == 1
+    assert simulate._default_nthread() == 1  # the default itself is the subject
+    monkeypatch.delattr(cpus.os, "sched_getaffinity")  # a system that does not say
+    assert cpus.usable_cpus() == 64 and simulate._default_nthread() == 64
+
+
 @pytest.mark.parametrize(
     "argv",
     [

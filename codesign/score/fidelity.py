@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -27,6 +26,7 @@ from codesign.design.spec import (
     read_number,
 )
 from codesign.exceptions import SpecError
+from codesign.sim.cpus import usable_cpus
 
 __all__ = [
     "Fidelity",
@@ -124,11 +124,9 @@ FIDELITIES: dict[str, Fidelity] = {
 
 def max_jobs() -> int:
     """The most parallel jobs (processes) worth running here: the CPUs this process may use.
-    More only add memory (each job holds its own acquisition and readout), not speed."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
+    More only add memory (each job holds its own acquisition and readout), not speed; the
+    count the rollout threads default to (:func:`codesign.sim.cpus.usable_cpus`)."""
+    return usable_cpus()
 
 
 def resolve_fidelity(fidelity: str | Fidelity, overrides: Mapping[str, Any] | None = None) -> Fidelity:

@@ -431,11 +431,12 @@ def run_worker(
     reuse: bool = True,
     callbacks: tuple[Callable[[optuna.Study, FrozenTrial], None], ...] = (),
 ) -> int:
-    """Evaluate trials until the study's total budget is used up; returns how many this worker
-    evaluated. Runs Optuna's own ``Study.optimize`` loop, which keeps the heartbeat of each
-    running trial and fails (then retries) trials whose worker died. ``reuse`` False simulates
-    every trial, even one whose evaluation key a COMPLETE trial holds (benchmarks). ``callbacks``
-    run after each trial as Optuna's (a benchmark's clock, a stop rule), after the budget's."""
+    """Evaluate trials until the study's total budget is used up; returns how many trials this
+    worker ran (a reused result, a failed and a pruned trial each count one). Runs Optuna's own
+    ``Study.optimize`` loop, which keeps the heartbeat of each running trial and fails (then
+    retries) trials whose worker died. ``reuse`` False simulates every trial, even one whose
+    evaluation key a COMPLETE trial holds (benchmarks). ``callbacks`` run after each trial as
+    Optuna's (a benchmark's clock, a stop rule), after the budget's."""
     ostudy, url = open_study(study, storage_url)
     store = artifact_store(url)
     storage = read_storage(url)  # where a reused trial's artifacts are listed

@@ -34,6 +34,7 @@ from mujoco import rollout as mj_rollout
 from codesign.design.spec import JOINT_NAMES, N_JOINTS, Acquisition, Morphology
 from codesign.exceptions import ResourceLimitError, SimulationDiverged, SpecError
 from codesign.sim import noise as noise_model
+from codesign.sim.cpus import usable_cpus
 from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build
 
 __all__ = [
@@ -132,14 +133,14 @@ class Recording:
 
 def _default_nthread() -> int:
     """Rollout threads: ``CODESIGN_NTHREAD`` if set (parallel study workers share the cores),
-    else one per core.
+    else one per CPU this process may use (:func:`codesign.sim.cpus.usable_cpus`).
 
     Raises:
       SpecError: ``CODESIGN_NTHREAD`` that is not a whole number >= 1.
     """
     value = os.environ.get("CODESIGN_NTHREAD", "")
     if not value:
-        return os.cpu_count() or 1
+        return usable_cpus()
     try:
         n = int(value)
     except ValueError:
