@@ -1123,20 +1123,21 @@ class Logs(Command):
             )
         from codesign.score.fidelity import resolve_fidelity
 
-        fid = resolve_fidelity(args.fidelity, dict(args.overrides))  # refused before any readout
+        overrides = dict(args.overrides)
+        fid = resolve_fidelity(args.fidelity, overrides)  # refused before any readout
         rate = fid.sampling_rate_Hz if args.rate is None else args.rate
         if not 0 < rate <= 10_000.0:
             raise SpecError("--rate", "rate", rate, "expected a number > 0 and <= 10000 [Hz]")
         logged = to_recording(log, rate, design, washout_periods=args.washout)
         n_runs = logged.recording.data.shape[1]
-        if "n_train" not in dict(args.overrides) and 2 <= n_runs <= fid.n_train:
+        if "n_train" not in overrides and 2 <= n_runs <= fid.n_train:
             # The preset's training runs need more runs than the logs hold: train on all but one
             # (an explicit --set n_train=N is refused instead, by evaluate_recording).
             logging.getLogger(__name__).warning(
                 "n_train %d -> %d: the logs hold %d runs per plate (one is held out); "
                 "--set n_train=N to choose", fid.n_train, n_runs - 1, n_runs,
             )  # fmt: skip
-            fid = resolve_fidelity(args.fidelity, {**dict(args.overrides), "n_train": n_runs - 1})
+            fid = resolve_fidelity(args.fidelity, {**overrides, "n_train": n_runs - 1})
         from codesign.score.evaluate import evaluate_recording
 
         ev = evaluate_recording(logged.recording, fid, ("realtime",))

@@ -13,10 +13,9 @@ import sys
 import numpy as np
 from optuna.trial import TrialState
 
+from codesign.app.report.investigation import FORCE_RATING_N
 from codesign.search.analysis import load_results
 from codesign.store.record import OBJECTIVE_SE, PEAK_FORCE
-
-RATING_N = 40.0  # the MMS101's load rating per axis (codesign.app.report.investigation)
 
 
 def stats(name: str) -> dict[str, float | int]:
@@ -28,8 +27,8 @@ def stats(name: str) -> dict[str, float | int]:
     wall = max(t.datetime_complete for t in trials) - min(t.datetime_start for t in trials)
     return {
         "designs": len(trials),
-        "peak_force_over_40N": int((peak > RATING_N).sum()),
-        "peak_force_share_over_40N": float((peak > RATING_N).mean()),
+        "peak_force_over_40N": int((peak > FORCE_RATING_N).sum()),
+        "peak_force_share_over_40N": float((peak > FORCE_RATING_N).mean()),
         "peak_force_median_N": float(np.median(peak)),
         "peak_force_max_N": float(peak.max()),
         "objective_se_median": float(np.median(se)),
