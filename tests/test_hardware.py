@@ -4,6 +4,7 @@ sourced data, the mapping and its Monte Carlo."""
 from __future__ import annotations
 
 import math
+import re
 
 import mujoco
 import numpy as np
@@ -314,6 +315,26 @@ def test_unreachable_targets_are_flagged():
     assert j.brake_torque_Nm == 0.0  # the pad alone damps more than asked
     assert any(f.startswith("stiffness off by") for f in j.flags)
     assert any("the pad alone damps more" in f for f in j.flags)
+
+
+def test_mapping_can_be_confined_to_named_pads(fixed_value_build):
+    from codesign.parts.mapping import mould_label
+
+    morph = fixed_value_build.morphology
+    free = {
+        mould_label(j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m) for j in fixed_value_build.joints
+    }
+    other = "d4_t10_r6"
+    assert other not in free  # the free choice is another pad: confining it changes the build
+    b = map_design(morph, given_motion(morph, 0.1), pads=[other])
+    assert {mould_label(j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m) for j in b.joints} == {other}
+    assert b.max_error_pct > fixed_value_build.max_error_pct
+    # Two named pads: the mapping chooses between them only, and takes the better one.
+    both = map_design(morph, given_motion(morph, 0.1), pads=[other, *free])
+    assert both.max_error_pct == pytest.approx(fixed_value_build.max_error_pct)
+    for bad, field in (([], "[]"), (["d4_t10_r99"], "'d4_t10_r99'"), (["8mm"], "'8mm'")):
+        with pytest.raises(SpecError, match=rf"^--pads: pads = {re.escape(field)}: expected"):
+            map_design(morph, given_motion(morph, 0.1), pads=bad)
 
 
 def test_monte_carlo_is_seeded(fixed_value_build):

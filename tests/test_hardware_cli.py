@@ -13,7 +13,7 @@ from codesign.app.cli import main
 from codesign.app.hardware.build_sheet import FILES, dump_toml
 from codesign.app.hardware.transfer_gap import gap_plot_data, transfer_gap
 from codesign.design.spec import JOINT_NAMES, load_morphology, morphology_from_dict
-from codesign.parts.mapping import given_motion, map_design, measure_motion
+from codesign.parts.mapping import check_strain_as_built, given_motion, map_design, measure_motion
 from codesign.parts.pads import load_pad_catalog
 from codesign.score.fidelity import FIDELITIES
 from tests.conftest import ROOT, TINY
@@ -102,6 +102,11 @@ def test_the_sheet_flags_pads_past_the_strain_limit_at_the_as_built_necks_motion
             ["build-sheet", PAPER_BEST, "--amplitude-rad", "0"],
             "codesign: error: --amplitude-rad: amplitude_rad = 0.0: expected a number > 0 [rad]",
         ),
+        (
+            ["transfer-gap", PAPER_BEST, "--pads", "d4_t10_r6", "--pads", "d4_t99_r6"],
+            "codesign: error: --pads: pads = 'd4_t99_r6': expected a pad geometry of data/pads.toml "
+            '"dD_tT_rR" in mm (210), e.g. d4_t10_r6',
+        ),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv, message, monkeypatch):
@@ -110,6 +115,17 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, capsys, argv
     assert main([*argv, "--out", str(out)]) == 2
     assert capsys.readouterr().err.strip() == message
     assert not out.exists()
+
+
+def test_pads_confine_the_sheet_to_the_named_geometries(tmp_path, capsys):
+    argv = ["build-sheet", PAPER_BEST, "--amplitude-rad", "0.1", "--mc-samples", "20", "--json"]
+    assert main([*argv, "--pads", "d4_t10_r6", "--out", str(tmp_path / "a")]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {(r["pad_diameter_m"], r["pad_thickness_m"], r["pad_offset_m"]) for r in rows} == {
+        (0.004, 0.01, 0.006)
+    }
+    # The softest pad of the catalogue cannot give paper_best's stiffness: every joint is flagged.
+    assert all(r["stiffness_error"] < -10 and "stiffness off by" in r["flags"] for r in rows)
 
 
 def test_bad_spring_catalogue_writes_nothing(tmp_path, capsys):
@@ -169,8 +185,10 @@ def test_buildable_study_records_the_hardware_constraint_and_builds_its_best(tmp
     text = text.replace("n_trials = 30", "n_trials = 3").replace(
         "n_startup_trials = 8", "n_startup_trials = 2"
     )
+    # The pads' strain at the motion of the neck as built, bounded too (one more simulation each).
+    strain = '\n[[constraints]]\nmetric = "hardware_pad_strain_pct"\nmax = 30.0\n'
     path = tmp_path / "buildable.toml"
-    path.write_text(text + TINY)
+    path.write_text(text + strain + TINY)
     study = load_study(path)
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     monkeypatch.chdir(tmp_path)
@@ -180,11 +198,19 @@ def test_buildable_study_records_the_hardware_constraint_and_builds_its_best(tmp
 
     ostudy, _ = load_results(str(path), storage)
     for t in ostudy.trials:
-        assert t.user_attrs["hardware_error_pct"] >= 0
-        assert t.user_attrs["constraint_violations"] == [
-            pytest.approx(t.user_attrs["hardware_error_pct"] - 10.0)
+        a = t.user_attrs
+        assert a["hardware_error_pct"] >= 0 and a["hardware_pad_strain_pct"] > 0
+        assert a["constraint_violations"] == [
+            pytest.approx(a["hardware_error_pct"] - 10.0),
+            pytest.approx(a["hardware_pad_strain_pct"] - 30.0),
         ]
-    feasible = [t for t in ostudy.trials if t.user_attrs["hardware_error_pct"] <= 10.0]
+    # The strain recorded is the build sheet's as-built check of the same design.
+    t = ostudy.trials[0]
+    checked = check_strain_as_built(map_design(study.morphology(t.params)))
+    assert t.user_attrs["hardware_pad_strain_pct"] == pytest.approx(
+        100.0 * max(j.as_built_pad_strain for j in checked.joints)
+    )
+    feasible = [t for t in ostudy.trials if max(t.user_attrs["constraint_violations"]) <= 0.0]
     if feasible:
         out = tmp_path / "sheet"
         assert (

@@ -229,6 +229,15 @@ def test_same_seed_same_trials_and_the_sheet_lists_the_chosen_parts(
             (d, t_, r)
         )
     assert (out / "as_built.toml").is_file()
+    # Its parts are its parameters: nothing may choose them again.
+    for option, value in (("--pads", "d4_t10_r6"), ("--materials", "dragon_skin_30")):
+        argv = ["build-sheet", "--study", str(path), "--storage", first, "--best", option, value]
+        assert main([*argv, "--out", str(tmp_path / "again")]) == 2
+        assert capsys.readouterr().err.strip() == (
+            f"codesign: error: {option}: {option[2:]} = ['{value}']: not for a trial of a study in part "
+            "space: its parts are given"
+        )
+    assert not (tmp_path / "again").exists()
 
 
 def test_the_recorded_peak_angles_set_the_pad_strain_and_flag_the_joints_past_the_limit(
@@ -378,10 +387,12 @@ def test_the_comparison_summary_counts_the_seeds_b_wins_and_skips_an_unbuildable
         return {"side": side, "seed": seed, "search_best": 1.0, "as_built": nominal, "mc_mean": mc,
                 "mc_p5": mc - 0.1, "mc_p95": mc + 0.1, "flagged": ["C2"] * (side == "a")}  # fmt: skip
 
-    rows = [row("a", 0, 0.2, 0.6), row("b", 0, 0.5, 0.4), row("a", 1, 0.7, 0.6), row("b", 1, 0.6, 0.7),
-            row("a", 2, 0.3), row("b", 2, None)]  # fmt: skip
+    rows = [row("a", 0, 0.2, 0.6), row("a'", 0, 0.1, 0.2), row("b", 0, 0.5, 0.4), row("a", 1, 0.7, 0.6),
+            row("a'", 1, 0.7, 0.8), row("b", 1, 0.6, 0.7), row("a", 2, 0.3), row("a'", 2, 0.3),
+            row("b", 2, None)]  # fmt: skip
     out = {r["side"]: r for r in summary(rows)}
-    assert out["a"]["seeds"] == 3 and out["b"]["seeds"] == 2
+    assert list(out)[:3] == ["a", "a'", "b"]
+    assert out["a"]["seeds"] == 3 and out["a'"]["seeds"] == 3 and out["b"]["seeds"] == 2
     assert out["a"]["as_built"] == pytest.approx((0.2 + 0.7 + 0.3) / 3)
     assert (
         out["b"]["mc_mean"] == pytest.approx(0.55) and out["a"]["flagged"] == 1 and out["b"]["flagged"] == 0
@@ -389,3 +400,6 @@ def test_the_comparison_summary_counts_the_seeds_b_wins_and_skips_an_unbuildable
     # Seed 2 has no buildable (b): only seeds 0 and 1 are compared.
     assert out["b > a on as_built"] == {"side": "b > a on as_built", "seeds": 2, "wins": 1}
     assert out["b > a on mc_mean"]["wins"] == 1
+    # (b) against (a'), the optimum of (a) mapped onto (b)'s pads: seed 0 on both, seed 1 on neither.
+    assert out["b > a' on as_built"] == {"side": "b > a' on as_built", "seeds": 2, "wins": 1}
+    assert out["b > a' on mc_mean"]["wins"] == 1

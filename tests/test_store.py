@@ -21,7 +21,7 @@ STORED_NAMES = (
     "esp_index", "esp_index_se", "silhouette_max", "noise_enabled", "peak_force_vertical_N", "chance",
     "collision_time_s", "haptic_memory_precontact", "memory_window_contact_fraction",
     "seconds_simulation", "seconds_readout", "washout_periods", "per_joint", "realtime", "modes", "fidelity",
-    "hardware_error_pct", "hardware_unreachable", "parts", "pad_strain_pct", "constraint_violations", "fail_reason",
+    "hardware_error_pct", "hardware_unreachable", "hardware_pad_strain_pct", "parts", "pad_strain_pct", "constraint_violations", "fail_reason",
     "seconds_trial",
     "evaluation_key", "reused_trial", "rung_scores", "pruned_at_rung",
 )  # fmt: skip
@@ -43,6 +43,7 @@ def _summary() -> dict:
         "per_joint": {"learning_performance": [0.1] * 17},
         "hardware_error_pct": 3.0,
         "hardware_unreachable": 0.0,
+        "hardware_pad_strain_pct": 27.5,
     }
     return s
 

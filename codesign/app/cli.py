@@ -861,6 +861,12 @@ def _design_arguments(parser: argparse.ArgumentParser) -> None:
         help="pad geometry: one for the neck (default, like the robot), one per region or per joint",
     )
     parser.add_argument(
+        "--pads",
+        action="append",
+        metavar="LABEL",
+        help="pad geometries the mapping may choose, e.g. d4_t10_r6 (repeatable; default: the catalogue's)",
+    )
+    parser.add_argument(
         "--springs",
         action="append",
         default=[],
@@ -885,11 +891,28 @@ def _design(args: argparse.Namespace) -> Morphology:
     return load_design(args.spec, args.study, args.storage, args.trial, args.best)
 
 
+def _pads(args: argparse.Namespace) -> tuple[str, ...] | None:
+    """The pad geometries ``--pads`` names, checked against the catalogue before simulating."""
+    if args.pads is None:
+        return None
+    from codesign.parts.mapping import check_pads
+
+    check_pads(args.pads)
+    return tuple(args.pads)
+
+
 def _part_build(args: argparse.Namespace) -> Any:
     """The parts a trial of a study in part space chose (None otherwise: the design is mapped)."""
     from codesign.app.hardware.source import load_part_build
 
-    return load_part_build(args.spec, args.study, args.storage, args.trial, args.best)
+    build = load_part_build(args.spec, args.study, args.storage, args.trial, args.best)
+    for option in ("pads", "materials"):  # what would choose parts the trial already chose
+        given = getattr(args, option, None)
+        if build is not None and given is not None:
+            raise SpecError(
+                f"--{option}", option, given, "not for a trial of a study in part space: its parts are given"
+            )
+    return build
 
 
 class BuildSheet(Command):
@@ -925,7 +948,7 @@ class BuildSheet(Command):
             morph, args.out, tolerance_pct=args.tolerance, mould_policy=args.moulds,
             springs=tuple(args.springs), amplitude_rad=args.amplitude_rad, mc_samples=args.mc_samples,
             seed=args.seed, materials=None if args.materials is None else tuple(args.materials),
-            build=_part_build(args),
+            pads=_pads(args), build=_part_build(args),
         )  # fmt: skip
         if args.json:
             print(_json(summary["joints"]))
@@ -986,7 +1009,7 @@ class TransferGap(Command):
         result, paths = map_and_measure(
             morph, args.out, fidelity=args.fidelity, n_samples=args.samples, seed=args.seed,
             tolerance_pct=args.tolerance, mould_policy=args.moulds, springs=tuple(args.springs),
-            amplitude_rad=args.amplitude_rad, build=_part_build(args),
+            amplitude_rad=args.amplitude_rad, pads=_pads(args), build=_part_build(args),
         )  # fmt: skip
         if args.json:
             print(_json(result))

@@ -56,6 +56,7 @@ from codesign.parts.materials import (
 )
 from codesign.parts.pads import (
     PadCatalog,
+    PadGeometry,
     fits_joint,
     hysteretic_damping_Nms_per_rad,
     joint_pad_stiffness_Nm_per_rad,
@@ -309,11 +310,19 @@ class _PadTable:
 
 
 def _pad_table(
-    morph: Morphology, motion: JointMotion, catalog: PadCatalog, materials: Sequence[Material], brake: Brake
+    morph: Morphology,
+    motion: JointMotion,
+    catalog: PadCatalog,
+    materials: Sequence[Material],
+    brake: Brake,
+    pads: Sequence[str] | None = None,
 ) -> _PadTable:
     g = morph.geometry
     grid = mould_grid(catalog)
     d, t, r = grid.diameter_m, grid.thickness_m, grid.offset_m
+    if pads is not None:  # only the named geometries may be chosen
+        named = np.array([_label(grid, i) in pads for i in range(len(grid))])
+        d, t, r = d[named], t[named], r[named]
     fits = np.array(
         [
             fits_joint(catalog, d, t, r, g.link_radius_m, g.link_length_m[k], float(motion.peak_angle_rad[k]))
@@ -491,6 +500,7 @@ def map_design(
     springs: Sequence[Spring] | None = None,
     brake: str = "mk08",
     mould_policy: str = "shared",
+    pads: Sequence[str] | None = None,
 ) -> Build:
     """Choose material, pad, brake setting and spring for every joint of ``morph``.
 
@@ -504,9 +514,12 @@ def map_design(
       brake: a key of ``data/brakes.toml``.
       mould_policy: ``shared`` (one pad geometry for the neck, as on the robot), ``region`` or
         ``joint`` (one per region or per joint).
+      pads: the pad geometries that may be chosen (:func:`mould_label` names, e.g.
+        ``d4_t10_r6``; default every geometry of ``data/pads.toml``): a joint none of them
+        fits (envelope, strain at its peak angle) gets one of them all the same, flagged.
 
     Raises:
-      SpecError: an unknown material or brake key. SimulationDiverged: while measuring.
+      SpecError: an unknown material, brake key or pad. SimulationDiverged: while measuring.
     """
     from codesign.exceptions import SpecError
 
@@ -521,13 +534,15 @@ def map_design(
     the_brake = brakes[brake]
     if mould_policy not in MOULD_POLICIES:
         raise SpecError("--moulds", "moulds", mould_policy, f"expected one of: {', '.join(MOULD_POLICIES)}")
+    catalog: PadCatalog = load_pad_catalog()
+    if pads is not None:
+        check_pads(pads)
     motion = measure_motion(morph) if motion is None else motion
     springs = load_springs() if springs is None else list(springs)
-    catalog: PadCatalog = load_pad_catalog()
     g = morph.geometry
     w = motion.omega_rad_per_s
     S, D = morph.joints.stiffness_Nm_per_rad, morph.joints.damping_Nms_per_rad
-    tab = _pad_table(morph, motion, catalog, [library[k] for k in keys], the_brake)
+    tab = _pad_table(morph, motion, catalog, [library[k] for k in keys], the_brake, pads)
     region_index, geometry = _choose_pads(morph, tab, mould_policy, tolerance_pct)
     region_material = {name: tab.keys[m] for name, m in region_index.items()}
     owner = {j: name for name, joints in morph.joints.regions.items() for j in joints}
@@ -625,6 +640,30 @@ def map_design(
             )
         )
     return Build(morph, tuple(rows), region_material, the_brake, motion, tolerance_pct, tuple(springs))
+
+
+def _label(grid: PadGeometry, i: int) -> str:
+    return mould_label(float(grid.diameter_m[i]), float(grid.thickness_m[i]), float(grid.offset_m[i]))
+
+
+def check_pads(pads: Sequence[str]) -> None:
+    """Refuse an empty list of pad geometries or a name that is not one of ``data/pads.toml``.
+
+    Raises:
+      SpecError: naming ``--pads``, the value and what is allowed.
+    """
+    from codesign.exceptions import SpecError
+
+    grid = mould_grid(load_pad_catalog())
+    known = {_label(grid, i) for i in range(len(grid))}
+    if not pads:
+        raise SpecError("--pads", "pads", list(pads), "expected at least one pad geometry, e.g. d4_t10_r6")
+    for label in pads:
+        if label not in known:
+            raise SpecError(
+                "--pads", "pads", label,
+                f'expected a pad geometry of data/pads.toml "dD_tT_rR" in mm ({len(known)}), e.g. d4_t10_r6',
+            )  # fmt: skip
 
 
 def pad_strains(build: Build, motion: JointMotion) -> np.ndarray:
@@ -842,11 +881,29 @@ def as_built_dict(
     return changed_spec(build.morphology.raw, changes, build.morphology.source)
 
 
-def buildability(morph: Morphology, tolerance_pct: float = DEFAULT_TOLERANCE_PCT) -> dict[str, float]:
-    """What a study constraint reads: the worst per cent error of any joint's S, D or ligament
-    (``hardware_error_pct``) and how many joints miss the tolerance (``hardware_unreachable``)."""
+def buildability(
+    morph: Morphology, tolerance_pct: float = DEFAULT_TOLERANCE_PCT, *, as_built: bool = False
+) -> dict[str, float | None]:
+    """What a study constraint reads of :func:`map_design`: the worst per cent error of any
+    joint's S, D or ligament (``hardware_error_pct``) and how many joints miss the tolerance
+    (``hardware_unreachable``; the strain at the target's motion included). With ``as_built``,
+    also the worst pad strain [%] at the motion of the neck as built
+    (``hardware_pad_strain_pct``, :func:`check_strain_as_built`: one more short simulation,
+    where the neck as built moves more than its target); None without.
+
+    Raises:
+      SimulationDiverged: the design (or, with ``as_built``, the neck as built) blew up.
+    """
     b = map_design(morph, tolerance_pct=tolerance_pct)
-    return {"hardware_error_pct": b.max_error_pct, "hardware_unreachable": float(len(b.unreachable))}
+    out: dict[str, float | None] = {
+        "hardware_error_pct": b.max_error_pct,
+        "hardware_unreachable": float(len(b.unreachable)),
+        "hardware_pad_strain_pct": None,
+    }
+    if as_built:
+        checked = check_strain_as_built(b)
+        out["hardware_pad_strain_pct"] = 100.0 * max(j.as_built_pad_strain for j in checked.joints)
+    return out
 
 
 def mould_label(diameter_m: float, thickness_m: float, offset_m: float) -> str:

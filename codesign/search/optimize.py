@@ -54,6 +54,7 @@ from codesign.serialize import json_ready
 from codesign.store.record import (
     ESP_INDEX,
     EVALUATION_KEY,
+    HARDWARE_PAD_STRAIN,
     HM,
     INFORMATION_OBJECTIVE,
     LP,
@@ -346,7 +347,9 @@ def _evaluate_trial(
     if hardware:
         from codesign.parts.mapping import buildability
 
-        summary.update(buildability(morph))  # map the design to real parts (codesign.parts)
+        # Map the design to real parts (codesign.parts); the as-built strain costs one more simulation.
+        as_built = any(c.metric == HARDWARE_PAD_STRAIN for c in study.constraints)
+        summary.update(buildability(morph, as_built=as_built))
     parts = None
     if study.space == "parts":  # the parts the trial chose (the design is their as-built one)
         from codesign.search.parts_space import pad_strain_pct, parts_record, recorded_motion

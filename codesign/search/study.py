@@ -79,7 +79,8 @@ __all__ = [
 ]
 
 #: Constraint metrics the hardware mapping computes (codesign.parts.mapping.buildability): the
-#: worst per cent error of any joint's S, D or ligament, and how many joints miss 10 %.
+#: worst per cent error of any joint's S, D or ligament, how many joints miss 10 %, and the worst
+#: pad strain [%] at the motion of the neck as built.
 HARDWARE_METRICS = record.HARDWARE_KEYS
 
 #: Constraint metrics only a study in part space records (codesign.search.parts_space): the

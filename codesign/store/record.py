@@ -44,6 +44,7 @@ __all__ = [
     "REALTIME",
     "MODES",
     "HARDWARE_KEYS",
+    "HARDWARE_PAD_STRAIN",
     "PAD_STRAIN",
     "STUDY_FILE_ATTR",
     "SECONDS_SIMULATION",
@@ -83,8 +84,10 @@ REUSED_TRIAL = "reused_trial"
 #: Washout periods the evaluation simulated (fewer than the fidelity's with an adaptive washout).
 WASHOUT_PERIODS = "washout_periods"
 #: What :func:`codesign.parts.mapping.buildability` adds: the worst per cent error of any
-#: joint's S, D or ligament, and how many joints miss the tolerance.
-HARDWARE_KEYS = ("hardware_error_pct", "hardware_unreachable")
+#: joint's S, D or ligament, how many joints miss the tolerance, and the worst pad strain [%] at
+#: the motion of the neck as built (None unless a constraint bounds it: one more simulation).
+HARDWARE_PAD_STRAIN = "hardware_pad_strain_pct"
+HARDWARE_KEYS = ("hardware_error_pct", "hardware_unreachable", HARDWARE_PAD_STRAIN)
 #: What a trial of a study in part space records of its pads: the worst pad strain [%] at the
 #: peak angles its evaluation recorded (:func:`codesign.search.parts_space.pad_strain_pct`).
 PAD_STRAIN = "pad_strain_pct"
@@ -155,9 +158,11 @@ class TrialRecord:
     modes: Mapping[str, Any] | None = None
     #: The :class:`codesign.score.fidelity.Fidelity` as a dict; set on every evaluated trial.
     fidelity: Mapping[str, Any] | None = None
-    #: Worst per cent error of any joint's S, D or ligament, and the joints missing the tolerance.
+    #: Worst per cent error of any joint's S, D or ligament, and the joints missing the tolerance;
+    #: the worst pad strain [%] of the mapped design at its as-built motion (where bounded).
     hardware_error_pct: float | None = None
     hardware_unreachable: float | None = None
+    hardware_pad_strain_pct: float | None = None
     #: A trial of a study in part space: the parts it chose, per joint
     #: (:func:`codesign.search.parts_space.parts_record`), and the worst pad strain [%] at the
     #: peak angles its evaluation recorded.

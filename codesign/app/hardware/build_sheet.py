@@ -773,6 +773,7 @@ def map_and_write(
     mc_samples: int = 1000,
     seed: int = 0,
     materials: tuple[str, ...] | None = None,
+    pads: tuple[str, ...] | None = None,
     build: Any = None,
 ) -> tuple[dict[str, Any], list[Path]]:
     """Map ``morph`` (:func:`codesign.parts.mapping.map_design`), check its pads' strain at the
@@ -780,7 +781,8 @@ def map_and_write(
     simulation of ``as_built.toml``; with ``amplitude_rad`` that amplitude stands for the
     as-built motion too, nothing is simulated), draw its Monte Carlo and write the build sheet
     into ``out``; returns the JSON summary and the written paths. A ``build`` given (the parts a
-    trial in part space chose) is written as it is, unmapped, and checked the same way."""
+    trial in part space chose) is written as it is, unmapped, and checked the same way; ``pads``
+    confines the mapping to those pad geometries (``map_design``'s ``pads``)."""
     from codesign.parts.mapping import check_strain_as_built, given_motion, map_design, monte_carlo
     from codesign.parts.springs import load_springs
 
@@ -790,7 +792,7 @@ def map_and_write(
         motion = None if amplitude_rad is None else given_motion(morph, amplitude_rad)
         build = map_design(
             morph, motion, tolerance_pct=tolerance_pct, springs=catalogue, mould_policy=mould_policy,
-            materials=materials,
+            materials=materials, pads=pads,
         )  # fmt: skip
         as_built_motion = motion
     build = check_strain_as_built(build, as_built_motion)

@@ -5,6 +5,9 @@ For each seed, on the same budget and fidelity:
 (a) the S-D study (``studies/part_space_sd.toml``: S and D per region), its best trial mapped
     to parts with the default mapping (:func:`codesign.parts.mapping.map_design`: motion
     measured, one pad geometry for the neck) and evaluated as built;
+(a') the same optimum mapped onto the pad geometries (b) may choose from (``pads`` of
+    :func:`~codesign.parts.mapping.map_design`): (a) confined to (b)'s catalogue, whose pads
+    survive the joints' stops, where (a)'s own pads are chosen at its target's smaller motion;
 (b) the part-space study (``studies/part_space.toml``: silicone per region, pad geometry, brake
     setting per region, the pads' strain bounded at 30 %), its best feasible trial's parts
     evaluated as built (the brakes' equivalent damping at the motion measured on that as-built
@@ -17,7 +20,7 @@ design itself (:func:`codesign.parts.mapping.check_strain_as_built`, the build s
 for (a) its pads are chosen at the motion of its target, a stiffer design than what is built,
 and the joints past the limit as built are flagged). Then the
 sensitivity of ``morphologies/paper_best.toml`` as built to the brake's assumed mass. Run
-(about 8 minutes for 3 seeds at quick fidelity, 2 shared cores)::
+(about 13 minutes per seed at quick fidelity on 2 cores)::
 
     python -m codesign.app.hardware.part_space --seeds 0 1 2 --samples 10 --out /tmp/part_space
 
@@ -37,9 +40,21 @@ import numpy as np
 
 from codesign.serialize import json_ready
 
-__all__ = ["compare", "summary", "brake_mass_sensitivity", "main", "STUDIES"]
+__all__ = ["compare", "summary", "brake_mass_sensitivity", "part_space_pads", "main", "STUDIES", "SIDES"]
 
 STUDIES = {"a": "studies/part_space_sd.toml", "b": "studies/part_space.toml"}
+#: The side that maps (a)'s optimum onto the pad geometries (b)'s study may choose from.
+A_PADS = "a'"
+SIDES = ("a", A_PADS, "b")
+
+
+def part_space_pads(root: Path) -> list[str]:
+    """The pad geometries (:func:`codesign.parts.mapping.mould_label`) the part-space study
+    (``STUDIES["b"]``) may choose from."""
+    from codesign.search.study import load_study
+
+    study = load_study(root / STUDIES["b"])
+    return [c for p in study.parameters if p.part == "mould" for c in p.choices]
 
 
 def _best(study: Any, url: str) -> tuple[dict[str, Any], float, int] | None:
@@ -91,6 +106,7 @@ def compare(
     from codesign.parts.mapping import check_strain_as_built, map_design, measure_motion
     from codesign.search.study import load_study
 
+    pads = part_space_pads(root)
     rows = []
     for seed in seeds:
         for side, path in STUDIES.items():
@@ -106,18 +122,23 @@ def compare(
                 continue
             params, value, number = best
             feasible = _feasible(study.name, url)
+            builds: list[tuple[str, Any]] = []
             if side == "a":  # mapped at the motion of its target, checked at its as-built one (the sheet)
-                build = check_strain_as_built(map_design(study.morphology(params)))
+                target = study.morphology(params)
+                builds.append(("a", check_strain_as_built(map_design(target))))
+                # (a'): the same optimum mapped onto the pads (b) may choose from
+                builds.append((A_PADS, check_strain_as_built(map_design(target, pads=pads))))
             else:  # the parts at the motion of their own as-built design
                 as_built = measure_motion(study.morphology(params))
-                build = check_strain_as_built(study.build(params, as_built), as_built)
-            gap = transfer_gap(build, study.fidelity.name, n_samples, seed)
-            row = {"side": side, "study": base.name, "seed": seed, "n_trials": study.n_trials,
-                   "feasible": feasible, "best_trial": number, "search_best": value, "params": params,
-                   "motion": build.motion.how, **_gap_row(gap, build),
-                   **_strain_as_built(build)}  # fmt: skip
-            rows.append(row)
-            print(json.dumps(json_ready(row)), file=sys.stderr, flush=True)
+                builds.append((side, check_strain_as_built(study.build(params, as_built), as_built)))
+            for label, build in builds:
+                gap = transfer_gap(build, study.fidelity.name, n_samples, seed)
+                row = {"side": label, "study": base.name, "seed": seed, "n_trials": study.n_trials,
+                       "feasible": feasible, "best_trial": number, "search_best": value, "params": params,
+                       "motion": build.motion.how, **_gap_row(gap, build),
+                       **_strain_as_built(build)}  # fmt: skip
+                rows.append(row)
+                print(json.dumps(json_ready(row)), file=sys.stderr, flush=True)
     return rows
 
 
@@ -163,7 +184,7 @@ def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     (nominal) and Monte Carlo mean LP x HM, and per seed the MC band and flagged joints; plus how
     many seeds (b) beats (a) on the nominal and on the MC mean."""
     out = []
-    for side in STUDIES:
+    for side in SIDES:
         ok = [r for r in rows if r["side"] == side and r["search_best"] is not None]
         out.append(
             {
@@ -180,10 +201,15 @@ def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     pairs: dict[int, dict[str, dict[str, Any]]] = {}
     for r in rows:
         pairs.setdefault(r["seed"], {})[r["side"]] = r
-    both = [p for p in pairs.values() if all(p.get(k, {}).get("search_best") is not None for k in STUDIES)]
-    for key in ("as_built", "mc_mean"):
-        wins = sum(1 for p in both if p["b"][key] > p["a"][key])
-        out.append({"side": f"b > a on {key}", "seeds": len(both), "wins": wins})
+    for other in ("a", A_PADS):
+        both = [
+            p
+            for p in pairs.values()
+            if all(p.get(k, {}).get("search_best") is not None for k in (other, "b"))
+        ]
+        for key in ("as_built", "mc_mean"):
+            wins = sum(1 for p in both if p["b"][key] > p[other][key])
+            out.append({"side": f"b > {other} on {key}", "seeds": len(both), "wins": wins})
     return out
 
 

@@ -159,11 +159,13 @@ def map_and_measure(
     mould_policy: str = "shared",
     springs: tuple[str, ...] = (),
     amplitude_rad: float | None = None,
+    pads: tuple[str, ...] | None = None,
     build: Any = None,
 ) -> tuple[dict[str, Any], list[Any]]:
     """Map ``morph``, measure its transfer gap and write ``transfer_gap.json``,
     ``transfer_gap.png`` and ``joints.png`` into ``out``; returns the JSON and the paths. A
-    ``build`` given (the parts a trial in part space chose) is measured as it is, unmapped."""
+    ``build`` given (the parts a trial in part space chose) is measured as it is, unmapped;
+    ``pads`` confines the mapping to those pad geometries (``map_design``'s ``pads``)."""
     import json
     from pathlib import Path
 
@@ -176,8 +178,9 @@ def map_and_measure(
         catalogue = load_springs(springs)
         motion = None if amplitude_rad is None else given_motion(morph, amplitude_rad)
         build = map_design(
-            morph, motion, tolerance_pct=tolerance_pct, springs=catalogue, mould_policy=mould_policy
-        )
+            morph, motion, tolerance_pct=tolerance_pct, springs=catalogue, mould_policy=mould_policy,
+            pads=pads,
+        )  # fmt: skip
     gap = transfer_gap(build, fidelity, n_samples, seed)
     result = gap.to_json()
     result["region_material"] = dict(build.region_material)
