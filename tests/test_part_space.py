@@ -391,7 +391,7 @@ def test_the_comparison_summary_counts_the_seeds_b_wins_and_skips_an_unbuildable
             row("a'", 1, 0.7, 0.8), row("b", 1, 0.6, 0.7), row("a", 2, 0.3), row("a'", 2, 0.3),
             row("b", 2, None)]  # fmt: skip
     out = {r["side"]: r for r in summary(rows)}
-    assert list(out)[:3] == ["a", "a'", "b"]
+    assert list(out)[:4] == ["a", "a'", "a''", "b"] and out["a''"]["seeds"] == 0
     assert out["a"]["seeds"] == 3 and out["a'"]["seeds"] == 3 and out["b"]["seeds"] == 2
     assert out["a"]["as_built"] == pytest.approx((0.2 + 0.7 + 0.3) / 3)
     assert (
@@ -403,3 +403,32 @@ def test_the_comparison_summary_counts_the_seeds_b_wins_and_skips_an_unbuildable
     # (b) against (a'), the optimum of (a) mapped onto (b)'s pads: seed 0 on both, seed 1 on neither.
     assert out["b > a' on as_built"] == {"side": "b > a' on as_built", "seeds": 2, "wins": 1}
     assert out["b > a' on mc_mean"]["wins"] == 1
+
+
+def test_the_comparison_merges_runs_of_separate_seeds_and_refuses_a_repeat(tmp_path: Path, capsys) -> None:
+    from codesign.app.hardware.part_space import main, merge
+
+    def row(side: str, seed: int, value: float) -> dict:
+        return {"side": side, "study": "x", "seed": seed, "n_trials": 2, "feasible": 2, "search_best": value,
+                "as_built": value, "mc_mean": value, "mc_p5": value, "mc_p95": value, "flagged": [],
+                "pad_strain_pct": 20.0, "as_built_pad_strain_pct": 25.0, "as_built_strained": [],
+                "region_material": {"caudal": "dragon_skin_30"}, "brake_Nm": [0.1]}  # fmt: skip
+
+    runs = {"s0": [row("b", 0, 0.6), row("a", 0, 0.5)], "s1": [row("a''", 1, 0.4), row("b", 1, 0.3)]}
+    for name, rows in runs.items():
+        (tmp_path / name).mkdir()
+        sens = [{"brake_mass_kg": 0.015, "lp": 1.0, "hm": 1.0, "objective": 1.0}] if name == "s0" else []
+        (tmp_path / name / "part_space.json").write_text(json.dumps({"comparison": rows, "brake_mass": sens}))
+    rows, sens = merge([tmp_path / "s0", tmp_path / "s1"])
+    assert [(r["side"], r["seed"]) for r in rows] == [("a", 0), ("b", 0), ("a''", 1), ("b", 1)]
+    assert sens[0]["brake_mass_kg"] == 0.015
+    assert main(["--merge", str(tmp_path / "s0"), str(tmp_path / "s1"), "--out", str(tmp_path / "all")]) == 0
+    joined = json.loads((tmp_path / "all" / "part_space.json").read_text())
+    wins = {r["side"]: r for r in joined["summary"] if "wins" in r}
+    assert wins["b > a on mc_mean"] == {"side": "b > a on mc_mean", "seeds": 1, "wins": 1}
+    assert wins["b > a'' on mc_mean"] == {"side": "b > a'' on mc_mean", "seeds": 1, "wins": 0}
+    assert "b > a on mc_mean: 1 of 1 seeds" in capsys.readouterr().out
+    with pytest.raises(SpecError, match=r"side b seed 0 is in .*s0 too"):
+        merge([tmp_path / "s0", tmp_path / "s0"])
+    with pytest.raises(SpecError, match=r"expected a folder holding part_space.json"):
+        merge([tmp_path])

@@ -8,23 +8,29 @@ For each seed, on the same budget and fidelity:
 (a') the same optimum mapped onto the pad geometries (b) may choose from (``pads`` of
     :func:`~codesign.parts.mapping.map_design`): (a) confined to (b)'s catalogue, whose pads
     survive the joints' stops, where (a)'s own pads are chosen at its target's smaller motion;
+(a'') the S-D study constrained to what the build sheet passes
+    (``studies/part_space_sd_buildable.toml``: every joint's S and D within 10 % and every pad
+    inside its strain limit at the motion of the neck as built), its best feasible trial mapped
+    as in (a);
 (b) the part-space study (``studies/part_space.toml``: silicone per region, pad geometry, brake
     setting per region, the pads' strain bounded at 30 %), its best feasible trial's parts
     evaluated as built (the brakes' equivalent damping at the motion measured on that as-built
     design).
 
-Both as-built designs go through the transfer gap
+Every as-built design goes through the transfer gap
 (:func:`codesign.app.hardware.transfer_gap.transfer_gap`): the nominal build and the Monte
 Carlo samples (LP x HM mean and 5-95 %), and the pads' strain at the motion of each as-built
 design itself (:func:`codesign.parts.mapping.check_strain_as_built`, the build sheet's check:
 for (a) its pads are chosen at the motion of its target, a stiffer design than what is built,
-and the joints past the limit as built are flagged). Then the
-sensitivity of ``morphologies/paper_best.toml`` as built to the brake's assumed mass. Run
-(about 13 minutes per seed at quick fidelity on 2 cores)::
+and the joints past the limit as built are flagged). Then the sensitivity of
+``morphologies/paper_best.toml`` as built to the brake's assumed mass. Run (about 15 minutes
+per seed at quick fidelity on 2 cores)::
 
     python -m codesign.app.hardware.part_space --seeds 0 1 2 --samples 10 --out /tmp/part_space
 
-It writes ``part_space.json`` into ``--out`` (the studies' SQLite files too) and prints the tables.
+It writes ``part_space.json`` into ``--out`` (the studies' SQLite files too) and prints the
+tables. Seeds are independent: run them apart (``--sides`` picks sides; a study already in
+``--out`` is resumed, not rerun) and join the JSONs with ``--merge DIR ... --out DIR``.
 """
 
 from __future__ import annotations
@@ -40,12 +46,26 @@ import numpy as np
 
 from codesign.serialize import json_ready
 
-__all__ = ["compare", "summary", "brake_mass_sensitivity", "part_space_pads", "main", "STUDIES", "SIDES"]
+__all__ = [
+    "compare",
+    "summary",
+    "merge",
+    "brake_mass_sensitivity",
+    "part_space_pads",
+    "main",
+    "STUDIES",
+    "SIDES",
+]
 
-STUDIES = {"a": "studies/part_space_sd.toml", "b": "studies/part_space.toml"}
+#: The searches: (a) S-D, (a'') S-D constrained to buildable designs, (b) part space.
+STUDIES = {
+    "a": "studies/part_space_sd.toml",
+    "a''": "studies/part_space_sd_buildable.toml",
+    "b": "studies/part_space.toml",
+}
 #: The side that maps (a)'s optimum onto the pad geometries (b)'s study may choose from.
 A_PADS = "a'"
-SIDES = ("a", A_PADS, "b")
+SIDES = ("a", A_PADS, "a''", "b")
 
 
 def part_space_pads(root: Path) -> list[str]:
@@ -98,10 +118,16 @@ def _strain_as_built(build: Any) -> dict[str, Any]:
 
 
 def compare(
-    root: Path, out: Path, seeds: list[int], n_trials: int | None = None, n_samples: int = 8
+    root: Path,
+    out: Path,
+    seeds: list[int],
+    n_trials: int | None = None,
+    n_samples: int = 8,
+    sides: tuple[str, ...] = SIDES,
 ) -> list[dict[str, Any]]:
-    """One row per seed and side: the search's best value, the as-built value and its Monte
-    Carlo band (see the module's docstring)."""
+    """One row per seed and side of ``sides`` (of :data:`SIDES`): the search's best value, the
+    as-built value and its Monte Carlo band (see the module's docstring). A study already in
+    ``out`` is resumed, not run again: (a') reads (a)'s."""
     from codesign.app.hardware.transfer_gap import transfer_gap
     from codesign.parts.mapping import check_strain_as_built, map_design, measure_motion
     from codesign.search.study import load_study
@@ -109,28 +135,32 @@ def compare(
     pads = part_space_pads(root)
     rows = []
     for seed in seeds:
-        for side, path in STUDIES.items():
+        for key, path in STUDIES.items():
+            labels = [x for x in ((key, A_PADS) if key == "a" else (key,)) if x in sides]
+            if not labels:
+                continue
             base = load_study(root / path, n_trials=n_trials)
             study = dataclasses.replace(base, seed=seed, name=f"{base.name}_s{seed}")
             url = f"sqlite:///{out / f'{study.name}.db'}"
             best = _best(study, url)
             if best is None:  # every trial broke a constraint: nothing to build
-                row = {"side": side, "study": base.name, "seed": seed, "n_trials": study.n_trials,
-                       "search_best": None, "feasible": 0}  # fmt: skip
-                rows.append(row)
-                print(json.dumps(json_ready(row)), file=sys.stderr, flush=True)
+                for label in labels:
+                    row = {"side": label, "study": base.name, "seed": seed, "n_trials": study.n_trials,
+                           "search_best": None, "feasible": 0}  # fmt: skip
+                    rows.append(row)
+                    print(json.dumps(json_ready(row)), file=sys.stderr, flush=True)
                 continue
             params, value, number = best
             feasible = _feasible(study.name, url)
             builds: list[tuple[str, Any]] = []
-            if side == "a":  # mapped at the motion of its target, checked at its as-built one (the sheet)
-                target = study.morphology(params)
-                builds.append(("a", check_strain_as_built(map_design(target))))
-                # (a'): the same optimum mapped onto the pads (b) may choose from
-                builds.append((A_PADS, check_strain_as_built(map_design(target, pads=pads))))
-            else:  # the parts at the motion of their own as-built design
+            if key == "b":  # the parts at the motion of their own as-built design
                 as_built = measure_motion(study.morphology(params))
-                builds.append((side, check_strain_as_built(study.build(params, as_built), as_built)))
+                builds.append((key, check_strain_as_built(study.build(params, as_built), as_built)))
+            else:  # mapped at the motion of its target, checked at its as-built one (the sheet)
+                target = study.morphology(params)
+                for label in labels:  # (a'): (a)'s optimum mapped onto the pads (b) may choose from
+                    only = pads if label == A_PADS else None
+                    builds.append((label, check_strain_as_built(map_design(target, pads=only))))
             for label, build in builds:
                 gap = transfer_gap(build, study.fidelity.name, n_samples, seed)
                 row = {"side": label, "study": base.name, "seed": seed, "n_trials": study.n_trials,
@@ -201,7 +231,7 @@ def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     pairs: dict[int, dict[str, dict[str, Any]]] = {}
     for r in rows:
         pairs.setdefault(r["seed"], {})[r["side"]] = r
-    for other in ("a", A_PADS):
+    for other in SIDES[:-1]:
         both = [
             p
             for p in pairs.values()
@@ -262,20 +292,60 @@ def _tables(rows: list[dict[str, Any]], sens: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def merge(dirs: list[Path]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The comparison rows and the brake-mass rows of several ``part_space.json``, joined.
+
+    Raises:
+      SpecError: a folder without ``part_space.json``, or a (side, seed) in two of them.
+    """
+    from codesign.exceptions import SpecError
+
+    rows: list[dict[str, Any]] = []
+    sens: list[dict[str, Any]] = []
+    seen: dict[tuple[str, int], Path] = {}
+    for d in dirs:
+        path = d / "part_space.json"
+        if not path.is_file():
+            raise SpecError("--merge", "merge", str(d), "expected a folder holding part_space.json")
+        data = json.loads(path.read_text(encoding="utf-8"))
+        for r in data["comparison"]:
+            key = (r["side"], int(r["seed"]))
+            if key in seen:
+                raise SpecError(
+                    "--merge", "merge", str(d), f"side {key[0]} seed {key[1]} is in {seen[key]} too"
+                )
+            seen[key] = d
+            rows.append(r)
+        sens = sens or data["brake_mass"]
+    order = {s: i for i, s in enumerate(SIDES)}
+    rows.sort(key=lambda r: (int(r["seed"]), order.get(r["side"], len(order))))
+    return rows, sens
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m codesign.app.hardware.part_space", description=__doc__)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument(
-        "--n-trials", type=int, default=None, help="budget of both studies (default: the files')"
+        "--n-trials", type=int, default=None, help="budget of every study (default: the files')"
     )
     parser.add_argument("--samples", type=int, default=8, help="Monte Carlo samples per best design")
+    parser.add_argument(
+        "--sides", nargs="+", choices=SIDES, default=list(SIDES), help="sides to run (default: all)"
+    )
     parser.add_argument("--root", type=Path, default=Path("."), help="the folder holding studies/")
-    parser.add_argument("--out", type=Path, required=True, help="a new folder for the storages and the JSON")
+    parser.add_argument("--out", type=Path, required=True, help="a folder for the storages and the JSON")
     parser.add_argument("--no-sensitivity", action="store_true")
+    parser.add_argument(
+        "--merge", type=Path, nargs="+", metavar="DIR", help="join the part_space.json of these folders"
+    )
     args = parser.parse_args(argv)
+    if args.merge:
+        rows, sens = merge(args.merge)
+    else:
+        args.out.mkdir(parents=True, exist_ok=True)
+        rows = compare(args.root, args.out, args.seeds, args.n_trials, args.samples, tuple(args.sides))
+        sens = [] if args.no_sensitivity else brake_mass_sensitivity(args.root)
     args.out.mkdir(parents=True, exist_ok=True)
-    rows = compare(args.root, args.out, args.seeds, args.n_trials, args.samples)
-    sens = [] if args.no_sensitivity else brake_mass_sensitivity(args.root)
     (args.out / "part_space.json").write_text(
         json.dumps(json_ready({"comparison": rows, "summary": summary(rows), "brake_mass": sens}), indent=2),
         encoding="utf-8",
