@@ -398,10 +398,20 @@ def test_the_comparison_summary_counts_the_seeds_b_wins_and_skips_an_unbuildable
         out["b"]["mc_mean"] == pytest.approx(0.55) and out["a"]["flagged"] == 1 and out["b"]["flagged"] == 0
     )
     # Seed 2 has no buildable (b): only seeds 0 and 1 are compared.
-    assert out["b > a on as_built"] == {"side": "b > a on as_built", "seeds": 2, "wins": 1}
+    assert out["b > a on as_built"] == {
+        "side": "b > a on as_built",
+        "seeds": 2,
+        "wins": 1,
+        "only_b_buildable": 0,
+    }
     assert out["b > a on mc_mean"]["wins"] == 1
     # (b) against (a'), the optimum of (a) mapped onto (b)'s pads: seed 0 on both, seed 1 on neither.
-    assert out["b > a' on as_built"] == {"side": "b > a' on as_built", "seeds": 2, "wins": 1}
+    assert out["b > a' on as_built"] == {
+        "side": "b > a' on as_built",
+        "seeds": 2,
+        "wins": 1,
+        "only_b_buildable": 0,
+    }
     assert out["b > a' on mc_mean"]["wins"] == 1
 
 
@@ -414,20 +424,48 @@ def test_the_comparison_merges_runs_of_separate_seeds_and_refuses_a_repeat(tmp_p
                 "pad_strain_pct": 20.0, "as_built_pad_strain_pct": 25.0, "as_built_strained": [],
                 "region_material": {"caudal": "dragon_skin_30"}, "brake_Nm": [0.1]}  # fmt: skip
 
-    runs = {"s0": [row("b", 0, 0.6), row("a", 0, 0.5)], "s1": [row("a''", 1, 0.4), row("b", 1, 0.3)]}
+    nothing = {"side": "a''", "study": "x", "seed": 2, "n_trials": 2, "search_best": None, "feasible": 0,
+               "closest": {"trial": 1, "value": 0.9, "violation": 5.4, "hardware_pad_strain_pct": 35.4}}  # fmt: skip
+    runs = {
+        "s0": [row("b", 0, 0.6), row("a", 0, 0.5)],
+        "s1": [row("a''", 1, 0.4), row("b", 1, 0.3), nothing, row("b", 2, 0.2)],
+    }
     for name, rows in runs.items():
         (tmp_path / name).mkdir()
         sens = [{"brake_mass_kg": 0.015, "lp": 1.0, "hm": 1.0, "objective": 1.0}] if name == "s0" else []
         (tmp_path / name / "part_space.json").write_text(json.dumps({"comparison": rows, "brake_mass": sens}))
     rows, sens = merge([tmp_path / "s0", tmp_path / "s1"])
-    assert [(r["side"], r["seed"]) for r in rows] == [("a", 0), ("b", 0), ("a''", 1), ("b", 1)]
+    assert [(r["side"], r["seed"]) for r in rows] == [
+        ("a", 0),
+        ("b", 0),
+        ("a''", 1),
+        ("b", 1),
+        ("a''", 2),
+        ("b", 2),
+    ]
     assert sens[0]["brake_mass_kg"] == 0.015
     assert main(["--merge", str(tmp_path / "s0"), str(tmp_path / "s1"), "--out", str(tmp_path / "all")]) == 0
     joined = json.loads((tmp_path / "all" / "part_space.json").read_text())
     wins = {r["side"]: r for r in joined["summary"] if "wins" in r}
-    assert wins["b > a on mc_mean"] == {"side": "b > a on mc_mean", "seeds": 1, "wins": 1}
-    assert wins["b > a'' on mc_mean"] == {"side": "b > a'' on mc_mean", "seeds": 1, "wins": 0}
-    assert "b > a on mc_mean: 1 of 1 seeds" in capsys.readouterr().out
+    assert wins["b > a on mc_mean"] == {
+        "side": "b > a on mc_mean",
+        "seeds": 1,
+        "wins": 1,
+        "only_b_buildable": 0,
+    }
+    assert wins["b > a'' on mc_mean"] == {
+        "side": "b > a'' on mc_mean",
+        "seeds": 1,
+        "wins": 0,
+        "only_b_buildable": 1,
+    }
+    printed = capsys.readouterr().out
+    assert "b > a on mc_mean: 1 of 1 seeds\n" in printed
+    assert "b > a'' on mc_mean: 0 of 1 seeds (and 1 where only (b) found a buildable design)" in printed
+    assert (
+        "a'' seed 2: no feasible trial of 2; nearest: trial 1 (LP x HM 0.900), hardware_pad_strain_pct 35.4"
+        in printed
+    )
     with pytest.raises(SpecError, match=r"side b seed 0 is in .*s0 too"):
         merge([tmp_path / "s0", tmp_path / "s0"])
     with pytest.raises(SpecError, match=r"expected a folder holding part_space.json"):

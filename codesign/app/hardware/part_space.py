@@ -146,7 +146,7 @@ def compare(
             if best is None:  # every trial broke a constraint: nothing to build
                 for label in labels:
                     row = {"side": label, "study": base.name, "seed": seed, "n_trials": study.n_trials,
-                           "search_best": None, "feasible": 0}  # fmt: skip
+                           "search_best": None, "feasible": 0, "closest": _closest(study, url)}  # fmt: skip
                     rows.append(row)
                     print(json.dumps(json_ready(row)), file=sys.stderr, flush=True)
                 continue
@@ -170,6 +170,32 @@ def compare(
                 rows.append(row)
                 print(json.dumps(json_ready(row)), file=sys.stderr, flush=True)
     return rows
+
+
+def _closest(study: Any, url: str) -> dict[str, Any] | None:
+    """The COMPLETE trial nearest to feasible (the smallest largest constraint violation): its
+    number, value and each constraint's metric; None without one."""
+    import optuna
+
+    from codesign.store.record import TrialRecord
+
+    trials = optuna.load_study(study_name=study.name, storage=url).get_trials(
+        deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)
+    )
+    scored = [
+        (max(r.constraint_violations), t, r)
+        for t in trials
+        if (r := TrialRecord.from_trial(t)).constraint_violations
+    ]
+    if not scored:
+        return None
+    worst, t, r = min(scored, key=lambda x: (x[0], x[1].number))
+    return {
+        "trial": t.number,
+        "value": t.values[0],
+        "violation": worst,
+        **{c.metric: r.get(c.metric) for c in study.constraints},
+    }
 
 
 def _feasible(name: str, url: str) -> int:
@@ -211,8 +237,9 @@ def brake_mass_sensitivity(
 
 def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """Per side, over the seeds with a buildable best trial: the mean search best, as-built
-    (nominal) and Monte Carlo mean LP x HM, and per seed the MC band and flagged joints; plus how
-    many seeds (b) beats (a) on the nominal and on the MC mean."""
+    (nominal) and Monte Carlo mean LP x HM, and per seed the MC band and flagged joints; plus, per
+    other side, in how many of the seeds both built (b) beats it on the nominal and on the MC
+    mean, and in how many only (b) found a buildable design (``only_b_buildable``)."""
     out = []
     for side in SIDES:
         ok = [r for r in rows if r["side"] == side and r["search_best"] is not None]
@@ -231,16 +258,35 @@ def summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     pairs: dict[int, dict[str, dict[str, Any]]] = {}
     for r in rows:
         pairs.setdefault(r["seed"], {})[r["side"]] = r
+
+    def built(p: dict[str, dict[str, Any]], side: str) -> bool:
+        return p.get(side, {}).get("search_best") is not None
+
     for other in SIDES[:-1]:
-        both = [
-            p
-            for p in pairs.values()
-            if all(p.get(k, {}).get("search_best") is not None for k in (other, "b"))
-        ]
+        both = [p for p in pairs.values() if built(p, other) and built(p, "b")]
+        # Seeds where the other side ran and found nothing buildable while (b) did.
+        only_b = sum(1 for p in pairs.values() if other in p and not built(p, other) and built(p, "b"))
         for key in ("as_built", "mc_mean"):
             wins = sum(1 for p in both if p["b"][key] > p[other][key])
-            out.append({"side": f"b > {other} on {key}", "seeds": len(both), "wins": wins})
+            out.append(
+                {
+                    "side": f"b > {other} on {key}",
+                    "seeds": len(both),
+                    "wins": wins,
+                    "only_b_buildable": only_b,
+                }
+            )
     return out
+
+
+def _nothing_built(r: dict[str, Any]) -> str:
+    """One line for a side whose search found no feasible trial: the trial nearest to it."""
+    c = r.get("closest")
+    head = f"{r['side']} seed {r['seed']}: no feasible trial of {r['n_trials']}"
+    if not c:
+        return head
+    metrics = ", ".join(f"{k} {v:.1f}" for k, v in c.items() if k not in ("trial", "value", "violation"))
+    return f"{head}; nearest: trial {c['trial']} (LP x HM {c['value']:.3f}), {metrics}"
 
 
 def _tables(rows: list[dict[str, Any]], sens: list[dict[str, Any]]) -> str:
@@ -263,6 +309,7 @@ def _tables(rows: list[dict[str, Any]], sens: list[dict[str, Any]]) -> str:
     summ = summary(rows)
     lines = [
         table(head, [cells(r) for r in rows]),
+        *[_nothing_built(r) for r in rows if r["search_best"] is None],
         "",
         table(
             ["side", "seeds", "search best", "as built", "MC mean", "MC 5 %", "MC 95 %", "flagged"],
@@ -282,7 +329,16 @@ def _tables(rows: list[dict[str, Any]], sens: list[dict[str, Any]]) -> str:
             ],
         ),  # fmt: skip
         "",
-        "\n".join(f"{r['side']}: {r['wins']} of {r['seeds']} seeds" for r in summ if "wins" in r),
+        "\n".join(
+            f"{r['side']}: {r['wins']} of {r['seeds']} seeds"
+            + (
+                f" (and {r['only_b_buildable']} where only (b) found a buildable design)"
+                if r["only_b_buildable"]
+                else ""
+            )
+            for r in summ
+            if "wins" in r
+        ),
         "",
         table(
             ["brake mass [kg]", "LP", "HM", "LP x HM"],
