@@ -339,12 +339,15 @@ def _tables(rows: list[dict[str, Any]], sens: list[dict[str, Any]]) -> str:
             for r in summ
             if "wins" in r
         ),
-        "",
-        table(
-            ["brake mass [kg]", "LP", "HM", "LP x HM"],
-            [[r["brake_mass_kg"], r["lp"], r["hm"], r["objective"]] for r in sens],
-        ),  # fmt: skip
     ]
+    if sens:  # not with --no-sensitivity
+        lines += [
+            "",
+            table(
+                ["brake mass [kg]", "LP", "HM", "LP x HM"],
+                [[r["brake_mass_kg"], r["lp"], r["hm"], r["objective"]] for r in sens],
+            ),
+        ]
     return "\n".join(lines)
 
 
