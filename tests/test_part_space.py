@@ -397,22 +397,12 @@ def test_the_comparison_summary_counts_the_seeds_b_wins_and_skips_an_unbuildable
     assert (
         out["b"]["mc_mean"] == pytest.approx(0.55) and out["a"]["flagged"] == 1 and out["b"]["flagged"] == 0
     )
-    # Seed 2 has no buildable (b): only seeds 0 and 1 are compared.
-    assert out["b > a on as_built"] == {
-        "side": "b > a on as_built",
-        "seeds": 2,
-        "wins": 1,
-        "only_b_buildable": 0,
-    }
-    assert out["b > a on mc_mean"]["wins"] == 1
-    # (b) against (a'), the optimum of (a) mapped onto (b)'s pads: seed 0 on both, seed 1 on neither.
-    assert out["b > a' on as_built"] == {
-        "side": "b > a' on as_built",
-        "seeds": 2,
-        "wins": 1,
-        "only_b_buildable": 0,
-    }
-    assert out["b > a' on mc_mean"]["wins"] == 1
+    # Seed 2 has no buildable (b): only seeds 0 and 1 are compared. Against (a'), the optimum of
+    # (a) mapped onto (b)'s pads, (b) wins seed 0 on both scores and seed 1 on neither.
+    for other in ("a", "a'"):
+        for key in ("as_built", "mc_mean"):
+            side = f"b > {other} on {key}"
+            assert out[side] == {"side": side, "seeds": 2, "wins": 1, "only_b_buildable": 0}
 
 
 def test_the_comparison_merges_runs_of_separate_seeds_and_refuses_a_repeat(tmp_path: Path, capsys) -> None:
