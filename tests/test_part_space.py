@@ -460,3 +460,10 @@ def test_the_comparison_merges_runs_of_separate_seeds_and_refuses_a_repeat(tmp_p
         merge([tmp_path / "s0", tmp_path / "s0"])
     with pytest.raises(SpecError, match=r"expected a folder holding part_space.json"):
         merge([tmp_path])
+    capsys.readouterr()
+    assert main(["--merge", str(tmp_path), "--out", str(tmp_path / "none")]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"python -m codesign.app.hardware.part_space: error: --merge: merge = '{tmp_path}': "
+        "expected a folder holding part_space.json"
+    )
+    assert not (tmp_path / "none").exists()

@@ -88,6 +88,7 @@ __all__ = [
     "as_built_changes",
     "as_built_dict",
     "buildability",
+    "check_pads",
     "part_masses",
     "as_built_morphology",
     "PartMasses",

@@ -23,8 +23,8 @@ Carlo samples (LP x HM mean and 5-95 %), and the pads' strain at the motion of e
 design itself (:func:`codesign.parts.mapping.check_strain_as_built`, the build sheet's check:
 for (a) its pads are chosen at the motion of its target, a stiffer design than what is built,
 and the joints past the limit as built are flagged). Then the sensitivity of
-``morphologies/paper_best.toml`` as built to the brake's assumed mass. Run (about 15 minutes
-per seed at quick fidelity on 2 cores)::
+``morphologies/paper_best.toml`` as built to the brake's assumed mass. Run (seeds 0-5 of all four
+sides took 70 min on 2 cores, in three processes; ``docs/part_space/``)::
 
     python -m codesign.app.hardware.part_space --seeds 0 1 2 --samples 10 --out /tmp/part_space
 
@@ -398,12 +398,18 @@ def main(argv: list[str] | None = None) -> int:
         "--merge", type=Path, nargs="+", metavar="DIR", help="join the part_space.json of these folders"
     )
     args = parser.parse_args(argv)
-    if args.merge:
-        rows, sens = merge(args.merge)
-    else:
-        args.out.mkdir(parents=True, exist_ok=True)
-        rows = compare(args.root, args.out, args.seeds, args.n_trials, args.samples, tuple(args.sides))
-        sens = [] if args.no_sensitivity else brake_mass_sensitivity(args.root)
+    from codesign.exceptions import CodesignError
+
+    try:
+        if args.merge:
+            rows, sens = merge(args.merge)
+        else:
+            args.out.mkdir(parents=True, exist_ok=True)
+            rows = compare(args.root, args.out, args.seeds, args.n_trials, args.samples, tuple(args.sides))
+            sens = [] if args.no_sensitivity else brake_mass_sensitivity(args.root)
+    except CodesignError as exc:  # a bad study file or folder: one line, nothing written
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "part_space.json").write_text(
         json.dumps(json_ready({"comparison": rows, "summary": summary(rows), "brake_mass": sens}), indent=2),
