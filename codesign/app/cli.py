@@ -892,13 +892,8 @@ def _design(args: argparse.Namespace) -> Morphology:
 
 
 def _pads(args: argparse.Namespace) -> tuple[str, ...] | None:
-    """The pad geometries ``--pads`` names, checked against the catalogue before simulating."""
-    if args.pads is None:
-        return None
-    from codesign.parts.mapping import check_pads
-
-    check_pads(args.pads)
-    return tuple(args.pads)
+    """The pad geometries ``--pads`` names (``map_design`` checks them before it simulates)."""
+    return None if args.pads is None else tuple(args.pads)
 
 
 def _part_build(args: argparse.Namespace) -> Any:

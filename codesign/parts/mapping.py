@@ -88,7 +88,6 @@ __all__ = [
     "as_built_changes",
     "as_built_dict",
     "buildability",
-    "check_pads",
     "part_masses",
     "as_built_morphology",
     "PartMasses",
@@ -322,7 +321,7 @@ def _pad_table(
     grid = mould_grid(catalog)
     d, t, r = grid.diameter_m, grid.thickness_m, grid.offset_m
     if pads is not None:  # only the named geometries may be chosen
-        named = np.array([_label(grid, i) in pads for i in range(len(grid))])
+        named = np.isin(_grid_labels(grid), list(pads))
         d, t, r = d[named], t[named], r[named]
     fits = np.array(
         [
@@ -537,7 +536,7 @@ def map_design(
         raise SpecError("--moulds", "moulds", mould_policy, f"expected one of: {', '.join(MOULD_POLICIES)}")
     catalog: PadCatalog = load_pad_catalog()
     if pads is not None:
-        check_pads(pads)
+        _check_pads(pads)
     motion = measure_motion(morph) if motion is None else motion
     springs = load_springs() if springs is None else list(springs)
     g = morph.geometry
@@ -643,11 +642,15 @@ def map_design(
     return Build(morph, tuple(rows), region_material, the_brake, motion, tolerance_pct, tuple(springs))
 
 
-def _label(grid: PadGeometry, i: int) -> str:
-    return mould_label(float(grid.diameter_m[i]), float(grid.thickness_m[i]), float(grid.offset_m[i]))
+def _grid_labels(grid: PadGeometry) -> list[str]:
+    """The :func:`mould_label` of every geometry of ``grid``, in its order."""
+    return [
+        mould_label(float(d), float(t), float(r))
+        for d, t, r in zip(grid.diameter_m, grid.thickness_m, grid.offset_m, strict=True)
+    ]
 
 
-def check_pads(pads: Sequence[str]) -> None:
+def _check_pads(pads: Sequence[str]) -> None:
     """Refuse an empty list of pad geometries or a name that is not one of ``data/pads.toml``.
 
     Raises:
@@ -655,8 +658,7 @@ def check_pads(pads: Sequence[str]) -> None:
     """
     from codesign.exceptions import SpecError
 
-    grid = mould_grid(load_pad_catalog())
-    known = {_label(grid, i) for i in range(len(grid))}
+    known = set(_grid_labels(mould_grid(load_pad_catalog())))
     if not pads:
         raise SpecError("--pads", "pads", list(pads), "expected at least one pad geometry, e.g. d4_t10_r6")
     for label in pads:
@@ -945,11 +947,7 @@ def mould_labels(morph: Morphology, joints: Sequence[str] = JOINT_NAMES) -> list
             g.link_length_m[k],
             0.0,
         )
-    return [
-        mould_label(float(d), float(t), float(r))
-        for d, t, r, fit in zip(grid.diameter_m, grid.thickness_m, grid.offset_m, ok, strict=True)
-        if fit
-    ]
+    return [label for label, fit in zip(_grid_labels(grid), ok, strict=True) if fit]
 
 
 @dataclass(frozen=True)

@@ -77,15 +77,18 @@ def part_space_pads(root: Path) -> list[str]:
     return [c for p in study.parameters if p.part == "mould" for c in p.choices]
 
 
-def _best(study: Any, url: str) -> tuple[dict[str, Any], float, int] | None:
-    """The best feasible trial's parameters, value and number (None: no trial is feasible)."""
+def _best(study: Any, url: str) -> tuple[dict[str, Any], float, int, int] | None:
+    """The best feasible trial's parameters, value and number, and how many COMPLETE trials are
+    feasible (None: no trial is feasible)."""
     from codesign.search.optimize import optimize
 
     summary = optimize(study, url)
     best = summary["best"]
     if best is None:
         return None
-    return dict(best["params"]), float(best["values"][0]), int(best["number"])
+    # Without constraints the summary has no count: every COMPLETE trial is feasible.
+    feasible = int(summary.get("feasible", summary["trials"]["complete"]))
+    return dict(best["params"]), float(best["values"][0]), int(best["number"]), feasible
 
 
 def _gap_row(gap: Any, build: Any) -> dict[str, Any]:
@@ -150,8 +153,7 @@ def compare(
                     rows.append(row)
                     print(json.dumps(json_ready(row)), file=sys.stderr, flush=True)
                 continue
-            params, value, number = best
-            feasible = _feasible(study.name, url)
+            params, value, number, feasible = best
             builds: list[tuple[str, Any]] = []
             if key == "b":  # the parts at the motion of their own as-built design
                 as_built = measure_motion(study.morphology(params))
@@ -196,18 +198,6 @@ def _closest(study: Any, url: str) -> dict[str, Any] | None:
         "violation": worst,
         **{c.metric: r.get(c.metric) for c in study.constraints},
     }
-
-
-def _feasible(name: str, url: str) -> int:
-    """How many COMPLETE trials of the study meet every constraint."""
-    import optuna
-
-    from codesign.store.record import TrialRecord
-
-    trials = optuna.load_study(study_name=name, storage=url).get_trials(
-        deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)
-    )
-    return sum(1 for t in trials if TrialRecord.from_trial(t).feasible)
 
 
 def brake_mass_sensitivity(
