@@ -14,6 +14,8 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 
@@ -73,20 +75,30 @@ def kill_while_running(tmp_path: Path, path: Path, n_complete: int) -> list[Froz
     return trials(tmp_path)
 
 
-def _default_sigint() -> None:
-    """In the worker, before Python starts: SIGINT back to its default. A shell without job
-    control starts a background command (``.ci/run &``) with SIGINT ignored, every child inherits
-    that, and Python then leaves it ignored: the worker would never see the test's Ctrl-C."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+@contextmanager
+def _sigint_not_ignored() -> Iterator[None]:
+    """While starting the worker, SIGINT handled here rather than ignored, so that the worker
+    starts with it at its default (exec resets a handled signal, not an ignored one). A shell
+    without job control starts a background command (``.ci/run &``) with SIGINT ignored, every
+    child inherits that, and Python then leaves it ignored: the worker would never see the
+    test's Ctrl-C."""
+    if signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:
+        yield
+        return
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def signal_while_running(tmp_path: Path, path: Path, n_complete: int, sig: int) -> tuple[int, str]:
     """Start a worker, send it ``sig`` as soon as ``n_complete`` trials are COMPLETE and the next one
     has just started (so it arrives inside a trial); its exit status and stderr."""
-    proc = subprocess.Popen(
-        command(path), cwd=tmp_path, env=environment(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        preexec_fn=_default_sigint,
-    )  # fmt: skip
+    with _sigint_not_ignored():
+        proc = subprocess.Popen(
+            command(path), cwd=tmp_path, env=environment(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+        )
     try:
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
