@@ -6,7 +6,7 @@ import copy
 
 import pytest
 
-from codesign.design.changes import changed_spec, with_changes
+from codesign.design.changes import changed_spec, parse_assignment, with_changes
 from codesign.design.spec import (
     Morphology,
     deep_merge,
@@ -190,3 +190,24 @@ def test_a_loaded_design_changes_like_any_other() -> None:
     )
     assert m.joints.layout == "per_joint" and m.joints.stiffness_Nm_per_rad[:2] == (0.1, 0.633)
     assert m.source == str(path)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("acquisition.substeps=4", ("acquisition.substeps", 4)),
+        ("joints.stiffness_Nm_per_rad=[0.5, 1.0]", ("joints.stiffness_Nm_per_rad", [0.5, 1.0])),
+        ("environment.contact_model=paper", ("environment.contact_model", "paper")),
+        ('environment.contact_model="foam"', ("environment.contact_model", "foam")),
+        ("noise.enabled=false", ("noise.enabled", False)),
+        ("a.b=x=y", ("a.b", "x=y")),
+    ],
+)
+def test_parse_assignment_reads_toml_values_and_bare_words(text, expected):
+    assert parse_assignment(text) == expected
+
+
+@pytest.mark.parametrize("text", ["substeps", "=4", ""])
+def test_parse_assignment_refuses_a_missing_key_or_equals_sign(text):
+    with pytest.raises(ValueError, match="expected KEY=VALUE"):
+        parse_assignment(text)

@@ -181,18 +181,9 @@ def summary(rows: Sequence[Mapping[str, Any]], period_s: float) -> dict[str, Any
 
 
 def _parse_set(items: Sequence[str]) -> dict[str, Any]:
-    import tomllib
+    from codesign.design.changes import parse_assignment
 
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep:
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
-        try:
-            out[key] = tomllib.loads(f"v = {value}")["v"]
-        except tomllib.TOMLDecodeError:
-            out[key] = value
-    return out
+    return dict(parse_assignment(item) for item in items)
 
 
 def main(argv: list[str] | None = None) -> int:

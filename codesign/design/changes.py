@@ -45,7 +45,7 @@ from codesign.design.spec import (
 )
 from codesign.exceptions import SpecError
 
-__all__ = ["with_changes", "changed_spec"]
+__all__ = ["with_changes", "changed_spec", "parse_assignment"]
 
 #: One part of a path: a key, optionally indexed by a joint name or a position.
 _PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<index>[A-Za-z0-9]+)\])?$")
@@ -87,6 +87,23 @@ def changed_spec(spec: Mapping[str, Any], changes: Mapping[str, Any], source: st
         _apply(out, source, path, parts, value)
     drop_unchosen(out, given)
     return out
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """One ``KEY=VALUE`` of a command line (``--set``) as ``(key, value)``.
+
+    The value is read as a TOML value (``4``, ``0.1``, ``true``, ``[1, 2]``, ``"paper"``); a bare
+    word that is not one is the string itself. Raises ``ValueError`` without ``=`` or a key.
+    """
+    import tomllib
+
+    key, sep, value = text.partition("=")
+    if not sep or not key:
+        raise ValueError(f"expected KEY=VALUE, got {text!r}")
+    try:
+        return key, tomllib.loads(f"v = {value}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key, value  # a bare word is a string
 
 
 def _default(keys: list[str]) -> Any:
