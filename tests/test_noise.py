@@ -125,7 +125,7 @@ def test_motor_jitter_is_continuous_and_exact_when_off() -> None:
     assert np.abs(np.diff(u, axis=1)).max() < 1e-4  # continuous: no jump at a boundary
     exact = control_signal(m, t)
     assert 1e-4 < np.abs(u - exact).max() < 0.01
-    # At each boundary the command is eq. 1 with that boundary's amplitude, delay and drift.
+    # At each boundary the command is eq. ``input`` with that boundary's amplitude, delay and drift.
     a, tau, d = knots.amplitude[0, 1], knots.timing_s[0, 1], knots.drift_m[0, 1]
     scale = np.radians(m.input.amplitude_deg) * m.tendon.pulley_radius_m
     assert u[0, 2800] == pytest.approx(a * scale * np.cos(2 * np.pi * (1.0 - tau)) + m.input.drift_m + d)

@@ -84,7 +84,7 @@ MAX_SUBSTEPS = 100
 #: D = 0.02 Nms/rad); a period three times as long is quasi-static (the body forgets each strike
 #: within the period). The paper's inputs are 0.5 ... 2 s.
 MAX_PERIOD_S = 60.0
-#: A [deg] of eq. 1 is a motor angle: u = A R cos(2 pi t / T) winds the tendon on the pulley at
+#: A [deg] of eq. ``input`` is a motor angle: u = A R cos(2 pi t / T) winds the tendon on the pulley at
 #: radius R, one layer, which holds within one turn each way. The paper's inputs are 30 ... 120 deg.
 MAX_AMPLITUDE_DEG = 360.0
 #: Initial joint angles are uniform in +-spread and clipped to the joint ranges, which are
@@ -181,7 +181,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "tendon_offset_m": 0.015,  # assumed; dorsal distance of the tendon bushes from the joint axes
     },
     "tendon": {
-        # R of eq. 1, assumed. The paper calls R the pulley's diameter; u = A R is the tendon
+        # R of eq. ``input``, assumed. The paper calls R the pulley's diameter; u = A R is the tendon
         # wound for a motor angle A (rad) only with R a radius, which the model takes.
         "pulley_radius_m": 0.01,
         "end_vertebra": "C6",  # paper; the tendon's endpoint; joints from the base to it are driven
@@ -207,7 +207,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "stiffness_N_per_m": "geometric",  # or 17 values [N/m], C2 first, replacing first * ratio**k
     },
     "input": {
-        "amplitude_deg": 90.0,  # A of eq. 1, motor angle amplitude
+        "amplitude_deg": 90.0,  # A of eq. ``input``, motor angle amplitude
         "period_s": 1.0,  # T
         # Dr; negative pays the tendon out. Assumption (the paper gives no value). At +10 mm the
         # uniform paper bodies would strike after T/4, as the paper's haptic memory assumes, but the
@@ -427,7 +427,7 @@ class Ligaments:
 
 @dataclass(frozen=True)
 class Input:
-    """Tendon input of eq. 1, u(t) = A R cos(2 pi t / T) + Dr [m]."""
+    """Tendon input of eq. ``input``, u(t) = A R cos(2 pi t / T) + Dr [m]."""
 
     amplitude_deg: float
     period_s: float

@@ -1,6 +1,6 @@
 """Readout of the physical reservoir: time multiplexing and the accuracy curve.
 
-Paper: section "Accuracy Curve" (eq. ``from_zero_to_it`` and eq. 3). The softmax classifier
+Paper: section "Accuracy Curve" (eq. ``from_zero_to_it`` and eq. ``accuracy``). The softmax classifier
 itself (the supporting information's section "Softmax Classifier") is
 :mod:`codesign.readout.solver`; its estimator :class:`SoftmaxReadout` is importable from here.
 
@@ -27,7 +27,7 @@ node*. ``interval_samples`` says how many samples of each interval are kept
   one at its boundary (samples ``i Delta t - floor(m Delta t / k)``, ``m = 0 .. k - 1``), so
   ``(i k + 1) n_channel`` features.
 
-One period is one trial (eq. 3 counts one prediction per period and interval) and its samples
+One period is one trial (eq. ``accuracy`` counts one prediction per period and interval) and its samples
 are features, as in the time multiplexing of Nakajima et al. 2013. The paper's storage sentences
 ("the T f_s = 750 points of the data are stored") read as ``"all"``; the default stays
 ``"last"`` because its text does not settle it (``docs/interval_samples/README.md``). ``p(0)``
@@ -326,7 +326,7 @@ def check_readout_memory(
 
 
 # ---------------------------------------------------------------------------------------------
-# The accuracy curve (eq. 3) with generalization over initial states
+# The accuracy curve (eq. ``accuracy``) with generalization over initial states
 
 
 def information_bits(cross_entropy_bits: ArrayLike, n_class: int) -> FloatArray | float:
@@ -345,7 +345,7 @@ def information_bits(cross_entropy_bits: ArrayLike, n_class: int) -> FloatArray 
 
 
 class AccuracyCurve(NamedTuple):
-    """Accuracy curve p(i) (eq. 3) over combinations of held-out initial states, and its
+    """Accuracy curve p(i) (eq. ``accuracy``) over combinations of held-out initial states, and its
     continuous companions from the same held-out predictions.
 
     ``mean``, ``std``: ``(L,)``; ``per_combination``: ``(n_combination, L)``; ``held_out``:
@@ -542,7 +542,7 @@ def accuracy_curve(
     n_jobs: int | None = 1,
     interval_samples: IntervalSamples = DEFAULT_INTERVAL_SAMPLES,
 ) -> AccuracyCurve:
-    """Accuracy curve p(i) (eq. ``from_zero_to_it`` and eq. 3), mean and std over held-out
+    """Accuracy curve p(i) (eq. ``from_zero_to_it`` and eq. ``accuracy``), mean and std over held-out
     initial states.
 
     ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``. For each of

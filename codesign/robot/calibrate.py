@@ -13,7 +13,7 @@ What the logs determine, and how (each estimate with its standard error and its 
   plate (its true value is 0): the change of that level from one period to the next has
   variance b^2 T plus the noise of the two means, removed.
 - **motor jitter** (amplitude, timing, drift): from the motor signal, by a Gauss-Newton fit of
-  eq. 1 with the simulator's own jitter model, knots at every period boundary linearly
+  eq. ``input`` with the simulator's own jitter model, knots at every period boundary linearly
   interpolated in between; the spread of the fitted knots about each run's mean (their fitting
   noise, from the residual, removed).
 
@@ -244,7 +244,7 @@ def _hat(
 def motor_knots_fit(
     run: Run, period_s: float, phase_s: float, iterations: int = 4
 ) -> tuple[FloatArray, FloatArray]:
-    """Fit eq. 1 with the simulator's motor jitter to a run's motor angle [rad]:
+    """Fit eq. ``input`` with the simulator's motor jitter to a run's motor angle [rad]:
     theta(t) = A (1 + a(t)) cos(w (t - t0 - tau(t))) + c + d(t), with a, tau [s] and d [rad]
     linear between knots at the period boundaries t0 + k T (Gauss-Newton from the plain cosine
     fit). Returns the knots (n_knot, 3) [a, tau, d] and their fitting variances (n_knot, 3)
@@ -298,7 +298,7 @@ def _motor(log: RobotLog, morph: Morphology, period_s: float, phases: list[float
     se = rms / math.sqrt(2 * dof)  # the standard error of an RMS from dof Gaussian values
     r = morph.tendon.pulley_radius_m
     what = (
-        f"Gauss-Newton fit of eq. 1 with per-period jitter to the motor angle, {allk.shape[0]} knots "
+        f"Gauss-Newton fit of eq. ``input`` with per-period jitter to the motor angle, {allk.shape[0]} knots "
         f"at period boundaries in {len(log.runs)} runs, spread about each run's mean"
     )
     return [

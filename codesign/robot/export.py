@@ -2,7 +2,7 @@
 
 One CSV per plate class and initial state (``plate<k>_run<n>.csv``: the kept periods, the time
 starting at 0 at a period's start), the sidecar ``log.toml`` and the design as ``design.toml``.
-The motor column is the command of eq. 1 with the motor's jitter (``noise.control_sequence``)
+The motor column is the command of eq. ``input`` with the motor's jitter (``noise.control_sequence``)
 as a motor angle, u / R [deg]; the sidecar's ``[simulated]`` table records the noise the
 simulator used, the truth a calibration (:mod:`codesign.robot.calibrate`) is checked against.
 """
@@ -56,7 +56,7 @@ def log_ranges(morph: Morphology) -> dict[str, object]:
 
 def motor_command_rad(rec: Recording) -> np.ndarray:
     """The motor angle u / R [rad] of every kept sample of ``rec``, (n_class, n_state, n_period,
-    n_sample): eq. 1 with the motor's jitter of each trajectory, as the acquisition drew it."""
+    n_sample): eq. ``input`` with the motor's jitter of each trajectory, as the acquisition drew it."""
     morph = rec.morphology
     n_class, n_state, n_period, n_sample = rec.data.shape[:4]
     acq = morph.acquisition

@@ -8,7 +8,7 @@ has a header row naming its columns, the unit in the name:
 - ``C2_deg`` ... ``C18_deg`` (or ``_rad``): the 17 joint angles, by vertebra, C2 next to the head;
 - ``force_tangential_N``, ``force_vertical_N``: the force of the plate on the beak [N];
 - ``motor_deg`` (or ``motor_rad``): the motor angle (its command or its encoder), which holds the
-  cosine input of eq. 1 and so the periods;
+  cosine input of eq. ``input`` and so the periods;
 - ``plate``: the plate's label (a name listed in the sidecar's ``plates``, or a class index).
 
 The joints, the forces or both may be logged (all 17 joints, both forces). Lines starting with
@@ -690,7 +690,7 @@ def to_recording(
     The period T is the sidecar's ``period_s``, else the design's (given, else the sidecar's
     ``design``, else the default design) when the motor signal agrees within 1 %, else the motor
     signal's own (rounded to whole samples at ``rate_Hz``). A period starts where the cosine of
-    eq. 1 has phase 0: at the sidecar's ``period_start_s`` (+ k T), else at the phase of a
+    eq. ``input`` has phase 0: at the sidecar's ``period_start_s`` (+ k T), else at the phase of a
     least-squares fit of the cosine to the run's motor signal (:class:`MotorFit`; the jitter of
     single periods averages out). The first ``washout_periods`` (default: the sidecar's) whole
     periods of every run are dropped. At the logger's own rate, periods start at the nearest

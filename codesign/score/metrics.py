@@ -74,7 +74,7 @@ def learning_performance(p: ArrayLike) -> FloatArray | float:
     ``p``: ``(..., L)`` accuracy curve(s) p(i), dimensionless in [0, 1]. Returns ``(...)``
     (a float for one curve).
     """
-    # eq. max_pi: Accuracy = max_{0 <= i <= L} p(i)
+    # eq. ``max_pi``: Accuracy = max_{0 <= i <= L} p(i)
     arr = np.asarray(p, dtype=float)
     if arr.ndim == 0 or arr.shape[-1] == 0:
         raise ValueError(f"p has shape {arr.shape}: expected (..., L) with L >= 1")
@@ -101,7 +101,7 @@ def haptic_memory(p: ArrayLike, period_s: float, delta_t: int, f_s: float) -> Fl
     ``p``: ``(..., L)`` accuracy curve(s); ``period_s`` T [s]; ``delta_t`` [samples];
     ``f_s`` [Hz]. Averages ``p(i)`` over :func:`haptic_memory_indices`. Returns ``(...)``.
     """
-    # eq. memory: Accuracy = (1/L) sum_{i=0}^{L} p(i), L = T f_s / (4 Delta t). The paper's
+    # eq. ``memory``: Accuracy = (1/L) sum_{i=0}^{L} p(i), L = T f_s / (4 Delta t). The paper's
     # sum has L + 1 terms over 1/L; its text says "the average value", so this is the mean
     # over the L + 1 intervals i = 0 .. floor(T f_s / (4 Delta t)).
     arr = np.asarray(p, dtype=float)
@@ -322,7 +322,7 @@ def esp_sigma(x: ArrayLike) -> FloatArray:
     distance of each state's angle to the mean over states (for one joint the norm is the
     absolute value).
     """
-    # eq. esp_index: sigma(t) = (1/N) sum_n || x^n(t) - (1/N) sum_n x^n(t) ||
+    # eq. ``esp_index``: sigma(t) = (1/N) sum_n || x^n(t) - (1/N) sum_n x^n(t) ||
     arr = np.asarray(x, dtype=float)
     if arr.ndim != 3 or arr.shape[0] < 1:
         raise ValueError(f"x has shape {arr.shape}: expected (n_initial_state, n_time, n_joint)")
@@ -334,7 +334,7 @@ def esp_sigma(x: ArrayLike) -> FloatArray:
 def esp_index(x: ArrayLike) -> float:
     """ESP index I: time average of the joint average of sigma(t) [rad]; 0 when the echo state
     property holds exactly. ``x``: ``(n_initial_state, n_time, n_joint)``."""
-    # eq. esp_index: I = < overline{sigma(t)} >
+    # eq. ``esp_index``: I = < overline{sigma(t)} >
     return float(esp_sigma(x).mean())
 
 

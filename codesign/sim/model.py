@@ -7,7 +7,7 @@ angle is dorsiflexion (it raises the head) and the springs' rest angle is 0 (str
 
 The tendon is a spatial tendon from a spool on a horizontal slide at the base, through a bush on
 the base mount and one dorsal bush per vertebra, to its endpoint on ``tendon.end_vertebra``.
-The spool follows u(t) of eq. 1 under a stiff position servo; pulling the spool out by u
+The spool follows u(t) of eq. ``input`` under a stiff position servo; pulling the spool out by u
 shortens the neck's share of the tendon by u. The tendon is a rope: a one-sided length limit at
 its length for the straight neck and u = 0, so it pulls and slacks but never pushes.
 

@@ -4,7 +4,7 @@ The simulated neck is deterministic; the RobOstrich is not. This module turns th
 ``[noise]`` section of a spec (:class:`codesign.design.spec.Noise`) into
 
 - the motor command of every trajectory (:func:`motor_knots`, :func:`control_sequence`):
-  eq. 1 with a per-period amplitude, timing and drift, as the precomputed control sequence that
+  eq. ``input`` with a per-period amplitude, timing and drift, as the precomputed control sequence that
   :func:`mujoco.rollout` takes (no Python loop per step);
 - the plate's height in every period (:func:`plate_offsets_m`), applied through a mocap plate;
 - the force sensor's own signal path at physics-step resolution (:func:`force_sensor`,
@@ -105,14 +105,14 @@ def _interpolate(knots: FloatArray, p: NDArray[np.int64], w: FloatArray) -> Floa
 def control_sequence(morph: Morphology, knots: MotorKnots | None, t: FloatArray) -> FloatArray:
     """Tendon command u(t) [m] of every trajectory, (nbatch, nstep); (1, nstep) without knots.
 
-    u(t) = a(t) A R cos(2 pi (t - tau(t)) / T) + Dr + d(t) (eq. 1 with the motor's jitter),
+    u(t) = a(t) A R cos(2 pi (t - tau(t)) / T) + Dr + d(t) (eq. ``input`` with the motor's jitter),
     where a, tau and d interpolate the knots linearly between period boundaries, so the command
-    stays continuous. With ``knots`` None (or noise off) this is exactly eq. 1."""
+    stays continuous. With ``knots`` None (or noise off) this is exactly eq. ``input``."""
     inp = morph.input
     a_rad = np.radians(inp.amplitude_deg)
     scale = a_rad * morph.tendon.pulley_radius_m
     if knots is None or not morph.noise.enabled:
-        # eq. 1: u(t) = A R cos(2 pi t / T) + Dr
+        # eq. ``input``: u(t) = A R cos(2 pi t / T) + Dr
         exact: FloatArray = (scale * np.cos(2 * np.pi * t / inp.period_s) + inp.drift_m)[None, :]
         return exact
     p, w = _weights(t, inp.period_s, knots.amplitude.shape[1])

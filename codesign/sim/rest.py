@@ -1,7 +1,7 @@
 """The rest posture under gravity: where a neck settles with the motor at rest, and which joints
 then lie on their angle limiters.
 
-The motor holds the spool where the input releases the tendon furthest, u = Dr - A R (eq. 1;
+The motor holds the spool where the input releases the tendon furthest, u = Dr - A R (eq. ``input``;
 the posture :func:`codesign.sim.simulate.free_modes` linearizes about), the plate is switched
 off (out of reach), and every design starts from the straight neck at rest and settles in
 batched :func:`mujoco.rollout` calls, in chunks, until no joint moves faster than a tolerance
@@ -59,7 +59,7 @@ class RestPosture:
 
 
 def release_position_m(morph: Morphology) -> float:
-    """The spool's position at full release of the input, u = Dr - A R [m] (eq. 1; A in rad)."""
+    """The spool's position at full release of the input, u = Dr - A R [m] (eq. ``input``; A in rad)."""
     inp = morph.input
     return inp.drift_m - math.radians(inp.amplitude_deg) * morph.tendon.pulley_radius_m
 

@@ -1,6 +1,6 @@
 """Acquisition: every plate class x initial neck state in one batched :func:`mujoco.rollout`.
 
-The hot path has no Python loop per time step: the control u(t) of eq. 1 is precomputed, the
+The hot path has no Python loop per time step: the control u(t) of eq. ``input`` is precomputed, the
 rollout runs in chunks of whole periods (to bound memory) on a thread pool with one
 :class:`mujoco.MjData` per core, the beak force passes the force sensor's own signal path at
 physics-step resolution (:func:`codesign.sim.noise.sense_force`, noise on: its state carried from
@@ -164,7 +164,7 @@ def _default_nthread() -> int:
 
 
 def control_signal(morph: Morphology, t: np.ndarray) -> np.ndarray:
-    """u(t) = A R cos(2 pi t / T) + Dr [m] (eq. 1), A converted from deg to rad: the exact input,
+    """u(t) = A R cos(2 pi t / T) + Dr [m] (eq. ``input``), A converted from deg to rad: the exact input,
     :func:`codesign.sim.noise.control_sequence` without the motor's jitter."""
     u: np.ndarray = noise_model.control_sequence(morph, None, t)[0]
     return u
@@ -893,7 +893,7 @@ class FreeModes:
 def free_modes(morph: Morphology, settle_s: float = 120.0, built: BuiltModel | None = None) -> FreeModes:
     """How long the body remembers: the neck's linear modes about its hanging equilibrium.
 
-    The spool is held at full release, u = Dr - A R (eq. 1), the plate is switched off, and the
+    The spool is held at full release, u = Dr - A R (eq. ``input``), the plate is switched off, and the
     neck settles for ``settle_s`` [s] in one :func:`mujoco.rollout`; then
     :func:`mujoco.mjd_transitionFD` linearizes one step and the eigenvalues ``mu`` of the
     transition matrix give continuous rates ``log(mu) / dt``. The slowest mode's decay time

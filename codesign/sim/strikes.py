@@ -3,7 +3,7 @@ deep, for how long and how hard. Pure functions of a :class:`~codesign.sim.simul
 diagnostics (no simulation here).
 
 A *strike* is a run of contact samples; contacts less than :data:`STRIKE_GAP_S` apart belong to
-one strike (bounces). Times are within the period (t = 0 at the cosine's peak of eq. 1, where
+one strike (bounces). Times are within the period (t = 0 at the cosine's peak of eq. ``input``, where
 the tendon is pulled furthest), so a period's collision time is directly comparable with the
 haptic-memory window 0 <= t <= T/4 (eq. ``memory``).
 """
