@@ -65,6 +65,7 @@ from codesign.score.fidelity import (
     resolve_fidelity,
     rung_fidelities,
 )
+from codesign.search.parts_space import PART_KINDS, SPACES, check_part_space, part_fields, parts_build
 from codesign.store import record
 from codesign.store.storage import check_study_name
 
@@ -271,7 +272,6 @@ class Study:
         Raises:
           SpecError: a study in spec space (it has targets, not parts: map them), or an
             unbuildable custom spring."""
-        from codesign.search.parts_space import parts_build
 
         if self.space != "parts":
             raise SpecError(self.source, "space", self.space, 'only a study with space = "parts" has parts')
@@ -306,8 +306,6 @@ def _parameter(
     if not isinstance(table, Mapping):
         raise _fail(source, where, table, "expected a table")
     if "part" in table or space == "parts":
-        from codesign.search.parts_space import part_fields
-
         if space != "parts":
             raise _fail(source, f"{where}.part", table["part"], 'a part parameter needs space = "parts"')
         if "part" in table:
@@ -333,8 +331,6 @@ def _parameter(
         return Parameter(name, "", "categorical", choices=tuple(presets), presets=dict(presets))
     path = table.get("path")
     if space == "parts" and (not isinstance(path, str) or not path):
-        from codesign.search.parts_space import PART_KINDS
-
         raise _fail(
             source, f"{where}.path", path, f"expected part = {', '.join(PART_KINDS)} (or a spec field path)"
         )
@@ -497,7 +493,6 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
 
 def _space(source: str, data: Mapping[str, Any], sampler: str) -> str:
     """``space``: spec fields (default) or real parts (:mod:`codesign.search.parts_space`)."""
-    from codesign.search.parts_space import SPACES
 
     space = data.get("space", "spec")
     if space not in SPACES:
@@ -810,7 +805,6 @@ def _check_designs(study: Study) -> None:
 def _check_part_designs(study: Study) -> None:
     """A study in part space: every joint gets its parts, the spec parameters hold at both ends
     of their ranges, and the parts at the low corner make a valid as-built design."""
-    from codesign.search.parts_space import check_part_space
 
     source = study.source
     check_part_space(source, study.parameters, study.base)
