@@ -300,7 +300,13 @@ def test_pareto_study_reports_the_front(tmp_path: Path) -> None:
         + S_AND_D,
     )
     summary = optimize(load_study(path))
-    assert summary["pareto"] and all(len(row["values"]) == 2 for row in summary["pareto"])
+    assert summary["pareto"] and all(list(row["values"]) == ["lp", "hm"] for row in summary["pareto"])
+    stored = {t.number: t.user_attrs for t in complete(load_study(path))}
+    for row in summary["pareto"]:  # the values are LP and HM, named; their SEs beside them
+        assert row["values"] == {"lp": row["learning_performance"], "hm": row["haptic_memory"]}
+        attrs = stored[row["number"]]
+        assert row["learning_performance_se"] == attrs.get("learning_performance_se")
+        assert row["haptic_memory_se"] == attrs.get("haptic_memory_se")
 
 
 def test_cmaes_rerun_continues_where_it_stopped(tmp_path: Path) -> None:
@@ -403,23 +409,40 @@ def test_sample_efficiency_benchmark_runs_on_a_tiny_grid(tmp_path: Path) -> None
 
 
 def test_information_objectives_are_study_objectives(tmp_path: Path) -> None:
+    two = TINY.replace("n_combinations = 1", "n_combinations = 2")  # two combinations: an SE
     single = write_study(
         tmp_path,
-        'objective = "info_lp_x_hm"\nn_trials = 2\n' + TINY + '[sampler]\nname = "random"\n' + S_AND_D,
+        'objective = "info_lp_x_hm"\nn_trials = 2\n' + two + '[sampler]\nname = "random"\n' + S_AND_D,
         "info",
     )
     summary = optimize(load_study(single))
     trials = complete(load_study(single))
     assert all(t.values[0] == t.user_attrs["information_objective"] for t in trials)
-    assert summary["best"]["information_objective"] == max(t.values[0] for t in trials)
+    # The summary names each value for what it is: the study's objective under its own name,
+    # LP x HM as lp_x_hm (the stored attribute "objective" is LP x HM, not this study's objective).
+    best = summary["best"]
+    (chosen,) = (t for t in trials if t.number == best["number"])
+    assert summary["objective"] == "info_lp_x_hm"
+    assert best["values"] == {"info_lp_x_hm": max(t.values[0] for t in trials)}
+    assert best["info_lp_x_hm"] == best["values"]["info_lp_x_hm"]
+    assert "objective" not in best and "information_objective" not in best
+    stored = chosen.user_attrs
+    assert (best["lp_x_hm"], best["lp_x_hm_se"]) == (stored["objective"], stored["objective_se"])
+    assert best["info_lp_x_hm_se"] == stored["information_objective_se"]
+    assert best["learning_performance_se"] == stored["learning_performance_se"] is not None
+    assert best["haptic_memory_se"] == stored["haptic_memory_se"] is not None
     pareto = write_study(
         tmp_path,
         'objective = "info_pareto"\nn_trials = 2\n' + TINY + '[sampler]\nname = "random"\n' + S_AND_D,
         "infop",
     )
-    optimize(load_study(pareto))
+    front = optimize(load_study(pareto))["pareto"]
     ostudy, _ = open_study(load_study(pareto))
     assert ostudy.metric_names == ["learning_information_bits", "haptic_information_bits"]
+    stored = {t.number: t.user_attrs for t in ostudy.get_trials(states=(TrialState.COMPLETE,))}
+    for row in front:  # the information pair, by its names, with its SEs
+        assert row["values"] == {"info_lp": row["info_lp"], "info_hm": row["info_hm"]}
+        assert row["info_lp_se"] == stored[row["number"]].get("learning_information_bits_se")
     for t in ostudy.get_trials(states=(TrialState.COMPLETE,)):
         assert t.values == [
             t.user_attrs["learning_information_bits"],

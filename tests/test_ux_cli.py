@@ -154,8 +154,18 @@ def test_a_study_name_means_the_same_to_every_command(tmp_path: Path, monkeypatc
     assert main(["-q", "sweep", str(study)]) == 0  # default storage runs/tiny/study.db
     captured = capsys.readouterr()
     assert captured.err == ""  # -q: no progress lines
-    assert captured.out.splitlines()[:3] == ["study      tiny", "objective  lp_x_hm", "trials     complete=4"]
+    assert captured.out.splitlines()[:3] == [
+        "study      tiny",
+        "objective  lp_x_hm (maximized)",
+        "trials     complete=4",
+    ]
     assert "best: trial " in captured.out
+    # The study's objective first under its name, then the other scores, each with its SE column.
+    best = captured.out.split("best: trial ", 1)[1].splitlines()
+    names = [line.split()[0] for line in best[3:]]
+    assert names == ["stiffness", "damping", "lp_x_hm", "learning_performance", "haptic_memory",
+                     "info_lp_x_hm", "esp_index", "silhouette_max"]  # fmt: skip
+    assert best[5].split()[:2] == ["lp_x_hm", "(objective)"] and "objective" not in names[3:]
     assert main(["plot", "tiny", "--out", "plots"]) == 0
     assert main(["discrimination", "tiny"]) == 0
     assert capsys.readouterr().out.splitlines()[-2].startswith("lp_x_hm ")

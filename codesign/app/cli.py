@@ -218,12 +218,16 @@ class Optimize(Command):
 
 def _study_summary(summary: dict[str, Any]) -> str:
     """The summary of ``optimize`` and ``sweep`` for a terminal: the counts, then the best trial
-    (its parameters and scores) or the Pareto set as a table."""
+    (its parameters, the study's objective first, the other scores, each with its standard error)
+    or the Pareto set as a table (its objective's terms first). Every score goes by the name the
+    JSON gives it (:func:`codesign.search.optimize.best_summary`)."""
     from codesign.app.tables import cell, fields, table
+    from codesign.search.optimize import summary_scores
+    from codesign.search.study import OBJECTIVE_TERMS, SCORE_NAMES
 
     head: dict[str, object] = {
         "study": summary["study"],
-        "objective": summary["objective"],
+        "objective": f"{summary['objective']} (maximized)",
         "trials": {k: v for k, v in summary["trials"].items() if v} or "none",
     }
     head.update({k: v for k, v in summary.items() if k not in (*head, "best", "pareto")})  # grid_size, ...
@@ -231,16 +235,19 @@ def _study_summary(summary: dict[str, Any]) -> str:
         if not head.get(key):
             head.pop(key, None)
     lines = [fields(head)]
-    scores = ("learning_performance", "haptic_memory", "objective", "information_objective", "esp_index")
+    # Each score by its name in the summary: the objective's terms first, then the others.
+    by_key = {key: name for name, key in summary_scores(summary["objective"]).items()}
+    terms = [by_key[SCORE_NAMES[term]] for term in OBJECTIVE_TERMS[summary["objective"]]]
+    others = [name for name in by_key.values() if name not in terms]
     if "pareto" in summary:
         rows = summary["pareto"]
         params = list(rows[0]["params"]) if rows else []
-        lines += ["", f"Pareto set ({len(rows)} trials)"]
+        lines += ["", f"Pareto set ({len(rows)} trials; maximized: {', '.join(terms)})"]
         lines.append(
             table(
-                ["trial", *params, "values", *scores],
-                [[r["number"], *(r["params"].get(p) for p in params), r["values"],
-                  *(r.get(k) for k in scores)] for r in rows],
+                ["trial", *params, *terms, *others, "esp_index"],
+                [[r["number"], *(r["params"].get(p) for p in params),
+                  *(r.get(k) for k in (*terms, *others)), r.get("esp_index")] for r in rows],
             )
         )  # fmt: skip
     elif summary.get("best") is None:
@@ -249,9 +256,8 @@ def _study_summary(summary: dict[str, Any]) -> str:
         best = summary["best"]
         lines += ["", f"best: trial {best['number']}"]
         rows_ = [[name, value, None] for name, value in best["params"].items()]
-        for key in ("objective", "learning_performance", "haptic_memory", "information_objective"):
-            if best.get(key) is not None:
-                rows_.append([key, best[key], best.get(f"{key}_se")])
+        rows_ += [[f"{name} (objective)", best.get(name), best.get(f"{name}_se")] for name in terms]
+        rows_ += [[name, best.get(name), best.get(f"{name}_se")] for name in others]
         rows_ += [[key, best.get(key), None] for key in ("esp_index", "silhouette_max") if key in best]
         lines.append(table(["", "value", "+- SE"], [[n, cell(v), cell(se)] for n, v, se in rows_]))
     return "\n".join(lines)

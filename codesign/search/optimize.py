@@ -49,16 +49,14 @@ from codesign.score.evaluate import evaluate
 from codesign.search.adapter import SeededPerTrial, first_pruning_step, grid_point, seeded_grid_sampler
 from codesign.search.cmaes import PycmaSampler, distributions
 from codesign.search.stale import study_evaluation_key, warn_stale
-from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, Study
+from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, OBJECTIVE_TERMS, SCORE_NAMES, Study
 from codesign.serialize import json_ready
 from codesign.store.record import (
     ESP_INDEX,
     EVALUATION_KEY,
     HARDWARE_PAD_STRAIN,
     HM,
-    INFORMATION_OBJECTIVE,
     LP,
-    OBJECTIVE,
     PAD_STRAIN,
     SILHOUETTE_MAX,
     STUDY_FILE_ATTR,
@@ -84,6 +82,8 @@ __all__ = [
     "retry_later",
     "optimize",
     "best_summary",
+    "summary_scores",
+    "SUMMARY_SCORES",
     "TrialCounts",
     "trial_counts",
     "TrialProgress",
@@ -620,33 +620,55 @@ def _progress(study: Study, ostudy: optuna.Study, t: FrozenTrial, trials: list[F
     return TrialProgress(done, study.n_trials, counts, best, seconds, t.number, reason)
 
 
-#: What :func:`best_summary` shows of each best trial's record.
-_BEST_KEYS = (
-    LP,
-    HM,
-    OBJECTIVE,
-    f"{OBJECTIVE}_se",
-    INFORMATION_OBJECTIVE,
-    f"{INFORMATION_OBJECTIVE}_se",
-    ESP_INDEX,
-    SILHOUETTE_MAX,
-)
+#: The scores :func:`best_summary` shows of each best trial, each with its standard error: by
+#: the name it has in the summary, the trial attribute that records it. LP and HM keep their
+#: stored names; LP x HM and its information companion go by their short names (the stored
+#: ``objective`` is LP x HM, whatever the study maximizes).
+SUMMARY_SCORES: dict[str, str] = {
+    LP: LP,
+    HM: HM,
+    "lp_x_hm": SCORE_NAMES["lp_x_hm"],
+    "info_lp_x_hm": SCORE_NAMES["info_lp_x_hm"],
+}
+
+
+def summary_scores(objective: str) -> dict[str, str]:
+    """:data:`SUMMARY_SCORES`, then the terms of the study's ``objective`` that are not among them
+    (the information in bits of ``info_lp``, ``info_hm``, ``info_pareto``) by their short names."""
+    extra = {
+        term: SCORE_NAMES[term]
+        for term in OBJECTIVE_TERMS[objective]
+        if SCORE_NAMES[term] not in SUMMARY_SCORES.values()
+    }
+    return {**SUMMARY_SCORES, **extra}
 
 
 def best_summary(study: Study, ostudy: optuna.Study) -> dict[str, Any]:
-    """The best trial (single objective) or the Pareto set, as a JSON-ready dict."""
+    """The best trial (single objective) or the Pareto set, as a JSON-ready dict: ``objective``
+    names what the study maximizes, and each row's ``values`` holds it by its terms' names
+    (:data:`codesign.search.study.OBJECTIVE_TERMS`, e.g. ``{"info_lp_x_hm": 0.95}``), beside
+    the scores of :func:`summary_scores` with their standard errors (``<name>_se``), the ESP
+    index and the silhouette maximum."""
     complete = ostudy.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
     counts = trial_counts(ostudy.get_trials(deepcopy=False))._asdict()
+    terms = OBJECTIVE_TERMS[study.objective]
+    scores = summary_scores(study.objective)
 
     def row(t: FrozenTrial) -> dict[str, Any]:
         record = TrialRecord.from_trial(t)
-        return {
+        out: dict[str, Any] = {
             "number": t.number,
             "params": t.params,
-            "values": t.values,
-            **{k: record.get(k) for k in _BEST_KEYS},
-            **({} if record.pad_strain_pct is None else {PAD_STRAIN: record.pad_strain_pct}),
+            "values": dict(zip(terms, t.values, strict=True)),
         }
+        for name, key in scores.items():
+            out[name] = record.get(key)
+            out[f"{name}_se"] = record.get(f"{key}_se")
+        out[ESP_INDEX] = record.esp_index
+        out[SILHOUETTE_MAX] = record.silhouette_max
+        if record.pad_strain_pct is not None:
+            out[PAD_STRAIN] = record.pad_strain_pct
+        return out
 
     # Only feasible trials (every constraint violation <= 0) can be best or on the front.
     feasible = [t for t in complete if TrialRecord.from_trial(t).feasible]

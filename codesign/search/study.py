@@ -78,6 +78,8 @@ __all__ = [
     "Study",
     "load_study",
     "OBJECTIVES",
+    "OBJECTIVE_TERMS",
+    "SCORE_NAMES",
     "SAMPLERS",
     "apply_parameters",
 ]
@@ -104,18 +106,34 @@ CONSTRAINT_METRICS = (
     *PARTS_METRICS,
 )
 
+#: The scores an objective is made of, by their short names (each one a single objective's name),
+#: and the trial attribute that records each (:class:`codesign.store.record.TrialRecord`). The
+#: stored name ``objective`` is LP x HM whatever a study maximizes: outputs call it ``lp_x_hm``
+#: (and ``information_objective`` ``info_lp_x_hm``), never by the stored name.
+SCORE_NAMES: dict[str, str] = {
+    "lp_x_hm": "objective",
+    "lp": "learning_performance",
+    "hm": "haptic_memory",
+    "info_lp_x_hm": "information_objective",
+    "info_lp": "learning_information_bits",
+    "info_hm": "haptic_information_bits",
+}
 #: Study objectives: the paper's accuracy scores (LP x HM, LP, HM, the Pareto pair LP and HM)
 #: and their information companions (codesign.score.metrics.score_curve), which do not saturate;
-#: each with the trial-record key of a single objective, or the pair of a Pareto objective.
+#: each with its terms (Optuna's values, in order) by their short names (:data:`SCORE_NAMES`).
+OBJECTIVE_TERMS: dict[str, tuple[str, ...]] = {
+    "lp_x_hm": ("lp_x_hm",),
+    "lp": ("lp",),
+    "hm": ("hm",),
+    "pareto": ("lp", "hm"),
+    "info_lp_x_hm": ("info_lp_x_hm",),
+    "info_lp": ("info_lp",),
+    "info_hm": ("info_hm",),
+    "info_pareto": ("info_lp", "info_hm"),
+}
+#: Each objective's trial-record keys: of a single objective, or the pair of a Pareto objective.
 OBJECTIVE_KEYS: dict[str, tuple[str, ...]] = {
-    "lp_x_hm": ("objective",),
-    "lp": ("learning_performance",),
-    "hm": ("haptic_memory",),
-    "pareto": ("learning_performance", "haptic_memory"),
-    "info_lp_x_hm": ("information_objective",),
-    "info_lp": ("learning_information_bits",),
-    "info_hm": ("haptic_information_bits",),
-    "info_pareto": ("learning_information_bits", "haptic_information_bits"),
+    objective: tuple(SCORE_NAMES[term] for term in terms) for objective, terms in OBJECTIVE_TERMS.items()
 }
 OBJECTIVES = tuple(OBJECTIVE_KEYS)
 SAMPLERS = ("tpe", "nsga2", "gp", "random", "grid", "cmaes")

@@ -88,7 +88,8 @@ def _best(study: Any, url: str) -> tuple[dict[str, Any], float, int, int] | None
         return None
     # Without constraints the summary has no count: every COMPLETE trial is feasible.
     feasible = int(summary.get("feasible", summary["trials"]["complete"]))
-    return dict(best["params"]), float(best["values"][0]), int(best["number"]), feasible
+    (value,) = best["values"].values()  # a single objective's value, by its name
+    return dict(best["params"]), float(value), int(best["number"]), feasible
 
 
 def _gap_row(gap: Any, build: Any) -> dict[str, Any]:
