@@ -11,7 +11,7 @@ import pytest
 
 from codesign.app.cli import main
 from codesign.app.hardware.build_sheet import FILES, dump_toml
-from codesign.app.hardware.transfer_gap import gap_plot_data, transfer_gap
+from codesign.app.hardware.transfer_gap import PLOTTED, SCORES, gap_plot_data, transfer_gap
 from codesign.design.spec import JOINT_NAMES, load_morphology, morphology_from_dict
 from codesign.parts.mapping import check_strain_as_built, given_motion, map_design, measure_motion
 from codesign.parts.pads import load_pad_catalog
@@ -161,14 +161,22 @@ def test_transfer_gap_of_the_fixed_value_at_a_tiny_fidelity():
     js = gap.to_json()
     assert js["n_samples"] + len(js["failures"]) == 2
     for part in ("target", "as_built", "as_built_viscous"):
-        assert set(js[part]) == {"learning_performance", "haptic_memory", "objective"}
-        assert all(0.0 <= v <= 1.0 for v in js[part].values())
+        # Each score by its name: LP x HM is lp_x_hm, never "objective" (its stored name).
+        assert list(js[part]) == list(SCORES) == [
+            "learning_performance", "haptic_memory", "lp_x_hm", "info_lp_x_hm", "info_lp", "info_hm"
+        ]  # fmt: skip
+        assert all(0.0 <= js[part][k] <= 1.0 for k in PLOTTED)
+        assert js[part]["lp_x_hm"] == pytest.approx(
+            js[part]["learning_performance"] * js[part]["haptic_memory"], abs=1e-5
+        )
+    assert js["objective"] is None  # a design file: no study's objective
     data = gap_plot_data(gap)
-    assert data.target.shape == (3,) and data.samples.shape == (js["n_samples"], 3)
+    assert data.scores == PLOTTED and data.target.shape == (4,)
+    assert data.samples.shape == (js["n_samples"], 4) and gap.samples.shape == (js["n_samples"], 6)
     st = gap.stats()
-    assert st["objective"]["p5"] <= st["objective"]["mean"] <= st["objective"]["p95"]
-    assert js["gap"]["objective"] == pytest.approx(
-        js["as_built"]["objective"] - js["target"]["objective"], abs=1e-5
+    assert st["lp_x_hm"]["p5"] <= st["lp_x_hm"]["mean"] <= st["lp_x_hm"]["p95"]
+    assert js["gap"]["lp_x_hm"] == pytest.approx(
+        js["as_built"]["lp_x_hm"] - js["target"]["lp_x_hm"], abs=1e-5
     )
 
 
@@ -179,8 +187,10 @@ def test_plots_of_the_transfer_gap(tmp_path):
 
     morph = morphology_from_dict({"name": "fixed"})
     build = map_design(morph, given_motion(morph, 0.1))
-    s = {"learning_performance": 0.9, "haptic_memory": 0.8, "objective": 0.72}
-    gap = TransferGap("fixed", "quick", 0, s, s, s, np.array([[0.9, 0.8, 0.72], [0.8, 0.7, 0.56]]))
+    s = {"learning_performance": 0.9, "haptic_memory": 0.8, "lp_x_hm": 0.72, "info_lp_x_hm": 0.5,
+         "info_lp": 1.2, "info_hm": 1.1}  # fmt: skip
+    samples = np.array([[0.9, 0.8, 0.72, 0.5, 1.2, 1.1], [0.8, 0.7, 0.56, 0.4, 1.0, 1.0]])
+    gap = TransferGap("fixed", "quick", 0, s, s, s, samples, objective="lp_x_hm")
     plot_transfer_gap(gap_plot_data(gap), tmp_path / "gap.png")
     plot_joint_targets(build, monte_carlo(build, 100, 0), tmp_path / "joints.png")
     assert (tmp_path / "gap.png").stat().st_size > 1000 and (tmp_path / "joints.png").stat().st_size > 1000

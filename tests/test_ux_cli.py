@@ -125,19 +125,46 @@ def test_simulate_and_build_sheet_print_tables_not_reprs(tmp_path: Path, capsys)
     assert lines[-1] == str(tmp_path / "b" / "as_built.toml")
 
 
+def _gap(objective: str | None = None):
+    import codesign.app.hardware.transfer_gap as tg
+
+    s = {"learning_performance": 0.9, "haptic_memory": 0.8, "lp_x_hm": 0.72, "info_lp_x_hm": 0.5,
+         "info_lp": 1.2, "info_hm": 1.1}  # fmt: skip
+    samples = np.array([[0.9, 0.8, 0.72, 0.5, 1.2, 1.1], [0.8, 0.7, 0.56, 0.4, 1.0, 1.0]])
+    return tg.TransferGap("fixed", "quick", 0, s, s, s, samples, objective=objective)
+
+
 def test_transfer_gap_prints_a_table(tmp_path: Path, capsys, monkeypatch) -> None:
     import codesign.app.hardware.transfer_gap as tg
 
-    s = {"learning_performance": 0.9, "haptic_memory": 0.8, "objective": 0.72}
-    gap = tg.TransferGap("fixed", "quick", 0, s, s, s, np.array([[0.9, 0.8, 0.72], [0.8, 0.7, 0.56]]))
+    gap = _gap()
     paths = [tmp_path / "transfer_gap.json"]
     monkeypatch.setattr(tg, "map_and_measure", lambda morph, out, **kw: (gap.to_json(), paths))
     assert main(["transfer-gap", str(ROOT / "morphologies/paper_best.toml"), "--out", str(tmp_path)]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].split() == ["score", "target", "as", "built", "viscous", "gap", "MC", "mean", "(n=2)",
                                 "MC", "5", "%", "MC", "95", "%"]  # fmt: skip
-    assert lines[4].split() == ["objective", "0.72", "0.72", "0.72", "0", "0.64", "0.568", "0.712"]
-    assert lines[5:] == ["failed samples: 0", "", str(paths[0])]
+    # LP x HM by its name, never as "objective" (the stored attribute's name).
+    assert [line.split()[0] for line in lines[2:8]] == list(tg.SCORES)
+    assert lines[4].split() == ["lp_x_hm", "0.72", "0.72", "0.72", "0", "0.64", "0.568", "0.712"]
+    assert lines[8:] == ["failed samples: 0", "", str(paths[0])]
+
+
+def test_transfer_gap_of_a_study_marks_its_objective(tmp_path: Path, capsys, monkeypatch) -> None:
+    import codesign.app.hardware.transfer_gap as tg
+
+    gap = _gap("info_lp_x_hm")
+    assert gap.to_json()["objective"] == "info_lp_x_hm"
+    monkeypatch.setattr(tg, "map_and_measure", lambda morph, out, **kw: (gap.to_json(), []))
+    assert main(["transfer-gap", str(ROOT / "morphologies/paper_best.toml"), "--out", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "study objective: info_lp_x_hm (info_lp_x_hm)"
+    assert lines[6].split() == ["info_lp_x_hm", "(objective)", "0.5", "0.5", "0.5", "0", "0.45", "0.405",
+                                "0.495"]  # fmt: skip
+    assert tg.objective_scores("pareto") == ("learning_performance", "haptic_memory")
+    assert tg.objective_scores("info_pareto") == ("info_lp", "info_hm")
+    assert tg.objective_scores("lp_x_hm") == ("lp_x_hm",) and tg.objective_scores(None) == ()
+    assert tg.gap_plot_data(gap).objective == ("info_lp_x_hm",)
 
 
 def test_a_study_name_means_the_same_to_every_command(tmp_path: Path, monkeypatch, capsys) -> None:

@@ -913,6 +913,16 @@ def _part_build(args: argparse.Namespace) -> Any:
     return build
 
 
+def _study_objective(args: argparse.Namespace) -> str | None:
+    """The objective of ``--study`` (None for a design file): what the transfer gap marks."""
+    if args.study is None:
+        return None
+    from codesign.search.analysis import load_results
+
+    study = load_results(args.study, args.storage)[1]
+    return None if study is None else study.objective
+
+
 class BuildSheet(Command):
     name = "build-sheet"
     help = "map a design to silicone pads, friction brakes and stock springs; write the build sheet"
@@ -999,7 +1009,7 @@ class TransferGap(Command):
         )
 
     def run(self, args: argparse.Namespace) -> int:
-        from codesign.app.hardware.transfer_gap import map_and_measure
+        from codesign.app.hardware.transfer_gap import map_and_measure, objective_scores
         from codesign.score.fidelity import resolve_fidelity
 
         resolve_fidelity(args.fidelity)  # refuse a bad preset before simulating
@@ -1008,6 +1018,7 @@ class TransferGap(Command):
             morph, args.out, fidelity=args.fidelity, n_samples=args.samples, seed=args.seed,
             tolerance_pct=args.tolerance, mould_policy=args.moulds, springs=tuple(args.springs),
             amplitude_rad=args.amplitude_rad, pads=_pads(args), build=_part_build(args),
+            objective=_study_objective(args),
         )  # fmt: skip
         if args.json:
             print(_json(result))
@@ -1015,12 +1026,16 @@ class TransferGap(Command):
             from codesign.app.tables import table
 
             mc = result["monte_carlo"]
+            objective = objective_scores(result["objective"])
+            if result["objective"] is not None:
+                print(f"study objective: {result['objective']} ({', '.join(objective)})")
             print(
                 table(
                     ["score", "target", "as built", "viscous", "gap", f"MC mean (n={result['n_samples']})",
                      "MC 5 %", "MC 95 %"],
-                    [[k, result["target"][k], result["as_built"][k], result["as_built_viscous"][k],
-                      result["gap"][k], mc[k]["mean"], mc[k]["p5"], mc[k]["p95"]]
+                    [[f"{k} (objective)" if k in objective else k, result["target"][k],
+                      result["as_built"][k], result["as_built_viscous"][k], result["gap"][k],
+                      mc[k]["mean"], mc[k]["p5"], mc[k]["p95"]]
                      for k in result["target"]],
                 )
             )  # fmt: skip

@@ -93,10 +93,10 @@ def _best(study: Any, url: str) -> tuple[dict[str, Any], float, int, int] | None
 
 
 def _gap_row(gap: Any, build: Any) -> dict[str, Any]:
-    st = gap.stats()["objective"]
+    st = gap.stats()["lp_x_hm"]
     return {
-        "as_built": gap.as_built["objective"],
-        "target": gap.target["objective"],
+        "as_built": gap.as_built["lp_x_hm"],
+        "target": gap.target["lp_x_hm"],
         "mc_mean": st["mean"],
         "mc_p5": st["p5"],
         "mc_p95": st["p95"],

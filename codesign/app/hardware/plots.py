@@ -17,13 +17,19 @@ if TYPE_CHECKING:  # transfer_gap draws with this module: the data type only, no
 
 __all__ = ["plot_transfer_gap", "plot_joint_targets"]
 
-_LABELS = {"learning_performance": "LP", "haptic_memory": "HM", "objective": "LP x HM"}
+_LABELS = {
+    "learning_performance": "LP",
+    "haptic_memory": "HM",
+    "lp_x_hm": "LP x HM",
+    "info_lp_x_hm": "information\nLP x HM",
+}
 
 
 def plot_transfer_gap(data: GapPlotData, path: Path) -> None:
-    """Target vs as-built LP, HM and LP x HM, with the Monte Carlo band and samples."""
+    """Target vs as-built LP, HM, LP x HM and information LP x HM, with the Monte Carlo band and
+    samples; the study's objective is marked on its tick label."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = plt.subplots(figsize=(8, 4))
     x = np.arange(len(data.scores))
     wd = 0.2
     ax.bar(x - 1.5 * wd, data.target, wd, label="target", color="C0")
@@ -38,7 +44,8 @@ def plot_transfer_gap(data: GapPlotData, path: Path) -> None:
             ax.scatter(
                 np.full(len(data.samples), x[i] + 1.5 * wd), data.samples[:, i], s=8, color="k", zorder=3
             )
-    ax.set_xticks(x, [_LABELS.get(s, s) for s in data.scores])
+    labels = [_LABELS.get(s, s) + ("\n(objective)" if s in data.objective else "") for s in data.scores]
+    ax.set_xticks(x, labels)
     ax.set(ylim=(0, 1.35), ylabel="score", title=data.title)
     ax.title.set_fontsize(9)
     ax.legend(fontsize=7, loc="upper center", ncol=2)

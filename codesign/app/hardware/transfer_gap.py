@@ -4,8 +4,9 @@ The target design, the as-built design (silicone pads, brakes simulated as they 
 MuJoCo's joint friction ``frictionloss``, stock springs), the as-built design with the brakes as
 their equivalent viscous damping (separates the brakes' Coulomb nature from the parts'
 rounding), and Monte Carlo samples of the as-built design (material spread and part tolerances,
-:func:`codesign.parts.mapping.monte_carlo`) are each evaluated at one fidelity; LP, HM and
-LP x HM are compared (mean and 5-95 % over the samples).
+:func:`codesign.parts.mapping.monte_carlo`) are each evaluated at one fidelity; LP, HM,
+LP x HM and their information companions are compared (mean and 5-95 % over the samples), each
+under its own name (:data:`SCORES`; never the stored name ``objective`` for LP x HM).
 """
 
 from __future__ import annotations
@@ -18,18 +19,39 @@ import numpy as np
 from codesign.design.changes import with_changes
 from codesign.exceptions import CodesignError
 from codesign.parts.mapping import Build, as_built_changes, monte_carlo
+from codesign.search.study import OBJECTIVE_KEYS, SCORE_NAMES
 from codesign.serialize import json_ready
 
-__all__ = ["TransferGap", "GapPlotData", "transfer_gap", "gap_plot_data", "SCORES"]
+__all__ = [
+    "TransferGap",
+    "GapPlotData",
+    "transfer_gap",
+    "gap_plot_data",
+    "SCORES",
+    "PLOTTED",
+    "objective_scores",
+]
 
-SCORES = ("learning_performance", "haptic_memory", "objective")
+#: The scores compared, by their names in the output, and the evaluation attribute of each: LP,
+#: HM, LP x HM (``lp_x_hm``), its information companion (``info_lp_x_hm``), all dimensionless in
+#: [0, 1], then the information of LP and HM [bits] (``info_lp``, ``info_hm``), so that a study's
+#: objective, whichever it is, is among them under its name.
+SCORES: dict[str, str] = {
+    "learning_performance": "learning_performance",
+    "haptic_memory": "haptic_memory",
+    "lp_x_hm": SCORE_NAMES["lp_x_hm"],
+    "info_lp_x_hm": SCORE_NAMES["info_lp_x_hm"],
+    "info_lp": SCORE_NAMES["info_lp"],
+    "info_hm": SCORE_NAMES["info_hm"],
+}
 
 
 @dataclass(frozen=True)
 class TransferGap:
     """Scores of each variant: ``target``, ``as_built``, ``as_built_viscous`` (dicts of
-    :data:`SCORES`), ``samples`` (n_ok, 3) in :data:`SCORES` order, ``failures`` the messages of
-    samples that could not be simulated."""
+    :data:`SCORES` by name), ``samples`` (n_ok, len(SCORES)) in :data:`SCORES` order,
+    ``failures`` the messages of samples that could not be simulated; ``objective``, the
+    objective of the study the design came from (None: a design file)."""
 
     design: str
     fidelity: str
@@ -39,6 +61,7 @@ class TransferGap:
     as_built_viscous: dict[str, float]
     samples: np.ndarray
     failures: list[str] = field(default_factory=list)
+    objective: str | None = None
 
     def stats(self) -> dict[str, dict[str, float]]:
         """Mean, 5 % and 95 % of each score over the Monte Carlo samples (NaN without any)."""
@@ -57,6 +80,7 @@ class TransferGap:
             "design": self.design,
             "fidelity": self.fidelity,
             "seed": self.seed,
+            "objective": self.objective,
             "n_samples": int(len(self.samples)),
             "target": json_ready(self.target),
             "as_built": json_ready(self.as_built),
@@ -69,12 +93,15 @@ class TransferGap:
 
 
 def _scores(ev: Any) -> dict[str, float]:
-    return {k: float(getattr(ev, k)) for k in SCORES}
+    return {name: float(getattr(ev, attr)) for name, attr in SCORES.items()}
 
 
-def transfer_gap(build: Build, fidelity: str = "quick", n_samples: int = 8, seed: int = 0) -> TransferGap:
+def transfer_gap(
+    build: Build, fidelity: str = "quick", n_samples: int = 8, seed: int = 0, objective: str | None = None
+) -> TransferGap:
     """Evaluate target, as-built (friction brakes), as-built (viscous brakes) and ``n_samples``
-    Monte Carlo samples of the as-built design at ``fidelity``.
+    Monte Carlo samples of the as-built design at ``fidelity``; ``objective``: the objective of
+    the study the design came from (its name, one of :data:`SCORES`' or a Pareto pair of them).
 
     Raises:
       CodesignError: the target or the nominal as-built design cannot be simulated (a sample
@@ -111,40 +138,59 @@ def transfer_gap(build: Build, fidelity: str = "quick", n_samples: int = 8, seed
             except CodesignError as exc:
                 failures.append(f"sample {i}: {exc}")
                 continue
-            rows.append([float(getattr(ev, k)) for k in SCORES])
+            rows.append(list(_scores(ev).values()))
         bar.advance()  # the last one done
     samples = np.array(rows).reshape(-1, len(SCORES))
-    return TransferGap(build.morphology.name, str(fidelity), seed, target, nominal, visc, samples, failures)
+    return TransferGap(
+        build.morphology.name, str(fidelity), seed, target, nominal, visc, samples, failures, objective
+    )
+
+
+#: The scores the figure draws: those in [0, 1], on one axis (the information in bits is not).
+PLOTTED = ("learning_performance", "haptic_memory", "lp_x_hm", "info_lp_x_hm")
 
 
 class GapPlotData(NamedTuple):
-    """What the transfer-gap figure draws: per score (rows of :data:`SCORES`) the target, the
-    as-built values, the samples' mean and 5-95 % band, and the samples themselves."""
+    """What the transfer-gap figure draws: per score (:data:`PLOTTED`, in order) the target, the
+    as-built values, the samples' mean and 5-95 % band, and the samples themselves; ``objective``
+    those of the scores the study maximized (:func:`objective_scores`)."""
 
     scores: tuple[str, ...]
-    target: np.ndarray  # (3,)
+    target: np.ndarray  # (n_scores,)
     as_built: np.ndarray
     as_built_viscous: np.ndarray
     mc_mean: np.ndarray
     mc_p5: np.ndarray
     mc_p95: np.ndarray
-    samples: np.ndarray  # (n, 3)
+    samples: np.ndarray  # (n_samples, n_scores)
     title: str
+    objective: tuple[str, ...] = ()
+
+
+def objective_scores(objective: str | None) -> tuple[str, ...]:
+    """The names in :data:`SCORES` of what ``objective`` (a study's) maximizes: ``("lp_x_hm",)``,
+    ``("learning_performance", "haptic_memory")`` for ``pareto``, ...; ``()`` for None."""
+    if objective is None:
+        return ()
+    keys = OBJECTIVE_KEYS[objective]
+    return tuple(name for name, attr in SCORES.items() if attr in keys)
 
 
 def gap_plot_data(gap: TransferGap) -> GapPlotData:
     st = gap.stats()
+    columns = [list(SCORES).index(k) for k in PLOTTED]
     return GapPlotData(
-        SCORES,
-        np.array([gap.target[k] for k in SCORES]),
-        np.array([gap.as_built[k] for k in SCORES]),
-        np.array([gap.as_built_viscous[k] for k in SCORES]),
-        np.array([st[k]["mean"] for k in SCORES]),
-        np.array([st[k]["p5"] for k in SCORES]),
-        np.array([st[k]["p95"] for k in SCORES]),
-        gap.samples,
+        PLOTTED,
+        np.array([gap.target[k] for k in PLOTTED]),
+        np.array([gap.as_built[k] for k in PLOTTED]),
+        np.array([gap.as_built_viscous[k] for k in PLOTTED]),
+        np.array([st[k]["mean"] for k in PLOTTED]),
+        np.array([st[k]["p5"] for k in PLOTTED]),
+        np.array([st[k]["p95"] for k in PLOTTED]),
+        gap.samples[:, columns],
         f"Transfer gap of {gap.design} ({gap.fidelity} fidelity, {len(gap.samples)} samples, "
         f"seed {gap.seed})",
+        tuple(k for k in objective_scores(gap.objective) if k in PLOTTED),
     )
 
 
@@ -161,11 +207,13 @@ def map_and_measure(
     amplitude_rad: float | None = None,
     pads: tuple[str, ...] | None = None,
     build: Any = None,
+    objective: str | None = None,
 ) -> tuple[dict[str, Any], list[Any]]:
     """Map ``morph``, measure its transfer gap and write ``transfer_gap.json``,
     ``transfer_gap.png`` and ``joints.png`` into ``out``; returns the JSON and the paths. A
     ``build`` given (the parts a trial in part space chose) is measured as it is, unmapped;
-    ``pads`` confines the mapping to those pad geometries (``map_design``'s ``pads``)."""
+    ``pads`` confines the mapping to those pad geometries (``map_design``'s ``pads``);
+    ``objective`` as :func:`transfer_gap` takes it."""
     import json
     from pathlib import Path
 
@@ -181,7 +229,7 @@ def map_and_measure(
             morph, motion, tolerance_pct=tolerance_pct, springs=catalogue, mould_policy=mould_policy,
             pads=pads,
         )  # fmt: skip
-    gap = transfer_gap(build, fidelity, n_samples, seed)
+    gap = transfer_gap(build, fidelity, n_samples, seed, objective)
     result = gap.to_json()
     result["region_material"] = dict(build.region_material)
     result["unreachable"] = build.unreachable
