@@ -145,3 +145,66 @@ def test_transfer_gap_counts_its_evaluations_on_a_terminal(monkeypatch) -> None:
     transfer_gap(build, fid, n_samples=1, seed=1)
     text = tty.getvalue()
     assert "\r" in text and "transfer gap of fixed: Monte Carlo sample 1/1" in text and "4/4" in text
+
+
+def test_a_staged_command_that_asks_for_lines_prints_one_per_stage_elsewhere() -> None:
+    plain = io.StringIO()
+    with Progress("transfer gap of x", 2, stream=plain, lines=True) as bar:
+        bar.stage("target")
+        bar.stage("Monte Carlo sample 1/1")
+        bar.advance()
+    assert plain.getvalue() == "transfer gap of x: target\ntransfer gap of x: Monte Carlo sample 1/1\n"
+
+
+def test_the_search_bar_starts_at_the_stored_count() -> None:
+    tty = FakeTerminal()
+    with SearchProgress("s", 12, stream=tty) as search:
+        search.counted(12)  # a finished study, rerun: nothing left to evaluate
+    assert "12/12" in tty.getvalue() and "trial/s" in tty.getvalue()
+    assert "0/12" not in tty.getvalue().rsplit("\r", 2)[-2]  # the last drawn bar is full
+    plain = io.StringIO()
+    with SearchProgress("s", 12, stream=plain) as search:
+        search.counted(5)
+    assert plain.getvalue() == ""  # no line: only finished trials print one
+
+
+def test_a_rerun_of_a_finished_study_shows_its_stored_count(tmp_path: Path, monkeypatch, capsys) -> None:
+    """The issue: rerunning a finished study on a terminal left the bar at 0/12 while the
+    summary said complete; and -v said "N trials stored" three times."""
+    base = (ROOT / "morphologies/uniform.toml").as_posix()
+    path = tmp_path / "done.toml"
+    path.write_text(
+        f'name = "done"\nbase = "{base}"\nn_trials = 2\n' + TINY + '[sampler]\nname = "random"\n' + S_AND_D
+    )
+    monkeypatch.chdir(tmp_path)
+    assert main(["-v", "optimize", str(path), "--json"]) == 0
+    err = capsys.readouterr().err
+    assert (
+        err.count("trials stored") == 1
+        and "study 'done' on sqlite:///runs/done/study.db: 0 trials stored" in err
+    )
+    tty = FakeTerminal()
+    monkeypatch.setattr(sys, "stderr", tty)
+    assert main(["optimize", str(path)]) == 0
+    frames = [f for f in tty.getvalue().split("\r") if "done:" in f]
+    assert frames and "2/2" in frames[-1] and "100%" in frames[-1]
+    assert capsys.readouterr().out.splitlines()[2] == "trials     complete=2"
+
+
+def test_transfer_gap_prints_a_line_per_evaluation_where_stderr_is_not_a_terminal(capsys) -> None:
+    from codesign.app.hardware.transfer_gap import transfer_gap
+    from codesign.design.spec import morphology_from_dict
+    from codesign.parts.mapping import given_motion, map_design
+    from codesign.score.fidelity import FIDELITIES
+
+    fid = replace(
+        FIDELITIES["quick"], n_initial_states=3, n_periods=3, n_washout=1, n_train=2, n_combinations=1
+    )
+    morph = morphology_from_dict({"name": "fixed"})
+    transfer_gap(map_design(morph, given_motion(morph, 0.1)), fid, n_samples=1, seed=1)
+    assert capsys.readouterr().err.splitlines() == [
+        "transfer gap of fixed: target",
+        "transfer gap of fixed: as built",
+        "transfer gap of fixed: as built, viscous brakes",
+        "transfer gap of fixed: Monte Carlo sample 1/1",
+    ]

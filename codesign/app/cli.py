@@ -211,7 +211,7 @@ class Optimize(Command):
         from codesign.app.progress import SearchProgress
 
         with SearchProgress(study.name, study.n_trials) as bar:
-            summary = optimize(study, args.storage, args.n_jobs, progress=bar.callback)
+            summary = optimize(study, args.storage, args.n_jobs, progress=bar.callback, counted=bar.counted)
         print(_json(summary) if args.json else _study_summary(summary))
         return 0
 
@@ -288,7 +288,7 @@ class Sweep(Command):
         from codesign.app.progress import SearchProgress
 
         with SearchProgress(study.name, size) as bar:
-            summary = sweep(study, args.storage, args.n_jobs, progress=bar.callback)
+            summary = sweep(study, args.storage, args.n_jobs, progress=bar.callback, counted=bar.counted)
         print(_json(summary) if args.json else _study_summary(summary))
         return 0
 

@@ -5,8 +5,10 @@ The contract, for every command:
 - **stderr is a terminal**: a bar (tqdm) that redraws in place; a command of known length
   (trials, Monte Carlo samples, studies) counts, a staged one (evaluate, bench) names the stage
   it is in. Messages that must stay (a failed trial) are written above the bar.
-- **stderr is not a terminal** (a pipe, a file, a test capturing it): nothing, except the
-  search's one line per trial (``lines=True``), kept as it was so that logs and tests read it.
+- **stderr is not a terminal** (a pipe, a file, a test capturing it): nothing, except where a
+  command asks for lines (``lines=True``): the search's one line per trial, kept as it was so
+  that logs and tests read it, and a staged command's one line per stage (``transfer-gap``, whose
+  evaluations take minutes).
 - **quiet**: nothing at all while ``logging.getLogger("codesign").getEffectiveLevel()`` is above
   ``logging.WARNING`` (the CLI's ``-q``/``--quiet`` sets it to ``ERROR``). :func:`enabled` says
   which; it is read when a :class:`Progress` is made.
@@ -93,11 +95,14 @@ class Progress:
             self.bar.update(n)
 
     def stage(self, name: str) -> None:
-        """The command now runs stage ``name`` (a staged command; ``total`` counts stages when given)."""
+        """The command now runs stage ``name`` (a staged command; ``total`` counts stages when
+        given); where stderr is not a terminal, with ``lines``, the line ``desc: name``."""
         if self.bar is not None:
             if self.bar.total is not None and self.bar.n < self.bar.total and self.bar.desc != self.desc:
                 self.bar.update(1)  # the previous stage is done
             self.bar.set_description_str(f"{self.desc}: {name}")
+        else:
+            self.line(f"{self.desc}: {name}")
 
     def goto(self, done: int, note: str | None = None) -> None:
         """``done`` steps are done in all (a resumed search starts past zero)."""
@@ -131,6 +136,16 @@ class SearchProgress(Progress):
     def callback(self) -> Callable[[TrialProgress], None] | None:
         """:meth:`report`, or ``None`` when quiet (worker processes then print nothing either)."""
         return self.report if self.on else None
+
+    def counted(self, done: int) -> None:
+        """The budget the stored trials use (``optimize``'s ``counted``): the bar shows it (a
+        rerun of a finished study is full, not at zero); no line where stderr is not a terminal.
+        Before any trial ran here, the stored ones are the bar's start, not counted in its rate."""
+        if self.bar is not None and self.bar.n == self.bar.initial == 0:
+            self.bar.n = self.bar.initial = self.bar.last_print_n = done
+            self.bar.refresh()
+        else:
+            self.goto(done)
 
     def report(self, p: TrialProgress) -> None:
         if self.bar is None:

@@ -47,10 +47,12 @@ def sweep(
     storage_url: str | None = None,
     n_jobs: int = 1,
     progress: Callable[[TrialProgress], None] | None = None,
+    counted: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
     """Evaluate every grid point not yet evaluated; the summary of
-    :func:`~codesign.search.optimize.best_summary` plus ``grid_size``."""
+    :func:`~codesign.search.optimize.best_summary` plus ``grid_size`` (``progress`` and
+    ``counted`` as :func:`~codesign.search.optimize.optimize` takes them)."""
     gstudy = grid_study(study)
-    summary = optimize(gstudy, storage_url, n_jobs, progress=progress)
+    summary = optimize(gstudy, storage_url, n_jobs, progress=progress, counted=counted)
     summary["grid_size"] = gstudy.n_trials
     return summary

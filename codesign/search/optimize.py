@@ -150,8 +150,11 @@ def make_pruner(study: Study) -> optuna.pruners.BasePruner:
     return optuna.pruners.MedianPruner(**options)
 
 
-def open_study(study: Study, storage_url: str | None = None) -> tuple[optuna.Study, str]:
-    """Create or load the Optuna study (same name, same storage)."""
+def open_study(
+    study: Study, storage_url: str | None = None, *, announce: bool = True
+) -> tuple[optuna.Study, str]:
+    """Create or load the Optuna study (same name, same storage); ``announce`` logs (INFO) the
+    storage and how many trials it holds (a worker and a reopening leave that to the opener)."""
     url = storage_url or default_storage(study)
     storage = open_storage(url)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -166,7 +169,7 @@ def open_study(study: Study, storage_url: str | None = None) -> tuple[optuna.Stu
     keys = OBJECTIVE_KEYS[study.objective]
     ostudy.set_metric_names(list(keys) if len(keys) > 1 else [study.objective])
     ostudy.set_user_attr(STUDY_FILE_ATTR, str(Path(study.source).resolve()))  # for names elsewhere
-    if log.isEnabledFor(logging.INFO):  # counting the trials reads them all
+    if announce and log.isEnabledFor(logging.INFO):  # counting the trials reads them all
         log.info(
             "study %r on %s: %d trials stored",
             study.name,
@@ -440,7 +443,7 @@ def run_worker(
     retries) trials whose worker died. ``reuse`` False simulates every trial, even one whose
     evaluation key a COMPLETE trial holds (benchmarks). ``callbacks`` run after each trial as
     Optuna's (a benchmark's clock, a stop rule), after the budget's."""
-    ostudy, url = open_study(study, storage_url)
+    ostudy, url = open_study(study, storage_url, announce=False)  # optimize() said which
     store = artifact_store(url)
     storage = read_storage(url)  # where a reused trial's artifacts are listed
     dists = search_space(study)
@@ -697,14 +700,21 @@ def optimize(
     storage_url: str | None = None,
     n_jobs: int = 1,
     progress: Callable[[TrialProgress], None] | None = None,
+    counted: Callable[[int], None] | None = None,
 ) -> dict[str, Any]:
     """Run ``n_jobs`` workers (processes) on the study until its budget is used; summary, with
     ``stale_trials``: the stored results this code would not give (:mod:`codesign.search.stale`;
     one warning line where there are any), of them ``stale_trials_without_key``. They are kept and
-    count toward the budget (a grid evaluates no point of theirs again) and are never reused."""
+    count toward the budget (a grid evaluates no point of theirs again) and are never reused.
+    ``progress`` gets each finished trial of this process's worker; ``counted`` how much of the
+    budget the stored trials use (at most ``n_trials``), before the workers start and after they
+    end, so that a resumed or finished study's bar starts at its stored count."""
     url = storage_url or default_storage(study)
     ostudy, _ = open_study(study, url)  # create it once before workers race to
-    stale = warn_stale(study, ostudy.get_trials(deepcopy=False), redact_url(url), resuming=True)
+    trials = ostudy.get_trials(deepcopy=False)
+    stale = warn_stale(study, trials, redact_url(url), resuming=True)
+    if counted is not None:
+        counted(min(_counted(trials), study.n_trials))
     if n_jobs <= 1:
         run_worker(study, url, n_jobs_readout=-1, progress=progress)
     else:
@@ -724,7 +734,9 @@ def optimize(
                 os.environ.pop("CODESIGN_NTHREAD", None)
             else:
                 os.environ["CODESIGN_NTHREAD"] = previous
-    ostudy, _ = open_study(study, url)
+    ostudy, _ = open_study(study, url, announce=False)
+    if counted is not None:
+        counted(min(_counted(ostudy.get_trials(deepcopy=False)), study.n_trials))
     summary = best_summary(study, ostudy)
     summary["stale_trials"] = stale.n_stale
     summary["stale_trials_without_key"] = len(stale.no_key)

@@ -120,7 +120,9 @@ def transfer_gap(
     mc = monte_carlo(build, n_samples, seed)
     rows, failures = [], []
     # On a terminal, a bar over the evaluations: target, as built, viscous, then each sample.
-    with Progress(f"transfer gap of {build.morphology.name}", 3 + n_samples, unit="evaluation") as bar:
+    # Elsewhere (a pipe, a log file), one line per evaluation on stderr.
+    desc = f"transfer gap of {build.morphology.name}"
+    with Progress(desc, 3 + n_samples, unit="evaluation", lines=True) as bar:
         bar.stage("target")
         target = _scores(evaluate(build.morphology, fidelity))
         bar.stage("as built")
