@@ -134,7 +134,7 @@ def test_a_fixed_class_set_drops_the_custom_damping() -> None:
         ("joints.stiffness_Nm_per_rad[C5].x", "an index [C5] or [0] is only allowed on the last field"),
         (
             "joints.stiffness Nm",
-            "'stiffness Nm' is not a field name (letters, digits, '_'; then [C5] or [0])",
+            "'stiffness Nm' is not a field name (ASCII letters, digits, '_'; then [C5] or [0])",
         ),
         ("", "expected a dotted spec field, e.g. joints.stiffness_Nm_per_rad"),
     ],

@@ -235,18 +235,21 @@ def test_a_reader_never_makes_a_sqlite_file(tmp_path: Path) -> None:
         (f'name = "{"n" * 300}"\n', "s.toml", "n" * 300),
         ('name = "a/b"\n', "s.toml", "a/b"),
         ('name = "-x"\n', "s.toml", "-x"),
+        ('name = "étude"\n', "s.toml", "étude"),  # a letter, but not ASCII: the message says ASCII
     ],
-    ids=["dotdot", "dot", "dotdot-stem", "300-characters", "slash", "dash-first"],
+    ids=["dotdot", "dot", "dotdot-stem", "300-characters", "slash", "dash-first", "non-ascii"],
 )
 def test_a_study_name_is_one_folder_name(
     tmp_path: Path, head: str, filename: str, name: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
     path = study_file(tmp_path, head, filename)
-    with pytest.raises(SpecError, match="expected 1 to 100 letters, digits, '_', '-' or '.', starting with"):
+    with pytest.raises(
+        SpecError, match=r"expected 1 to 100 ASCII letters \(A-Z, a-z\), digits, '_', '-' or '\.'"
+    ):
         load_study(path)
     before = files(tmp_path)
     err = one_line_exit_2(["optimize", str(path)], capsys)
-    assert f": name = {name!r}: expected 1 to 100 letters" in err
+    assert f": name = {name!r}: expected 1 to 100 ASCII letters (A-Z, a-z)" in err
     assert files(tmp_path) == before  # no runs/, no study.db or artifacts/ beside it
 
 

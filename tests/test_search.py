@@ -135,6 +135,22 @@ def test_bad_base_changes(tmp_path: Path, body: str, expected: str) -> None:
     assert str(info.value).startswith(f"{path}: {expected}")
 
 
+@pytest.mark.parametrize(("field", "kind"), [("base", "morphology"), ("extends", "study"),
+                                             ("base_changes", "spec")])  # fmt: skip
+def test_a_folder_named_as_a_file_is_called_a_folder(tmp_path: Path, field: str, kind: str) -> None:
+    path = tmp_path / "s.toml"
+    path.write_text(f'{field} = "{tmp_path.as_posix()}"\n' + ONE_PARAMETER)  # e.g. base = "/tmp"
+    with pytest.raises(SpecError) as info:
+        load_study(path)
+    assert str(info.value) == (
+        f"{path}: {field} = '{tmp_path.as_posix()}': is a folder ({tmp_path}); expected a {kind} file"
+    )
+    path.write_text(f'{field} = "nope.toml"\n' + ONE_PARAMETER)
+    with pytest.raises(SpecError) as info:
+        load_study(path)
+    assert str(info.value) == f"{path}: {field} = 'nope.toml': no such {kind} file ({tmp_path / 'nope.toml'})"
+
+
 @pytest.mark.parametrize(
     ("body", "expected"),
     [

@@ -127,7 +127,10 @@ def _parse(source: str, path: str, value: Any) -> list[_Part]:
         m = _PART.match(part)
         if m is None:
             raise SpecError(
-                source, path, value, f"{part!r} is not a field name (letters, digits, '_'; then [C5] or [0])"
+                source,
+                path,
+                value,
+                f"{part!r} is not a field name (ASCII letters, digits, '_'; then [C5] or [0])",
             )
         parts.append((m["key"], m["index"]))
     if any(index is not None for _, index in parts[:-1]):

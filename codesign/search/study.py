@@ -317,6 +317,16 @@ def _fail(source: str, fieldpath: str, value: Any, allowed: str) -> SpecError:
     return SpecError(source, fieldpath, value, allowed)
 
 
+def _referenced_file(source: str, fieldpath: str, ref: str, path: Path, kind: str) -> Path:
+    """``path``, the file a study file's ``fieldpath`` names (``ref``, resolved), where it is
+    one; else a SpecError that says whether it is missing or a folder."""
+    if path.is_dir():
+        raise _fail(source, fieldpath, ref, f"is a folder ({path}); expected a {kind} file")
+    if not path.is_file():
+        raise _fail(source, fieldpath, ref, f"no such {kind} file ({path})")
+    return path
+
+
 def _parameter(
     source: str, i: int, table: Any, base: Morphology | None = None, space: str = "spec"
 ) -> Parameter:
@@ -430,9 +440,7 @@ def _extended(source: str, path: Path, data: dict[str, Any]) -> dict[str, Any]:
     ref = data["extends"]
     if not isinstance(ref, str):
         raise _fail(source, "extends", ref, "expected the path of another study file")
-    parent_path = (path.parent / ref).resolve()
-    if not parent_path.is_file():
-        raise _fail(source, "extends", ref, f"no such study file ({parent_path})")
+    parent_path = _referenced_file(source, "extends", ref, (path.parent / ref).resolve(), "study")
     parent = read_toml(parent_path)
     if "extends" in parent:
         raise _fail(source, "extends", ref, "that file extends another; extends does not chain")
@@ -533,9 +541,9 @@ def _base(source: str, path: Path, data: Mapping[str, Any]) -> Morphology:
     if base_ref == "default":
         base = default_morphology()
     else:
-        base_path = (path.parent / base_ref).resolve()
-        if not base_path.is_file():
-            raise _fail(source, "base", base_ref, f"no such morphology file ({base_path})")
+        base_path = _referenced_file(
+            source, "base", base_ref, (path.parent / base_ref).resolve(), "morphology"
+        )
         base = load_morphology(base_path)
     changes = _base_changes(source, path, data)
     if not changes:
@@ -555,9 +563,7 @@ def _base_changes(source: str, path: Path, data: Mapping[str, Any]) -> dict[str,
     paper's setting of ``studies/paper/ideal/``: ``morphologies/paper_setting.toml``)."""
     ref = data.get("base_changes", {})
     if isinstance(ref, str):
-        file = (path.parent / ref).resolve()
-        if not file.is_file():
-            raise _fail(source, "base_changes", ref, f"no such spec file ({file})")
+        file = _referenced_file(source, "base_changes", ref, (path.parent / ref).resolve(), "spec")
         ref = {k: v for k, v in read_toml(file).items() if k not in ("name", "description")}
     if not isinstance(ref, Mapping) or not all(isinstance(v, Mapping) for v in ref.values()):
         raise _fail(source, "base_changes", ref, "expected a table of spec tables, or a spec file's path")

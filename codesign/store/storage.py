@@ -48,7 +48,8 @@ __all__ = [
 RUNS_DIR = Path("runs")
 HEARTBEAT_S = 10
 GRACE_S = 30
-#: A study name: one folder name under ``runs/`` (never ``.`` or ``..``), at most 100 characters.
+#: A study name: one folder name under ``runs/`` (never ``.`` or ``..``), at most 100 characters,
+#: ASCII only, so that it is the same file name and storage key on every file system and database.
 STUDY_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
 #: Seconds a PostgreSQL (or other server) connection may take before it is refused, unless the
 #: URL sets ``connect_timeout`` itself.
@@ -66,8 +67,8 @@ def check_study_name(source: str, name: object, field: str = "name") -> str:
             source,
             field,
             name,
-            "expected 1 to 100 letters, digits, '_', '-' or '.', starting with a letter or digit "
-            "(the study's folder under runs/)",
+            "expected 1 to 100 ASCII letters (A-Z, a-z), digits, '_', '-' or '.', starting with a "
+            "letter or digit (the study's folder under runs/ and its name in any storage)",
         )
     return name
 
