@@ -663,3 +663,63 @@ def test_a_model_note_table_may_wrap_its_headers():
     note = {"title": "t", "text": "x", "table": [{"slowest_mode_Hz": 0.6, "left_after_one_period": 0.2}]}
     page = _html({}, {}, [], [note], "")
     assert "<th>slowest_<wbr>mode_<wbr>Hz</th>" in page and "th { overflow-wrap: anywhere; }" in page
+
+
+def _log_axis_labels_overlap(fig) -> list[tuple[str, str]]:
+    """The pairs of tick labels (major and minor) of a log axis of ``fig`` that overlap as drawn."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    pairs = []
+    for ax in fig.axes:
+        frame = ax.get_window_extent(renderer)
+        for axis, along in ((ax.xaxis, "x"), (ax.yaxis, "y")):
+            if axis.get_scale() != "log":
+                continue
+            lo, hi = (frame.x0, frame.x1) if along == "x" else (frame.y0, frame.y1)
+            boxes = []
+            for label in axis.get_ticklabels(which="both"):
+                box = label.get_window_extent(renderer)
+                middle = (box.x0 + box.x1) / 2 if along == "x" else (box.y0 + box.y1) / 2
+                if label.get_visible() and label.get_text() and lo - 1 <= middle <= hi + 1:
+                    boxes.append((label.get_text(), box))
+            pairs += [(a, b) for i, (a, p) in enumerate(boxes) for b, q in boxes[i + 1 :] if p.overlaps(q)]
+    return pairs
+
+
+def test_the_reports_log_axes_never_overlap_their_tick_labels() -> None:
+    """The issue: on a log axis shorter than a decade or two, matplotlib labels the minor ticks
+    (2 x 10^1, 3 x 10^1, 4 x 10^1, ...) and they overlap; the report's figures label 1-2-5 ticks
+    in plain numbers instead."""
+    from codesign.app.plotting import pyplot
+    from codesign.app.report.figures import FIGURES
+
+    def lp(speed: float, s: float, d: float) -> float:
+        return (0.9 if 45 <= speed <= 90 else 0.5) if s == (10.0 if speed <= 45 else 0.1) else 0.2
+
+    grid = grid_results(lp)  # input speeds 15 ... 240 deg/s, as the paper's grid
+    windows = {"paper_best": {"windows": [10, 20, 50, 100, 200, 350, 700], "accuracy": [0.5] * 7}}
+    two = {"hm": [[0.5, 0.6], [0.7, 0.8]], "damping_ratio": [0.5, 2.0], "stiffness_ratio": [0.5, 2.0],
+           "caudal_damping": 0.09, "by_caudal_damping": [
+               {"caudal_damping_Nms_per_rad": d, "best_hm": 0.6, "uniform_hm": 0.5} for d in (0.03, 0.09, 0.3)]}  # fmt: skip
+    claims = [C.claim_1(grid), C.claim_2(grid), C.claim_8([]), C.claim_6(None, None)]
+    claims[2] = claims[2]._replace(verdict="partly", figure=windows)
+    claims[3] = claims[3]._replace(verdict="partly", figure={"two_region": two})
+    plt = pyplot()
+    for claim in claims:
+        fig = FIGURES[claim.number](claim)
+        assert any(a.get_xscale() == "log" or a.get_yscale() == "log" for a in fig.axes)
+        assert _log_axis_labels_overlap(fig) == [], f"claim {claim.number}"
+        plt.close(fig)
+
+
+def test_log_tick_values_are_1_2_5_on_short_axes_and_decades_on_long_ones() -> None:
+    from codesign.app.plotting import log_tick_values
+
+    assert log_tick_values(15.0, 250.0) == [20.0, 50.0, 100.0, 200.0]  # claim 1's input speeds
+    assert log_tick_values(0.15, 0.6) == [0.2, 0.3, 0.5]
+    assert log_tick_values(0.1, 17.5) == [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0]  # the S range
+    assert log_tick_values(0.05, 500.0) == [0.1, 1.0, 10.0, 100.0]
+    assert log_tick_values(1e-4, 1e4) == [1e-4, 1e-2, 1.0, 1e2, 1e4]  # every other decade
+    assert log_tick_values(0.3, 0.45) == [0.3, 0.4] and log_tick_values(1.0, 1.01) == [1.0, 1.01]
+    with pytest.raises(ValueError, match="expected 0 < low < high"):
+        log_tick_values(0.0, 1.0)

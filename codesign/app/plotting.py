@@ -3,6 +3,7 @@ here simulates. Matplotlib is imported only in this module (Agg back end, PNG fi
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -14,7 +15,7 @@ from codesign.score.evaluate import Evaluation
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["write_evaluation_plots"]
+__all__ = ["write_evaluation_plots", "log_tick_values", "log_ticks"]
 
 
 def pyplot() -> Any:
@@ -33,6 +34,46 @@ def save_figure(fig: Figure, path: Path, dpi: int = 120, tight: bool = True) -> 
         fig.tight_layout()
     fig.savefig(path, dpi=dpi)
     pyplot().close(fig)
+
+
+def log_tick_values(low: float, high: float) -> list[float]:
+    """Where a log axis from ``low`` to ``high`` (both > 0) puts its labelled ticks, so that no
+    two labels crowd: 1, 2, 3 and 5 times each power of ten on an axis of at most one decade,
+    1, 2 and 5 times up to 2.5 decades, every power of ten up to six decades and every k-th
+    beyond; 1 ... 9 times each power where that gives fewer than two ticks, and the two ends
+    where even that does.
+
+    Raises:
+      ValueError: unless 0 < low < high.
+    """
+    if not 0 < low < high:
+        raise ValueError(f"expected 0 < low < high, got {low}, {high}")
+    decades = math.log10(high / low)
+    first, last = math.floor(math.log10(low)), math.ceil(math.log10(high))
+
+    def ticks(multiples: tuple[int, ...], every: int) -> list[float]:
+        values = [float(f"{m * 10.0**k:.12g}") for k in range(first, last + 1, every) for m in multiples]
+        return [v for v in values if low * (1 - 1e-9) <= v <= high * (1 + 1e-9)]
+
+    subs = (1, 2, 3, 5) if decades <= 1 else (1, 2, 5) if decades <= 2.5 else (1,)
+    for values in (ticks(subs, max(1, math.ceil(decades / 6))), ticks(tuple(range(1, 10)), 1)):
+        if len(values) >= 2:
+            return values
+    return [low, high]
+
+
+def log_ticks(ax: Any, axis: str = "x") -> None:
+    """Label a log ``axis`` of ``ax`` (``"x"`` or ``"y"``) at :func:`log_tick_values` of its
+    limits, in plain numbers (``0.2``, ``50``), and leave the minor ticks unlabelled: the minor
+    labels matplotlib puts on a short log axis (``2 x 10^1``, ``3 x 10^1``, ...) overlap."""
+    from matplotlib.ticker import FixedLocator, FuncFormatter, NullFormatter
+
+    low, high = ax.get_xlim() if axis == "x" else ax.get_ylim()
+    low, high = sorted((low, high))
+    target = ax.xaxis if axis == "x" else ax.yaxis
+    target.set_major_locator(FixedLocator(log_tick_values(low, high)))
+    target.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    target.set_minor_formatter(NullFormatter())
 
 
 def _class_colors(n: int) -> list[tuple[float, float, float, float]]:

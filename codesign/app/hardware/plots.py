@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from codesign.app.plotting import pyplot, save_figure
+from codesign.app.plotting import log_ticks, pyplot, save_figure
 from codesign.design.spec import JOINT_NAMES
 from codesign.parts.mapping import Build, MonteCarlo
 
@@ -73,6 +73,7 @@ def plot_joint_targets(build: Build, mc: MonteCarlo, path: Path) -> None:
         ax.plot(k, pred, "o-", color="C1", ms=3, label="as built, nominal")
         ax.plot(k, tgt, "k--", label="target")
         ax.set(ylabel=unit, yscale="log")
+        log_ticks(ax, "y")
         ax.legend(fontsize=7)
     axes[1].set_xticks(k, JOINT_NAMES, fontsize=7)
     axes[0].set_title(f"{build.morphology.name}: targets and the built joints", fontsize=9)

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from codesign.app.plotting import pyplot
+from codesign.app.plotting import log_ticks, pyplot
 from codesign.app.report.claims import Claim
 
 __all__ = ["FIGURES", "draw"]
@@ -51,6 +51,7 @@ def fig_1(c: Claim) -> Any:
     a.set_xlabel("input speed A/T [deg/s]")
     a.set_ylabel("best learning performance")
     a.set_ylim(0, 1.05)
+    log_ticks(a, "x")
     a.legend()
     _map(b, f["lp_map"], f"LP at {_at(f['lp_map'])}")
     fig.tight_layout()
@@ -67,6 +68,8 @@ def fig_2(c: Claim) -> Any:
     ax.loglog(sp[mid], st[mid], "o", color="C0", label=band)
     ax.set_xlabel("input speed A/T [deg/s]")
     ax.set_ylabel("stiffness at the best LP [Nm/rad]")
+    log_ticks(ax, "x")
+    log_ticks(ax, "y")
     ax.legend()
     return fig
 
@@ -188,6 +191,7 @@ def fig_6(c: Claim) -> Any:
         b.semilogx(d, [r["uniform_hm"] for r in t["by_caudal_damping"]], "s--", label="uniform")
         b.set_xlabel("caudal damping [Nms/rad]")
         b.set_ylabel("haptic memory")
+        log_ticks(b, "x")
         b.legend()
     if "three_region" in f:
         a = axes.pop(0)
@@ -240,6 +244,7 @@ def fig_8(c: Claim) -> Any:
     ax.set_xlabel("window Delta t' [samples]")
     ax.set_ylabel("real-time accuracy")
     ax.set_ylim(0, 1.05)
+    log_ticks(ax, "x")
     ax.legend()
     return fig
 
