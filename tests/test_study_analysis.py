@@ -14,11 +14,15 @@ from optuna.trial import TrialState, create_trial
 from codesign.app.cli import main
 from codesign.search import load_study
 from codesign.search.analysis import (
+    complete_trials,
     heatmap_data,
     history_data,
     importance_data,
+    parameter_label,
+    parameter_unit,
     pareto_data,
     pareto_mask,
+    stored_objective,
 )
 from codesign.search.grid import grid_size
 from codesign.search.optimize import optimize
@@ -127,17 +131,73 @@ def test_pareto_mask_on_known_points() -> None:
 
 
 def test_pareto_data_and_best_on_the_front(tiny: Tiny) -> None:
-    rows = [({"s": float(i + 1)}, {"learning_performance": lp, "haptic_memory": hm}) for i, (lp, hm) in
-            enumerate([(1.0, 0.1), (0.6, 0.6), (0.5, 0.5), (0.2, 0.9)])]  # fmt: skip
-    p = pareto_data(synthetic(rows))
+    rows = [({"s": float(i + 1)}, {"learning_performance": lp, "haptic_memory": hm, "objective": lp * hm})
+            for i, (lp, hm) in enumerate([(1.0, 0.1), (0.6, 0.6), (0.5, 0.5), (0.2, 0.9)])]  # fmt: skip
+    p = pareto_data(synthetic(rows), "lp_x_hm")
+    assert (p.x, p.y, p.objective) == ("lp", "hm", "lp_x_hm")
     assert p.on_front.tolist() == [True, True, False, True] and p.best == 1
-    real = pareto_data(tiny.ostudy)
-    assert len(real.number) == 4
-    points = np.column_stack([real.lp, real.hm])
+    assert p.best_label == "best lp_x_hm"
+    real = pareto_data(tiny.ostudy)  # the stored study's own objective: lp_x_hm
+    assert real.objective == "lp_x_hm" and len(real.number) == 4
+    points = np.column_stack([real.x_values, real.y_values])
     naive = [not any((q >= pt).all() and (q > pt).any() for q in points) for pt in points]
     assert real.on_front.tolist() == naive
-    products = np.where(real.on_front, real.lp * real.hm, -1)
-    assert real.best == real.number[int(np.argmax(products))]
+    best = max(complete_trials(tiny.ostudy), key=lambda t: (t.value, -t.number))
+    assert real.best == best.number  # the study's best, as the summary picks it
+
+
+@pytest.mark.filterwarnings("ignore::optuna.exceptions.ExperimentalWarning")  # set_metric_names
+def test_pareto_data_is_in_the_pair_the_study_maximized() -> None:
+    """An information objective's plot is the information pair, in bits (the issue: LP and HM,
+    all near 1.0 at quick fidelity, although the study maximized the information objective)."""
+    attrs = [  # (LP, HM, information of LP, of HM, information objective)
+        (1.0, 1.0, 1.2, 0.3, 0.04), (1.0, 0.9, 1.5, 1.4, 0.2), (0.9, 1.0, 0.4, 1.5, 0.06),
+    ]  # fmt: skip
+    rows = [({"s": float(i + 1)}, {"learning_performance": a, "haptic_memory": b, "learning_information_bits": c,
+              "haptic_information_bits": d, "information_objective": e, "objective": e})
+            for i, (a, b, c, d, e) in enumerate(attrs)]  # fmt: skip
+    study = synthetic(rows)
+    study.set_metric_names(["info_lp_x_hm"])  # what open_study records
+    assert stored_objective(study) == "info_lp_x_hm"
+    p = pareto_data(study)
+    assert (p.x, p.y) == ("info_lp", "info_hm") and p.x_values.tolist() == [1.2, 1.5, 0.4]
+    assert p.x_label == "learning information [bits] (LP's companion)"
+    assert p.y_label == "haptic information [bits] (HM's companion)"
+    assert p.on_front.tolist() == [False, True, True] and p.best == 1
+    accuracy = pareto_data(study, "pareto")  # the same trials in LP and HM
+    assert (accuracy.x, accuracy.y) == ("lp", "hm") and accuracy.on_front.tolist() == [True, False, False]
+    assert accuracy.best == 0 and accuracy.best_label == "best lp x hm on the front"
+    assert accuracy.x_label == "learning performance LP (accuracy)"
+    pair = optuna.create_study(directions=["maximize", "maximize"])
+    pair.set_metric_names(["learning_information_bits", "haptic_information_bits"])
+    assert stored_objective(pair) == "info_pareto"
+    assert stored_objective(optuna.create_study()) == "lp_x_hm"  # none recorded
+
+
+def test_axis_labels_carry_the_parameters_units() -> None:
+    assert parameter_label("stiffness", "joints.stiffness_Nm_per_rad") == "stiffness S [Nm/rad]"
+    assert parameter_label("damping", "joints.damping_Nms_per_rad") == "damping D [Nms/rad]"
+    assert parameter_label("S", "joints.regions.caudal.stiffness_Nm_per_rad") == "S [Nm/rad]"
+    assert parameter_label("s5", "joints.stiffness_Nm_per_rad[C5]") == "s5 S [Nm/rad]"
+    assert parameter_label("period", "input.period_s") == "period T [s]"
+    assert parameter_label("amplitude", "input.amplitude_deg") == "amplitude A [deg]"
+    assert parameter_label("k1", "ligaments.first_stiffness_N_per_m") == "k1 [N/m]"
+    assert parameter_label("ratio", "joints.regions.cranial.stiffness_ratio") == "ratio"
+    assert parameter_label("stiffness") == "stiffness"  # no study file: no path, no unit
+    assert parameter_unit("joints.friction_Nm") == "Nm" and parameter_unit("noise.seed") == ""
+
+
+def test_a_sampled_study_is_drawn_as_its_points_and_a_grid_as_cells(tiny: Tiny) -> None:
+    rows = [({"stiffness": s, "damping": d}, {"objective": v})
+            for s, d, v in [(0.2, 0.15, 0.1), (1.3, 0.4, 0.7), (9.0, 0.8, 0.3)]]  # fmt: skip
+    sampled = heatmap_data(synthetic(rows), "stiffness", "damping", study=load_study(tiny.toml))
+    assert sampled.sampled and sampled.counts.sum() == 3 and sampled.counts.size == 9
+    assert sampled.point_x.tolist() == [0.2, 1.3, 9.0] and sampled.point_y.tolist() == [0.15, 0.4, 0.8]
+    assert sampled.point_value.tolist() == [0.1, 0.7, 0.3] and sampled.point_cell.tolist() == [[0, 0]] * 3
+    assert (sampled.x_label, sampled.y_label) == ("stiffness S [Nm/rad]", "damping D [Nms/rad]")
+    grid = heatmap_data(tiny.ostudy, "stiffness", "damping")  # the 2 x 2 grid, every cell filled
+    assert not grid.sampled and len(grid.point_x) == 4
+    assert grid.x_label == "stiffness"  # without the study file, the name alone
 
 
 def test_importances_are_seeded_and_degrade_gracefully(tiny: Tiny) -> None:

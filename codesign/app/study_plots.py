@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import optuna
 
-from codesign.app.plotting import pyplot, save_figure
+from codesign.app.plotting import log_ticks, pyplot, save_figure
 from codesign.app.staging import final_path, staged
 from codesign.search.analysis import (
     VALUES,
@@ -76,7 +76,8 @@ def _fmt(v: Any) -> str:
 
 def draw_heatmap(data: HeatmapData, path: Path, label: str | None = None) -> None:
     """One panel per outer cell (rows: ``outer[0]``, columns: ``outer[1]``), a shared colour
-    scale; log axes for log-scale parameters."""
+    scale; log axes for log-scale parameters. A grid study's map is its cells; a sampled one's
+    (``data.sampled``) its trials, each a point coloured by its value."""
     plt = pyplot()
     n_rows, n_cols = data.z.shape[:2]
     fig, axes = plt.subplots(
@@ -92,28 +93,42 @@ def draw_heatmap(data: HeatmapData, path: Path, label: str | None = None) -> Non
     ye, y_numeric = _edges(data.y_values, data.y_log)
     finite = data.z[np.isfinite(data.z)]
     vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-    mesh = None
+    units = data.outer_units or ("",) * len(data.outer)
+    mappable = None
     for r in range(n_rows):
         for c in range(n_cols):
             ax = axes[r, c]
-            mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(data.z[r, c]), vmin=vmin, vmax=vmax)
+            if data.sampled:
+                here = (data.point_cell[:, 0] == r) & (data.point_cell[:, 1] == c)
+                order = np.argsort(data.point_value[here])  # the best drawn last, on top
+                mappable = ax.scatter(
+                    data.point_x[here][order], data.point_y[here][order], c=data.point_value[here][order],
+                    vmin=vmin, vmax=vmax, s=36, edgecolors="k", linewidths=0.4,
+                )  # fmt: skip
+            else:
+                mappable = ax.pcolormesh(xe, ye, np.ma.masked_invalid(data.z[r, c]), vmin=vmin, vmax=vmax)
             if x_numeric and data.x_log:
                 ax.set_xscale("log")
+                log_ticks(ax, "x")
             if y_numeric and data.y_log:
                 ax.set_yscale("log")
+                log_ticks(ax, "y")
             if not x_numeric:
                 ax.set_xticks(range(len(data.x_values)), [_fmt(v) for v in data.x_values])
             if not y_numeric:
                 ax.set_yticks(range(len(data.y_values)), [_fmt(v) for v in data.y_values])
-            title = [f"{n} = {_fmt(data.outer_values[i][(r, c)[i]])}" for i, n in enumerate(data.outer)]
+            title = [
+                f"{n} = {_fmt(data.outer_values[i][(r, c)[i]])}{' ' + units[i] if units[i] else ''}"
+                for i, n in enumerate(data.outer)
+            ]
             if title:
                 ax.set_title(", ".join(title), fontsize=8)
             if r == n_rows - 1:
-                ax.set_xlabel(data.x)
+                ax.set_xlabel(data.x_label or data.x)
             if c == 0:
-                ax.set_ylabel(data.y)
-    assert mesh is not None
-    fig.colorbar(mesh, ax=axes, label=label or data.value, shrink=0.9)
+                ax.set_ylabel(data.y_label or data.y)
+    assert mappable is not None
+    fig.colorbar(mappable, ax=axes, label=label or data.value, shrink=0.9)
     save_figure(fig, path, dpi=110, tight=False)
 
 
@@ -128,22 +143,33 @@ def draw_history(data: HistoryData, path: Path) -> None:
 
 
 def draw_pareto(data: ParetoData, path: Path) -> None:
+    """The trials in the pair of scores the study maximized, the Pareto set drawn over them and
+    the best trial as a ring around its point (never a marker that hides the set)."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(5, 4.5))
-    ax.plot(data.lp[~data.on_front], data.hm[~data.on_front], "o", ms=4, color="0.6", label="trial")
-    order = np.argsort(data.lp[data.on_front])
+    fig, ax = plt.subplots(figsize=(5.5, 4.8))
+    off = ~data.on_front
+    ax.plot(data.x_values[off], data.y_values[off], "o", ms=4, color="0.6", label=f"trial ({int(off.sum())})",
+            zorder=2)  # fmt: skip
+    order = np.argsort(data.x_values[data.on_front])
     ax.plot(
-        data.lp[data.on_front][order],
-        data.hm[data.on_front][order],
+        data.x_values[data.on_front][order],
+        data.y_values[data.on_front][order],
         "o-",
         ms=5,
         color="C3",
-        label="Pareto set",
+        label=f"Pareto set ({int(data.on_front.sum())})",
+        zorder=3,
     )
     if data.best is not None:
         i = int(np.flatnonzero(data.number == data.best)[0])
-        ax.plot(data.lp[i], data.hm[i], "*", ms=14, color="C1", label=f"best LP x HM (trial {data.best})")
-    ax.set(xlabel="learning performance LP", ylabel="haptic memory HM", title="LP vs HM")
+        ax.plot(data.x_values[i], data.y_values[i], "o", ms=15, mfc="none", mec="C1", mew=2, zorder=4,
+                label=f"{data.best_label} (trial {data.best})")  # fmt: skip
+    ax.set(
+        xlabel=data.x_label,
+        ylabel=data.y_label,
+        title=f"{data.x} vs {data.y} (study maximizes {data.objective})",
+    )
+    ax.title.set_fontsize(9)
     ax.legend(fontsize=8)
     save_figure(fig, path)
 
@@ -203,7 +229,7 @@ def _write_study_plots(
     paths: list[Path] = []
     if x is not None and y is not None:
         for suffix, (attr, label) in HEATMAP_VALUES.items():
-            data = heatmap_data(ostudy, x, y, attr, outer)
+            data = heatmap_data(ostudy, x, y, attr, outer, study)
             if not data.x_values or not data.y_values:  # no COMPLETE trial records a finite value
                 log.warning(
                     "study %r: no complete trial records a finite %s over %s and %s: "
@@ -213,7 +239,8 @@ def _write_study_plots(
                 continue
             paths.append(_save(draw_heatmap, data, out / f"heatmap_{suffix}.png", label))
     paths.append(_save(draw_history, history_data(ostudy), out / "history.png"))
-    paths.append(_save(draw_pareto, pareto_data(ostudy), out / "pareto.png"))
+    objective = study.objective if study is not None else None  # else the stored study's own
+    paths.append(_save(draw_pareto, pareto_data(ostudy, objective), out / "pareto.png"))
     importances = importance_data(ostudy, seed=study.seed if study is not None else 0)
     paths.append(_save(draw_importances, importances, out / "importances.png"))
     return paths

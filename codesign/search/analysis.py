@@ -23,7 +23,7 @@ from optuna.trial import FrozenTrial, TrialState
 
 from codesign.exceptions import SpecError
 from codesign.search.stale import StaleReport, warn_stale
-from codesign.search.study import OBJECTIVE_KEYS, Study, load_study
+from codesign.search.study import OBJECTIVE_KEYS, OBJECTIVE_TERMS, SCORE_NAMES, Study, load_study
 from codesign.store.record import ESP_INDEX, STUDY_FILE_ATTR, TrialRecord
 from codesign.store.storage import STUDY_NAME, default_url, read_storage, redact_url
 
@@ -44,6 +44,10 @@ __all__ = [
     "pareto_data",
     "importance_data",
     "pareto_mask",
+    "parameter_label",
+    "parameter_unit",
+    "stored_objective",
+    "SCORE_LABELS",
     "DiscriminationData",
     "discrimination_data",
     "check_stale",
@@ -53,6 +57,69 @@ __all__ = [
 # any other user attribute name works too.
 VALUES = {name: keys[0] for name, keys in OBJECTIVE_KEYS.items() if len(keys) == 1} | {"esp": ESP_INDEX}
 
+#: What each score of an objective is, for an axis: by its short name (:data:`SCORE_NAMES`).
+SCORE_LABELS = {
+    "lp": "learning performance LP (accuracy)",
+    "hm": "haptic memory HM (accuracy)",
+    "lp_x_hm": "LP x HM (accuracy)",
+    "info_lp": "learning information [bits] (LP's companion)",
+    "info_hm": "haptic information [bits] (HM's companion)",
+    "info_lp_x_hm": "information LP x HM (of log2 K each)",
+}
+
+#: Units by the suffix of a spec field's name (every field names its unit), longest first.
+_UNIT_SUFFIXES = (
+    ("_Nms_per_rad", "Nms/rad"),
+    ("_Nm_per_rad", "Nm/rad"),
+    ("_N_per_m", "N/m"),
+    ("_Nm", "Nm"),
+    ("_deg", "deg"),
+    ("_rad", "rad"),
+    ("_kg", "kg"),
+    ("_Hz", "Hz"),
+    ("_pct", "%"),
+    ("_m", "m"),
+    ("_N", "N"),
+    ("_s", "s"),
+)
+#: The paper's symbols of the quantities a study searches over.
+_SYMBOLS = {"stiffness": "S", "damping": "D", "period": "T", "amplitude": "A"}
+
+
+def _quantity(path: str) -> tuple[str, str]:
+    """The quantity and the unit of a dotted spec field (``joints.stiffness_Nm_per_rad[C5]``:
+    ``("stiffness", "Nm/rad")``); the unit ``""`` where the name gives none (a ratio, a seed)."""
+    field = path.rsplit(".", 1)[-1].split("[", 1)[0]
+    for suffix, unit in _UNIT_SUFFIXES:
+        if field.endswith(suffix) and len(field) > len(suffix):
+            return field[: -len(suffix)], unit
+    return field, ""
+
+
+def parameter_unit(path: str) -> str:
+    """The unit of the spec field ``path`` (``"Nm/rad"``, ``"s"``; ``""`` for none)."""
+    return _quantity(path)[1]
+
+
+def parameter_label(name: str, path: str = "") -> str:
+    """An axis label for parameter ``name`` over the spec field ``path``: the name, the paper's
+    symbol of its quantity and its unit, e.g. ``"stiffness S [Nm/rad]"``; the name alone where
+    the path is unknown (a stored study without its file) or gives neither."""
+    quantity, unit = _quantity(path) if path else ("", "")
+    symbol = _SYMBOLS.get(quantity)
+    label = name if symbol is None or symbol == name else f"{name} {symbol}"
+    return f"{label} [{unit}]" if unit else label
+
+
+def stored_objective(ostudy: optuna.Study) -> str:
+    """The objective a stored study maximizes, read from its metric names (which
+    :func:`codesign.search.optimize.open_study` sets); ``lp_x_hm`` where they say none."""
+    names = tuple(ostudy.metric_names or ())
+    if len(names) == 1 and names[0] in OBJECTIVE_TERMS:
+        return names[0]
+    by_keys = {keys: name for name, keys in OBJECTIVE_KEYS.items() if len(keys) > 1}
+    return by_keys.get(names, "lp_x_hm")
+
 
 class HeatmapData(NamedTuple):
     """A value over two parameters, one inner map per cell of up to two outer parameters.
@@ -60,6 +127,13 @@ class HeatmapData(NamedTuple):
     ``z`` is shaped ``(n_rows, n_cols, ny, nx)``: rows follow ``outer_values[0]``, columns
     ``outer_values[1]`` (one row or column where fewer outer parameters are given). A cell is the
     mean over the trials that share its parameters (``count`` of them); NaN where none did.
+
+    ``sampled``: the trials do not fill the grid of the values they took (a sampler other than
+    ``grid``): the map is then drawn as its trials, one point each at ``(point_x, point_y)``
+    coloured by ``point_value`` in panel ``point_cell`` (row, column), not as cells of sizes
+    the sampler chose. A non-numeric axis holds the index of each value. ``x_label``,
+    ``y_label`` and ``outer_units`` carry the parameters' units where the study file gives
+    their spec fields.
     """
 
     x: str
@@ -73,6 +147,14 @@ class HeatmapData(NamedTuple):
     outer_values: tuple[list[Any], ...]
     z: np.ndarray
     counts: np.ndarray  # trials per cell
+    sampled: bool = False
+    point_x: np.ndarray = np.zeros(0)  # (n_points,)
+    point_y: np.ndarray = np.zeros(0)
+    point_value: np.ndarray = np.zeros(0)
+    point_cell: np.ndarray = np.zeros((0, 2), dtype=int)  # (n_points, 2): panel row, column
+    x_label: str = ""
+    y_label: str = ""
+    outer_units: tuple[str, ...] = ()
 
 
 class HistoryData(NamedTuple):
@@ -86,16 +168,27 @@ class HistoryData(NamedTuple):
 
 
 class ParetoData(NamedTuple):
-    """Every COMPLETE trial's (LP, HM) and whether it is on the Pareto set (both maximized).
+    """The pair of scores the study's ``objective`` is made of, for every COMPLETE trial that
+    records both, and whether the trial is on their Pareto set (both maximized): LP and HM
+    (``x`` = ``"lp"``, ``y`` = ``"hm"``) for an accuracy objective (``lp_x_hm``, ``lp``, ``hm``,
+    ``pareto``), their information in bits (``"info_lp"``, ``"info_hm"``) for an information one.
 
-    ``best`` is the trial number with the highest LP x HM on the front (None without trials).
+    ``best`` is the trial number of the study's best (its highest value among the feasible trials
+    of a single objective, the lowest number of a tie; of a Pareto objective the highest product
+    of the pair on the front), None without trials; ``best_label`` says which.
     """
 
+    objective: str
+    x: str
+    y: str
+    x_label: str
+    y_label: str
     number: np.ndarray
-    lp: np.ndarray
-    hm: np.ndarray
+    x_values: np.ndarray
+    y_values: np.ndarray
     on_front: np.ndarray
     best: int | None
+    best_label: str
 
 
 class ImportanceData(NamedTuple):
@@ -246,10 +339,14 @@ def heatmap_data(
     y: str,
     value: str = "objective",
     outer: Sequence[str] | None = None,
+    study: Study | None = None,
 ) -> HeatmapData:
     """Grid of ``value`` (a user attribute or one of :data:`VALUES`) over parameters ``x`` and
     ``y``, with up to two ``outer`` parameters (e.g. ``("period", "amplitude")``: the paper's
-    layout of one inner S x D map per input cell). Axes hold the distinct values the trials took.
+    layout of one inner S x D map per input cell). Axes hold the distinct values the trials took;
+    every trial is also a point (:class:`HeatmapData`), and ``sampled`` says whether the trials
+    fill the grid of their values (each inner map that holds any trial has one in every cell).
+    ``study``, the study file, gives the axes' units (its parameters' spec fields).
 
     Raises:
       ValueError: more than two outer parameters.
@@ -275,14 +372,24 @@ def heatmap_data(
     )
     total = np.zeros(shape)
     count = np.zeros(shape, dtype=int)
+    cells = []
     for t, v in zip(trials, values, strict=True):
         ix, iy = axes[0].index(t.params[x]), axes[1].index(t.params[y])
         r = axes[2].index(t.params[outer[0]]) if len(outer) >= 1 else 0
         c = axes[3].index(t.params[outer[1]]) if len(outer) == 2 else 0
         total[r, c, iy, ix] += v
         count[r, c, iy, ix] += 1
+        cells.append((r, c))
     with np.errstate(invalid="ignore", divide="ignore"):
         z = np.where(count > 0, total / np.maximum(count, 1), np.nan)
+    used = count.sum(axis=(2, 3)) > 0  # the inner maps that hold any trial
+    sampled = bool(np.any(count[used] == 0))
+
+    def position(n: str, values_: list[Any]) -> np.ndarray:
+        numeric = all(isinstance(v, Real) for v in values_)
+        return np.array([float(t.params[n]) if numeric else values_.index(t.params[n]) for t in trials])
+
+    paths = {p.name: p.path for p in study.parameters} if study is not None else {}
     return HeatmapData(
         x=x,
         y=y,
@@ -295,6 +402,14 @@ def heatmap_data(
         outer_values=outer_axes,
         z=z,
         counts=count,
+        sampled=sampled,
+        point_x=position(x, axes[0]),
+        point_y=position(y, axes[1]),
+        point_value=np.array(values, dtype=float),
+        point_cell=np.array(cells, dtype=int).reshape(-1, 2),
+        x_label=parameter_label(x, paths.get(x, "")),
+        y_label=parameter_label(y, paths.get(y, "")),
+        outer_units=tuple(parameter_unit(paths.get(n, "")) for n in outer),
     )
 
 
@@ -336,24 +451,35 @@ def pareto_mask(points: np.ndarray) -> np.ndarray:
     return mask
 
 
-def pareto_data(ostudy: optuna.Study) -> ParetoData:
-    """LP and HM of every COMPLETE trial and the Pareto set of the two (whatever the study's
-    own objective was)."""
-    records = [(t.number, TrialRecord.from_trial(t)) for t in complete_trials(ostudy)]
-    rows = [
-        (n, r.learning_performance, r.haptic_memory)
-        for n, r in records
-        if _finite(r.learning_performance) and _finite(r.haptic_memory)
-    ]
+def pareto_data(ostudy: optuna.Study, objective: str | None = None) -> ParetoData:
+    """The pair of scores of the study's ``objective`` (default: the stored study's own,
+    :func:`stored_objective`) for every COMPLETE trial that records both, their Pareto set and
+    the study's best (:class:`ParetoData`)."""
+    objective = objective or stored_objective(ostudy)
+    x, y = ("info_lp", "info_hm") if objective.startswith("info_") else ("lp", "hm")
+    terms = OBJECTIVE_TERMS[objective]
+    rows = []
+    for t in complete_trials(ostudy):
+        r = TrialRecord.from_trial(t)
+        a, b = r.get(SCORE_NAMES[x]), r.get(SCORE_NAMES[y])
+        if _finite(a) and _finite(b):
+            value = t.values[0] if len(terms) == 1 else float(a) * float(b)
+            rows.append((t.number, float(a), float(b), float(value), r.feasible))
     number = np.array([r[0] for r in rows], dtype=int)
-    lp = np.array([r[1] for r in rows], dtype=float)
-    hm = np.array([r[2] for r in rows], dtype=float)
-    mask = pareto_mask(np.column_stack([lp, hm])) if rows else np.zeros(0, dtype=bool)
-    best = None
-    if rows:
-        product = np.where(mask, lp * hm, -np.inf)
-        best = int(number[int(np.argmax(product))])
-    return ParetoData(number, lp, hm, mask, best)
+    xs = np.array([r[1] for r in rows], dtype=float)
+    ys = np.array([r[2] for r in rows], dtype=float)
+    mask = pareto_mask(np.column_stack([xs, ys])) if rows else np.zeros(0, dtype=bool)
+    # The best as the summary picks it: feasible (and, of a Pareto objective, on the front).
+    candidates = [(v, -n) for (n, _, _, v, ok), front in zip(rows, mask, strict=True)
+                  if ok and (front or len(terms) == 1) and math.isfinite(v)]  # fmt: skip
+    best = -max(candidates)[1] if candidates else None
+    if len(terms) == 1:
+        best_label = f"best {objective}"
+    else:
+        best_label = f"best {x} x {y} on the front"
+    return ParetoData(
+        objective, x, y, SCORE_LABELS[x], SCORE_LABELS[y], number, xs, ys, mask, best, best_label
+    )
 
 
 def importance_data(ostudy: optuna.Study, value: str | None = None, seed: int = 0) -> ImportanceData:
