@@ -7,6 +7,8 @@ names the internal it guards.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import optuna
 import pytest
@@ -14,9 +16,12 @@ from optuna.distributions import FloatDistribution
 from optuna.trial import TrialState
 
 from codesign.search.adapter import (
+    RETRIED,
     SeededPerTrial,
     grid_point,
     seeded_grid_sampler,
+    sequence_index,
+    set_trial_system_attr,
     set_trial_user_attr,
     trial_seed,
 )
@@ -39,6 +44,34 @@ def test_a_sampler_can_record_a_user_attribute_on_the_running_trial() -> None:
     set_trial_user_attr(study, frozen, "cma", [0, 1, 2])
     assert study.get_trials()[0].user_attrs == {"cma": [0, 1, 2]}
     study.tell(trial, 1.0)
+
+
+def test_a_worker_can_record_a_system_attribute_on_the_running_trial() -> None:
+    """Study._storage and Trial._trial_id (the worker's tag, codesign.search.retry)."""
+    study = optuna.create_study()
+    trial = study.ask()
+    set_trial_system_attr(study, trial, "codesign:worker", {"pid": 1})
+    assert study.get_trials()[0].system_attrs == {"codesign:worker": {"pid": 1}}
+    study.tell(trial, 1.0)
+
+
+def test_optunas_retry_names_the_trial_it_runs_again_in_failed_trial() -> None:
+    """RetryHeartbeatStaleTrialCallback's retry carries ``failed_trial`` (the first trial of a
+    chain of retries), which sequence_index reads."""
+    warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # pytest resets it after
+    study = optuna.create_study()
+    retry = optuna.storages.RetryHeartbeatStaleTrialCallback()
+    first = study.ask()
+    first.suggest_float("x", 0.0, 1.0)
+    retry(study, study.get_trials()[0])
+    study.tell(first, state=TrialState.FAIL)
+    second = study.ask()  # the retry of trial 0, itself retried
+    retry(study, study.get_trials()[1])
+    study.tell(second, state=TrialState.FAIL)
+    ts = study.get_trials()
+    assert [t.system_attrs.get(RETRIED) for t in ts] == [None, 0, 0]
+    assert optuna.storages.RetryHeartbeatStaleTrialCallback.retried_trial_number(ts[2]) == 0
+    assert [sequence_index(ts, t) for t in ts] == [0, 0, 0]
 
 
 def test_grid_point_reads_the_grid_samplers_system_attribute() -> None:

@@ -9,6 +9,7 @@ attribute of an Optuna object (``tests/test_architecture.py``).
 
 from __future__ import annotations
 
+import copy
 import threading
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -21,8 +22,10 @@ from optuna.trial import FrozenTrial, TrialState
 __all__ = [
     "SeededPerTrial",
     "trial_seed",
+    "sequence_index",
     "seeded_grid_sampler",
     "set_trial_user_attr",
+    "set_trial_system_attr",
     "grid_point",
     "first_pruning_step",
 ]
@@ -33,15 +36,36 @@ def trial_seed(seed: int, number: int) -> int:
     return int(np.random.SeedSequence([seed, number]).generate_state(1)[0])
 
 
+#: Optuna's system attribute naming the trial a retry runs again (the first of a chain), set by
+#: ``RetryHeartbeatStaleTrialCallback`` (its ``retried_trial_number`` reads it).
+RETRIED = "failed_trial"
+
+
+def sequence_index(trials: Sequence[FrozenTrial], trial: FrozenTrial) -> int:
+    """The place of ``trial`` in its study's sequence of proposals; ``trials``: the study's trials.
+
+    It is the trial's number less the retries numbered below it, and a retry (a trial with
+    :data:`RETRIED`) takes the place of the trial it runs again. Without retries it is the trial
+    number. After an interrupted trial is queued again (it runs as a new trial with its
+    parameters), each later trial keeps the place it has in an uninterrupted run, so a sampler
+    seeded by the place proposes what that run proposes. Two trials that are not retries never
+    share a place: between them lie fewer retries than trials. The place depends only on trials
+    created before ``trial`` (a retry is created with its attribute), not on when it is read.
+    """
+    number = int(trial.system_attrs.get(RETRIED, trial.number))
+    return number - sum(1 for t in trials if t.number < number and RETRIED in t.system_attrs)
+
+
 class SeededPerTrial(optuna.samplers.BaseSampler):
-    """A sampler whose random numbers for a trial come from (study seed, trial number), not
-    from a per-process stream.
+    """A sampler whose random numbers for a trial come from (study seed, the trial's place in
+    the study's sequence, :func:`sequence_index`), not from a per-process stream.
 
     Every worker starts from the same seed, so per-process streams would make two workers
     propose the same points (each point evaluated once per worker); one worker stays
-    reproducible: the same seed gives the same trials. Each trial gets a fresh sampler from
-    ``make(trial_seed(seed, trial.number))``, which is equivalent to one long-lived sampler for
-    Optuna's samplers (TPE, NSGA-II, GP, random): they keep their state in the storage (GP's
+    reproducible: the same seed gives the same trials, also after an interrupted trial was run
+    again (its retry takes its place, so the trials after it keep theirs). Each trial gets a fresh
+    sampler from ``make(trial_seed(seed, place))``, which is equivalent to one long-lived sampler
+    for Optuna's samplers (TPE, NSGA-II, GP, random): they keep their state in the storage (GP's
     cache of kernel parameters only warm-starts its fit).
 
     Args:
@@ -55,53 +79,69 @@ class SeededPerTrial(optuna.samplers.BaseSampler):
         self._inner: dict[int, optuna.samplers.BaseSampler] = {}
         self._lock = threading.Lock()
 
-    def _sampler(self, trial: FrozenTrial) -> optuna.samplers.BaseSampler:
+    def _sampler(self, study: optuna.Study, trial: FrozenTrial) -> optuna.samplers.BaseSampler:
         with self._lock:
-            if trial.number not in self._inner:
-                self._inner[trial.number] = self._make(trial_seed(self._seed, trial.number))
-            return self._inner[trial.number]
+            inner = self._inner.get(trial.number)
+        if inner is None:  # read outside the lock: the storage may be slow
+            place = sequence_index(study.get_trials(deepcopy=False), trial)
+            inner = self._make(trial_seed(self._seed, place))
+            with self._lock:
+                inner = self._inner.setdefault(trial.number, inner)
+        return inner
 
     def before_trial(self, study: optuna.Study, trial: FrozenTrial) -> None:
-        self._sampler(trial).before_trial(study, trial)
+        self._sampler(study, trial).before_trial(study, trial)
 
     def infer_relative_search_space(
         self, study: optuna.Study, trial: FrozenTrial
     ) -> dict[str, BaseDistribution]:
-        return self._sampler(trial).infer_relative_search_space(study, trial)
+        return self._sampler(study, trial).infer_relative_search_space(study, trial)
 
     def sample_relative(
         self, study: optuna.Study, trial: FrozenTrial, search_space: dict[str, BaseDistribution]
     ) -> dict[str, Any]:
-        return self._sampler(trial).sample_relative(study, trial, search_space)
+        return self._sampler(study, trial).sample_relative(study, trial, search_space)
 
     def sample_independent(
         self, study: optuna.Study, trial: FrozenTrial, param_name: str, param_distribution: BaseDistribution
     ) -> Any:
-        return self._sampler(trial).sample_independent(study, trial, param_name, param_distribution)
+        return self._sampler(study, trial).sample_independent(study, trial, param_name, param_distribution)
 
     def after_trial(
         self, study: optuna.Study, trial: FrozenTrial, state: TrialState, values: Sequence[float] | None
     ) -> None:
-        sampler = self._sampler(trial)
+        sampler = self._sampler(study, trial)
         with self._lock:
             self._inner.pop(trial.number, None)
         sampler.after_trial(study, trial, state, values)
 
     def reseed_rng(self) -> None:
-        """Nothing to reseed: each trial's seed is fixed by its number."""
+        """Nothing to reseed: each trial's seed is fixed by its place."""
+
+
+class _PlacedGrid(optuna.samplers.GridSampler):
+    """Optuna's ``GridSampler`` giving the trial at place k (:func:`sequence_index`) the k-th
+    point, where Optuna's gives it to trial number k: a retry does not shift the points of the
+    trials after it."""
+
+    def before_trial(self, study: optuna.Study, trial: FrozenTrial) -> None:
+        placed = copy.copy(trial)
+        placed.number = sequence_index(study.get_trials(deepcopy=False), trial)  # the trial id stays
+        super().before_trial(study, placed)
 
 
 def seeded_grid_sampler(search_space: dict[str, list[Any]], seed: int) -> SeededPerTrial:
-    """Optuna's ``GridSampler`` with the grid shuffled by the study ``seed`` (trial k gets the
-    k-th point of that order) and, per trial, its pick among the points still free (after the
-    grid's first pass, or when workers collide) drawn from (study seed, trial number).
+    """Optuna's ``GridSampler`` with the grid shuffled by the study ``seed`` (the trial at place k,
+    :func:`sequence_index`, gets the k-th point of that order) and, per trial, its pick among the
+    points still free (after the grid's first pass, or when workers collide) drawn from (study
+    seed, place).
 
     The grid sampler draws both from one random state, which it seeds at construction only;
     the per-trial pick reseeds that state (``GridSampler._rng``; no public call takes a seed).
     """
 
     def make(choice_seed: int) -> optuna.samplers.BaseSampler:
-        sampler = optuna.samplers.GridSampler(search_space, seed=seed)
+        sampler = _PlacedGrid(search_space, seed=seed)
         sampler._rng.rng.seed(choice_seed)
         return sampler
 
@@ -112,6 +152,14 @@ def set_trial_user_attr(study: optuna.Study, trial: FrozenTrial, key: str, value
     """Record a user attribute on a running trial from inside a sampler, which is handed a
     ``FrozenTrial`` (Optuna has no public call for it; its own samplers do the same)."""
     study._storage.set_trial_user_attr(trial._trial_id, key, value)
+
+
+def set_trial_system_attr(
+    study: optuna.Study, trial: FrozenTrial | optuna.Trial, key: str, value: Any
+) -> None:
+    """Record a system attribute on a running trial (Optuna's ``Trial`` has no public call for
+    it since 3.0; its samplers and callbacks keep their state there, as the worker's tag does)."""
+    study._storage.set_trial_system_attr(trial._trial_id, key, value)
 
 
 def grid_point(trial: FrozenTrial) -> int | None:
