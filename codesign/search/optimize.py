@@ -4,9 +4,13 @@ Every evaluation is an Optuna trial: parameters, then LP, HM, objective, ESP ind
 silhouette max, timings and the fidelity as user attributes, the MJCF and the metrics JSON as
 artifacts (a file-system artifact store beside the SQLite file). A diverging simulation is a
 FAIL trial with its reason, and the study goes on. The budget is a total: a finished study
-evaluates nothing more, an interrupted one only what is missing; trials left RUNNING by a killed
-worker are failed by the heartbeat and retried, and a trial interrupted by Ctrl-C (or SIGTERM
-through the CLI) is queued again with its parameters (:func:`retry_later`). A trial whose
+evaluates nothing more, an interrupted one only what is missing. A trial interrupted by Ctrl-C
+(or SIGTERM through the CLI) is queued again with its parameters (:func:`retry_later`), by its
+worker or, with ``--n-jobs``, by the parent that stopped its workers; a trial left RUNNING by a
+killed worker is failed and retried at once by the next worker on the same machine, elsewhere
+when its heartbeat lapses (:mod:`codesign.search.retry`). A retry takes the place of the trial it
+runs again, so one worker proposes the same trials for the same seed whether or not it was
+interrupted (:func:`codesign.search.adapter.sequence_index`). A trial whose
 design, fidelity, seeds and analyses (its :func:`codesign.score.evaluate.evaluation_key`) were
 already evaluated in the study, by a COMPLETE trial (a grid replayed, a restart, CMA-ES
 resampling a point, another worker), reuses that result and records ``reused_trial``. Stored
@@ -19,6 +23,11 @@ PostgreSQL URL) share a study.
 The storage, its heartbeat (every 10 s, a silent trial failed after 30 s; the variables
 ``CODESIGN_HEARTBEAT_S`` and ``CODESIGN_GRACE_S`` override both) and the artifact store are
 :mod:`codesign.store.storage`'s; what a trial records is :class:`codesign.store.record.TrialRecord`.
+
+For tests of interruptions, ``CODESIGN_HOLD_DIR`` and ``CODESIGN_HOLD_FROM`` (a trial number)
+hold every trial numbered at least that once its parameters are set: it writes the file
+``<dir>/<number>`` and waits there until a signal ends the wait (:func:`_hold`), so that a test
+signals a worker known to be inside a trial instead of guessing when it is.
 """
 
 from __future__ import annotations
@@ -48,6 +57,7 @@ from codesign.exceptions import CodesignError
 from codesign.score.evaluate import evaluate
 from codesign.search.adapter import SeededPerTrial, first_pruning_step, grid_point, seeded_grid_sampler
 from codesign.search.cmaes import PycmaSampler, distributions
+from codesign.search.retry import retry_later, retry_orphans, tag
 from codesign.search.stale import study_evaluation_key, warn_stale
 from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, OBJECTIVE_TERMS, SCORE_NAMES, Study
 from codesign.serialize import json_ready
@@ -113,10 +123,12 @@ def search_space(study: Study) -> dict[str, BaseDistribution]:
 
 def make_sampler(study: Study) -> optuna.samplers.BaseSampler:
     """The study's sampler with its options. Each trial draws its random numbers from (study
-    seed, trial number) (:class:`~codesign.search.adapter.SeededPerTrial`), so workers sharing a
-    study do not propose the same points and one worker is reproducible. The grid sampler keeps
-    the study seed's order of the grid (trial k gets its k-th point) and picks a free point by
-    (study seed, trial number); CMA-ES replays its run from the storage with the study seed."""
+    seed, its place in the sequence: its number less the retries before it)
+    (:class:`~codesign.search.adapter.SeededPerTrial`), so workers sharing a study do not propose
+    the same points and one worker is reproducible, interrupted or not. The grid sampler keeps
+    the study seed's order of the grid (the trial at place k gets its k-th point) and picks a free
+    point by (study seed, place); CMA-ES replays its run from the storage with the study seed
+    (a retry keeps the interrupted trial's slot of its generation)."""
     o, seed = dict(study.sampler_options), study.seed
     if study.sampler == "grid":
         return seeded_grid_sampler({p.name: p.grid() for p in study.parameters}, seed)
@@ -449,16 +461,19 @@ def run_worker(
     dists = search_space(study)
     done_here = 0
 
+    signals = _SignalsInTrials()
+
     def objective(trial: optuna.Trial) -> list[float] | float:
+        tag(ostudy, trial)  # a worker on this machine retries it at once if this process ends
         try:
-            return evaluate_trial(trial)
+            with signals.let_through():
+                return evaluate_trial(trial)
         except CodesignError:
             quiet.numbers.add(trial.number)  # reported in one progress line instead
             raise
         except KeyboardInterrupt:  # Ctrl-C, or SIGTERM through the CLI: run it again later
             quiet.numbers.add(trial.number)
-            with _deferred_signals():
-                retry_later(ostudy, trial.number)
+            retry_later(ostudy, trial.number)  # a second signal is held meanwhile
             raise
 
     def evaluate_trial(trial: optuna.Trial) -> list[float] | float:
@@ -470,9 +485,11 @@ def run_worker(
             raise optuna.TrialPruned("budget used up by other workers")
         if study.sampler == "grid" and _grid_point_taken(trials, trial.number):
             raise optuna.TrialPruned("grid point taken by another worker")
-        for name, dist in dists.items():
-            suggest(trial, name, dist)
+        with _deferred_signals():  # an interrupted trial is retried with all its parameters
+            for name, dist in dists.items():
+                suggest(trial, name, dist)
         log.debug("trial %d: %s", trial.number, trial.params)
+        _hold(trial.number)
         t0 = time.perf_counter()
         try:
             values = _evaluate_trial(study, trial, store, n_jobs_readout, trials if reuse else None, storage)
@@ -498,47 +515,39 @@ def run_worker(
     # Trials RUNNING when the budget looks used up may belong to a dead worker (kill -9): wait
     # until they finish or their heartbeat lapses (then they are failed, retried and run here).
     # Trials of live workers keep their heartbeat; after one grace period they are left to them.
+    # A trial whose worker on this machine has ended is retried at once (retry_orphans).
     heartbeat, grace = heartbeat_s(), grace_s()
     deadline = None
     with _quiet_failures() as quiet:
-        while True:
-            trials = ostudy.get_trials(deepcopy=False)
-            if not used_up(trials):
-                ostudy.optimize(
-                    objective,
-                    callbacks=[stop_at_budget, *callbacks],
-                    catch=(CodesignError,),
-                    gc_after_trial=False,
-                )
-                deadline = None
-                continue
-            if not any(t.state == TrialState.RUNNING for t in trials):
-                break
-            if deadline is None:
-                deadline = time.monotonic() + grace + heartbeat
-            if time.monotonic() > deadline:
-                break
-            time.sleep(1.0)
-            optuna.storages.fail_stale_trials(ostudy)
+        try:
+            while True:
+                retry_orphans(ostudy)
+                trials = ostudy.get_trials(deepcopy=False)
+                if not used_up(trials):
+                    with signals.held():  # let through only inside a trial: it is queued again
+                        ostudy.optimize(
+                            objective,
+                            callbacks=[stop_at_budget, *callbacks],
+                            catch=(CodesignError,),
+                            gc_after_trial=False,
+                        )
+                    deadline = None
+                    continue
+                if not any(t.state == TrialState.RUNNING for t in trials):
+                    break
+                if deadline is None:
+                    deadline = time.monotonic() + grace + heartbeat
+                if time.monotonic() > deadline:
+                    break
+                time.sleep(1.0)
+                optuna.storages.fail_stale_trials(ostudy)
+        except KeyboardInterrupt:
+            # A trial this process left open (a second signal cut its retry short, or outside
+            # the main thread nothing is held) is queued again too.
+            with _deferred_signals():
+                retry_orphans(ostudy, ended={os.getpid()})
+            raise
     return done_here
-
-
-def retry_later(ostudy: optuna.Study, number: int) -> None:
-    """Queue trial ``number`` of ``ostudy`` to run again (an interrupted trial): a WAITING trial
-    with its parameters, as Optuna's ``RetryHeartbeatStaleTrialCallback`` queues a trial whose
-    worker died (its system attributes, the grid point among them, and ``failed_trial``). The
-    interrupted trial is then failed by Optuna without a ``fail_reason``: it uses no budget."""
-    (trial,) = (t for t in ostudy.get_trials(deepcopy=False) if t.number == number)
-    system_attrs: dict[str, Any] = {"failed_trial": number, "retry_history": [], **trial.system_attrs}
-    system_attrs["retry_history"] = [*system_attrs["retry_history"], number]
-    ostudy.add_trial(
-        optuna.trial.create_trial(
-            state=TrialState.WAITING,
-            params=trial.params,
-            distributions=trial.distributions,
-            system_attrs=system_attrs,
-        )
-    )
 
 
 @contextmanager
@@ -557,6 +566,88 @@ def _deferred_signals() -> Iterator[None]:
             signal.signal(sig, signal.SIG_DFL if handler is None else handler)
         for signum in held[:1]:
             signal.raise_signal(signum)
+
+
+class _SignalsInTrials:
+    """SIGINT and SIGTERM held while Optuna's loop opens, closes and reports trials
+    (:meth:`held`) and let through only while a trial is evaluated (:meth:`let_through`), so that
+    an interruption lands inside a trial, which its worker then queues again: a signal between
+    two trials interrupts the next one as soon as it opens (before its parameters are drawn),
+    or ends the loop if there is none. A second signal while one is held acts at once (a storage
+    that hangs must not make Ctrl-C useless). Only the main thread can hold signals; elsewhere
+    both are no-ops."""
+
+    def __init__(self) -> None:
+        self._held: list[int] = []
+        self._handlers: dict[int, Any] = {}
+
+    def _hold(self, signum: int, frame: object) -> None:
+        if self._held:  # the user insists
+            self._restore()
+            signal.raise_signal(signum)
+        else:
+            self._held.append(signum)
+
+    def _restore(self) -> None:
+        for sig, handler in self._handlers.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+
+    def _take(self) -> list[int]:
+        held, self._held = self._held[:1], []
+        return held
+
+    @contextmanager
+    def held(self) -> Iterator[None]:
+        """Hold both signals for the block; one held at its end acts then (unless the block
+        raised: it is unwinding already)."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        self._handlers = {sig: signal.getsignal(sig) for sig in _SIGNALS}
+        self._held = []
+        for sig in _SIGNALS:
+            signal.signal(sig, self._hold)
+        try:
+            yield
+        except BaseException:
+            self._restore()
+            self._handlers, self._held = {}, []
+            raise
+        self._restore()
+        self._handlers, held = {}, self._take()
+        for signum in held:
+            signal.raise_signal(signum)
+
+    @contextmanager
+    def let_through(self) -> Iterator[None]:
+        """Inside :meth:`held`: the signals' own handlers for the block, a held signal acting
+        at its start."""
+        if not self._handlers:
+            yield
+            return
+        self._restore()
+        try:
+            for signum in self._take():
+                signal.raise_signal(signum)
+            yield
+        finally:
+            for sig in _SIGNALS:
+                signal.signal(sig, self._hold)
+
+
+def _hold(number: int) -> None:
+    """The test hook of the module docstring: where ``$CODESIGN_HOLD_DIR`` is set and ``number``
+    is at least ``$CODESIGN_HOLD_FROM``, write ``<dir>/<number>`` (this process's pid) and wait
+    until a signal ends the wait (SIGINT, SIGTERM through the CLI, or SIGKILL)."""
+    folder, first = os.environ.get("CODESIGN_HOLD_DIR"), os.environ.get("CODESIGN_HOLD_FROM", "0")
+    if not folder or number < int(first):
+        return
+    marker = Path(folder) / str(number)
+    staging = marker.with_name(f".{number}.tmp")
+    staging.write_text(str(os.getpid()))
+    staging.replace(marker)  # the marker appears whole, and only once the trial is held
+    while True:
+        time.sleep(3600)
 
 
 log = logging.getLogger(__name__)
@@ -713,8 +804,9 @@ def optimize(
     ostudy, _ = open_study(study, url)  # create it once before workers race to
     trials = ostudy.get_trials(deepcopy=False)
     stale = warn_stale(study, trials, redact_url(url), resuming=True)
+    retry_orphans(ostudy)  # once here, before workers that start together would race to
     if counted is not None:
-        counted(min(_counted(trials), study.n_trials))
+        counted(min(_counted(ostudy.get_trials(deepcopy=False)), study.n_trials))
     if n_jobs <= 1:
         run_worker(study, url, n_jobs_readout=-1, progress=progress)
     else:
@@ -729,6 +821,12 @@ def optimize(
                 delayed(run_worker)(study, url, n_jobs_readout=1, progress=_stderr if progress else None)
                 for _ in range(n_jobs)
             )
+        except KeyboardInterrupt:
+            # Ctrl-C or SIGTERM: joblib has killed the workers (and waited for them), leaving
+            # their trials RUNNING; queue them again now, as one job does, not after the grace.
+            with _deferred_signals():
+                retry_orphans(ostudy)
+            raise
         finally:
             if previous is None:
                 os.environ.pop("CODESIGN_NTHREAD", None)

@@ -33,6 +33,7 @@ __all__ = [
     "STUDY_NAME",
     "HEARTBEAT_S",
     "GRACE_S",
+    "MAX_RETRIES",
     "CONNECT_TIMEOUT_S",
     "default_url",
     "check_study_name",
@@ -48,6 +49,8 @@ __all__ = [
 RUNS_DIR = Path("runs")
 HEARTBEAT_S = 10
 GRACE_S = 30
+#: How often one trial is run again after its worker died or it was interrupted.
+MAX_RETRIES = 3
 #: A study name: one folder name under ``runs/`` (never ``.`` or ``..``), at most 100 characters,
 #: ASCII only, so that it is the same file name and storage key on every file system and database.
 STUDY_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
@@ -246,8 +249,8 @@ def _rdb(url: str, create: bool, **kwargs: Any) -> optuna.storages.RDBStorage:
 
 
 def open_storage(url: str) -> optuna.storages.RDBStorage:
-    """The storage a worker runs trials on: heartbeat, grace period, and up to three retries of
-    a trial whose worker died. A new SQLite file is made (its folder must exist).
+    """The storage a worker runs trials on: heartbeat, grace period, and up to :data:`MAX_RETRIES`
+    retries of a trial whose worker died. A new SQLite file is made (its folder must exist).
 
     Raises:
       CodesignError: a heartbeat or grace variable that is not a whole number of seconds >= 1.
@@ -260,7 +263,9 @@ def open_storage(url: str) -> optuna.storages.RDBStorage:
         True,
         heartbeat_interval=heartbeat_s(),
         grace_period=grace_s(),
-        heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3),
+        heartbeat_stale_trial_callback=optuna.storages.RetryHeartbeatStaleTrialCallback(
+            max_retry=MAX_RETRIES
+        ),
     )
 
 
