@@ -1,5 +1,5 @@
 """Storage URLs and study names as a careless or hostile user gives them (issue 16): a password
-never shown or written, a plain ``postgresql://`` URL that opens with psycopg2, one line and exit
+never shown or written, a plain ``postgresql://`` URL that opens (psycopg 3, or psycopg2), one line and exit
 status 2 for every URL that cannot be opened, and a study name that stays inside ``runs/``."""
 
 from __future__ import annotations
@@ -87,17 +87,17 @@ def test_a_missing_study_on_a_server_does_not_show_the_password(
 ) -> None:
     """``plot nosuchstudy --storage URL`` names the storage in its message (search/analysis.py)."""
     monkeypatch.setattr(analysis, "read_storage", lambda url: optuna.storages.InMemoryStorage())
-    url = f"postgresql+psycopg2://u:{SECRET}@host/db"
+    url = f"postgresql+psycopg://u:{SECRET}@host/db"
     err = one_line_exit_2(["plot", "nosuchstudy", "--storage", url, "--out", "plots"], capsys)
-    assert "not in storage postgresql+psycopg2://u:***@host/db; it holds: none" in err
+    assert "not in storage postgresql+psycopg://u:***@host/db; it holds: none" in err
 
 
 def test_a_storage_that_cannot_be_opened_does_not_show_the_password(
     capsys: pytest.CaptureFixture[str],
 ) -> None:
-    url = f"postgresql+psycopg2://u:{SECRET}@127.0.0.1:1/db"  # nothing listens on port 1
+    url = f"postgresql+psycopg://u:{SECRET}@127.0.0.1:1/db"  # nothing listens on port 1
     err = one_line_exit_2(["plot", "nosuchstudy", "--storage", url, "--out", "plots"], capsys)
-    assert "--storage: storage = 'postgresql+psycopg2://u:***@127.0.0.1:1/db': cannot open it: " in err
+    assert "--storage: storage = 'postgresql+psycopg://u:***@127.0.0.1:1/db': cannot open it: " in err
 
 
 def test_the_report_does_not_write_the_password(
@@ -110,12 +110,12 @@ def test_the_report_does_not_write_the_password(
         return StudyResults(ref, "bodies", "quick", [], 0, 0.0)
 
     monkeypatch.setattr(report, "load_study_results", results)
-    url = f"postgresql+psycopg2://u:{SECRET}@host/db"
+    url = f"postgresql+psycopg://u:{SECRET}@host/db"
     assert main(["report", "paper_bodies", "--storage", url, "--out", "r", "--json"]) == 0
     printed = capsys.readouterr()
     assert SECRET not in printed.out + printed.err
     html = (tmp_path / "r/report.html").read_text()
-    assert "--storage postgresql+psycopg2://u:***@host/db" in html
+    assert "--storage postgresql+psycopg://u:***@host/db" in html
     for path in (tmp_path / "r").rglob("*"):
         if path.is_file():
             assert SECRET.encode() not in path.read_bytes(), path
@@ -161,21 +161,28 @@ def test_a_missing_driver_names_the_extra(
     monkeypatch.setitem(sys.modules, "psycopg2", None)  # not installed
     monkeypatch.setitem(sys.modules, "psycopg", None)
     monkeypatch.setattr(importlib.util, "find_spec", _find_spec({"psycopg", "psycopg2"}))
-    for url in (f"postgresql://u:{SECRET}@h/db", f"postgresql+psycopg2://u:{SECRET}@h/db"):
-        err = one_line_exit_2(["plot", "s", "--storage", url, "--out", "plots"], capsys)
-        assert err.endswith("no PostgreSQL driver installed: pip install -e '.[postgres]' (psycopg2)\n"), err
+    err = one_line_exit_2(
+        ["plot", "s", "--storage", f"postgresql://u:{SECRET}@h/db", "--out", "plots"], capsys
+    )
+    assert err.endswith("no PostgreSQL driver installed: pip install -e '.[postgres]' (psycopg 3)\n"), err
+    url = f"postgresql+psycopg2://u:{SECRET}@h/db"  # a URL that names psycopg2
+    err = one_line_exit_2(["plot", "s", "--storage", url, "--out", "plots"], capsys)
+    assert err.endswith(
+        "psycopg2 is not installed: use postgresql:// with pip install -e '.[postgres]' (psycopg 3), "
+        "or pip install psycopg2-binary\n"
+    ), err
 
 
 def test_a_server_url_gets_a_connect_timeout(monkeypatch: pytest.MonkeyPatch) -> None:
-    pytest.importorskip("psycopg2")
+    pytest.importorskip("psycopg")
     seen: list[dict[str, Any] | None] = []
 
     def rdb(url: str, engine_kwargs: dict[str, Any] | None = None, **kwargs: Any) -> None:
         seen.append(engine_kwargs)
 
     monkeypatch.setattr(optuna.storages, "RDBStorage", rdb)
-    read_storage("postgresql+psycopg2://u@h/db")
-    read_storage("postgresql+psycopg2://u@h/db?connect_timeout=3")  # the URL's own wins
+    read_storage("postgresql+psycopg://u@h/db")
+    read_storage("postgresql+psycopg://u@h/db?connect_timeout=3")  # the URL's own wins
     assert seen == [{"connect_args": {"connect_timeout": storage.CONNECT_TIMEOUT_S}}, None]
 
 
@@ -192,8 +199,8 @@ def test_a_server_url_gets_a_connect_timeout(monkeypatch: pytest.MonkeyPatch) ->
         ("sqlite:////proc/x.db", "cannot open it: unable to open database file"),
         ("sqlite:///missing/folder/x.db", "no such folder missing/folder; make it first"),
         ("sqlite:///.", ". is a folder, not a SQLite file"),
-        (f"postgresql+psycopg2://u:{SECRET}@127.0.0.1:1/db", 'cannot open it: connection to server at "127.0.0.1"'),
-        (f"postgresql+psycopg2://u:{SECRET}@10.255.255.1/db?connect_timeout=1", "cannot open it: "),
+        (f"postgresql+psycopg://u:{SECRET}@127.0.0.1:1/db", 'cannot open it: connection failed: connection to server at "127.0.0.1"'),
+        (f"postgresql+psycopg://u:{SECRET}@10.255.255.1/db?connect_timeout=1", "cannot open it: "),
     ],
     ids=["unknown-kind", "not-a-url", "sqlite-host", "sqlite-memory", "proc", "no-folder", "folder",
          "refused", "unreachable"],
@@ -201,8 +208,8 @@ def test_a_server_url_gets_a_connect_timeout(monkeypatch: pytest.MonkeyPatch) ->
 def test_an_unusable_storage_is_one_line_and_writes_nothing(
     tmp_path: Path, url: str, why: str, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    if "psycopg2" in url:
-        pytest.importorskip("psycopg2")
+    if "psycopg" in url:
+        pytest.importorskip("psycopg")
     path = study_file(tmp_path, 'name = "s"\n')
     before = files(tmp_path)
     err = one_line_exit_2(["optimize", str(path), "--storage", url], capsys)

@@ -9,6 +9,7 @@ saying why, only where the PostgreSQL binaries are not installed (``.ci/run`` in
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -34,7 +35,7 @@ def postgres_url() -> Iterator[str]:
 
 
 def test_two_processes_share_one_study_on_postgresql(tmp_path: Path, postgres_url: str) -> None:
-    import psycopg2  # noqa: F401  (the driver of the `postgres` extra: installed with `.[test]`)
+    import psycopg  # noqa: F401  (the driver of the `postgres` extra: installed with `.[test]`)
 
     path = write_study(tmp_path, "n_trials = 6\nseed = 7\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
     env = {**os.environ, "CODESIGN_ARTIFACTS": str(tmp_path / "artifacts")}
@@ -67,12 +68,12 @@ def test_the_readme_url_works_and_never_shows_its_password(
     tmp_path: Path, postgres_url: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """The README's recipe as written: a plain ``postgresql://user:password@...`` URL with the
-    ``postgres`` extra (psycopg2, no psycopg 3), ``--n-jobs 2``; the password (trust
-    authentication ignores it) appears in no output, message or file."""
+    ``postgres`` extra (psycopg 3), ``--n-jobs 2``; the password (trust authentication ignores
+    it) appears in no output, message or file."""
     from codesign.app.cli import main
 
     secret = "pw-s3cr3t"
-    plain = postgres_url.replace("postgresql+psycopg2://codesign@", f"postgresql://codesign:{secret}@")
+    plain = postgres_url.replace("postgresql+psycopg://codesign@", f"postgresql://codesign:{secret}@")
     assert plain.startswith("postgresql://codesign:")
     path = write_study(tmp_path, "n_trials = 2\nseed = 3\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
     env = {**os.environ, "CODESIGN_ARTIFACTS": str(tmp_path / "artifacts")}
@@ -99,3 +100,33 @@ def test_the_readme_url_works_and_never_shows_its_password(
         "nosuchstudy: study = 'nosuchstudy': not in storage postgresql://codesign:***@/codesign?host=" in err
     )
     assert err.rstrip().endswith("; it holds: s")
+
+
+def test_stock_optuna_reads_the_study_through_the_readme_url(tmp_path: Path, postgres_url: str) -> None:
+    """The README's plain ``postgresql://`` URL works for codesign and for Optuna's own CLI
+    (``optuna studies``, ``optuna trials``) with the one driver of the ``postgres`` extra: psycopg2
+    is hidden from both processes (an ``import psycopg2`` that fails), so only psycopg 3 serves."""
+    plain = postgres_url.replace("postgresql+psycopg://", "postgresql://")
+    assert plain.startswith("postgresql://codesign@/codesign?host=")
+    hidden = tmp_path / "no_psycopg2"
+    (hidden / "psycopg2").mkdir(parents=True)
+    (hidden / "psycopg2" / "__init__.py").write_text('raise ImportError("psycopg2 hidden by the test")\n')
+    pythonpath = os.pathsep.join(p for p in (str(hidden), os.environ.get("PYTHONPATH", "")) if p)
+    env = {**os.environ, "CODESIGN_ARTIFACTS": str(tmp_path / "artifacts"), "PYTHONPATH": pythonpath}
+    path = write_study(tmp_path, "n_trials = 2\nseed = 4\n" + TINY + '[sampler]\nname = "random"\n' + S_AND_D)
+
+    def run(*argv: str) -> str:
+        result = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=180)
+        assert result.returncode == 0, result.stderr
+        return result.stdout
+
+    hidden_check = subprocess.run(
+        [sys.executable, "-c", "import psycopg2"], env=env, capture_output=True, text=True
+    )
+    assert hidden_check.returncode == 1 and "psycopg2 hidden by the test" in hidden_check.stderr
+    run(sys.executable, "-m", "codesign.app.cli", "optimize", str(path), "--storage", plain)
+    optuna_cli = str(Path(sys.executable).with_name("optuna"))  # the optuna command of this environment
+    studies = json.loads(run(optuna_cli, "studies", "--storage", plain, "-f", "json"))
+    assert [(s["name"], s["n_trials"]) for s in studies] == [("s", 2)]
+    ts = json.loads(run(optuna_cli, "trials", "--study-name", "s", "--storage", plain, "-f", "json"))
+    assert [t["state"] for t in ts] == ["COMPLETE", "COMPLETE"]

@@ -46,7 +46,8 @@ def postgres_bin() -> Path | None:
 @contextmanager
 def temporary_postgres() -> Iterator[Callable[[str], str]]:
     """Start a PostgreSQL server for the block; yields ``database(name)``, which creates an empty
-    database and returns its SQLAlchemy URL (psycopg2 over the Unix socket).
+    database and returns its SQLAlchemy URL (psycopg 3, the ``postgres`` extra's driver, over
+    the Unix socket).
 
     Raises:
       SpecError: no PostgreSQL binaries, or (as root) no ``postgres`` system user.
@@ -115,7 +116,7 @@ def temporary_postgres() -> Iterator[Callable[[str], str]]:
 
         def database(name: str) -> str:
             run(str(bindir / "createdb"), "-h", str(root), "-p", port, "-U", "codesign", name)
-            return f"postgresql+psycopg2://codesign@/{name}?host={root}&port={port}"
+            return f"postgresql+psycopg://codesign@/{name}?host={root}&port={port}"
 
         yield database
     finally:

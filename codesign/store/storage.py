@@ -2,9 +2,11 @@
 
 A study's default storage is the SQLite file ``runs/<name>/study.db`` (:data:`RUNS_DIR`; a study
 name is one folder name, :data:`STUDY_NAME`); any SQLAlchemy URL (PostgreSQL for many machines)
-works too. A plain ``postgresql://`` URL uses psycopg2 (the ``postgres`` extra) where psycopg 3 is
-not installed. A URL that cannot be opened is one :class:`~codesign.exceptions.SpecError`, and
-every URL shown or written goes through :func:`redact_url` (no password). Artifacts (a trial's
+works too. A plain ``postgresql://`` URL uses psycopg 3, the ``postgres`` extra's driver and
+SQLAlchemy's default for it, so the same URL works with stock Optuna (``optuna studies
+--storage postgresql://...``); where only psycopg2 is installed, codesign uses that instead. A
+URL that cannot be opened is one :class:`~codesign.exceptions.SpecError`, and every URL shown or
+written goes through :func:`redact_url` (no password). Artifacts (a trial's
 MJCF, metrics JSON and time series) go to the folder ``artifacts`` beside a SQLite file, else to
 ``$CODESIGN_ARTIFACTS`` (default ``runs/artifacts``).
 
@@ -155,7 +157,8 @@ def _first_line(exc: BaseException, url: str) -> str:
 
 def checked_url(url: str, *, create: bool = False) -> str:
     """The URL a storage is opened with: ``url`` checked, and a plain ``postgresql://`` given the
-    psycopg2 driver where psycopg (3, SQLAlchemy's default) is not installed.
+    psycopg2 driver where psycopg (3, the ``postgres`` extra's and SQLAlchemy's default) is not
+    installed but psycopg2 is (an environment from before the extra changed).
 
     Checks what can be checked before connecting: the URL parses, its database kind and driver
     are installed, a SQLite URL names a file whose folder exists (and, unless ``create``, the
@@ -181,8 +184,13 @@ def checked_url(url: str, *, create: bool = False) -> str:
     try:
         dialect.import_dbapi()
     except ImportError as exc:
-        if parsed.get_backend_name() == "postgresql":
-            why = "no PostgreSQL driver installed: pip install -e '.[postgres]' (psycopg2)"
+        if parsed.get_backend_name() == "postgresql" and parsed.get_driver_name() == "psycopg2":
+            why = (
+                "psycopg2 is not installed: use postgresql:// with pip install -e '.[postgres]' "
+                "(psycopg 3), or pip install psycopg2-binary"
+            )
+        elif parsed.get_backend_name() == "postgresql":
+            why = "no PostgreSQL driver installed: pip install -e '.[postgres]' (psycopg 3)"
         else:
             why = f"its driver is not installed (no module {exc.name!r})"
         raise _refuse(url, why) from None
