@@ -177,3 +177,94 @@ def test_cli_numbers_are_finite(argv: list[str], capsys: pytest.CaptureFixture[s
     with pytest.raises(SystemExit) as info:
         build_parser().parse_args(argv)
     assert info.value.code == 2 and "expected a number >= 0, got" in capsys.readouterr().err
+
+
+# Issue 28, point 1: Monte Carlo sample counts are bounded.
+
+
+def test_a_billion_transfer_gap_samples_are_refused_at_once_and_nothing_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The issue's case: it printed nothing, grew to 23.4 GB and was killed by the OOM killer.
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, str(16 * 10**9))
+    out = tmp_path / "gap"
+    t0 = time.perf_counter()
+    tracemalloc.start()
+    code = main(["transfer-gap", str(ROOT / "morphologies/paper_best.toml"), "--out", str(out),
+                 "--samples", "1000000000"])  # fmt: skip
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert code == 2 and time.perf_counter() - t0 < 10 and peak < 50 * 10**6
+    assert capsys.readouterr().err == (
+        "codesign: error: the transfer gap needs about 1.5 TB of memory (1000000000 Monte Carlo "
+        f"samples' scores); the limit is 16 GB ({MEMORY_LIMIT_ENV})\n"
+    )
+    assert not out.exists()
+
+
+def test_the_transfer_gap_estimate_bounds_its_scores_json_and_figure(tmp_path: Path) -> None:
+    import json
+
+    import numpy as np
+
+    from codesign.app.hardware.plots import plot_transfer_gap
+    from codesign.app.hardware.transfer_gap import TransferGap, gap_plot_data, transfer_gap_memory_bytes
+
+    n = 20_000
+    scores = {"learning_performance": 0.9, "haptic_memory": 0.5, "objective": 0.45}
+    tracemalloc.start()
+    samples = np.random.default_rng(0).random((n, 3))
+    gap = TransferGap("x", "quick", 0, scores, scores, scores, samples)
+    text = json.dumps(gap.to_json(), indent=2)
+    plot_transfer_gap(gap_plot_data(gap), tmp_path / "gap.png")
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert len(text) > 50 * n and peak <= transfer_gap_memory_bytes(n) <= 5 * peak
+
+
+def test_a_billion_build_sheet_samples_are_banded_in_bounded_memory(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """build-sheet --mc-samples 10^9 ended in ``Unable to allocate 7.45 GiB``: the bands are now
+    drawn a chunk at a time, so their estimate does not grow with the samples, and what they
+    hold stays under it."""
+    from codesign.design.spec import load_morphology
+    from codesign.parts.mapping import (
+        given_motion,
+        map_design,
+        monte_carlo,
+        monte_carlo_bands,
+        monte_carlo_bands_memory_bytes,
+    )
+
+    assert monte_carlo_bands_memory_bytes(10**9) == monte_carlo_bands_memory_bytes(10**5) < 150 * 10**6
+    morph = load_morphology(ROOT / "morphologies/paper_best.toml")
+    build_ = map_design(morph, given_motion(morph, 0.1))
+    tracemalloc.start()
+    monte_carlo_bands(build_, 400_000, seed=0)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    # Under the estimate, and under a third of the banded samples alone (163 MB).
+    assert peak <= monte_carlo_bands_memory_bytes(400_000) and 3 * peak < 400_000 * 51 * 8
+    # Every sample at once is estimated and refused before anything is drawn.
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, str(16 * 10**9))
+    with pytest.raises(ResourceLimitError) as info:
+        monte_carlo(build_, 10**9)
+    assert str(info.value) == (
+        "the Monte Carlo needs about 680 GB of memory (1000000000 samples x 17 joints); "
+        f"the limit is 16 GB ({MEMORY_LIMIT_ENV})"
+    )
+
+
+def test_build_sheet_bands_over_the_memory_limit_are_one_line_and_nothing_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, "1e6")
+    out = tmp_path / "sheet"
+    argv = ["build-sheet", str(ROOT / "morphologies/paper_best.toml"), "--amplitude-rad", "0.1"]
+    assert main([*argv, "--mc-samples", "1000000000", "--out", str(out)]) == 2
+    assert capsys.readouterr().err == (
+        "codesign: error: banding the Monte Carlo needs about 129 MB of memory (1000000000 samples, in "
+        f"chunks); the limit is 1 MB ({MEMORY_LIMIT_ENV})\n"
+    )
+    assert not out.exists()

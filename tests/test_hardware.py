@@ -350,6 +350,75 @@ def test_monte_carlo_is_seeded(fixed_value_build):
     assert np.allclose(a.stiffness[:, 0] / a.stiffness[0, 0], a.stiffness[:, 5] / a.stiffness[0, 5])
 
 
+def _one_stream_monte_carlo(build, n_samples: int, seed: int):
+    """The Monte Carlo as it was drawn before issue 28 (every sample at once, one generator):
+    the slow, obvious reference of the chunked one."""
+    from codesign.parts.mapping import MonteCarlo
+
+    rng = np.random.default_rng(seed)
+    library = materials.load_materials()
+    _, tol = springs.load_wire()
+    w = build.motion.omega_rad_per_s
+    used = sorted({j.material for j in build.joints})
+    modulus = {m: materials.sample_moduli_Pa(library[m], rng, n_samples) for m in used}
+    loss = {m: materials.sample_tan_delta(library[m], w / (2 * math.pi), rng, n_samples) for m in used}
+    s_brake = build.brake.setting_spread
+    brake_factor = rng.uniform(1 - s_brake, 1 + s_brake, size=(n_samples, 17))
+    s_rate = float(tol["rate_spread"].value)
+    rate_factor = rng.uniform(1 - s_rate, 1 + s_rate, size=(n_samples, 17))
+    stiff = np.empty((n_samples, 17))
+    pad_c = np.empty_like(stiff)
+    for k, j in enumerate(build.joints):
+        stiff[:, k] = pads.joint_pad_stiffness_Nm_per_rad(
+            modulus[j.material], j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m
+        )
+        pad_c[:, k] = pads.hysteretic_damping_Nms_per_rad(stiff[:, k], loss[j.material], w)
+    tau = brake_factor * np.array([j.brake_torque_Nm for j in build.joints])
+    amp = np.array([j.amplitude_rad for j in build.joints])
+    damping = pad_c + brakes.brake_equivalent_damping_Nms_per_rad(tau, w, amp)
+    lig = rate_factor * np.array([j.predicted_ligament_N_per_m for j in build.joints])
+    return MonteCarlo(seed, stiff, pad_c, tau, damping, lig)
+
+
+@pytest.fixture(scope="module")
+def two_material_build():
+    """paper_best mapped at a given amplitude: two silicones (two modulus and loss sections of
+    the stream) and 17 ligaments (the springs' section is not all zero)."""
+    from codesign.design.spec import load_morphology
+    from tests.conftest import ROOT
+
+    morph = load_morphology(ROOT / "morphologies/paper_best.toml")
+    build = map_design(morph, given_motion(morph, 0.1))
+    assert len({j.material for j in build.joints}) == 2 and all(j.ligament for j in build.joints)
+    return build
+
+
+def test_the_chunked_monte_carlo_is_the_one_stream_bit_for_bit(two_material_build):
+    from codesign.parts.mapping import monte_carlo_chunks
+
+    fields = ("stiffness", "pad_damping", "brake_torque_Nm", "damping", "ligament_N_per_m")
+    reference = _one_stream_monte_carlo(two_material_build, 1000, 3)
+    whole = monte_carlo(two_material_build, 1000, seed=3)
+    for rows in (7, 256, 1000, 5000):
+        chunks = list(monte_carlo_chunks(two_material_build, 1000, 3, chunk_rows=rows))
+        assert [c.n for c in chunks[:-1]] == [rows] * (len(chunks) - 1) and chunks[-1].n <= rows
+        for name in fields:
+            expected = getattr(reference, name)
+            np.testing.assert_array_equal(np.concatenate([getattr(c, name) for c in chunks]), expected)
+            np.testing.assert_array_equal(getattr(whole, name), expected)
+
+
+def test_the_bands_in_bounded_memory_are_the_samples_bands_bit_for_bit(two_material_build):
+    from codesign.parts.mapping import BANDED, monte_carlo_bands
+
+    reference = _one_stream_monte_carlo(two_material_build, 3000, 5)
+    for rows in (256, 3000):  # streamed over 12 chunks; one chunk, banded as it is
+        bands = monte_carlo_bands(two_material_build, 3000, 5, chunk_rows=rows)
+        assert (bands.n, bands.seed) == (3000, 5)
+        for name in BANDED:
+            np.testing.assert_array_equal(bands.band(name), reference.band(name))
+
+
 @pytest.fixture(scope="module")
 def paper_best_motion():
     """The joints' motion of ``morphologies/paper_best.toml`` (the default design), measured in a

@@ -26,13 +26,17 @@ the pads' own stiffness), which moves more, and flags every joint past the strai
 
 The Monte Carlo (:func:`monte_carlo`) draws each silicone's modulus (log-uniform over its band)
 and loss factor (one draw per material and sample: one batch), each brake's set torque and each
-spring's rate within their tolerances; seeded: the same seed gives the same numbers.
+spring's rate within their tolerances; seeded: the same seed gives the same numbers. It is
+drawn a chunk of samples at a time (:func:`monte_carlo_chunks`, the same numbers whatever the
+chunk), so the build sheet's bands (:func:`monte_carlo_bands`) and the transfer gap's samples
+take memory bounded whatever their number; :func:`monte_carlo`, which holds every sample,
+estimates its memory and refuses what would not fit.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -67,6 +71,7 @@ from codesign.parts.pads import (
     mould_grid,
     pad_strain,
 )
+from codesign.parts.quantiles import percentile_working_bytes, streamed_percentiles
 from codesign.parts.springs import (
     Spring,
     design_custom_spring,
@@ -77,6 +82,7 @@ from codesign.parts.springs import (
 )
 from codesign.serialize import json_ready
 from codesign.sim.model import ligament_spans
+from codesign.sim.simulate import check_memory
 
 __all__ = [
     "JointMotion",
@@ -88,6 +94,13 @@ __all__ = [
     "ligament_pretension_N",
     "map_design",
     "monte_carlo",
+    "monte_carlo_chunks",
+    "monte_carlo_bands",
+    "monte_carlo_memory_bytes",
+    "monte_carlo_bands_memory_bytes",
+    "MonteCarloBands",
+    "MC_CHUNK_ROWS",
+    "BANDED",
     "as_built_changes",
     "as_built_dict",
     "buildability",
@@ -737,31 +750,152 @@ class MonteCarlo:
         return bands
 
 
-def monte_carlo(build: Build, n_samples: int = 1000, seed: int = 0) -> MonteCarlo:
-    """Draw the as-built joints over the material spread and the parts' tolerances."""
-    rng = np.random.default_rng(seed)
+#: Samples drawn at a time [rows]: what one chunk of the Monte Carlo holds, about 16 arrays of
+#: (rows, 17) float64 (2.2 MB each), whatever the number of samples.
+MC_CHUNK_ROWS = 1 << 14
+#: The quantities the build sheet bands (:attr:`MonteCarloBands.bands`).
+BANDED = ("stiffness", "damping", "ligament_N_per_m")
+_BAND_PERCENTILES = (50.0, 5.0, 95.0)
+_MC_FIELDS = ("stiffness", "pad_damping", "brake_torque_Nm", "damping", "ligament_N_per_m")
+
+
+def _drawn_after(seed: int, draws: int) -> np.random.Generator:
+    """``np.random.default_rng(seed)`` as it is after ``draws`` uniform doubles (each one 64-bit
+    output of its PCG64, so ``advance`` skips them exactly)."""
+    bits = np.random.PCG64(seed)
+    bits.advance(draws)
+    return np.random.Generator(bits)
+
+
+def monte_carlo_chunks(
+    build: Build, n_samples: int = 1000, seed: int = 0, chunk_rows: int = MC_CHUNK_ROWS
+) -> Iterator[MonteCarlo]:
+    """The samples of :func:`monte_carlo` ``(build, n_samples, seed)``, the same numbers bit for
+    bit, as consecutive chunks of at most ``chunk_rows`` samples: memory bounded whatever
+    ``n_samples``. The draws come in one stream, as they always did: each material's moduli
+    (n each), each material's loss factors (n each), the brakes' factors (n x 17), the springs'
+    (n x 17); each section is read by its own generator started at its offset in that stream."""
     library = load_materials()
     _, tol = load_wire()
     w = build.motion.omega_rad_per_s
+    n = n_samples
     used = sorted({j.material for j in build.joints})
-    modulus = {m: sample_moduli_Pa(library[m], rng, n_samples) for m in used}
-    loss = {m: sample_tan_delta(library[m], w / (2 * math.pi), rng, n_samples) for m in used}
+    modulus_rng = {m: _drawn_after(seed, i * n) for i, m in enumerate(used)}
+    loss_rng = {m: _drawn_after(seed, (len(used) + i) * n) for i, m in enumerate(used)}
+    brake_rng = _drawn_after(seed, 2 * len(used) * n)
+    rate_rng = _drawn_after(seed, 2 * len(used) * n + N_JOINTS * n)
     s_brake = build.brake.setting_spread
-    brake_factor = rng.uniform(1 - s_brake, 1 + s_brake, size=(n_samples, N_JOINTS))
     s_rate = float(tol["rate_spread"].value)
-    rate_factor = rng.uniform(1 - s_rate, 1 + s_rate, size=(n_samples, N_JOINTS))
-    stiff = np.empty((n_samples, N_JOINTS))
-    pad_c = np.empty_like(stiff)
-    for k, j in enumerate(build.joints):
-        stiff[:, k] = joint_pad_stiffness_Nm_per_rad(
-            modulus[j.material], j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m
-        )
-        pad_c[:, k] = hysteretic_damping_Nms_per_rad(stiff[:, k], loss[j.material], w)
-    tau = brake_factor * np.array([j.brake_torque_Nm for j in build.joints])
+    torque = np.array([j.brake_torque_Nm for j in build.joints])
     amp = np.array([j.amplitude_rad for j in build.joints])
-    damping = pad_c + brake_equivalent_damping_Nms_per_rad(tau, w, amp)
-    lig = rate_factor * np.array([j.predicted_ligament_N_per_m for j in build.joints])
-    return MonteCarlo(seed, stiff, pad_c, tau, damping, lig)
+    rate = np.array([j.predicted_ligament_N_per_m for j in build.joints])
+    for start in range(0, n, chunk_rows):
+        m = min(chunk_rows, n - start)
+        modulus = {k: sample_moduli_Pa(library[k], modulus_rng[k], m) for k in used}
+        loss = {k: sample_tan_delta(library[k], w / (2 * math.pi), loss_rng[k], m) for k in used}
+        brake_factor = brake_rng.uniform(1 - s_brake, 1 + s_brake, size=(m, N_JOINTS))
+        rate_factor = rate_rng.uniform(1 - s_rate, 1 + s_rate, size=(m, N_JOINTS))
+        stiff = np.empty((m, N_JOINTS))
+        pad_c = np.empty_like(stiff)
+        for k, j in enumerate(build.joints):
+            stiff[:, k] = joint_pad_stiffness_Nm_per_rad(
+                modulus[j.material], j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m
+            )
+            pad_c[:, k] = hysteretic_damping_Nms_per_rad(stiff[:, k], loss[j.material], w)
+        tau = brake_factor * torque
+        damping = pad_c + brake_equivalent_damping_Nms_per_rad(tau, w, amp)
+        yield MonteCarlo(seed, stiff, pad_c, tau, damping, rate_factor * rate)
+
+
+def _chunk_bytes(n_samples: int) -> int:
+    """One chunk being drawn: the factors, the five fields and their temporaries."""
+    return 16 * min(n_samples, MC_CHUNK_ROWS) * N_JOINTS * 8
+
+
+def monte_carlo_memory_bytes(n_samples: int) -> int:
+    """An upper estimate [bytes] of what :func:`monte_carlo` holds: its five (n, 17) fields and
+    one chunk being drawn."""
+    return len(_MC_FIELDS) * n_samples * N_JOINTS * 8 + _chunk_bytes(n_samples)
+
+
+def monte_carlo_bands_memory_bytes(n_samples: int) -> int:
+    """An upper estimate [bytes] of what :func:`monte_carlo_bands` holds, at most about 130 MB
+    whatever ``n_samples``: one chunk, its banded columns and their keys, and beyond one chunk
+    the selection's counts and values."""
+    columns = len(BANDED) * N_JOINTS
+    rows = min(n_samples, MC_CHUNK_ROWS)
+    select = percentile_working_bytes(columns, len(_BAND_PERCENTILES)) if n_samples > MC_CHUNK_ROWS else 0
+    return _chunk_bytes(n_samples) + 2 * rows * columns * 8 + select
+
+
+def monte_carlo(build: Build, n_samples: int = 1000, seed: int = 0) -> MonteCarlo:
+    """Draw the as-built joints over the material spread and the parts' tolerances, every sample
+    in memory (:func:`monte_carlo_chunks` draws them a chunk at a time, :func:`monte_carlo_bands`
+    bands them in bounded memory).
+
+    Raises:
+      ResourceLimitError: :func:`monte_carlo_memory_bytes` is above the memory limit, checked
+        before anything is drawn.
+    """
+    check_memory(
+        monte_carlo_memory_bytes(n_samples), "the Monte Carlo", f"{n_samples} samples x {N_JOINTS} joints"
+    )
+    out = {name: np.empty((n_samples, N_JOINTS)) for name in _MC_FIELDS}
+    start = 0
+    for chunk in monte_carlo_chunks(build, n_samples, seed):
+        for name in _MC_FIELDS:
+            out[name][start : start + chunk.n] = getattr(chunk, name)
+        start += chunk.n
+    return MonteCarlo(seed, **out)
+
+
+@dataclass(frozen=True)
+class MonteCarloBands:
+    """The median, 5 % and 95 % per joint of each of :data:`BANDED` over ``n`` Monte Carlo
+    samples drawn with ``seed`` (:func:`monte_carlo_bands`): what :meth:`MonteCarlo.band` gives
+    for them, without holding the samples."""
+
+    seed: int
+    n: int
+    bands: Mapping[str, np.ndarray]
+
+    def band(self, name: str) -> np.ndarray:
+        """(3, 17): median, 5 % and 95 % of one banded quantity per joint."""
+        return self.bands[name]
+
+
+def monte_carlo_bands(
+    build: Build, n_samples: int = 1000, seed: int = 0, chunk_rows: int = MC_CHUNK_ROWS
+) -> MonteCarloBands:
+    """The bands of :func:`monte_carlo` ``(build, n_samples, seed)`` (:meth:`MonteCarlo.band` of
+    each of :data:`BANDED`), the same numbers, in memory bounded whatever ``n_samples``
+    (:func:`monte_carlo_bands_memory_bytes`): up to one chunk the samples are banded as they
+    are; beyond, exactly, by :func:`codesign.parts.quantiles.streamed_percentiles`, which draws
+    the chunks again for each of its passes (about 3 for 10^6 samples, 4 for 10^9).
+
+    Raises:
+      ResourceLimitError: the estimate is above the memory limit, checked before drawing.
+      ValueError: ``n_samples`` < 1.
+    """
+    check_memory(
+        monte_carlo_bands_memory_bytes(n_samples),
+        "banding the Monte Carlo",
+        f"{n_samples} samples, in chunks",
+    )
+
+    def columns() -> Iterator[np.ndarray]:
+        for chunk in monte_carlo_chunks(build, n_samples, seed, chunk_rows):
+            yield np.hstack([getattr(chunk, name) for name in BANDED])
+
+    if n_samples <= chunk_rows:  # one chunk: banded as MonteCarlo.band does
+        x = next(columns(), np.empty((0, len(BANDED) * N_JOINTS)))
+        if not len(x):
+            raise ValueError("bands of no samples")
+        p = np.percentile(x, _BAND_PERCENTILES, axis=0)
+    else:
+        p = streamed_percentiles(columns, n_samples, _BAND_PERCENTILES)
+    bands = {name: p[:, i * N_JOINTS : (i + 1) * N_JOINTS] for i, name in enumerate(BANDED)}
+    return MonteCarloBands(seed, n_samples, bands)
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ import numpy as np
 from codesign.app.staging import staged
 from codesign.design.spec import morphology_from_dict
 from codesign.parts.electronics import load_fixed_parts
-from codesign.parts.mapping import Build, MonteCarlo, as_built_dict, part_masses
+from codesign.parts.mapping import BANDED, Build, MonteCarlo, MonteCarloBands, as_built_dict, part_masses
 from codesign.parts.materials import load_materials
 from codesign.parts.pads import load_pad_catalog
 from codesign.parts.springs import Spring, load_custom_limits, load_wire
@@ -34,16 +34,18 @@ __all__ = [
     "strain_table", "csv_columns", "dump_toml", "write_build_sheet", "FILES",
 ]  # fmt: skip
 
+#: What the sheet's bands come from: the samples, or their bands drawn in bounded memory.
+Bands = MonteCarlo | MonteCarloBands
 FILES = ("build_sheet.csv", "build_sheet.md", "build_sheet.html", "as_built.toml")
 SILICONE_DENSITY_KG_PER_M3_PER_SG = 1000.0
 
 
-def joint_rows(build: Build, mc: MonteCarlo | None = None) -> list[dict[str, Any]]:
+def joint_rows(build: Build, mc: Bands | None = None) -> list[dict[str, Any]]:
     """One row per joint (cranial first): the parts, target vs predicted S [Nm/rad], D
     [Nms/rad] and ligament rate [N/m], per cent errors and, with ``mc``, the median and 5-95 %
     band of the predicted values."""
     rows = []
-    bands = {q: mc.band(q) for q in ("stiffness", "damping", "ligament_N_per_m")} if mc is not None else {}
+    bands = {q: mc.band(q) for q in BANDED} if mc is not None else {}
     for k, j in enumerate(build.joints):
         row = j.row()
         for q, name in (("stiffness", "stiffness"), ("damping", "damping"), ("ligament_N_per_m", "ligament")):
@@ -371,7 +373,7 @@ def _display_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
 
 
 def _sections(
-    build: Build, rows: list[dict[str, Any]], mc: MonteCarlo | None
+    build: Build, rows: list[dict[str, Any]], mc: Bands | None
 ) -> list[tuple[str, list[str], list[list[str]]]]:
     bom = bill_of_materials(build)
     secs = [("Joints", [h for _, h in _TABLE_COLUMNS], _display_rows(rows))]
@@ -550,7 +552,7 @@ def _sections(
     return secs
 
 
-def _notes(build: Build, mc: MonteCarlo | None) -> list[str]:
+def _notes(build: Build, mc: Bands | None) -> list[str]:
     b = build.brake
     notes = [
         f"Design: {build.morphology.name} ({build.morphology.source}); pecking period "
@@ -610,7 +612,7 @@ def _strain_note(build: Build) -> str:
     )
 
 
-def _markdown(build: Build, rows: list[dict[str, Any]], mc: MonteCarlo | None) -> str:
+def _markdown(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
     out = [f"# Build sheet: {build.morphology.name}", ""]
     out += [f"- {n}" for n in _notes(build, mc)]
     for title, header, body in _sections(build, rows, mc):
@@ -619,7 +621,7 @@ def _markdown(build: Build, rows: list[dict[str, Any]], mc: MonteCarlo | None) -
     return "\n".join(out) + "\n"
 
 
-def _html(build: Build, rows: list[dict[str, Any]], mc: MonteCarlo | None) -> str:
+def _html(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
     e = html.escape
     parts = [
         "<!DOCTYPE html><html><head><meta charset='utf-8'>",
@@ -710,7 +712,7 @@ def as_built_toml(build: Build) -> str:
     return text
 
 
-def write_build_sheet(build: Build, out: str | Path, mc: MonteCarlo | None = None) -> list[Path]:
+def write_build_sheet(build: Build, out: str | Path, mc: Bands | None = None) -> list[Path]:
     """Write :data:`FILES` into ``out``; returns their paths. Everything is rendered and the
     as-built spec validated before the first file lands."""
     rows = joint_rows(build, mc)
@@ -736,7 +738,7 @@ def write_files(out: str | Path, texts: Mapping[str, str | bytes]) -> list[Path]
     return [out / name for name in texts]
 
 
-def summary(build: Build, mc: MonteCarlo | None = None) -> dict[str, Any]:
+def summary(build: Build, mc: Bands | None = None) -> dict[str, Any]:
     """A JSON-ready summary: region materials, unreachable joints, the rows, BOM and plan."""
     return {
         "design": build.morphology.name,
@@ -786,8 +788,10 @@ def map_and_write(
     as-built motion too, nothing is simulated), draw its Monte Carlo and write the build sheet
     into ``out``; returns the JSON summary and the written paths. A ``build`` given (the parts a
     trial in part space chose) is written as it is, unmapped, and checked the same way; ``pads``
-    confines the mapping to those pad geometries (``map_design``'s ``pads``)."""
-    from codesign.parts.mapping import check_strain_as_built, given_motion, map_design, monte_carlo
+    confines the mapping to those pad geometries (``map_design``'s ``pads``). The Monte Carlo's
+    bands are drawn in bounded memory, whatever ``mc_samples``
+    (:func:`codesign.parts.mapping.monte_carlo_bands`)."""
+    from codesign.parts.mapping import check_strain_as_built, given_motion, map_design, monte_carlo_bands
     from codesign.parts.springs import load_springs
 
     as_built_motion = None
@@ -800,6 +804,6 @@ def map_and_write(
         )  # fmt: skip
         as_built_motion = motion
     build = check_strain_as_built(build, as_built_motion)
-    mc = monte_carlo(build, mc_samples, seed)
+    mc = monte_carlo_bands(build, mc_samples, seed)
     paths = write_build_sheet(build, out, mc)
     return summary(build, mc), paths

@@ -10,7 +10,7 @@ import numpy as np
 
 from codesign.app.plotting import log_ticks, pyplot, save_figure
 from codesign.design.spec import JOINT_NAMES
-from codesign.parts.mapping import Build, MonteCarlo
+from codesign.parts.mapping import Build, MonteCarlo, MonteCarloBands
 
 if TYPE_CHECKING:  # transfer_gap draws with this module: the data type only, no import cycle
     from codesign.app.hardware.transfer_gap import GapPlotData
@@ -52,7 +52,7 @@ def plot_transfer_gap(data: GapPlotData, path: Path) -> None:
     save_figure(fig, path)
 
 
-def plot_joint_targets(build: Build, mc: MonteCarlo, path: Path) -> None:
+def plot_joint_targets(build: Build, mc: MonteCarlo | MonteCarloBands, path: Path) -> None:
     """Per joint: target S and D against the predicted values and their 5-95 % band."""
     plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)

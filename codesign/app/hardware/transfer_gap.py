@@ -18,7 +18,7 @@ import numpy as np
 
 from codesign.design.changes import with_changes
 from codesign.exceptions import CodesignError
-from codesign.parts.mapping import Build, as_built_changes, monte_carlo
+from codesign.parts.mapping import Build, as_built_changes, monte_carlo_bands, monte_carlo_chunks
 from codesign.search.study import OBJECTIVE_KEYS, SCORE_NAMES
 from codesign.serialize import json_ready
 
@@ -30,6 +30,8 @@ __all__ = [
     "SCORES",
     "PLOTTED",
     "objective_scores",
+    "transfer_gap_memory_bytes",
+    "check_transfer_gap_memory",
 ]
 
 #: The scores compared, by their names in the output, and the evaluation attribute of each: LP,
@@ -44,6 +46,31 @@ SCORES: dict[str, str] = {
     "info_lp": SCORE_NAMES["info_lp"],
     "info_hm": SCORE_NAMES["info_hm"],
 }
+
+#: What each Monte Carlo sample adds to a run's peak memory [bytes]: its scores (24 B), their
+#: JSON-ready lists (about 190 B), ``json.dumps``'s pieces of them (about 360 B at its peak;
+#: measured with tracemalloc, CPython 3.12) and its points in the figure, with a margin.
+_BYTES_PER_SAMPLE = 1500
+
+
+def transfer_gap_memory_bytes(n_samples: int) -> int:
+    """An upper estimate [bytes] of what ``n_samples`` add to a transfer gap's memory: the
+    samples' scores, ``transfer_gap.json`` and the figure hold each sample; the samples are drawn
+    a chunk at a time and each evaluation checks its own memory."""
+    return n_samples * _BYTES_PER_SAMPLE
+
+
+def check_transfer_gap_memory(n_samples: int) -> None:
+    """Refuse a transfer gap of ``n_samples`` whose estimate is above the memory limit.
+
+    Raises:
+      ResourceLimitError: one line with the estimate and the limit.
+    """
+    from codesign.sim.simulate import check_memory
+
+    check_memory(
+        transfer_gap_memory_bytes(n_samples), "the transfer gap", f"{n_samples} Monte Carlo samples' scores"
+    )
 
 
 @dataclass(frozen=True)
@@ -104,9 +131,17 @@ def transfer_gap(
     the study the design came from (its name, one of :data:`SCORES`' or a Pareto pair of them).
 
     Raises:
+      ResourceLimitError: :func:`transfer_gap_memory_bytes` is above the memory limit, checked
+        before anything is simulated.
       CodesignError: the target or the nominal as-built design cannot be simulated (a sample
         that fails is recorded in ``failures`` instead).
     """
+    check_transfer_gap_memory(n_samples)
+    return _measure(build, fidelity, n_samples, seed, objective)
+
+
+def _measure(build: Build, fidelity: str, n_samples: int, seed: int, objective: str | None) -> TransferGap:
+    """:func:`transfer_gap`, its memory already checked."""
     from codesign.app.progress import Progress
     from codesign.score.evaluate import evaluate
 
@@ -117,8 +152,8 @@ def transfer_gap(
         brake_torque_Nm=[0.0] * len(build.joints),
         name=f"{build.morphology.name}_as_built_viscous",
     )
-    mc = monte_carlo(build, n_samples, seed)
-    rows, failures = [], []
+    scores, failures = np.empty((n_samples, len(SCORES))), []
+    n_ok = 0
     # On a terminal, a bar over the evaluations: target, as built, viscous, then each sample.
     # Elsewhere (a pipe, a log file), one line per evaluation on stderr.
     desc = f"transfer gap of {build.morphology.name}"
@@ -129,20 +164,24 @@ def transfer_gap(
         nominal = _scores(evaluate(with_changes(build.morphology, as_built_changes(build), src), fidelity))
         bar.stage("as built, viscous brakes")
         visc = _scores(evaluate(with_changes(build.morphology, viscous, src), fidelity))
-        for i in range(n_samples):
-            bar.stage(f"Monte Carlo sample {i + 1}/{n_samples}")
-            changes = as_built_changes(
-                build, mc.stiffness[i], mc.pad_damping[i], mc.brake_torque_Nm[i], mc.ligament_N_per_m[i],
-                name=f"{build.morphology.name}_as_built_mc{i}",
-            )  # fmt: skip
-            try:
-                ev = evaluate(with_changes(build.morphology, changes, src), fidelity)
-            except CodesignError as exc:
-                failures.append(f"sample {i}: {exc}")
-                continue
-            rows.append(list(_scores(ev).values()))
+        i = 0
+        for mc in monte_carlo_chunks(build, n_samples, seed):  # a chunk of samples at a time
+            for row in range(mc.n):
+                bar.stage(f"Monte Carlo sample {i + 1}/{n_samples}")
+                changes = as_built_changes(
+                    build, mc.stiffness[row], mc.pad_damping[row], mc.brake_torque_Nm[row],
+                    mc.ligament_N_per_m[row], name=f"{build.morphology.name}_as_built_mc{i}",
+                )  # fmt: skip
+                i += 1
+                try:
+                    ev = evaluate(with_changes(build.morphology, changes, src), fidelity)
+                except CodesignError as exc:
+                    failures.append(f"sample {i - 1}: {exc}")
+                    continue
+                scores[n_ok] = list(_scores(ev).values())
+                n_ok += 1
         bar.advance()  # the last one done
-    samples = np.array(rows).reshape(-1, len(SCORES))
+    samples = scores[:n_ok].copy()
     return TransferGap(
         build.morphology.name, str(fidelity), seed, target, nominal, visc, samples, failures, objective
     )
@@ -215,7 +254,11 @@ def map_and_measure(
     ``transfer_gap.png`` and ``joints.png`` into ``out``; returns the JSON and the paths. A
     ``build`` given (the parts a trial in part space chose) is measured as it is, unmapped;
     ``pads`` confines the mapping to those pad geometries (``map_design``'s ``pads``);
-    ``objective`` as :func:`transfer_gap` takes it."""
+    ``objective`` as :func:`transfer_gap` takes it.
+
+    Raises:
+      ResourceLimitError: ``n_samples`` would not fit the memory limit, refused before mapping.
+    """
     import json
     from pathlib import Path
 
@@ -224,6 +267,7 @@ def map_and_measure(
     from codesign.parts.mapping import given_motion, map_design
     from codesign.parts.springs import load_springs
 
+    check_transfer_gap_memory(n_samples)  # before the mapping's simulation
     if build is None:
         catalogue = load_springs(springs)
         motion = None if amplitude_rad is None else given_motion(morph, amplitude_rad)
@@ -231,12 +275,12 @@ def map_and_measure(
             morph, motion, tolerance_pct=tolerance_pct, springs=catalogue, mould_policy=mould_policy,
             pads=pads,
         )  # fmt: skip
-    gap = transfer_gap(build, fidelity, n_samples, seed, objective)
+    gap = _measure(build, fidelity, n_samples, seed, objective)
     result = gap.to_json()
     result["region_material"] = dict(build.region_material)
     result["unreachable"] = build.unreachable
     with staged(out) as tmp:
         plot_transfer_gap(gap_plot_data(gap), tmp / "transfer_gap.png")
-        plot_joint_targets(build, monte_carlo(build, 1000, seed), tmp / "joints.png")
+        plot_joint_targets(build, monte_carlo_bands(build, 1000, seed), tmp / "joints.png")
         (tmp / "transfer_gap.json").write_text(json.dumps(result, indent=2), encoding="utf-8")
     return result, [Path(out) / name for name in ("transfer_gap.json", "transfer_gap.png", "joints.png")]
