@@ -2,7 +2,48 @@
 
 from __future__ import annotations
 
-__all__ = ["CodesignError", "SpecError", "ModelError", "SimulationDiverged", "ResourceLimitError"]
+__all__ = ["CodesignError", "SpecError", "ModelError", "SimulationDiverged", "ResourceLimitError", "shown"]
+
+#: The longest value a message shows whole [characters of its repr]: 17 numbers of a per-joint
+#: list fit; a longer value is shown by its start and its size (:func:`shown`).
+MAX_SHOWN = 200
+
+
+def shown(value: object, limit: int = MAX_SHOWN) -> str:
+    """``repr(value)`` for a message, at most about ``limit`` characters: a longer list, tuple
+    or table is shown by its first items and its length (``[0.1, 0.1, 0.1, ... (1000000
+    values)]``), a longer string or other value by its start and its length in characters. A
+    long list is not rendered whole to be measured."""
+    many = isinstance(value, (list, tuple, dict)) and len(value) > limit  # its repr is longer
+    text = "" if many else repr(value)
+    if not many and len(text) <= limit:
+        return text
+    if isinstance(value, (list, tuple, dict)):
+        items = value.items() if isinstance(value, dict) else value
+        opening, closing = (
+            ("{", "}") if isinstance(value, dict) else ("[", "]") if isinstance(value, list) else ("(", ")")
+        )
+        parts: list[str] = []
+        room = limit // 4  # the first few: enough to see what they were
+        for item in items:
+            if isinstance(value, dict):
+                key, v = item
+                part = f"{shown(key, limit // 4)}: {shown(v, limit // 4)}"
+            else:
+                part = shown(item, limit // 4)
+            if parts and sum(len(p) + 2 for p in parts) + len(part) > room:
+                break
+            parts.append(part)
+        unit = "keys" if isinstance(value, dict) else "values"
+        return f"{opening}{', '.join(parts)}, ... ({len(value)} {unit}){closing}"
+    if isinstance(value, str):
+        return f"{value[: limit // 4]!r}... ({len(value)} characters)"
+    return f"{text[: limit // 4]}... ({len(text)} characters)"
+
+
+def _clipped(text: str, limit: int = MAX_SHOWN) -> str:
+    """``text`` (a field path, which may hold a user's key) cut to about ``limit`` characters."""
+    return text if len(text) <= limit else f"{text[: limit // 4]}... ({len(text)} characters)"
 
 
 class CodesignError(Exception):
@@ -12,7 +53,8 @@ class CodesignError(Exception):
 class SpecError(CodesignError, ValueError):
     """A morphology or study file holds a value that is not allowed.
 
-    The message names the file, the field path, the value and what is allowed, on one line.
+    The message names the file, the field path, the value and what is allowed, on one line; a
+    long value is abbreviated there (:func:`shown`), ``value`` keeps it whole.
     """
 
     def __init__(self, source: str, field: str, value: object, allowed: str) -> None:
@@ -20,7 +62,7 @@ class SpecError(CodesignError, ValueError):
         self.field = field
         self.value = value
         self.allowed = allowed
-        super().__init__(f"{source}: {field} = {value!r}: {allowed}")
+        super().__init__(f"{source}: {_clipped(field)} = {shown(value)}: {allowed}")
 
 
 class ModelError(CodesignError):

@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from codesign.design.spec import Morphology, default_morphology, load_morphology
-from codesign.exceptions import CodesignError, SimulationDiverged, SpecError
+from codesign.exceptions import CodesignError, SimulationDiverged, SpecError, shown
 from codesign.serialize import json_ready
 
 if TYPE_CHECKING:  # the commands import what they run when they run (fast start)
@@ -64,7 +64,7 @@ def _int_at_least(low: int, expected: str) -> Callable[[str], int]:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {shown(text)}") from None
         if value < low:
             raise argparse.ArgumentTypeError(f"expected {expected}, got {value}")
         return value
@@ -635,7 +635,7 @@ class Bench(Command):
             except ValueError:
                 values = ()
             if not values or min(values) < 1 or list(values) != sorted(set(values)):
-                raise argparse.ArgumentTypeError(f"{text!r}: expected rising worker counts, e.g. 1,2,4")
+                raise argparse.ArgumentTypeError(f"{shown(text)}: expected rising worker counts, e.g. 1,2,4")
             return values
 
         parser.add_argument(
@@ -841,7 +841,7 @@ def _nonnegative_float(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {shown(text)}") from None
     if not 0 <= value < float("inf"):  # NaN and infinity too
         raise argparse.ArgumentTypeError(f"expected a number >= 0, got {value}")
     return value

@@ -43,7 +43,7 @@ from codesign.design.spec import (
     drop_unchosen,
     morphology_from_dict,
 )
-from codesign.exceptions import SpecError
+from codesign.exceptions import SpecError, shown
 
 __all__ = ["with_changes", "changed_spec", "parse_assignment"]
 
@@ -99,7 +99,7 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 
     key, sep, value = text.partition("=")
     if not sep or not key:
-        raise ValueError(f"expected KEY=VALUE, got {text!r}")
+        raise ValueError(f"expected KEY=VALUE, got {shown(text)}")
     try:
         return key, tomllib.loads(f"v = {value}")["v"]
     except tomllib.TOMLDecodeError:
@@ -126,12 +126,8 @@ def _parse(source: str, path: str, value: Any) -> list[_Part]:
     for part in path.split("."):
         m = _PART.match(part)
         if m is None:
-            raise SpecError(
-                source,
-                path,
-                value,
-                f"{part!r} is not a field name (ASCII letters, digits, '_'; then [C5] or [0])",
-            )
+            allowed = "is not a field name (ASCII letters, digits, '_'; then [C5] or [0])"
+            raise SpecError(source, path, value, f"{shown(part)} {allowed}")
         parts.append((m["key"], m["index"]))
     if any(index is not None for _, index in parts[:-1]):
         raise SpecError(source, path, value, "an index [C5] or [0] is only allowed on the last field")
