@@ -297,9 +297,9 @@ def test_diverging_design_is_one_line_and_no_mujoco_log(tmp_path: Path) -> None:
             name = "grid"
             [[parameters]]
             path = "joints.stiffness_Nm_per_rad"
-            values = [1.0e6, 0.633]
+            values = [1.0e4, 0.633]
             low = 0.1
-            high = 2.0e6
+            high = 1.0e4
             """
         )
     )
@@ -315,11 +315,11 @@ def test_diverging_design_is_one_line_and_no_mujoco_log(tmp_path: Path) -> None:
     lines = run.stderr.splitlines()
     assert len(lines) == 2, run.stderr  # one per trial
     (failed,) = [line for line in lines if "failed:" in line]
-    assert "trial 1 failed: design 'unstable' diverged at step 1 (plate class 0, initial state 0)" in failed
+    assert "trial 1 failed: design 'unstable' diverged at step 3 (plate class 0, initial state 0)" in failed
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     # The same design simulated alone: one line, exit status 1, no log either.
     (tmp_path / "stiff.toml").write_text(
-        '[acquisition]\nintegrator = "Euler"\n[joints]\nstiffness_Nm_per_rad = 1.0e6\n'
+        '[acquisition]\nintegrator = "Euler"\n[joints]\nstiffness_Nm_per_rad = 1.0e4\n'
     )
     run = subprocess.run(
         [sys.executable, "-m", "codesign.app.cli", "simulate", "stiff.toml", "--classes", "1"],

@@ -363,9 +363,10 @@ def test_sensed_force_equals_the_plain_mj_step_loop_through_the_sensor(monkeypat
 
 
 def test_without_filter_words_or_front_end_the_sensor_is_the_old_plain_sampling() -> None:
-    # Order 0, a word after every physics step (5600 Hz) and a front end wider than any strike:
-    # each sample reads the exact force of its step, as every recording did before this path.
-    morph = _morph(force_filter_order=0, force_output_rate_Hz=5600.0, force_front_end_range_N=[-1e6, 1e6])
+    # Order 0, a word after every physics step (5600 Hz) and a front end wider than any strike
+    # (the widest a spec allows, 5 times the MMS101's 200 N capacity): each sample reads the
+    # exact force of its step, as every recording did before this path.
+    morph = _morph(force_filter_order=0, force_output_rate_Hz=5600.0, force_front_end_range_N=[-1e3, 1e3])
     built = build(morph)
     exact = acquire(morph, n_classes=2, quantized=False, built=built).data
     sensed = acquire(morph, n_classes=2, built=built).data

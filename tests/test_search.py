@@ -296,7 +296,7 @@ def test_diverging_simulation_is_a_failed_trial_and_the_study_goes_on(tmp_path: 
     path = tmp_path / "div.toml"
     path.write_text(
         f'name = "div"\nbase = "{unstable.as_posix()}"\nn_trials = 2\n' + TINY
-        + '[sampler]\nname = "grid"\n[[parameters]]\npath = "joints.stiffness_Nm_per_rad"\nvalues = [1.0e6, 0.633]\nlow = 0.1\nhigh = 2.0e6\n'
+        + '[sampler]\nname = "grid"\n[[parameters]]\npath = "joints.stiffness_Nm_per_rad"\nvalues = [1.0e4, 0.633]\nlow = 0.1\nhigh = 1.0e4\n'
     )  # fmt: skip
     study = load_study(path)
     assert run_worker(study) == 2
@@ -510,12 +510,12 @@ def test_failed_and_retried_trials_are_counted_the_same_way_in_the_progress_and_
     path = tmp_path / "cnt.toml"
     path.write_text(
         f'name = "cnt"\nbase = "{unstable.as_posix()}"\nn_trials = 2\n' + TINY
-        + '[sampler]\nname = "grid"\n[[parameters]]\npath = "joints.stiffness_Nm_per_rad"\nvalues = [1.0e6, 0.633]\nlow = 0.1\nhigh = 2.0e6\n'
+        + '[sampler]\nname = "grid"\n[[parameters]]\npath = "joints.stiffness_Nm_per_rad"\nvalues = [1.0e4, 0.633]\nlow = 0.1\nhigh = 1.0e4\n'
     )  # fmt: skip
     study = load_study(path)
     ostudy, _ = open_study(study)
     # What an interruption leaves: a FAIL trial without a fail_reason (it uses no budget).
-    dist = optuna.distributions.FloatDistribution(0.1, 2.0e6)
+    dist = optuna.distributions.FloatDistribution(0.1, 1.0e4)
     ostudy.add_trial(
         optuna.trial.create_trial(
             state=TrialState.FAIL,

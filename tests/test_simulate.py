@@ -134,7 +134,7 @@ def test_divergence_raises_a_typed_error_naming_design_and_step() -> None:
     bad = morphology_from_dict(
         {
             "name": "unstable",
-            "joints": {"stiffness_Nm_per_rad": 1.0e6, "damping_Nms_per_rad": 1e-6},
+            "joints": {"stiffness_Nm_per_rad": 1.0e4, "damping_Nms_per_rad": 1e-6},
             "acquisition": {
                 "substeps": 1,
                 "integrator": "Euler",

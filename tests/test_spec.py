@@ -250,8 +250,123 @@ def test_spec_values_have_physical_upper_bounds(write_toml, text: str, expected:
 
 
 def test_every_shipped_spec_is_inside_the_bounds() -> None:
+    from codesign.search import load_study
+
     for path in sorted((ROOT / "morphologies").glob("*.toml")):
         load_morphology(path)
+    # A study checks each parameter's bounds (low, high, values, presets) against its base.
+    studies = sorted((ROOT / "studies").rglob("*.toml"))
+    assert len(studies) >= 40 and all(load_study(path).name for path in studies)
+    load_morphology(ROOT / "docs/logs/example/design.toml")
+
+
+# Issue 28, point 4: link_mass_kg = 1e30 was accepted and scored (peak force 6e19 N).
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (
+            "[geometry]\nlink_mass_kg = 1e30\n",
+            "FILE: geometry.link_mass_kg = 1e+30: expected a number > 0 and <= 1 [kg]",
+        ),
+        (
+            "[geometry]\nlink_length_m = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 2.0, 0.05, 0.05, "
+            "0.05, 0.05, 0.05, 0.05, 0.05, 0.05]\n",
+            "FILE: geometry.link_length_m[8] = 2.0: expected a number > 0 and <= 0.5 [m]",
+        ),
+        (
+            "[geometry]\nhead_mass_kg = 50.0\n",
+            "FILE: geometry.head_mass_kg = 50.0: expected a number > 0 and <= 1 [kg]",
+        ),
+        (
+            "[tendon]\nspool_mass_kg = 3.0\n",
+            "FILE: tendon.spool_mass_kg = 3.0: expected a number > 0 and <= 1 [kg]",
+        ),
+        (
+            "[joints]\nstiffness_Nm_per_rad = 1e5\n",
+            "FILE: joints.stiffness_Nm_per_rad = 100000.0: expected a number > 0 and <= 10000 [Nm/rad]",
+        ),
+        (
+            "[joints]\nfriction_Nm = 25.0\n",
+            "FILE: joints.friction_Nm = 25.0: expected a number >= 0 and <= 20 [Nm]",
+        ),
+        (
+            '[joints]\nlayout = "two_region"\n[joints.regions.caudal]\nstiffness_Nm_per_rad = 17.5\n'
+            'damping_Nms_per_rad = 1.5\n[joints.regions.cranial]\nrelative_to = "caudal"\n'
+            "stiffness_ratio = 1000.0\ndamping_ratio = 1.0\n",
+            "FILE: joints.regions.cranial.stiffness_ratio = 1000.0: expected stiffness_ratio x region "
+            "'caudal''s stiffness_Nm_per_rad <= 10000 [Nm/rad]",
+        ),
+        (
+            "[ligaments]\nfirst_stiffness_N_per_m = 2000.0\nratio = 3.0\n",
+            "FILE: ligaments.ratio = 3.0: expected first_stiffness_N_per_m x ratio^16 (C18's) <= 1e+07 [N/m]",
+        ),
+        (
+            "[environment]\nplate_x_m = -40.0\n",
+            "FILE: environment.plate_x_m = -40.0: expected a number in [-10.0, 10.0] [m]",
+        ),
+        (
+            '[environment]\nclass_set = "custom"\nplate_damping_Ns_per_m = [5.0, 1e6]\n',
+            "FILE: environment.plate_damping_Ns_per_m[1] = 1000000.0: expected a number > 0 and <= 100000 [N s/m]",
+        ),
+        (
+            "[sensors]\nforce_vertical_range_N = [-10.0, 5000.0]\n",
+            "FILE: sensors.force_vertical_range_N = [-10.0, 5000.0]: expected a pair within [-1000, 1000] [N]",
+        ),
+        (
+            "[noise]\nforce_bandwidth_Hz = 1e9\n",
+            "FILE: noise.force_bandwidth_Hz = 1000000000.0: expected a number > 0 and <= 1e+06 [Hz]",
+        ),
+    ],
+)
+def test_physical_quantities_have_bounds_a_robot_can_have(write_toml, text: str, expected: str) -> None:
+    assert _error(write_toml, text) == expected
+
+
+def _huge(value: object) -> object:
+    """A value of the same shape as ``value`` (a default) far beyond any bound, or None."""
+    if isinstance(value, float):
+        return 1e30
+    if isinstance(value, list) and value and all(isinstance(x, float) for x in value):
+        return [-1e30, 1e30] if len(value) == 2 and value[0] < 0 else [1e30] * len(value)
+    return None
+
+
+def test_no_physical_quantity_of_the_spec_is_unbounded() -> None:
+    """Every number of DEFAULTS (and the values given only by a region, a spring list or a
+    custom class list) is refused at 1e30, with its field named."""
+    cases = [
+        ({section: {key: _huge(v)}}, f"{section}.{key}")
+        for section, table in DEFAULTS.items()
+        for key, v in table.items()
+        if _huge(v) is not None
+    ]
+    cases += [
+        (
+            {"joints": {"layout": "two_region", "regions": {
+                "caudal": {"stiffness_Nm_per_rad": 1.0, "damping_Nms_per_rad": 1e30},
+                "cranial": {"stiffness_Nm_per_rad": 1.0, "damping_Nms_per_rad": 1.0}}}},
+            "joints.regions.caudal.damping_Nms_per_rad",
+        ),
+        ({"ligaments": {"stiffness_N_per_m": [1e30] * 17}}, "ligaments.stiffness_N_per_m[0]"),
+        ({"environment": {"contact_model": "paper", "class_set": "custom", "contact_damping_per_s": [1.0, 1e30]}},
+         "environment.contact_damping_per_s[1]"),
+    ]  # fmt: skip
+    assert len(cases) > 50
+    for spec, field in cases:
+        with pytest.raises(SpecError) as info:
+            morphology_from_dict(spec)
+        assert info.value.field.startswith(field), (spec, str(info.value))
+
+
+def test_a_1e30_kg_vertebra_is_one_line_and_exit_2(write_toml, capsys: pytest.CaptureFixture[str]) -> None:
+    from codesign.app.cli import main
+
+    path = write_toml("[geometry]\nlink_mass_kg = 1e30\n")
+    assert main(["evaluate", str(path), "--json"]) == 2
+    assert capsys.readouterr() == (
+        "",
+        f"codesign: error: {path}: geometry.link_mass_kg = 1e+30: expected a number > 0 and <= 1 [kg]\n",
+    )
 
 
 def test_missing_file(tmp_path: Path) -> None:

@@ -18,7 +18,8 @@ from codesign.app.cli import log_level, main
 from codesign.app.tables import cell, fields, table
 from tests.conftest import ROOT, S_AND_D, TINY
 
-STIFF = '[acquisition]\nintegrator = "Euler"\n[joints]\nstiffness_Nm_per_rad = 1.0e6\n'
+# The stiffest joint a spec allows (1e4 Nm/rad), explicit Euler: it diverges at once.
+STIFF = '[acquisition]\nintegrator = "Euler"\n[joints]\nstiffness_Nm_per_rad = 1.0e4\n'
 
 
 def test_version_and_python_m_codesign() -> None:

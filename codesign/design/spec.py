@@ -105,6 +105,74 @@ MAX_WASHOUT_TOLERANCE = 1.0
 #: the sinc filters of delta-sigma converters that it stands for are of order 1 ... 5.
 MAX_FORCE_FILTER_ORDER = 8
 
+# Issue 28: every other physical quantity of a spec gets an upper bound that a neck robot of
+# this kind (17 printed vertebrae, one tendon on an AK80-6 motor, an MMS101 at the beak) can
+# have, far above every shipped design and study range, so that a typo such as 1e30 kg is
+# refused at load. Where a bound is worked out from the robot, its "tendon torque" is what the
+# AK80-6's 12 Nm peak exerts on a joint through the default 10 mm pulley (1200 N) at the
+# default 15 mm tendon offset: about 18 Nm.
+#: Link length [m]: 17 vertebrae of 0.5 m are an 8.5 m neck, eight times an ostrich's (about 1 m).
+MAX_LINK_LENGTH_M = 0.5
+#: Head and beak length [m]: six times the default head (0.08 m), on the longest link's scale.
+MAX_HEAD_LENGTH_M = 0.5
+#: Cross-section sizes [m] (link radius, beak tip radius, tendon offset, ligament lever arm): a
+#: vertebra 20 cm across, eight times the default 24 mm.
+MAX_SECTION_M = 0.1
+#: Vertebra and head mass [kg]: 35 times the default 28.4 g vertebra; 17 such links hang 70 Nm on
+#: the base joint, four times the tendon torque.
+MAX_LINK_MASS_KG = 1.0
+MAX_HEAD_MASS_KG = 1.0
+#: Base height, plate distance and plate height [m]: beyond the longest neck's 8.5 m reach.
+MAX_REACH_M = 10.0
+#: Plate half size [m]: a plate 10 m across already reaches past the longest neck.
+MAX_PLATE_HALF_SIZE_M = 5.0
+#: Pulley radius [m]: a pulley 20 cm across, twice the AK80-6 (98 mm across) that turns it.
+MAX_PULLEY_RADIUS_M = 0.1
+#: Servo stiffness [N/m]: any tendon hides a stiffer loop: a 1 mm steel wire 1 m long
+#: stretches at E A / L = 1.6e5 N/m.
+MAX_SERVO_STIFFNESS_N_PER_M = 1.0e7
+#: Servo damping [Ns/m]: 16 times the critical damping 2 sqrt(k m) of the stiffest servo on the
+#: heaviest spool (6.3e3 Ns/m).
+MAX_SERVO_DAMPING_NS_PER_M = 1.0e5
+#: Spool mass [kg]: twice the whole AK80-6 (about 0.5 kg) moving at the tendon's end.
+MAX_SPOOL_MASS_KG = 1.0
+#: Joint stiffness [Nm/rad]: a steel shaft 20 mm thick and 50 mm long twists at G J / L = 2.5e4
+#: Nm/rad; at 1e4 the tendon torque bends a joint 0.1 deg (the studies search 0.1 ... 17.5).
+MAX_JOINT_STIFFNESS_NM_PER_RAD = 1.0e4
+#: Joint damping [Nms/rad]: the tendon torque turns a joint of 1000 Nms/rad at 1 deg/s, about
+#: still over a pecking period (the studies search 0.02 ... 1.5).
+MAX_JOINT_DAMPING_NMS_PER_RAD = 1.0e3
+#: Joint friction [Nm]: above the tendon torque a joint is locked (the MK08 brake is assumed to
+#: reach 2 Nm).
+MAX_JOINT_FRICTION_NM = 20.0
+#: Ligament stiffness [N/m], each of the 17: on the default 15 mm lever arm 2250 Nm/rad; the
+#: shipped studies reach 4.4e5 N/m (C18 at 2000 N/m x 1.4^16).
+MAX_LIGAMENT_STIFFNESS_N_PER_M = 1.0e7
+#: Ligament damping [Ns/m]: 225 Nms/rad on the default 15 mm lever arm, within the joints' bound.
+MAX_LIGAMENT_DAMPING_NS_PER_M = 1.0e6
+#: Tendon drift, its per-period noise and the plate's height noise [m]: a metre of tendon or
+#: plate travel, more than the default neck (0.85 m).
+MAX_DRIFT_M = 1.0
+#: Friction coefficient: dry rubber on rough surfaces reaches about 1 ... 3.
+MAX_FRICTION_COEFFICIENT = 5.0
+#: The paper contact's stiffness [1/s^2]: a 1.6 kHz contact mode (sqrt(1e8) / 2 pi), 22 times
+#: the default's 71 Hz.
+MAX_CONTACT_STIFFNESS_PER_S2 = 1.0e8
+#: Custom plate damping: the foam's dashpot [N s/m] at 1e5 relaxes in 15 s at the default
+#: stiffnesses (250 times a strike: locked); the paper contact's [1/s] at 1e6 is 1000 times the
+#: default contact's critical damping (894 1/s).
+MAX_FOAM_DAMPING_NS_PER_M = 1.0e5
+MAX_PAPER_DAMPING_PER_S = 1.0e6
+#: Angle ranges and angle noise [deg]: a turn each way, beyond the +-90 deg joints and the AS5600's
+#: one turn; noise, resolution and drift of the joint angles at most the joints' +-90 deg.
+MAX_ANGLE_RANGE_DEG = 360.0
+MAX_ANGLE_NOISE_DEG = 90.0
+#: Force ranges, noise, resolution and drift [N]: five times the MMS101's 200 N capacity.
+MAX_FORCE_N = 1000.0
+#: Force sensor bandwidth and output rate [Hz]: the fastest physics step (10 kHz x 100 substeps,
+#: 1 MHz) resolves nothing faster.
+MAX_FORCE_RATE_HZ = 1.0e6
+
 #: Joint (and vertebra) names, cranial first: C2 is next to the head, C18 at the base.
 JOINT_NAMES: tuple[str, ...] = tuple(f"C{k}" for k in range(2, 2 + N_JOINTS))
 
@@ -623,9 +691,11 @@ def read_number(
     nonnegative: bool = False,
     low: float | None = None,
     high: float | None = None,
+    unit: str | None = None,
 ) -> float:
     """``value`` as a finite float within the bounds given; else a SpecError naming ``source``
-    and ``field`` (e.g. ``"FILE: input.period_s = 0.0: expected a number > 0"``)."""
+    and ``field`` (e.g. ``"FILE: input.period_s = 0.0: expected a number > 0"``, or with
+    ``high`` alone ``"FILE: geometry.link_mass_kg = 1e+30: expected a number > 0 and <= 1 [kg]"``)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise SpecError(source, field, value, "expected a finite number")
     if positive and value <= 0:
@@ -633,7 +703,11 @@ def read_number(
     if nonnegative and value < 0:
         raise SpecError(source, field, value, "expected a number >= 0")
     if low is not None and value < low or high is not None and value > high:
-        raise SpecError(source, field, value, f"expected a number in [{low}, {high}]")
+        in_unit = f" [{unit}]" if unit else ""
+        if low is None and high is not None:
+            above = "> 0 and " if positive else ">= 0 and " if nonnegative else ""
+            raise SpecError(source, field, value, f"expected a number {above}<= {high:g}{in_unit}")
+        raise SpecError(source, field, value, f"expected a number in [{low}, {high}]{in_unit}")
     return float(value)
 
 
@@ -682,12 +756,14 @@ class _Reader:
         high: float | None = None,
         value: Any = None,
         label: str | None = None,
+        unit: str | None = None,
     ) -> float:
         v = self.table[key] if value is None else value
         name = key if label is None else label
         return read_number(
-            self.source, self.field(name), v, positive=positive, nonnegative=nonnegative, low=low, high=high
-        )
+            self.source, self.field(name), v, positive=positive, nonnegative=nonnegative, low=low, high=high,
+            unit=unit,
+        )  # fmt: skip
 
     def integer(self, key: str, *, low: int, high: int | None = None) -> int:
         return read_integer(self.source, self.field(key), self.table[key], low=low, high=high)
@@ -722,7 +798,11 @@ class _Reader:
             raise self.fail(key, v, allowed)
         return tuple(self.number(key, value=x, label=f"{key}[{i}]", **bounds) for i, x in enumerate(v))
 
-    def interval(self, key: str, value: Any = None, label: str | None = None) -> tuple[float, float]:
+    def interval(
+        self, key: str, value: Any = None, label: str | None = None, *, bound: float | None = None,
+        unit: str | None = None,
+    ) -> tuple[float, float]:  # fmt: skip
+        """A pair [min, max], min < max, within [-bound, bound] [unit] where ``bound`` is given."""
         v = self.table[key] if value is None else value
         name = key if label is None else label
         if not isinstance(v, list) or len(v) != 2:
@@ -731,6 +811,8 @@ class _Reader:
         hi = self.number(key, value=v[1], label=f"{name}[1]")
         if lo >= hi:
             raise self.fail(name, v, "expected min < max")
+        if bound is not None and (lo < -bound or hi > bound):
+            raise self.fail(name, v, f"expected a pair within [-{bound:g}, {bound:g}] [{unit}]")
         return lo, hi
 
 
@@ -764,33 +846,40 @@ def _geometry(r: _Reader) -> Geometry:
         if not lo <= 0.0 <= hi or lo < -90 or hi > 90:
             raise r.fail(f"joint_range_deg[{i}]", [lo, hi], "expected -90 <= min <= 0 <= max <= 90 deg")
     return Geometry(
-        link_length_m=r.per_joint("link_length_m", positive=True),
-        link_mass_kg=r.per_joint("link_mass_kg", positive=True),
-        link_radius_m=r.number("link_radius_m", positive=True),
-        head_length_m=r.number("head_length_m", positive=True),
-        head_mass_kg=r.number("head_mass_kg", positive=True),
+        link_length_m=r.per_joint("link_length_m", positive=True, high=MAX_LINK_LENGTH_M, unit="m"),
+        link_mass_kg=r.per_joint("link_mass_kg", positive=True, high=MAX_LINK_MASS_KG, unit="kg"),
+        link_radius_m=_bounded(r, "link_radius_m", MAX_SECTION_M, "m"),
+        head_length_m=_bounded(r, "head_length_m", MAX_HEAD_LENGTH_M, "m"),
+        head_mass_kg=_bounded(r, "head_mass_kg", MAX_HEAD_MASS_KG, "kg"),
         head_pitch_deg=r.number("head_pitch_deg", low=-180.0, high=180.0),
-        beak_length_m=r.number("beak_length_m", positive=True),
-        beak_tip_radius_m=r.number("beak_tip_radius_m", positive=True),
-        base_height_m=r.number("base_height_m", positive=True),
+        beak_length_m=_bounded(r, "beak_length_m", MAX_HEAD_LENGTH_M, "m"),
+        beak_tip_radius_m=_bounded(r, "beak_tip_radius_m", MAX_SECTION_M, "m"),
+        base_height_m=_bounded(r, "base_height_m", MAX_REACH_M, "m"),
         base_pitch_deg=r.number("base_pitch_deg", low=-90.0, high=90.0),
         joint_range_deg=joint_range,
-        tendon_offset_m=r.number("tendon_offset_m", positive=True),
+        tendon_offset_m=_bounded(r, "tendon_offset_m", MAX_SECTION_M, "m"),
     )
 
 
 def _tendon(r: _Reader) -> Tendon:
     r.check_keys(list(DEFAULTS["tendon"]))
     return Tendon(
-        pulley_radius_m=r.number("pulley_radius_m", positive=True),
+        pulley_radius_m=_bounded(r, "pulley_radius_m", MAX_PULLEY_RADIUS_M, "m"),
         end_vertebra=r.string("end_vertebra", JOINT_NAMES),
-        servo_stiffness_N_per_m=r.number("servo_stiffness_N_per_m", positive=True),
-        servo_damping_Ns_per_m=r.number("servo_damping_Ns_per_m", nonnegative=True),
-        spool_mass_kg=r.number("spool_mass_kg", positive=True),
+        servo_stiffness_N_per_m=_bounded(r, "servo_stiffness_N_per_m", MAX_SERVO_STIFFNESS_N_PER_M, "N/m"),
+        servo_damping_Ns_per_m=_bounded(
+            r, "servo_damping_Ns_per_m", MAX_SERVO_DAMPING_NS_PER_M, "Ns/m", positive=False
+        ),
+        spool_mass_kg=_bounded(r, "spool_mass_kg", MAX_SPOOL_MASS_KG, "kg"),
     )
 
 
 _QUANTITIES = (("stiffness", "stiffness_Nm_per_rad"), ("damping", "damping_Nms_per_rad"))
+#: Each quantity's upper bound and unit.
+_JOINT_BOUNDS = {
+    "stiffness": (MAX_JOINT_STIFFNESS_NM_PER_RAD, "Nm/rad"),
+    "damping": (MAX_JOINT_DAMPING_NMS_PER_RAD, "Nms/rad"),
+}
 
 
 def _joint_list(r: _Reader, key: str, value: Any) -> tuple[str, ...]:
@@ -813,12 +902,16 @@ def _joints(r: _Reader) -> Viscoelasticity:
     r.check_keys(["layout", "stiffness_Nm_per_rad", "damping_Nms_per_rad", "friction_Nm", "regions"])
     layouts = (*REGION_LAYOUTS, "per_joint", "custom")
     layout = r.string("layout", layouts)
-    friction = r.per_joint("friction_Nm", nonnegative=True)
+    friction = r.per_joint("friction_Nm", nonnegative=True, high=MAX_JOINT_FRICTION_NM, unit="Nm")
     if layout in ("uniform", "per_joint"):
         if "regions" in r.table:
             raise r.fail("regions", r.table["regions"], f"not allowed with layout {layout!r}")
-        stiff = r.per_joint("stiffness_Nm_per_rad", positive=True)
-        damp = r.per_joint("damping_Nms_per_rad", positive=True)
+        stiff = r.per_joint(
+            "stiffness_Nm_per_rad", positive=True, high=MAX_JOINT_STIFFNESS_NM_PER_RAD, unit="Nm/rad"
+        )
+        damp = r.per_joint(
+            "damping_Nms_per_rad", positive=True, high=MAX_JOINT_DAMPING_NMS_PER_RAD, unit="Nms/rad"
+        )
         if layout == "uniform" and (len(set(stiff)) > 1 or len(set(damp)) > 1):
             raise r.fail("layout", layout, 'per-joint lists need layout = "per_joint"')
         regions = REGION_LAYOUTS["uniform"] if layout == "uniform" else {n: (n,) for n in JOINT_NAMES}
@@ -902,7 +995,8 @@ def _joints(r: _Reader) -> Viscoelasticity:
                     f"give exactly one of {key} or {q}_ratio",
                 )
             if has_abs:
-                values[q][name] = rr.number(key, positive=True)
+                high, unit = _JOINT_BOUNDS[q]
+                values[q][name] = rr.number(key, positive=True, high=high, unit=unit)
             else:
                 ratio = rr.number(f"{q}_ratio", positive=True)
                 if base is None:
@@ -917,6 +1011,11 @@ def _joints(r: _Reader) -> Viscoelasticity:
                     "relative_to", base, f"region {base!r} must give {key} itself (ratios do not chain)"
                 )
             values[q][name] = ratio * values[q][base]
+            high, unit = _JOINT_BOUNDS[q]
+            if values[q][name] > high:
+                raise readers[name].fail(
+                    f"{q}_ratio", ratio, f"expected {q}_ratio x region {base!r}'s {key} <= {high:g} [{unit}]"
+                )
     stiff = tuple(values["stiffness"][owner[j]] for j in JOINT_NAMES)
     damp = tuple(values["damping"][owner[j]] for j in JOINT_NAMES)
     return Viscoelasticity(stiff, damp, layout, dict(region_joints), friction)
@@ -929,27 +1028,31 @@ def _ligaments(r: _Reader) -> Ligaments:
         raise r.fail(
             "stiffness_N_per_m", listed, f'expected "geometric" or a list of {N_JOINTS} numbers > 0 [N/m]'
         )
+    high = MAX_LIGAMENT_STIFFNESS_N_PER_M
+    first = _bounded(r, "first_stiffness_N_per_m", high, "N/m")
+    ratio = r.number("ratio", positive=True)
+    # C18's ligament, first x ratio^16, compared without computing a power that may overflow.
+    if listed == "geometric" and ratio > (high / first) ** (1.0 / (N_JOINTS - 1)):
+        raise r.fail("ratio", ratio, f"expected first_stiffness_N_per_m x ratio^16 (C18's) <= {high:g} [N/m]")
     return Ligaments(
         enabled=r.boolean("enabled"),
-        first_stiffness_N_per_m=r.number("first_stiffness_N_per_m", positive=True),
-        ratio=r.number("ratio", positive=True),
-        damping_Ns_per_m=r.number("damping_Ns_per_m", nonnegative=True),
-        lever_arm_m=r.number("lever_arm_m", positive=True),
+        first_stiffness_N_per_m=first,
+        ratio=ratio,
+        damping_Ns_per_m=_bounded(
+            r, "damping_Ns_per_m", MAX_LIGAMENT_DAMPING_NS_PER_M, "Ns/m", positive=False
+        ),
+        lever_arm_m=_bounded(r, "lever_arm_m", MAX_SECTION_M, "m"),
         gravity_compensation=r.number("gravity_compensation", low=0.0, high=2.0),
         listed_stiffness_N_per_m=None
         if listed == "geometric"
-        else r.per_joint("stiffness_N_per_m", positive=True),
+        else r.per_joint("stiffness_N_per_m", positive=True, high=high, unit="N/m"),
     )
 
 
 def _bounded(r: _Reader, key: str, high: float, unit: str, *, positive: bool = True) -> float:
     """A number in (0, high] (``positive``) or [0, high] [unit]: the lower bound's message
     first (unchanged), then the upper bound's."""
-    value = r.number(key, positive=positive, nonnegative=not positive)
-    if value > high:
-        low = "> 0" if positive else ">= 0"
-        raise r.fail(key, value, f"expected a number {low} and <= {high:g} [{unit}]")
-    return value
+    return r.number(key, positive=positive, nonnegative=not positive, high=high, unit=unit)
 
 
 def _input(r: _Reader) -> Input:
@@ -957,7 +1060,7 @@ def _input(r: _Reader) -> Input:
     return Input(
         amplitude_deg=_bounded(r, "amplitude_deg", MAX_AMPLITUDE_DEG, "deg", positive=False),
         period_s=_bounded(r, "period_s", MAX_PERIOD_S, "s"),
-        drift_m=r.number("drift_m"),
+        drift_m=r.number("drift_m", low=-MAX_DRIFT_M, high=MAX_DRIFT_M, unit="m"),
     )
 
 
@@ -972,7 +1075,11 @@ def _class_damping(r: _Reader, model: str, class_set: str) -> tuple[float, ...]:
     v = r.table[key]
     if not isinstance(v, list) or len(v) < 2:
         raise r.fail(key, v, f"expected a list of at least 2 numbers > 0 [{unit}]")
-    damping = tuple(r.number(key, value=x, label=f"{key}[{i}]", positive=True) for i, x in enumerate(v))
+    high = MAX_FOAM_DAMPING_NS_PER_M if model == "foam" else MAX_PAPER_DAMPING_PER_S
+    damping = tuple(
+        r.number(key, value=x, label=f"{key}[{i}]", positive=True, high=high, unit=unit)
+        for i, x in enumerate(v)
+    )
     if len(set(damping)) != len(damping):
         raise r.fail(key, v, "expected distinct values, one per class")
     return damping
@@ -987,10 +1094,17 @@ def _environment(r: _Reader) -> Environment:
             allowed = f'only allowed with class_set = "custom" and contact_model = "{_model_of(key)}"'
             raise r.fail(key, r.table[key], allowed)
     damping = _class_damping(r, model, class_set)
-    half_x, half_y, half_z = r.numbers("plate_half_size_m", 3, "expected 3 numbers > 0 [m]", positive=True)
+    half_x, half_y, half_z = r.numbers(
+        "plate_half_size_m",
+        3,
+        "expected 3 numbers > 0 [m]",
+        positive=True,
+        high=MAX_PLATE_HALF_SIZE_M,
+        unit="m",
+    )
     return Environment(
-        plate_x_m=r.number("plate_x_m"),
-        plate_z_m=r.number("plate_z_m", nonnegative=True),
+        plate_x_m=r.number("plate_x_m", low=-MAX_REACH_M, high=MAX_REACH_M, unit="m"),
+        plate_z_m=_bounded(r, "plate_z_m", MAX_REACH_M, "m", positive=False),
         plate_pitch_deg=r.number("plate_pitch_deg", low=-60.0, high=60.0),
         plate_half_size_m=(half_x, half_y, half_z),
         contact_model=model,
@@ -1003,10 +1117,12 @@ def _environment(r: _Reader) -> Environment:
         plate_contact_stiffness_N_per_m=_bounded(
             r, "plate_contact_stiffness_N_per_m", MAX_PLATE_STIFFNESS_N_PER_M, "N/m"
         ),
-        plate_contact_width_m=r.number("plate_contact_width_m", positive=True, high=0.05),
-        contact_stiffness_per_s2=r.number("contact_stiffness_per_s2", positive=True),
+        plate_contact_width_m=r.number("plate_contact_width_m", positive=True, high=0.05, unit="m"),
+        contact_stiffness_per_s2=_bounded(
+            r, "contact_stiffness_per_s2", MAX_CONTACT_STIFFNESS_PER_S2, "1/s^2"
+        ),
         contact_damping_per_s=damping if model == "paper" else CLASS_SETS.get(class_set, ()),
-        friction=r.number("friction", nonnegative=True),
+        friction=_bounded(r, "friction", MAX_FRICTION_COEFFICIENT, "", positive=False),
     )
 
 
@@ -1038,17 +1154,17 @@ def _sensors(r: _Reader) -> Sensors:
         channels=tuple(c for c in SENSOR_CHANNELS if c in ch),
         sampling_rate_Hz=_bounded(r, "sampling_rate_Hz", MAX_SAMPLING_RATE_HZ, "Hz"),
         bits=r.integer("bits", low=1, high=32),
-        joint_angle_range_deg=r.interval("joint_angle_range_deg"),
-        force_tangential_range_N=r.interval("force_tangential_range_N"),
-        force_vertical_range_N=r.interval("force_vertical_range_N"),
+        joint_angle_range_deg=r.interval("joint_angle_range_deg", bound=MAX_ANGLE_RANGE_DEG, unit="deg"),
+        force_tangential_range_N=r.interval("force_tangential_range_N", bound=MAX_FORCE_N, unit="N"),
+        force_vertical_range_N=r.interval("force_vertical_range_N", bound=MAX_FORCE_N, unit="N"),
     )
 
 
 def _noise(r: _Reader) -> Noise:
     r.check_keys(list(DEFAULTS["noise"]))
-    joint_range = r.interval("joint_range_deg")
-    force_range = r.interval("force_range_N")
-    front_end_range = r.interval("force_front_end_range_N")
+    joint_range = r.interval("joint_range_deg", bound=MAX_ANGLE_RANGE_DEG, unit="deg")
+    force_range = r.interval("force_range_N", bound=MAX_FORCE_N, unit="N")
+    front_end_range = r.interval("force_front_end_range_N", bound=MAX_FORCE_N, unit="N")
     for key, (lo, hi) in (
         ("joint_range_deg", joint_range),
         ("force_range_N", force_range),
@@ -1057,10 +1173,11 @@ def _noise(r: _Reader) -> Noise:
         if not lo < 0.0 < hi:
             raise r.fail(key, [lo, hi], "expected min < 0 < max")
     force_x_rms, force_z_rms = r.numbers(
-        "force_noise_rms_N", 2, "expected 2 numbers >= 0 [N] (tangential, vertical)", nonnegative=True
-    )
-    joint_step = r.number("joint_resolution_deg", positive=True)
-    force_step = r.number("force_resolution_N", positive=True)
+        "force_noise_rms_N", 2, "expected 2 numbers >= 0 [N] (tangential, vertical)", nonnegative=True,
+        high=MAX_FORCE_N, unit="N",
+    )  # fmt: skip
+    joint_step = _bounded(r, "joint_resolution_deg", MAX_ANGLE_NOISE_DEG, "deg")
+    force_step = _bounded(r, "force_resolution_N", MAX_FORCE_N, "N")
     for key, step, (lo, hi), limit in (
         ("joint_resolution_deg", joint_step, joint_range, 2**24),
         ("force_resolution_N", force_step, force_range, 2**24),
@@ -1071,21 +1188,25 @@ def _noise(r: _Reader) -> Noise:
         enabled=r.boolean("enabled"),
         seed=r.integer("seed", low=0),
         joint_resolution_deg=joint_step,
-        joint_noise_rms_deg=r.number("joint_noise_rms_deg", nonnegative=True),
-        joint_bias_drift_deg_per_sqrt_s=r.number("joint_bias_drift_deg_per_sqrt_s", nonnegative=True),
+        joint_noise_rms_deg=_bounded(r, "joint_noise_rms_deg", MAX_ANGLE_NOISE_DEG, "deg", positive=False),
+        joint_bias_drift_deg_per_sqrt_s=_bounded(
+            r, "joint_bias_drift_deg_per_sqrt_s", MAX_ANGLE_NOISE_DEG, "deg/sqrt(s)", positive=False
+        ),
         joint_range_deg=joint_range,
         force_noise_rms_N=(force_x_rms, force_z_rms),
         force_resolution_N=force_step,
-        force_bias_drift_N_per_sqrt_s=r.number("force_bias_drift_N_per_sqrt_s", nonnegative=True),
+        force_bias_drift_N_per_sqrt_s=_bounded(
+            r, "force_bias_drift_N_per_sqrt_s", MAX_FORCE_N, "N/sqrt(s)", positive=False
+        ),
         force_range_N=force_range,
         force_front_end_range_N=front_end_range,
-        force_bandwidth_Hz=r.number("force_bandwidth_Hz", positive=True),
+        force_bandwidth_Hz=_bounded(r, "force_bandwidth_Hz", MAX_FORCE_RATE_HZ, "Hz"),
         force_filter_order=r.integer("force_filter_order", low=0, high=MAX_FORCE_FILTER_ORDER),
-        force_output_rate_Hz=r.number("force_output_rate_Hz", positive=True),
+        force_output_rate_Hz=_bounded(r, "force_output_rate_Hz", MAX_FORCE_RATE_HZ, "Hz"),
         motor_amplitude_rms=r.number("motor_amplitude_rms", low=0.0, high=0.5),
         motor_timing_rms_s=r.number("motor_timing_rms_s", nonnegative=True),
-        motor_drift_rms_m=r.number("motor_drift_rms_m", nonnegative=True),
-        plate_height_rms_m=r.number("plate_height_rms_m", nonnegative=True),
+        motor_drift_rms_m=_bounded(r, "motor_drift_rms_m", MAX_DRIFT_M, "m", positive=False),
+        plate_height_rms_m=_bounded(r, "plate_height_rms_m", MAX_DRIFT_M, "m", positive=False),
     )
 
 
