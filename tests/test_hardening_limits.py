@@ -47,7 +47,8 @@ def test_simulate_over_the_memory_limit_is_one_line_and_exit_2(
 def test_100000_periods_are_refused_before_anything_is_allocated(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    # The issue's case: it grew without limit (about 21 GB of output on a 23 GB machine).
+    # Issue 16's case: it grew without limit (about 21 GB of output on a 23 GB machine). Since
+    # issue 28 the spec's cap of 1000 periods refuses it first; within the caps, the memory.
     monkeypatch.setenv(MEMORY_LIMIT_ENV, str(16 * 10**9))
     t0 = time.perf_counter()
     tracemalloc.start()
@@ -55,8 +56,12 @@ def test_100000_periods_are_refused_before_anything_is_allocated(
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert code == 2 and time.perf_counter() - t0 < 10 and peak < 50 * 10**6
+    assert capsys.readouterr().err == (
+        "codesign: error: --periods: periods = 100000: expected an integer >= 1 and <= 1000\n"
+    )
+    assert main(["simulate", "--periods", "1000", "--initial-states", "1000"]) == 2
     err = capsys.readouterr().err
-    assert "needs about 2.01 TB of memory (36 trajectories x 100000 periods" in err
+    assert "needs about 5.02 TB of memory (9000 trajectories x 1000 periods" in err
     assert err.endswith(f"the limit is 16 GB ({MEMORY_LIMIT_ENV})\n")
 
 
@@ -65,7 +70,7 @@ def test_the_default_limit_is_the_available_memory(monkeypatch: pytest.MonkeyPat
     limit, source = memory_limit_bytes()
     assert limit is not None and limit > 0 and source.startswith("available memory")
     with pytest.raises(ResourceLimitError, match="available memory"):
-        acquire(default_morphology(), n_periods=100_000)
+        acquire(default_morphology(), n_initial_states=1000, n_periods=1000)
 
 
 @pytest.mark.parametrize("text", ["abc", "-5", "0", "nan"])
@@ -268,3 +273,53 @@ def test_build_sheet_bands_over_the_memory_limit_are_one_line_and_nothing_writte
         f"chunks); the limit is 1 MB ({MEMORY_LIMIT_ENV})\n"
     )
     assert not out.exists()
+
+
+# Issue 28, point 7: --washout 1000 --periods 1001 passed the spec's cap of 1000 periods (the
+# options changed the loaded design with dataclasses.replace, which validates nothing).
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["simulate", "--washout", "1000", "--periods", "1001"],
+         "--periods: periods = 1001: expected an integer >= 1 and <= 1000"),
+        (["simulate", "--periods", "5000"], "--periods: periods = 5000: expected an integer >= 1 and <= 1000"),
+        (["simulate", "--initial-states", "5000"],
+         "--initial-states: initial_states = 5000: expected an integer >= 1 and <= 1000"),
+        (["evaluate", "--set", "n_washout=1000", "--set", "n_periods=1001"],
+         "fidelity: n_periods = 1001: expected an integer >= 1 and <= 1000"),
+    ],
+)  # fmt: skip
+def test_the_options_respect_the_spec_s_caps(
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    t0 = time.perf_counter()
+    out = tmp_path / "out"
+    extra = ["--out", str(out)] if argv[0] == "simulate" else ["--plots", str(out)]
+    assert main([*argv, *extra]) == 2
+    assert time.perf_counter() - t0 < 10
+    assert capsys.readouterr() == ("", f"codesign: error: {message}\n")
+    assert not out.exists()
+
+
+def test_the_caps_are_inclusive_and_hold_for_the_library_too(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # 999 washout periods of 1000: within the caps, refused only by the memory it would need.
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, "1e6")
+    assert (
+        main(["simulate", "--washout", "999", "--periods", "1000", "--classes", "1", "--initial-states", "1"])
+        == 2
+    )
+    assert "needs about 269 MB of memory (1 trajectories x 1000 periods" in capsys.readouterr().err
+    for counts, message in (
+        ({"n_periods": 1001}, "acquire: n_periods = 1001: expected an integer >= 1 and <= 1000"),
+        (
+            {"n_initial_states": 1001},
+            "acquire: n_initial_states = 1001: expected an integer >= 1 and <= 1000",
+        ),
+    ):
+        with pytest.raises(SpecError) as info:
+            acquire(default_morphology(), **counts)
+        assert str(info.value) == message

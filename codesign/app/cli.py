@@ -17,13 +17,20 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from codesign.design.spec import Morphology, default_morphology, load_morphology
+from codesign.design.changes import with_changes
+from codesign.design.spec import (
+    MAX_INITIAL_STATES,
+    MAX_PERIODS,
+    Morphology,
+    default_morphology,
+    load_morphology,
+    read_integer,
+)
 from codesign.exceptions import CodesignError, SimulationDiverged, SpecError, shown
 from codesign.serialize import json_ready
 
@@ -126,6 +133,14 @@ class Simulate(Command):
                 args.classes,
                 f"the spec defines {morph.environment.n_classes} plate classes",
             )
+        # The spec's caps hold for the options too: the design below is changed through
+        # with_changes, which validates it, but the options are named here first.
+        if args.periods is not None:
+            read_integer("--periods", "periods", args.periods, low=1, high=MAX_PERIODS)
+        if args.initial_states is not None:
+            read_integer(
+                "--initial-states", "initial_states", args.initial_states, low=1, high=MAX_INITIAL_STATES
+            )
         periods = args.periods or morph.acquisition.n_periods
         washout = morph.acquisition.n_washout if args.washout is None else args.washout
         if washout >= periods:  # never shortened behind the user's back
@@ -137,10 +152,9 @@ class Simulate(Command):
             else:
                 allowed = f"the {washout} washout periods of --washout"
             raise SpecError("--periods", "periods", periods, f"expected more than {allowed}")
-        morph = replace(morph, acquisition=replace(morph.acquisition, n_washout=washout))
-        rec = acquire(
-            morph, n_classes=args.classes, n_initial_states=args.initial_states, n_periods=args.periods
-        )
+        counts = {"n_periods": periods, "n_washout": washout, "n_initial_states": args.initial_states}
+        morph = with_changes(morph, {f"acquisition.{k}": v for k, v in counts.items() if v is not None})
+        rec = acquire(morph, n_classes=args.classes)
         summary = summarize(rec)
         if args.out is not None:
             _write_recording(args.out, rec, summary)

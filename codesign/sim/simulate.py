@@ -33,7 +33,15 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
-from codesign.design.spec import JOINT_NAMES, N_JOINTS, Acquisition, Morphology
+from codesign.design.spec import (
+    JOINT_NAMES,
+    MAX_INITIAL_STATES,
+    MAX_PERIODS,
+    N_JOINTS,
+    Acquisition,
+    Morphology,
+    read_integer,
+)
 from codesign.exceptions import ResourceLimitError, SimulationDiverged, SpecError
 from codesign.sim import noise as noise_model
 from codesign.sim.cpus import usable_cpus
@@ -408,6 +416,11 @@ def _with_acquisition(morph: Morphology, n_initial_states: int | None, n_periods
     acq = morph.acquisition
     if n_initial_states is None and n_periods is None:
         return morph
+    # The spec's caps hold for an override as for a file (it would bypass them: no re-parse).
+    if n_initial_states is not None:
+        read_integer("acquire", "n_initial_states", n_initial_states, low=1, high=MAX_INITIAL_STATES)
+    if n_periods is not None:
+        read_integer("acquire", "n_periods", n_periods, low=1, high=MAX_PERIODS)
     acq = replace(
         acq,
         n_initial_states=n_initial_states or acq.n_initial_states,
