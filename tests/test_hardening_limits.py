@@ -213,12 +213,17 @@ def test_the_transfer_gap_estimate_bounds_its_scores_json_and_figure(tmp_path: P
     import numpy as np
 
     from codesign.app.hardware.plots import plot_transfer_gap
-    from codesign.app.hardware.transfer_gap import TransferGap, gap_plot_data, transfer_gap_memory_bytes
+    from codesign.app.hardware.transfer_gap import (
+        SCORES,
+        TransferGap,
+        gap_plot_data,
+        transfer_gap_memory_bytes,
+    )
 
     n = 20_000
-    scores = {"learning_performance": 0.9, "haptic_memory": 0.5, "objective": 0.45}
+    scores = dict.fromkeys(SCORES, 0.5)
     tracemalloc.start()
-    samples = np.random.default_rng(0).random((n, 3))
+    samples = np.random.default_rng(0).random((n, len(SCORES)))
     gap = TransferGap("x", "quick", 0, scores, scores, scores, samples)
     text = json.dumps(gap.to_json(), indent=2)
     plot_transfer_gap(gap_plot_data(gap), tmp_path / "gap.png")

@@ -13,7 +13,7 @@ import optuna
 import pytest
 
 from codesign.app.cli import main
-from codesign.exceptions import SpecError
+from codesign.exceptions import SpecError, shown
 from codesign.search import analysis
 from codesign.search.study import load_study
 from codesign.store import storage
@@ -256,7 +256,8 @@ def test_a_study_name_is_one_folder_name(
         load_study(path)
     before = files(tmp_path)
     err = one_line_exit_2(["optimize", str(path)], capsys)
-    assert f": name = {name!r}: expected 1 to 100 ASCII letters (A-Z, a-z)" in err
+    # a long name is abbreviated in the message (codesign.exceptions.shown), a short one whole
+    assert f": name = {shown(name)}: expected 1 to 100 ASCII letters (A-Z, a-z)" in err
     assert files(tmp_path) == before  # no runs/, no study.db or artifacts/ beside it
 
 

@@ -47,9 +47,11 @@ SCORES: dict[str, str] = {
     "info_hm": SCORE_NAMES["info_hm"],
 }
 
-#: What each Monte Carlo sample adds to a run's peak memory [bytes]: its scores (24 B), their
-#: JSON-ready lists (about 190 B), ``json.dumps``'s pieces of them (about 360 B at its peak;
-#: measured with tracemalloc, CPython 3.12) and its points in the figure, with a margin.
+#: What each Monte Carlo sample adds to a run's peak memory [bytes]: its scores (8 B each of
+#: :data:`SCORES`), their JSON-ready lists, ``json.dumps``'s pieces of them and its points in the
+#: figure: 946 B at the six scores, measured with tracemalloc (Python 3.11; the test
+#: ``test_the_transfer_gap_estimate_bounds_its_scores_json_and_figure`` measures it again), with a
+#: margin.
 _BYTES_PER_SAMPLE = 1500
 
 
