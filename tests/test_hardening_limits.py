@@ -4,6 +4,7 @@ capped at the CPUs."""
 
 from __future__ import annotations
 
+import os
 import time
 import tracemalloc
 from pathlib import Path
@@ -71,6 +72,25 @@ def test_the_default_limit_is_the_available_memory(monkeypatch: pytest.MonkeyPat
     assert limit is not None and limit > 0 and source.startswith("available memory")
     with pytest.raises(ResourceLimitError, match="available memory"):
         acquire(default_morphology(), n_initial_states=1000, n_periods=1000)
+
+
+def test_the_default_limit_stays_below_the_processs_address_space_limit() -> None:
+    """Under ``ulimit -v`` the available memory was read from the machine alone, so a run the
+    process could not map was not refused; the limit is now also what is left below RLIMIT_AS."""
+    import subprocess
+    import sys
+
+    code = (
+        "import resource, pathlib\n"
+        "from codesign.sim.simulate import memory_limit_bytes\n"
+        "vm = next(int(l.split()[1]) * 1024 for l in pathlib.Path('/proc/self/status')"
+        ".read_text().splitlines() if l.startswith('VmSize:'))\n"
+        "resource.setrlimit(resource.RLIMIT_AS, (vm + 300 * 2**20, resource.RLIM_INFINITY))\n"
+        "print(memory_limit_bytes()[0])\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != MEMORY_LIMIT_ENV}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert 0 <= int(out.stdout) <= 300 * 2**20
 
 
 @pytest.mark.parametrize("text", ["abc", "-5", "0", "nan"])

@@ -318,7 +318,8 @@ def _check(
 def _available_memory_bytes() -> int | None:
     """The memory this process may still take: MemAvailable of /proc/meminfo (free pages
     and reclaimable cache), else the free physical pages, and at most what is left below a
-    cgroup v2 limit; None where none of these can be read."""
+    cgroup v2 limit and below the process's address-space limit (``ulimit -v``); None where
+    none of these can be read."""
     available: int | None = None
     try:
         for line in Path("/proc/meminfo").read_text().splitlines():
@@ -339,7 +340,31 @@ def _available_memory_bytes() -> int | None:
             available = min(available, max(0, left))
     except (OSError, ValueError):
         pass
+    address_space = _address_space_left_bytes()
+    if address_space is not None:
+        available = min(available, address_space)
     return available
+
+
+def _address_space_left_bytes() -> int | None:
+    """What is left below the process's address-space limit (``RLIMIT_AS``, ``ulimit -v``): the
+    limit less the virtual memory it maps now (VmSize of /proc/self/status); None without a
+    limit or where either cannot be read."""
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    except (ImportError, OSError, ValueError):
+        return None
+    if soft == resource.RLIM_INFINITY or soft < 0:
+        return None
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmSize:"):
+                return max(0, soft - int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
 
 
 def memory_limit_bytes() -> tuple[int | None, str]:
