@@ -1,0 +1,312 @@
+"""Information processing capacity (IPC) of a reservoir: pure functions from arrays to numbers.
+
+Dambre, Verstraeten, Schrauwen and Massar, "Information processing capacity of dynamical
+systems", Sci. Rep. 2, 514 (2012). The capacity of a target y from states X is what a linear
+readout with a bias recovers of it:
+
+    C[y] = 1 - min_w <(y - w.[X, 1])^2> / <(y - <y>)^2>                      (Dambre et al., eq. 2)
+
+which, for the least-squares w, equals the squared norm of the projection of the centred y onto
+the column space of the centred X over the squared norm of the centred y. The targets are the
+products of orthonormal polynomials of the input's distribution (Legendre for u uniform on
+[-1, 1]) at distinct delays, ``y(t) = prod_k P_{d_k}(u(t - k))``; the degree is ``sum d_k``, and
+degree 1 is the linear memory function (its sum the memory capacity). Each capacity is
+estimated on finite data, so a target independent of the states still gets about rank / T;
+as ``ipc-module`` (K. Inoue, 1.0.1) does, a capacity counts only if it exceeds the largest
+capacity of surrogate targets built alike from a randomly permuted input (the same exponents
+at delays 1 ... k), and is set to 0 otherwise. The total is at most the rank of the centred
+states (Dambre et al.'s bound: for a system with fading memory, equal to it).
+
+Shapes: ``u`` (n_time,) the inputs, one per sample, i.i.d. on [-1, 1]; ``states``
+(n_time, n_feature), row t the state after input u(t) (standardised or not: capacities do not
+depend on the scale of a feature). No I/O, no global state; the surrogates take a seed.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "CapacityProfile",
+    "IPC_DEFAULT_SURROGATES",
+    "basis_terms",
+    "capacities",
+    "capacity_profile",
+    "exponent_patterns",
+    "legendre",
+    "product_targets",
+    "state_rank",
+    "surrogate_permutations",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+
+#: Surrogates per exponent pattern (ipc-module's default ``surrogate_num``).
+IPC_DEFAULT_SURROGATES = 1000
+_TARGET_BLOCK = 2048  # targets projected at once (bounds memory at n_time x this)
+
+
+def legendre(u: FloatArray, max_degree: int) -> FloatArray:
+    """Legendre polynomials orthonormal for u uniform on [-1, 1]: ``sqrt(2n + 1) P_n(u)``.
+
+    ``u`` (n_time,) in [-1, 1]. Returns (max_degree + 1, n_time), row n of degree n, so that
+    the mean of P_m(u) P_n(u) over a uniform u is 1 for m = n and 0 otherwise. Bonnet's
+    recurrence (n + 1) P_{n+1} = (2n + 1) u P_n - n P_{n-1}."""
+    u = np.asarray(u, dtype=float)
+    p = np.empty((max_degree + 1, u.size))
+    p[0] = 1.0
+    if max_degree >= 1:
+        p[1] = u
+    for n in range(1, max_degree):
+        p[n + 1] = ((2 * n + 1) * u * p[n] - n * p[n - 1]) / (n + 1)
+    scale = np.sqrt(2 * np.arange(max_degree + 1) + 1.0)
+    out: FloatArray = p * scale[:, None]
+    return out
+
+
+def exponent_patterns(degree: int) -> list[tuple[int, ...]]:
+    """The partitions of ``degree`` into exponents, largest first: 3 -> (3,), (2, 1), (1, 1, 1)."""
+
+    def parts(s: int, most: int) -> Iterator[tuple[int, ...]]:
+        if s == 0:
+            yield ()
+            return
+        for d in range(min(s, most), 0, -1):
+            for rest in parts(s - d, d):
+                yield (d, *rest)
+
+    return list(parts(degree, degree))
+
+
+def basis_terms(degree: int, max_delay: int) -> list[tuple[tuple[int, int], ...]]:
+    """Every product basis function of ``degree`` over delays 0 ... ``max_delay``.
+
+    A term is a tuple of (delay, exponent) pairs with distinct delays, increasing, exponents
+    >= 1 summing to ``degree``: ``((0, 2), (3, 1))`` is P_2(u(t)) P_1(u(t - 3)). Degree d over
+    D + 1 delays gives sum over the patterns of d of the ways to place them."""
+    out: list[tuple[tuple[int, int], ...]] = []
+    delays = range(max_delay + 1)
+    for pattern in exponent_patterns(degree):
+        k = len(pattern)
+        for chosen in itertools.combinations(delays, k):
+            # Every distinct assignment of the pattern's exponents to the chosen delays.
+            for exps in sorted(set(itertools.permutations(pattern))):
+                out.append(tuple(zip(chosen, exps, strict=True)))
+    return out
+
+
+def product_targets(poly: FloatArray, terms: list[tuple[tuple[int, int], ...]], start: int) -> FloatArray:
+    """The targets of ``terms`` at samples t = start ... n_time - 1.
+
+    ``poly`` (max_degree + 1, n_time) from :func:`legendre`; every delay of a term must be at
+    most ``start``. Returns (n_time - start, n_term)."""
+    n_time = poly.shape[1]
+    out = np.ones((n_time - start, len(terms)))
+    for j, term in enumerate(terms):
+        for delay, exponent in term:
+            out[:, j] *= poly[exponent, start - delay : n_time - delay]
+    return out
+
+
+def _orthonormal_basis(states: FloatArray) -> tuple[FloatArray, int]:
+    """An orthonormal basis (n_time, rank) of the column space of the centred states, and its
+    rank (singular values above numpy's ``matrix_rank`` tolerance, S_max max(n, m) eps)."""
+    x = np.asarray(states, dtype=float)
+    x = x - x.mean(axis=0)
+    if x.shape[1] == 0:
+        return np.zeros((x.shape[0], 0)), 0
+    u, s, _ = np.linalg.svd(x, full_matrices=False)
+    tol = (s.max() if s.size else 0.0) * max(x.shape) * np.finfo(float).eps
+    rank = int(np.sum(s > tol))
+    return u[:, :rank], rank
+
+
+def state_rank(states: FloatArray) -> int:
+    """The numerical rank of the centred states (n_time, n_feature): the bound of the total
+    capacity (Dambre et al.: the total of all capacities is at most the number of independent
+    features)."""
+    return _orthonormal_basis(states)[1]
+
+
+def _project(q: FloatArray, targets: FloatArray) -> FloatArray:
+    """Capacities of targets (n_time, n_target) on the orthonormal basis q (n_time, rank):
+    |q^T y_c|^2 / |y_c|^2 with y_c the centred target (the bias of the readout)."""
+    y = targets - targets.mean(axis=0)
+    qy = q.T @ y
+    num = np.einsum("ij,ij->j", qy, qy)
+    den = np.einsum("ij,ij->j", y, y)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        c = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
+    out: FloatArray = np.clip(c, 0.0, 1.0)
+    return out
+
+
+def capacities(states: FloatArray, targets: FloatArray) -> FloatArray:
+    """C[y] for every target (Dambre et al., eq. 2): ``states`` (n_time, n_feature),
+    ``targets`` (n_time, n_target). Returns (n_target,) in [0, 1], unthresholded. One SVD of
+    the states serves all targets."""
+    q, _ = _orthonormal_basis(states)
+    return _project(q, np.asarray(targets, dtype=float))
+
+
+class CapacityProfile(NamedTuple):
+    """The IPC of one set of states, thresholded.
+
+    ``terms`` the basis functions (see :func:`basis_terms`), ``degree`` (n_term,) the degree of
+    each and ``capacity`` (n_term,) its capacity (0 below its threshold), ``raw`` the same
+    before thresholding, ``threshold`` (n_term,) the surrogate threshold of each term's
+    exponent pattern; ``rank`` the rank of the centred states; ``n_time`` the samples used."""
+
+    terms: list[tuple[tuple[int, int], ...]]
+    degree: IntArray
+    capacity: FloatArray
+    raw: FloatArray
+    threshold: FloatArray
+    rank: int
+    n_time: int
+
+    @property
+    def total(self) -> float:
+        """The total capacity (sum over every term): at most ``rank``."""
+        return float(self.capacity.sum())
+
+    def by_degree(self, max_degree: int | None = None) -> FloatArray:
+        """Total capacity of each degree 1 ... max_degree, (max_degree,); entry 0 is the linear
+        memory capacity."""
+        top = int(self.degree.max(initial=0)) if max_degree is None else max_degree
+        sums = np.bincount(self.degree, weights=self.capacity, minlength=top + 1)
+        out: FloatArray = np.asarray(sums[1 : top + 1], dtype=np.float64)
+        return out
+
+    def by_delay(self, max_degree: int | None = None) -> FloatArray:
+        """Capacity by degree and largest delay of the term, (max_degree, max_delay + 1):
+        entry [d - 1, k] sums the terms of degree d whose oldest input is u(t - k)."""
+        top = int(self.degree.max(initial=0)) if max_degree is None else max_degree
+        last = np.array([t[-1][0] for t in self.terms], dtype=np.int64)
+        n_delay = int(last.max(initial=0)) + 1
+        out = np.zeros((top, n_delay))
+        np.add.at(out, (self.degree - 1, last), self.capacity)
+        return out
+
+
+def surrogate_permutations(n_time: int, n_surrogate: int, seed: int) -> IntArray:
+    """``n_surrogate`` permutations of 0 ... n_time - 1, (n_surrogate, n_time): child
+    generators spawned from ``seed``, each shuffling the time axis once, as ipc-module draws
+    them (``surrogate_seed``), so that the same seed gives the same surrogates there."""
+    out = np.empty((n_surrogate, n_time), dtype=np.int64)
+    for i, child in enumerate(np.random.default_rng(seed).spawn(n_surrogate)):
+        perm = np.arange(n_time)
+        child.shuffle(perm)
+        out[i] = perm
+    return out
+
+
+def _surrogate_thresholds(
+    q: FloatArray, poly: FloatArray, perms: IntArray, degree: int, start: int
+) -> dict[tuple[int, ...], float]:
+    """The largest surrogate capacity of each exponent pattern of ``degree``.
+
+    ``poly`` (max_degree + 1, n_time) from :func:`legendre`, ``perms`` (n_surrogate, n_time)
+    permutations of the time axis; the surrogate of pattern (d_1 ... d_k) is
+    prod_j P_{d_j}(u_perm(t - j)) (delays 1 ... k, as ipc-module builds it), independent of the
+    states by construction. Surrogates go in blocks, so memory stays at a block's targets."""
+    out: dict[tuple[int, ...], float] = {}
+    n_time = poly.shape[1]
+    block = max(1, _TARGET_BLOCK // 4)
+    for pattern in exponent_patterns(degree):
+        best = 0.0
+        for i in range(0, len(perms), block):
+            shuffled = poly[:, perms[i : i + block]]  # (max_degree + 1, block, n_time)
+            y = np.ones((shuffled.shape[1], n_time - start))
+            for j, e in enumerate(pattern, start=1):
+                y *= shuffled[e, :, start - j : n_time - j]
+            best = max(best, float(_project(q, y.T).max(initial=0.0)))
+        out[pattern] = best
+    return out
+
+
+def capacity_profile(
+    u: FloatArray,
+    states: FloatArray,
+    *,
+    max_degree: int = 3,
+    max_delay: int = 20,
+    n_surrogate: int = IPC_DEFAULT_SURROGATES,
+    threshold_scale: float = 1.0,
+    seed: int = 0,
+) -> CapacityProfile:
+    """The thresholded capacities of every basis function up to ``max_degree`` over delays
+    0 ... ``max_delay``.
+
+    ``u`` (n_time,) i.i.d. uniform on [-1, 1]; ``states`` (n_time, n_feature), row t after
+    u(t). Samples t < ``max(max_delay, max_degree)`` only serve as the past of later targets.
+    The threshold of a term is ``threshold_scale`` times the largest capacity over
+    ``n_surrogate`` surrogates of its exponent pattern (ipc-module's ``max_scale`` and
+    ``surrogate_num``); ``n_surrogate = 0`` thresholds nothing. ``seed`` draws the permutations.
+
+    Raises:
+      ValueError: shapes that disagree, too few samples, degrees or delays < 1 / < 0."""
+    u = np.asarray(u, dtype=float).ravel()
+    x = np.asarray(states, dtype=float)
+    if x.ndim != 2 or x.shape[0] != u.size:
+        raise ValueError(f"states must be (n_time, n_feature) with n_time = {u.size}, got {x.shape}")
+    if max_degree < 1 or max_delay < 0 or n_surrogate < 0:
+        raise ValueError("need max_degree >= 1, max_delay >= 0 and n_surrogate >= 0")
+    start = max(max_delay, max_degree)
+    if u.size - start < 2:
+        raise ValueError(f"need more than {start + 1} samples, got {u.size}")
+    q, rank = _orthonormal_basis(x[start:])
+    poly = legendre(u, max_degree)
+    perms = surrogate_permutations(u.size, n_surrogate, seed) if n_surrogate else None
+    terms: list[tuple[tuple[int, int], ...]] = []
+    degrees: list[int] = []
+    raws: list[FloatArray] = []
+    thresholds: list[FloatArray] = []
+    for d in range(1, max_degree + 1):
+        t_d = basis_terms(d, max_delay)
+        raw = np.concatenate(
+            [
+                _project(q, product_targets(poly, t_d[i : i + _TARGET_BLOCK], start))
+                for i in range(0, len(t_d), _TARGET_BLOCK)
+            ]
+        )
+        limits = {} if perms is None else _surrogate_thresholds(q, poly, perms, d, start)
+        thr = np.array(
+            [threshold_scale * limits.get(tuple(sorted((e for _, e in t), reverse=True)), 0.0) for t in t_d]
+        )
+        terms += t_d
+        degrees += [d] * len(t_d)
+        raws.append(raw)
+        thresholds.append(thr)
+    raw_all = np.concatenate(raws)
+    thr_all = np.concatenate(thresholds)
+    return CapacityProfile(
+        terms=terms,
+        degree=np.array(degrees, dtype=np.int64),
+        capacity=np.where(raw_all > thr_all, raw_all, 0.0),
+        raw=raw_all,
+        threshold=thr_all,
+        rank=rank,
+        n_time=u.size - start,
+    )
+
+
+def _n_terms(degree: int, max_delay: int) -> int:
+    """How many basis functions :func:`basis_terms` gives (for memory estimates)."""
+    n = max_delay + 1
+    total = 0
+    for pattern in exponent_patterns(degree):
+        counts = [pattern.count(e) for e in sorted(set(pattern))]
+        ways, left = 1, n
+        for c in counts:
+            ways *= math.comb(left, c)
+            left -= c
+        total += ways
+    return total
