@@ -4,7 +4,7 @@ Dambre, Verstraeten, Schrauwen and Massar, "Information processing capacity of d
 systems", Sci. Rep. 2, 514 (2012). The capacity of a target y from states X is what a linear
 readout with a bias recovers of it:
 
-    C[y] = 1 - min_w <(y - w.[X, 1])^2> / <(y - <y>)^2>                      (Dambre et al., eq. 2)
+    C[y] = 1 - min_w <(y - w.[X, 1])^2> / <(y - <y>)^2>                      (Dambre et al.'s capacity)
 
 which, for the least-squares w, equals the squared norm of the projection of the centred y onto
 the column space of the centred X over the squared norm of the centred y. The targets are the
@@ -149,7 +149,7 @@ def _project(q: FloatArray, targets: FloatArray) -> FloatArray:
 
 
 def capacities(states: FloatArray, targets: FloatArray) -> FloatArray:
-    """C[y] for every target (Dambre et al., eq. 2): ``states`` (n_time, n_feature),
+    """C[y] for every target (Dambre et al.'s capacity): ``states`` (n_time, n_feature),
     ``targets`` (n_time, n_target). Returns (n_target,) in [0, 1], unthresholded. One SVD of
     the states serves all targets."""
     q, _ = _orthonormal_basis(states)
