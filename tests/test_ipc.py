@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
@@ -160,7 +161,18 @@ def test_same_seed_same_profile_and_bad_shapes() -> None:
     a = ipc.capacity_profile(u, x, max_degree=2, max_delay=5, n_surrogate=50, seed=7)
     b = ipc.capacity_profile(u, x, max_degree=2, max_delay=5, n_surrogate=50, seed=7)
     np.testing.assert_array_equal(a.threshold, b.threshold)
-    with pytest.raises(
-        ValueError, match=r"states must be \(n_time, n_feature\) with n_time = 500, got \(499, 3\)"
-    ):
+    message = (
+        "states must be (n_time, n_feature) or (n_segment, n_time, n_feature) with "
+        "(n_segment, n_time) = (1, 500), got (499, 3)"
+    )
+    with pytest.raises(ValueError, match=re.escape(message)):
         ipc.capacity_profile(u, x[1:])
+
+
+def test_segments_are_independent_runs() -> None:
+    # Two delay lines run separately, one readout: the memory is K as for one long run, and no
+    # target reaches across the boundary (each segment's past is its own).
+    u, x = _delay_line(4000, 4, seed=5)
+    prof = ipc.capacity_profile(u.reshape(2, 2000), x.reshape(2, 2000, 4), max_degree=2, max_delay=8)
+    assert prof.by_degree()[0] == pytest.approx(4.0, abs=0.01)
+    assert prof.n_time == 2 * (2000 - 8)

@@ -41,6 +41,7 @@ __all__ = [
     "exponent_patterns",
     "legendre",
     "product_targets",
+    "profile_bytes",
     "state_rank",
     "surrogate_permutations",
 ]
@@ -103,16 +104,19 @@ def basis_terms(degree: int, max_delay: int) -> list[tuple[tuple[int, int], ...]
 
 
 def product_targets(poly: FloatArray, terms: list[tuple[tuple[int, int], ...]], start: int) -> FloatArray:
-    """The targets of ``terms`` at samples t = start ... n_time - 1.
+    """The targets of ``terms`` at samples t = start ... n_time - 1 of every segment.
 
-    ``poly`` (max_degree + 1, n_time) from :func:`legendre`; every delay of a term must be at
-    most ``start``. Returns (n_time - start, n_term)."""
-    n_time = poly.shape[1]
-    out = np.ones((n_time - start, len(terms)))
+    ``poly`` (max_degree + 1, n_time) from :func:`legendre`, or (max_degree + 1, n_segment,
+    n_time) for independent runs; every delay of a term must be at most ``start``. Returns
+    (n_segment (n_time - start), n_term), segment by segment."""
+    p3 = poly[:, None, :] if poly.ndim == 2 else poly
+    n_seg, n_time = p3.shape[1:]
+    out = np.ones((n_seg, n_time - start, len(terms)))
     for j, term in enumerate(terms):
         for delay, exponent in term:
-            out[:, j] *= poly[exponent, start - delay : n_time - delay]
-    return out
+            out[:, :, j] *= p3[exponent, :, start - delay : n_time - delay]
+    flat: FloatArray = out.reshape(n_seg * (n_time - start), len(terms))
+    return flat
 
 
 def _orthonormal_basis(states: FloatArray) -> tuple[FloatArray, int]:
@@ -213,21 +217,23 @@ def _surrogate_thresholds(
 ) -> dict[tuple[int, ...], float]:
     """The largest surrogate capacity of each exponent pattern of ``degree``.
 
-    ``poly`` (max_degree + 1, n_time) from :func:`legendre`, ``perms`` (n_surrogate, n_time)
-    permutations of the time axis; the surrogate of pattern (d_1 ... d_k) is
-    prod_j P_{d_j}(u_perm(t - j)) (delays 1 ... k, as ipc-module builds it), independent of the
-    states by construction. Surrogates go in blocks, so memory stays at a block's targets."""
+    ``poly`` (max_degree + 1, n_segment, n_time) from :func:`legendre`, ``perms``
+    (n_surrogate, n_segment n_time) permutations of all the samples; the surrogate of pattern
+    (d_1 ... d_k) is prod_j P_{d_j}(u_perm(t - j)) (delays 1 ... k, as ipc-module builds it),
+    independent of the states by construction. Surrogates go in blocks, so memory stays at a
+    block's targets."""
     out: dict[tuple[int, ...], float] = {}
-    n_time = poly.shape[1]
+    n_deg, n_seg, n_time = poly.shape
+    flat = poly.reshape(n_deg, n_seg * n_time)
     block = max(1, _TARGET_BLOCK // 4)
     for pattern in exponent_patterns(degree):
         best = 0.0
         for i in range(0, len(perms), block):
-            shuffled = poly[:, perms[i : i + block]]  # (max_degree + 1, block, n_time)
-            y = np.ones((shuffled.shape[1], n_time - start))
+            shuffled = flat[:, perms[i : i + block]].reshape(n_deg, -1, n_seg, n_time)
+            y = np.ones((shuffled.shape[1], n_seg, n_time - start))
             for j, e in enumerate(pattern, start=1):
-                y *= shuffled[e, :, start - j : n_time - j]
-            best = max(best, float(_project(q, y.T).max(initial=0.0)))
+                y *= shuffled[e, :, :, start - j : n_time - j]
+            best = max(best, float(_project(q, y.reshape(len(y), -1).T).max(initial=0.0)))
         out[pattern] = best
     return out
 
@@ -245,25 +251,34 @@ def capacity_profile(
     """The thresholded capacities of every basis function up to ``max_degree`` over delays
     0 ... ``max_delay``.
 
-    ``u`` (n_time,) i.i.d. uniform on [-1, 1]; ``states`` (n_time, n_feature), row t after
-    u(t). Samples t < ``max(max_delay, max_degree)`` only serve as the past of later targets.
-    The threshold of a term is ``threshold_scale`` times the largest capacity over
-    ``n_surrogate`` surrogates of its exponent pattern (ipc-module's ``max_scale`` and
-    ``surrogate_num``); ``n_surrogate = 0`` thresholds nothing. ``seed`` draws the permutations.
+    ``u`` (n_time,) i.i.d. uniform on [-1, 1] and ``states`` (n_time, n_feature), row t after
+    u(t); or ``u`` (n_segment, n_time) and ``states`` (n_segment, n_time, n_feature) for
+    independent runs of one system (one readout for all: each segment's targets come from its
+    own inputs). Samples t < ``max(max_delay, max_degree)`` of a segment only serve as the past
+    of its later targets. The threshold of a term is ``threshold_scale`` times the largest
+    capacity over ``n_surrogate`` surrogates of its exponent pattern (ipc-module's
+    ``max_scale`` and ``surrogate_num``); ``n_surrogate = 0`` thresholds nothing. ``seed``
+    draws the permutations.
 
     Raises:
       ValueError: shapes that disagree, too few samples, degrees or delays < 1 / < 0."""
-    u = np.asarray(u, dtype=float).ravel()
+    u = np.asarray(u, dtype=float)
     x = np.asarray(states, dtype=float)
-    if x.ndim != 2 or x.shape[0] != u.size:
-        raise ValueError(f"states must be (n_time, n_feature) with n_time = {u.size}, got {x.shape}")
+    if u.ndim == 1:
+        u, x = u[None], x[None]
+    if u.ndim != 2 or x.ndim != 3 or x.shape[:2] != u.shape:
+        raise ValueError(
+            f"states must be (n_time, n_feature) or (n_segment, n_time, n_feature) with "
+            f"(n_segment, n_time) = {u.shape}, got {np.shape(states)}"
+        )
     if max_degree < 1 or max_delay < 0 or n_surrogate < 0:
         raise ValueError("need max_degree >= 1, max_delay >= 0 and n_surrogate >= 0")
     start = max(max_delay, max_degree)
-    if u.size - start < 2:
-        raise ValueError(f"need more than {start + 1} samples, got {u.size}")
-    q, rank = _orthonormal_basis(x[start:])
-    poly = legendre(u, max_degree)
+    n_seg, n_time = u.shape
+    if n_time - start < 2:
+        raise ValueError(f"need more than {start + 1} samples a segment, got {n_time}")
+    q, rank = _orthonormal_basis(x[:, start:].reshape(-1, x.shape[2]))
+    poly = legendre(u.ravel(), max_degree).reshape(max_degree + 1, n_seg, n_time)
     perms = surrogate_permutations(u.size, n_surrogate, seed) if n_surrogate else None
     terms: list[tuple[tuple[int, int], ...]] = []
     degrees: list[int] = []
@@ -294,8 +309,21 @@ def capacity_profile(
         raw=raw_all,
         threshold=thr_all,
         rank=rank,
-        n_time=u.size - start,
+        n_time=n_seg * (n_time - start),
     )
+
+
+def profile_bytes(n_time: int, n_feature: int, max_degree: int, max_delay: int, n_surrogate: int) -> int:
+    """An upper estimate [bytes] of what :func:`capacity_profile` allocates at once for
+    ``n_time`` samples in all: the states and their basis, a block of targets and its
+    temporaries, the permutations and a block of surrogates (the polynomials of the permuted
+    inputs of every degree)."""
+    block = min(_TARGET_BLOCK, max(_n_terms(d, max_delay) for d in range(1, max_degree + 1)))
+    states = 8 * n_time * n_feature * 4
+    targets = 8 * n_time * block * 3
+    perms = 8 * n_time * n_surrogate
+    surrogates = 8 * n_time * (_TARGET_BLOCK // 4) * (max_degree + 3)
+    return states + targets + perms + surrogates
 
 
 def _n_terms(degree: int, max_delay: int) -> int:
