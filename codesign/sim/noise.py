@@ -43,6 +43,7 @@ __all__ = [
     "channel_model",
     "control_sequence",
     "force_sensor",
+    "held_input_sequence",
     "motor_knots",
     "plate_offsets_m",
     "sense",
@@ -120,6 +121,33 @@ def control_sequence(morph: Morphology, knots: MotorKnots | None, t: FloatArray)
     tau = _interpolate(knots.timing_s, p, w)
     drift = _interpolate(knots.drift_m, p, w)
     u: FloatArray = amp * scale * np.cos(2 * np.pi * (t - tau) / inp.period_s) + inp.drift_m + drift
+    return u
+
+
+def held_input_sequence(
+    morph: Morphology, knots: MotorKnots | None, t: FloatArray, values: FloatArray, hold_s: float
+) -> FloatArray:
+    """Tendon command [m] driven by held random values instead of the cosine, (nbatch, nstep).
+
+    u(t) = a(t) A R v(t - tau(t)) + Dr + d(t) (eq. ``input`` with the cosine replaced by v), where
+    v(s) = ``values[:, floor(s / hold_s)]`` (values (nbatch, n_value) in [-1, 1], each held
+    ``hold_s`` [s]; before 0 and after the last value the first and last are held) and a, tau,
+    d are the motor's jitter as in :func:`control_sequence` (none with ``knots`` None or noise
+    off). ``values`` (1, n_value) drives every trajectory alike."""
+    inp = morph.input
+    scale = np.radians(inp.amplitude_deg) * morph.tendon.pulley_radius_m
+    n_value = values.shape[1]
+    if knots is None or not morph.noise.enabled:
+        k = np.clip(np.floor(t / hold_s).astype(np.int64), 0, n_value - 1)
+        exact: FloatArray = scale * values[:, k] + inp.drift_m
+        return exact
+    p, w = _weights(t, inp.period_s, knots.amplitude.shape[1])
+    amp = _interpolate(knots.amplitude, p, w)
+    tau = _interpolate(knots.timing_s, p, w)
+    drift = _interpolate(knots.drift_m, p, w)
+    k = np.clip(np.floor((t - tau) / hold_s).astype(np.int64), 0, n_value - 1)  # (nbatch, nstep)
+    v = np.take_along_axis(np.broadcast_to(values, (k.shape[0], n_value)), k, axis=1)
+    u: FloatArray = amp * scale * v + inp.drift_m + drift
     return u
 
 

@@ -48,9 +48,13 @@ from codesign.sim.cpus import usable_cpus
 from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build
 
 __all__ = [
+    "DrivenRun",
     "Recording",
     "SwitchingRun",
     "acquire",
+    "acquire_driven",
+    "driven_memory_bytes",
+    "driven_periods",
     "acquire_switching",
     "acquisition_memory_bytes",
     "check_memory",
@@ -623,6 +627,7 @@ def _run_periods(
     washout_tolerance: float = 0.0,
     *,
     sensed: bool = True,
+    command: Callable[[noise_model.MotorKnots | None, np.ndarray], np.ndarray] | None = None,
 ) -> tuple[np.ndarray, dict[str, np.ndarray], int]:
     """Roll ``init`` (nbatch x nstate) forward ``n_periods`` periods in chunks of whole periods.
 
@@ -644,6 +649,9 @@ def _run_periods(
     (:func:`codesign.sim.noise.sense_force`: its front end's saturation, low-pass and output
     words, run over every step of every period, washout included, its state carried across
     chunks), before :func:`codesign.sim.noise.sense`; else the exact force at the samples.
+
+    ``command(knots, t)`` replaces eq. ``input`` (:func:`codesign.sim.noise.control_sequence`):
+    the motor command [m] (nbatch or 1, nstep) at times t [s] (nstep,) given the motor's jitter.
 
     Returns the raw channels (nbatch, n_periods - n_washout, T f_s, n_channel), the diagnostics
     of the kept periods and the washout periods simulated."""
@@ -696,7 +704,11 @@ def _run_periods(
                 n_p += 1
             n_steps = n_p * steps_per_period
             step0 = period * steps_per_period
-            u = noise_model.control_sequence(morph, knots, (step0 + steps_idx[:n_steps]) * dt)
+            t_steps = (step0 + steps_idx[:n_steps]) * dt
+            if command is None:
+                u = noise_model.control_sequence(morph, knots, t_steps)
+            else:
+                u = command(knots, t_steps)
             control = u.reshape(u.shape[0], n_steps, 1)
             if noise.moves_plate:
                 pos = np.broadcast_to(plate_pos, (nbatch, n_p, 3)).copy()
@@ -829,6 +841,136 @@ def acquire_switching(
         tuple(class_sequence),
         periods_per_class,
         morph.sensors.channel_names,
+    )
+
+
+@dataclass(frozen=True)
+class DrivenRun:
+    """A run driven by held random inputs (the IPC experiment, :func:`acquire_driven`).
+
+    ``inputs`` (n_run, n_input) the values in [-1, 1] after the washout, one per hold;
+    ``states`` (n_run, n_input, n_channel) the recorded channels (joint angles [rad], beak
+    force [N]) at the last sample of each hold, the state after its input; ``channels`` names
+    them; ``hold_samples`` samples a hold; ``seconds`` the wall time of the simulation [s]."""
+
+    inputs: np.ndarray
+    states: np.ndarray
+    channels: tuple[str, ...]
+    hold_samples: int
+    washout_inputs: int
+    seconds: float
+
+
+def driven_periods(morph: Morphology, n_input: int, hold_samples: int, n_washout_input: int) -> int:
+    """Periods T of ``morph`` that hold ``n_washout_input + n_input`` inputs of ``hold_samples``
+    samples (the rollout runs in whole periods; the last period's rest is simulated and dropped)."""
+    return -(-(n_input + n_washout_input) * hold_samples // morph.samples_per_period)
+
+
+def driven_memory_bytes(
+    morph: Morphology, n_run: int, n_input: int, hold_samples: int, n_washout_input: int
+) -> int:
+    """An upper estimate [bytes] of what :func:`acquire_driven` allocates at its peak (the
+    acquisition's own estimate for ``n_run`` trajectories over the periods it needs, and the
+    inputs and states it returns)."""
+    n_periods = driven_periods(morph, n_input, hold_samples, n_washout_input)
+    n_ch = len(morph.sensors.channel_names)
+    return _run_bytes(morph, n_run, n_periods, n_periods) + 8 * n_run * (n_input + n_washout_input) * (
+        n_ch + 2
+    )
+
+
+def acquire_driven(
+    morph: Morphology,
+    *,
+    n_input: int,
+    hold_samples: int,
+    n_washout_input: int,
+    n_run: int = 1,
+    seed: int = 0,
+    plate_class: int | None = None,
+    quantized: bool = True,
+    nthread: int | None = None,
+    built: BuiltModel | None = None,
+) -> DrivenRun:
+    """Drive the tendon by i.i.d. inputs v_k uniform on [-1, 1], each held ``hold_samples``
+    samples (``hold_samples / f_s`` [s]), mapped onto the motor's range as A R v + Dr
+    (eq. ``input`` with the cosine replaced, :func:`codesign.sim.noise.held_input_sequence`;
+    with noise on, the motor's jitter applies as for the cosine), in one batched rollout of
+    ``n_run`` independent runs, each from its own initial neck state (the spec's spread and
+    seed) with its own inputs.
+
+    ``plate_class`` None: the plate is out of reach (contact switched off, as for the rest
+    posture: the body alone); else the plate of that class is in place (a mocap plate keeps its
+    drawn heights). The first ``n_washout_input`` inputs of a run are a washout and dropped.
+    ``quantized``: what the sensors report, as in :func:`acquire`; False the exact channels.
+    ``seed`` draws the inputs (run r, input k: the same for every design).
+
+    Raises:
+      SimulationDiverged: as :func:`acquire`.
+      ResourceLimitError: :func:`driven_memory_bytes` above the memory limit (checked first).
+      ValueError: counts < 1 (washout < 0) or a plate class out of range.
+    """
+    t_start = time.perf_counter()
+    if min(n_input, hold_samples, n_run) < 1 or n_washout_input < 0:
+        raise ValueError("need n_input, hold_samples, n_run >= 1 and n_washout_input >= 0")
+    if plate_class is not None and not 0 <= plate_class < morph.environment.n_classes:
+        raise ValueError(f"plate_class must be in 0 ... {morph.environment.n_classes - 1}, got {plate_class}")
+    check_memory(
+        driven_memory_bytes(morph, n_run, n_input, hold_samples, n_washout_input),
+        f"the driven (IPC) run of design {morph.name!r}",
+        f"{n_run} runs x {n_washout_input + n_input} inputs x {hold_samples} samples x "
+        f"{morph.acquisition.substeps} substeps, {len(morph.sensors.channel_names)} channels",
+    )
+    n_periods = driven_periods(morph, n_input, hold_samples, n_washout_input)
+    acq = replace(
+        morph.acquisition, n_initial_states=n_run, n_periods=n_periods, n_washout=0, washout_tolerance=0.0
+    )
+    morph = replace(morph, acquisition=acq)
+    if built is None or replace(built.morphology, acquisition=acq) != morph:
+        built = build(morph)
+    states0, _ = initial_states(built, acq)
+    model = built.models[0 if plate_class is None else plate_class]
+    if plate_class is None:
+        model = copy.copy(model)  # its own copy: contact is switched off below
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    n_total = n_washout_input + n_input
+    values = np.stack([np.random.default_rng([seed, r]).uniform(-1.0, 1.0, n_total) for r in range(n_run)])
+    f_s = morph.sensors.sampling_rate_Hz
+    hold_s = hold_samples / f_s
+    cls = -1 if plate_class is None else plate_class  # the disturbances' key: "no class" without a plate
+
+    def command(knots: noise_model.MotorKnots | None, t: np.ndarray) -> np.ndarray:
+        return noise_model.held_input_sequence(morph, knots, t, values, hold_s)
+
+    classes = np.full(n_run, cls)
+    state_ids = np.arange(n_run)
+    nthread = _default_nthread() if nthread is None else nthread
+    out, _, _ = _run_periods(
+        built,
+        morph,
+        lambda period: [model] * n_run,
+        states0,
+        n_periods,
+        0,
+        nthread,
+        classes,
+        state_ids,
+        sensed=quantized,
+        command=command,
+    )
+    if quantized:
+        out = _sense(morph, out, classes, state_ids, 0)
+    stream = out.reshape(n_run, -1, out.shape[-1])
+    # The state after input k: the last sample of its hold.
+    last = (np.arange(n_washout_input, n_total) + 1) * hold_samples - 1
+    return DrivenRun(
+        inputs=values[:, n_washout_input:],
+        states=stream[:, last],
+        channels=morph.sensors.channel_names,
+        hold_samples=hold_samples,
+        washout_inputs=n_washout_input,
+        seconds=time.perf_counter() - t_start,
     )
 
 
