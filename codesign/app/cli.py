@@ -494,6 +494,157 @@ def _evaluation_fields(result: dict[str, Any]) -> str:
     return fields(shown)
 
 
+class Ipc(Command):
+    name = "ipc"
+    help = (
+        "information processing capacity of a design (Dambre et al. 2012): the tendon driven by held "
+        "random inputs, capacities by degree and delay per channel group"
+    )
+    example = (
+        "codesign ipc morphologies/uniform.toml --max-degree 3 --samples 1000 --json --plot runs/ipc_uniform"
+    )
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("spec", nargs="?", help=f"morphology TOML (default: {DEFAULT_MORPHOLOGY})")
+        parser.add_argument("--max-degree", type=_positive_int, default=3, help="largest degree (default 3)")
+        parser.add_argument(
+            "--max-delay", type=_nonnegative_int, default=40, help="largest delay [holds] (default 40)"
+        )
+        parser.add_argument(
+            "--samples",
+            type=_positive_int,
+            default=1000,
+            help="held inputs per run after the washout (default 1000)",
+        )
+        parser.add_argument("--runs", type=_positive_int, default=4, help="independent runs (default 4)")
+        parser.add_argument(
+            "--hold-s",
+            type=float,
+            default=None,
+            help="how long each input is held [s], a whole number of samples (default 10 samples: 1/70 s)",
+        )
+        parser.add_argument(
+            "--washout-s",
+            type=float,
+            default=5.0,
+            help="inputs dropped at the start of a run [s] (default 5)",
+        )
+        parser.add_argument(
+            "--surrogates",
+            type=_nonnegative_int,
+            default=1000,
+            help="surrogates per exponent pattern (default 1000)",
+        )
+        parser.add_argument(
+            "--seed", type=_nonnegative_int, default=0, help="inputs and surrogates (default 0)"
+        )
+        parser.add_argument(
+            "--noise",
+            action=argparse.BooleanOptionalAction,
+            default=None,
+            help="the sensing and noise model on or off (default: as the spec says)",
+        )
+        parser.add_argument(
+            "--plate",
+            type=_nonnegative_int,
+            default=None,
+            help="plate class in place (default: out of reach)",
+        )
+        parser.add_argument("--json", action="store_true", help="print one JSON object")
+        parser.add_argument("--plot", type=Path, help="write the figure (capacity by degree and delay) here")
+
+    def run(self, args: argparse.Namespace) -> int:
+        import math
+        import time
+
+        from codesign.score.capacity import IPCSettings, capacity_figure_data, ipc_summary, measure_ipc
+
+        t0 = time.perf_counter()
+        morph = _load(args.spec)
+        f_s = morph.sensors.sampling_rate_Hz
+        hold = 10
+        if args.hold_s is not None:
+            samples = args.hold_s * f_s
+            if not (math.isfinite(samples) and samples >= 1 and abs(samples - round(samples)) < 1e-6):
+                raise SpecError(
+                    "--hold-s",
+                    "hold_s",
+                    args.hold_s,
+                    f"expected a whole number >= 1 of samples at {f_s:g} Hz",
+                )
+            hold = int(round(samples))
+        if not (math.isfinite(args.washout_s) and args.washout_s >= 0):
+            raise SpecError("--washout-s", "washout_s", args.washout_s, "expected a number of seconds >= 0")
+        if args.plate is not None and args.plate >= morph.environment.n_classes:
+            raise SpecError(
+                "--plate",
+                "plate",
+                args.plate,
+                f"the spec defines {morph.environment.n_classes} plate classes",
+            )
+        if args.samples <= max(args.max_delay, args.max_degree) + 1:
+            raise SpecError(
+                "--samples",
+                "samples",
+                args.samples,
+                f"expected more than max_delay + 1 = {args.max_delay + 1}",
+            )
+        settings = IPCSettings(
+            n_input=args.samples,
+            n_run=args.runs,
+            hold_samples=hold,
+            washout_s=args.washout_s,
+            max_degree=args.max_degree,
+            max_delay=args.max_delay,
+            n_surrogate=args.surrogates,
+            seed=args.seed,
+            plate_class=args.plate,
+            noise=args.noise,
+        )
+        result = measure_ipc(morph, settings)
+        summary = ipc_summary(result)
+        if args.plot is not None:
+            from codesign.app.plotting import plot_capacity
+            from codesign.app.staging import final_path, staged
+
+            with staged(args.plot) as tmp:
+                data = capacity_figure_data(
+                    result, "all" if "all" in result.profiles else next(iter(result.profiles)), f_s
+                )
+                path = tmp / "ipc.png"
+                plot_capacity(data, path)
+                summary["plots"] = [str(final_path(tmp, args.plot, path))]
+        summary["seconds"] = time.perf_counter() - t0
+        if args.json:
+            print(_json(summary))
+            return 0
+        from codesign.app.tables import cell, table
+
+        groups: dict[str, Any] = summary["groups"]  # type: ignore[assignment]
+        header = [
+            "group",
+            "total",
+            *[f"degree {d}" for d in range(1, args.max_degree + 1)],
+            "rank",
+            "channels",
+        ]
+        rows = [
+            [name, cell(g["total"]), *[cell(v) for v in g["by_degree"]], g["rank"], g["n_feature"]]
+            for name, g in groups.items()
+        ]
+        print(
+            f"{result.design}: IPC (degree 1 = linear memory capacity), {args.runs} x {args.samples} inputs"
+        )
+        print(table(header, rows))
+        print(
+            f"time: {summary['seconds']:.1f} s (simulation {result.seconds_simulation:.1f} s, "
+            f"capacities {result.seconds_capacity:.1f} s)"
+        )
+        for p in summary.get("plots", []):  # type: ignore[attr-defined]
+            print(f"figure: {p}")
+        return 0
+
+
 class Bench(Command):
     name = "bench"
     help = "steps per second: acquisition vs a Python mj_step loop vs a bare mujoco.rollout"
@@ -1328,6 +1479,7 @@ def _logs_info(logged: Any) -> dict[str, Any]:
 COMMANDS: tuple[Command, ...] = (
     Simulate(),
     Evaluate(),
+    Ipc(),
     Optimize(),
     Sweep(),
     Plot(),

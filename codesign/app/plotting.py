@@ -10,12 +10,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from codesign.design.spec import JOINT_NAMES
+from codesign.score.capacity import CapacityFigure
 from codesign.score.evaluate import Evaluation
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["write_evaluation_plots", "log_tick_values", "log_ticks"]
+__all__ = ["plot_capacity", "write_evaluation_plots", "log_tick_values", "log_ticks"]
 
 
 def pyplot() -> Any:
@@ -200,3 +201,27 @@ def write_evaluation_plots(ev: Evaluation, out_dir: str | Path) -> list[Path]:
         tmp.replace(out / name)
         paths.append(out / name)
     return paths
+
+
+def plot_capacity(data: CapacityFigure, path: Path) -> None:
+    """The IPC of a design (:func:`codesign.score.capacity.capacity_figure_data`): the capacity
+    of each degree against the delay of the oldest input [s], stacked, and the total per degree."""
+    plt = pyplot()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(10, 4), gridspec_kw={"width_ratios": [3, 1]})
+    bottom = np.zeros_like(data.delay_s)
+    width = float(data.delay_s[1] - data.delay_s[0]) if data.delay_s.size > 1 else 1.0
+    for d, row in enumerate(data.capacity, start=1):
+        ax.bar(data.delay_s, row, width=width, bottom=bottom, label=f"degree {d}", align="edge")
+        bottom = bottom + row
+    ax.set_xlabel("delay of the oldest input [s]")
+    ax.set_ylabel("capacity")
+    ax.legend()
+    ax.set_title(data.title)
+    degrees = np.arange(1, data.by_degree.size + 1)
+    bx.bar(degrees, data.by_degree)
+    bx.axhline(data.rank, color="k", linestyle="--", label=f"rank {data.rank}")
+    bx.set_xticks(degrees)
+    bx.set_xlabel("degree")
+    bx.set_ylabel("capacity")
+    bx.legend()
+    save_figure(fig, path)
