@@ -316,14 +316,16 @@ def capacity_profile(
 def profile_bytes(n_time: int, n_feature: int, max_degree: int, max_delay: int, n_surrogate: int) -> int:
     """An upper estimate [bytes] of what :func:`capacity_profile` allocates at once for
     ``n_time`` samples in all: the states and their basis, a block of targets and its
-    temporaries, the permutations and a block of surrogates (the polynomials of the permuted
-    inputs of every degree)."""
+    temporaries, the permutations, a block of surrogates (the polynomials of the permuted
+    inputs of every degree) and the list of terms with their capacities."""
     block = min(_TARGET_BLOCK, max(_n_terms(d, max_delay) for d in range(1, max_degree + 1)))
     states = 8 * n_time * n_feature * 4
     targets = 8 * n_time * block * 3
     perms = 8 * n_time * n_surrogate
     surrogates = 8 * n_time * (_TARGET_BLOCK // 4) * (max_degree + 3)
-    return states + targets + perms + surrogates
+    # The terms (a tuple of pairs each, about 300 bytes) and three values a term.
+    terms = sum(_n_terms(d, max_delay) for d in range(1, max_degree + 1)) * (300 + 3 * 8)
+    return states + targets + perms + surrogates + terms
 
 
 def _n_terms(degree: int, max_delay: int) -> int:

@@ -1,0 +1,92 @@
+"""The IPC experiment (codesign.score.capacity, the driven acquisition) and ``codesign ipc``."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codesign.app.cli import main
+from codesign.design.spec import Morphology, load_morphology
+from codesign.score.capacity import IPCSettings, capacity_figure_data, ipc_summary, measure_ipc
+from codesign.sim import noise as noise_model
+from codesign.sim.simulate import MEMORY_LIMIT_ENV, acquire_driven
+
+ROOT = Path(__file__).resolve().parents[1]
+UNIFORM = ROOT / "morphologies/uniform.toml"
+
+
+def _quiet(morph: Morphology) -> Morphology:
+    return replace(morph, noise=replace(morph.noise, enabled=False))
+
+
+def test_held_input_is_eq_input_with_the_cosine_replaced() -> None:
+    morph = _quiet(load_morphology(UNIFORM))
+    values = np.array([[0.5, -1.0, 1.0]])
+    t = np.array([0.0, 0.0099, 0.01, 0.025, 0.5])
+    u = noise_model.held_input_sequence(morph, None, t, values, hold_s=0.01)
+    a_r = math.radians(morph.input.amplitude_deg) * morph.tendon.pulley_radius_m
+    expected = a_r * np.array([0.5, 0.5, -1.0, 1.0, 1.0]) + morph.input.drift_m
+    np.testing.assert_allclose(u[0], expected, rtol=0, atol=1e-15)
+
+
+def test_driven_run_without_the_plate_records_no_force_and_repeats_with_its_seed() -> None:
+    morph = _quiet(load_morphology(UNIFORM))
+    a, b = (
+        acquire_driven(
+            morph, n_input=80, hold_samples=10, n_washout_input=20, n_run=2, seed=3, quantized=False
+        )
+        for _ in range(2)
+    )
+    assert a.states.shape == (2, 80, len(morph.sensors.channel_names)) and a.inputs.shape == (2, 80)
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.states[..., -2:], 0.0)  # the plate is out of reach
+    assert np.ptp(a.states[..., :17], axis=1).min() > 0  # every joint moves
+    assert np.all(np.abs(a.inputs) <= 1) and not np.array_equal(a.inputs[0], a.inputs[1])
+
+
+def test_measure_ipc_gives_joint_memory_within_the_rank() -> None:
+    settings = IPCSettings(
+        n_input=150, n_run=2, washout_s=0.5, max_degree=2, max_delay=8, n_surrogate=50, noise=False
+    )
+    result = measure_ipc(load_morphology(UNIFORM), settings)
+    joints = result.profiles["joints"]
+    assert 0.3 < joints.by_degree()[0] <= joints.rank == 17
+    assert result.profiles["force"].rank == 0 and result.profiles["force"].total == 0  # no contact, no noise
+    groups = ipc_summary(result)["groups"]
+    assert isinstance(groups, dict) and set(groups) == {"joints", "force", "all"}
+    fig = capacity_figure_data(result, "joints")
+    assert fig.capacity.shape == (2, 9) and fig.capacity.sum() == pytest.approx(joints.total)
+    np.testing.assert_allclose(fig.delay_s[1], 10 / 700)
+
+
+def test_ipc_command_prints_json_and_refuses_bad_input(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    argv = ["ipc", str(UNIFORM), "--samples", "120", "--runs", "2", "--washout-s", "0.5", "--max-degree", "2",
+            "--max-delay", "5", "--surrogates", "20", "--no-noise", "--json", "--plot", str(tmp_path / "fig")]  # fmt: skip
+    assert main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["groups"]["all"]["rank"] == 17 and len(out["groups"]["joints"]["by_degree"]) == 2
+    assert (tmp_path / "fig" / "ipc.png").is_file()
+    assert main(["ipc", str(UNIFORM), "--hold-s", "0.0123"]) == 2
+    assert (
+        capsys.readouterr()
+        .err.strip()
+        .endswith("--hold-s: hold_s = 0.0123: expected a whole number >= 1 of samples at 700 Hz")
+    )
+    assert main(["ipc", str(UNIFORM), "--samples", "30"]) == 2
+    assert "--samples: samples = 30: expected more than max_delay + 1 = 41" in capsys.readouterr().err
+
+
+def test_ipc_states_its_memory_before_allocating(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, str(10**8))
+    assert main(["ipc", str(UNIFORM), "--samples", "100000000"]) == 2
+    err = capsys.readouterr().err
+    assert "the IPC of design 'uniform'" in err and len(err.strip().splitlines()) == 1
