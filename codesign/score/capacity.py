@@ -93,7 +93,8 @@ def ipc_memory_bytes(morph: Morphology, settings: IPCSettings) -> int:
     sim = simulate.driven_memory_bytes(morph, settings.n_run, settings.n_input, settings.hold_samples, w)
     n_time = settings.n_run * settings.n_input
     n_ch = len(morph.sensors.channel_names)
-    prof = ipc.profile_bytes(n_time, n_ch, settings.max_degree, settings.max_delay, settings.n_surrogate)
+    # Three groups share the targets; their states and bases add at most twice the channels.
+    prof = ipc.profile_bytes(n_time, 2 * n_ch, settings.max_degree, settings.max_delay, settings.n_surrogate)
     return sim + prof
 
 
@@ -139,18 +140,17 @@ def measure_ipc(morph: Morphology, settings: IPCSettings | None = None) -> IPCRe
     sd = x.std(axis=(0, 1))
     keep = sd > 1e-12 * np.maximum(1.0, np.abs(x).max(axis=(0, 1)))
     z = np.where(keep, (x - x.mean(axis=(0, 1))) / np.where(keep, sd, 1.0), 0.0)
-    profiles: dict[str, ipc.CapacityProfile] = {}
-    n_feature: dict[str, int] = {}
-    for name, idx in _group_index(run.channels).items():
-        profiles[name] = ipc.capacity_profile(
-            run.inputs,
-            z[..., idx],
-            max_degree=settings.max_degree,
-            max_delay=settings.max_delay,
-            n_surrogate=settings.n_surrogate,
-            seed=settings.seed,
-        )
-        n_feature[name] = len(idx)
+    index = _group_index(run.channels)
+    found = ipc.capacity_profiles(
+        run.inputs,
+        [z[..., idx] for idx in index.values()],
+        max_degree=settings.max_degree,
+        max_delay=settings.max_delay,
+        n_surrogate=settings.n_surrogate,
+        seed=settings.seed,
+    )
+    profiles = dict(zip(index, found, strict=True))
+    n_feature = {name: len(idx) for name, idx in index.items()}
     return IPCResult(
         design=morph.name,
         settings=settings,

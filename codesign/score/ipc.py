@@ -38,6 +38,7 @@ __all__ = [
     "basis_terms",
     "capacities",
     "capacity_profile",
+    "capacity_profiles",
     "exponent_patterns",
     "legendre",
     "product_targets",
@@ -103,6 +104,31 @@ def basis_terms(degree: int, max_delay: int) -> list[tuple[tuple[int, int], ...]
     return out
 
 
+def _lagged(poly: FloatArray, max_delay: int, start: int) -> FloatArray:
+    """``poly`` (max_degree + 1, n_segment, n_time) at every delay: (max_degree + 1,
+    max_delay + 1, n_segment, n_time - start), entry [e, k, s, t] = P_e(u_s(start + t - k))."""
+    n_time = poly.shape[2]
+    return np.stack([poly[:, :, start - k : n_time - k] for k in range(max_delay + 1)], axis=1)
+
+
+def _term_targets(lagged: FloatArray, terms: list[tuple[tuple[int, int], ...]]) -> FloatArray:
+    """The targets of ``terms`` as rows, (n_term, n_segment (n_time - start)), from
+    :func:`_lagged`: one gather per factor over all terms with as many factors."""
+    n_rows = lagged.shape[2] * lagged.shape[3]
+    flat = lagged.reshape(lagged.shape[0], lagged.shape[1], n_rows)
+    out = np.empty((len(terms), n_rows))
+    by_len: dict[int, list[int]] = {}
+    for j, term in enumerate(terms):
+        by_len.setdefault(len(term), []).append(j)
+    for k, rows in by_len.items():
+        pairs = np.array([terms[j] for j in rows], dtype=np.int64)  # (n, k, 2): delay, exponent
+        y = flat[pairs[:, 0, 1], pairs[:, 0, 0]].copy()
+        for f in range(1, k):
+            y *= flat[pairs[:, f, 1], pairs[:, f, 0]]
+        out[rows] = y
+    return out
+
+
 def product_targets(poly: FloatArray, terms: list[tuple[tuple[int, int], ...]], start: int) -> FloatArray:
     """The targets of ``terms`` at samples t = start ... n_time - 1 of every segment.
 
@@ -110,13 +136,9 @@ def product_targets(poly: FloatArray, terms: list[tuple[tuple[int, int], ...]], 
     n_time) for independent runs; every delay of a term must be at most ``start``. Returns
     (n_segment (n_time - start), n_term), segment by segment."""
     p3 = poly[:, None, :] if poly.ndim == 2 else poly
-    n_seg, n_time = p3.shape[1:]
-    out = np.ones((n_seg, n_time - start, len(terms)))
-    for j, term in enumerate(terms):
-        for delay, exponent in term:
-            out[:, :, j] *= p3[exponent, :, start - delay : n_time - delay]
-    flat: FloatArray = out.reshape(n_seg * (n_time - start), len(terms))
-    return flat
+    max_delay = max((d for t in terms for d, _ in t), default=0)
+    targets: FloatArray = _term_targets(_lagged(p3, max_delay, start), terms).T
+    return targets
 
 
 def _orthonormal_basis(states: FloatArray) -> tuple[FloatArray, int]:
@@ -139,16 +161,19 @@ def state_rank(states: FloatArray) -> int:
     return _orthonormal_basis(states)[1]
 
 
-def _project(q: FloatArray, targets: FloatArray) -> FloatArray:
-    """Capacities of targets (n_time, n_target) on the orthonormal basis q (n_time, rank):
-    |q^T y_c|^2 / |y_c|^2 with y_c the centred target (the bias of the readout)."""
-    y = targets - targets.mean(axis=0)
-    qy = q.T @ y
-    num = np.einsum("ij,ij->j", qy, qy)
-    den = np.einsum("ij,ij->j", y, y)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        c = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)
-    out: FloatArray = np.clip(c, 0.0, 1.0)
+def _project(bases: list[FloatArray], targets: FloatArray) -> list[FloatArray]:
+    """Capacities of targets (n_target, n_time), one row each, on each orthonormal basis
+    (n_time, rank) of ``bases``: |q^T y_c|^2 / |y_c|^2 with y_c the centred target (the bias of
+    the readout). Returns one (n_target,) array in [0, 1] per basis."""
+    y = targets - targets.mean(axis=1, keepdims=True)
+    den = np.einsum("ij,ij->i", y, y)
+    ok = den > 0
+    out: list[FloatArray] = []
+    for q in bases:
+        qy = y @ q
+        num = np.einsum("ij,ij->i", qy, qy)
+        c = np.where(ok, num / np.where(ok, den, 1.0), 0.0)
+        out.append(np.clip(c, 0.0, 1.0))
     return out
 
 
@@ -157,7 +182,7 @@ def capacities(states: FloatArray, targets: FloatArray) -> FloatArray:
     ``targets`` (n_time, n_target). Returns (n_target,) in [0, 1], unthresholded. One SVD of
     the states serves all targets."""
     q, _ = _orthonormal_basis(states)
-    return _project(q, np.asarray(targets, dtype=float))
+    return _project([q], np.asarray(targets, dtype=float).T)[0]
 
 
 class CapacityProfile(NamedTuple):
@@ -213,28 +238,30 @@ def surrogate_permutations(n_time: int, n_surrogate: int, seed: int) -> IntArray
 
 
 def _surrogate_thresholds(
-    q: FloatArray, poly: FloatArray, perms: IntArray, degree: int, start: int
-) -> dict[tuple[int, ...], float]:
-    """The largest surrogate capacity of each exponent pattern of ``degree``.
+    bases: list[FloatArray], poly: FloatArray, perms: IntArray, degree: int, start: int
+) -> list[dict[tuple[int, ...], float]]:
+    """The largest surrogate capacity of each exponent pattern of ``degree``, per basis.
 
     ``poly`` (max_degree + 1, n_segment, n_time) from :func:`legendre`, ``perms``
     (n_surrogate, n_segment n_time) permutations of all the samples; the surrogate of pattern
     (d_1 ... d_k) is prod_j P_{d_j}(u_perm(t - j)) (delays 1 ... k, as ipc-module builds it),
     independent of the states by construction. Surrogates go in blocks, so memory stays at a
     block's targets."""
-    out: dict[tuple[int, ...], float] = {}
+    out: list[dict[tuple[int, ...], float]] = [{} for _ in bases]
     n_deg, n_seg, n_time = poly.shape
     flat = poly.reshape(n_deg, n_seg * n_time)
     block = max(1, _TARGET_BLOCK // 4)
     for pattern in exponent_patterns(degree):
-        best = 0.0
+        best = [0.0] * len(bases)
         for i in range(0, len(perms), block):
-            shuffled = flat[:, perms[i : i + block]].reshape(n_deg, -1, n_seg, n_time)
-            y = np.ones((shuffled.shape[1], n_seg, n_time - start))
+            p = perms[i : i + block]
+            y = np.ones((len(p), n_seg, n_time - start))
             for j, e in enumerate(pattern, start=1):
-                y *= shuffled[e, :, :, start - j : n_time - j]
-            best = max(best, float(_project(q, y.reshape(len(y), -1).T).max(initial=0.0)))
-        out[pattern] = best
+                y *= flat[e][p].reshape(len(p), n_seg, n_time)[:, :, start - j : n_time - j]
+            for g, c in enumerate(_project(bases, y.reshape(len(p), -1))):
+                best[g] = max(best[g], float(c.max(initial=0.0)))
+        for g in range(len(bases)):
+            out[g][pattern] = best[g]
     return out
 
 
@@ -262,55 +289,79 @@ def capacity_profile(
 
     Raises:
       ValueError: shapes that disagree, too few samples, degrees or delays < 1 / < 0."""
+    kw = {"max_degree": max_degree, "max_delay": max_delay, "n_surrogate": n_surrogate}
+    return capacity_profiles(u, [states], threshold_scale=threshold_scale, seed=seed, **kw)[0]
+
+
+def capacity_profiles(
+    u: FloatArray,
+    groups: list[FloatArray],
+    *,
+    max_degree: int = 3,
+    max_delay: int = 20,
+    n_surrogate: int = IPC_DEFAULT_SURROGATES,
+    threshold_scale: float = 1.0,
+    seed: int = 0,
+) -> list[CapacityProfile]:
+    """:func:`capacity_profile` of several sets of states of the same run (channel groups),
+    each (n_time, n_feature_g) or (n_segment, n_time, n_feature_g): the targets and the
+    surrogates are built once and projected onto each group's states. Same seed, same
+    surrogates as one group alone."""
     u = np.asarray(u, dtype=float)
-    x = np.asarray(states, dtype=float)
+    xs = [np.asarray(x, dtype=float) for x in groups]
     if u.ndim == 1:
-        u, x = u[None], x[None]
-    if u.ndim != 2 or x.ndim != 3 or x.shape[:2] != u.shape:
-        raise ValueError(
-            f"states must be (n_time, n_feature) or (n_segment, n_time, n_feature) with "
-            f"(n_segment, n_time) = {u.shape}, got {np.shape(states)}"
-        )
+        u = u[None]
+        xs = [x[None] for x in xs]
+    for x, given in zip(xs, groups, strict=True):
+        if u.ndim != 2 or x.ndim != 3 or x.shape[:2] != u.shape:
+            raise ValueError(
+                f"states must be (n_time, n_feature) or (n_segment, n_time, n_feature) with "
+                f"(n_segment, n_time) = {u.shape}, got {np.shape(given)}"
+            )
     if max_degree < 1 or max_delay < 0 or n_surrogate < 0:
         raise ValueError("need max_degree >= 1, max_delay >= 0 and n_surrogate >= 0")
     start = max(max_delay, max_degree)
     n_seg, n_time = u.shape
     if n_time - start < 2:
         raise ValueError(f"need more than {start + 1} samples a segment, got {n_time}")
-    q, rank = _orthonormal_basis(x[:, start:].reshape(-1, x.shape[2]))
+    fitted = [_orthonormal_basis(x[:, start:].reshape(-1, x.shape[2])) for x in xs]
+    bases = [q for q, _ in fitted]
     poly = legendre(u.ravel(), max_degree).reshape(max_degree + 1, n_seg, n_time)
+    lagged = _lagged(poly, max_delay, start)
     perms = surrogate_permutations(u.size, n_surrogate, seed) if n_surrogate else None
     terms: list[tuple[tuple[int, int], ...]] = []
     degrees: list[int] = []
-    raws: list[FloatArray] = []
-    thresholds: list[FloatArray] = []
+    raws: list[list[FloatArray]] = [[] for _ in xs]
+    thresholds: list[list[FloatArray]] = [[] for _ in xs]
     for d in range(1, max_degree + 1):
         t_d = basis_terms(d, max_delay)
-        raw = np.concatenate(
-            [
-                _project(q, product_targets(poly, t_d[i : i + _TARGET_BLOCK], start))
-                for i in range(0, len(t_d), _TARGET_BLOCK)
-            ]
-        )
-        limits = {} if perms is None else _surrogate_thresholds(q, poly, perms, d, start)
-        thr = np.array(
-            [threshold_scale * limits.get(tuple(sorted((e for _, e in t), reverse=True)), 0.0) for t in t_d]
-        )
+        blocks = [
+            _project(bases, _term_targets(lagged, t_d[i : i + _TARGET_BLOCK]))
+            for i in range(0, len(t_d), _TARGET_BLOCK)
+        ]
+        limits = [{} for _ in xs] if perms is None else _surrogate_thresholds(bases, poly, perms, d, start)
+        keys = [tuple(sorted((e for _, e in t), reverse=True)) for t in t_d]
+        for g in range(len(xs)):
+            raws[g].append(np.concatenate([b[g] for b in blocks]))
+            thresholds[g].append(np.array([threshold_scale * limits[g].get(k, 0.0) for k in keys]))
         terms += t_d
         degrees += [d] * len(t_d)
-        raws.append(raw)
-        thresholds.append(thr)
-    raw_all = np.concatenate(raws)
-    thr_all = np.concatenate(thresholds)
-    return CapacityProfile(
-        terms=terms,
-        degree=np.array(degrees, dtype=np.int64),
-        capacity=np.where(raw_all > thr_all, raw_all, 0.0),
-        raw=raw_all,
-        threshold=thr_all,
-        rank=rank,
-        n_time=n_seg * (n_time - start),
-    )
+    out: list[CapacityProfile] = []
+    for g, (_, rank) in enumerate(fitted):
+        raw_all = np.concatenate(raws[g])
+        thr_all = np.concatenate(thresholds[g])
+        out.append(
+            CapacityProfile(
+                terms=terms,
+                degree=np.array(degrees, dtype=np.int64),
+                capacity=np.where(raw_all > thr_all, raw_all, 0.0),
+                raw=raw_all,
+                threshold=thr_all,
+                rank=rank,
+                n_time=n_seg * (n_time - start),
+            )
+        )
+    return out
 
 
 def profile_bytes(n_time: int, n_feature: int, max_degree: int, max_delay: int, n_surrogate: int) -> int:
@@ -325,7 +376,8 @@ def profile_bytes(n_time: int, n_feature: int, max_degree: int, max_delay: int, 
     surrogates = 8 * n_time * (_TARGET_BLOCK // 4) * (max_degree + 3)
     # The terms (a tuple of pairs each, about 300 bytes) and three values a term.
     terms = sum(_n_terms(d, max_delay) for d in range(1, max_degree + 1)) * (300 + 3 * 8)
-    return states + targets + perms + surrogates + terms
+    lagged = 8 * n_time * (max_degree + 1) * (max_delay + 2)  # the inputs' polynomials at every delay
+    return states + targets + perms + surrogates + terms + lagged
 
 
 def _n_terms(degree: int, max_delay: int) -> int:
