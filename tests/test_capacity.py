@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import replace
 from pathlib import Path
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -14,7 +16,8 @@ from codesign.app.cli import main
 from codesign.design.spec import Morphology, load_morphology
 from codesign.score.capacity import IPCSettings, capacity_figure_data, ipc_summary, measure_ipc
 from codesign.sim import noise as noise_model
-from codesign.sim.simulate import MEMORY_LIMIT_ENV, acquire_driven
+from codesign.sim.model import build
+from codesign.sim.simulate import MEMORY_LIMIT_ENV, acquire_driven, initial_states
 
 ROOT = Path(__file__).resolve().parents[1]
 UNIFORM = ROOT / "morphologies/uniform.toml"
@@ -90,3 +93,30 @@ def test_ipc_states_its_memory_before_allocating(
     assert main(["ipc", str(UNIFORM), "--samples", "100000000"]) == 2
     err = capsys.readouterr().err
     assert "the IPC of design 'uniform'" in err and len(err.strip().splitlines()) == 1
+
+
+def test_driven_run_equals_a_plain_mj_step_loop() -> None:
+    # The slow, obvious path: one trajectory, contact off, the held value written to ctrl at
+    # every step; the batched rollout must give the same joint angles at the end of each hold.
+    morph = _quiet(load_morphology(UNIFORM))
+    run = acquire_driven(
+        morph, n_input=40, hold_samples=10, n_washout_input=5, n_run=1, seed=1, quantized=False
+    )
+    acq = replace(morph.acquisition, n_initial_states=1, n_periods=1, n_washout=0)
+    built = build(replace(morph, acquisition=acq))
+    states0, _ = initial_states(built, acq)
+    model = copy.copy(built.models[0])
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    data = mujoco.MjData(model)
+    mujoco.mj_setState(model, data, states0[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    values = np.random.default_rng([1, 0]).uniform(-1, 1, 45)
+    np.testing.assert_array_equal(run.inputs[0], values[5:])
+    a_r = math.radians(morph.input.amplitude_deg) * morph.tendon.pulley_radius_m
+    sub = morph.acquisition.substeps
+    angles = []
+    for k in range(45 * 10 * sub):
+        data.ctrl[0] = a_r * values[k // (10 * sub)] + morph.input.drift_m
+        mujoco.mj_step(model, data)
+        if k % (10 * sub) == 10 * sub - sub:  # sample 9 of the hold: physics step 9 x substeps
+            angles.append(data.sensordata[:17].copy())
+    np.testing.assert_allclose(run.states[0, :, :17], np.array(angles)[5:], rtol=0, atol=1e-9)
