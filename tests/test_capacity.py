@@ -120,3 +120,17 @@ def test_driven_run_equals_a_plain_mj_step_loop() -> None:
         if k % (10 * sub) == 10 * sub - sub:  # sample 9 of the hold: physics step 9 x substeps
             angles.append(data.sensordata[:17].copy())
     np.testing.assert_allclose(run.states[0, :, :17], np.array(angles)[5:], rtol=0, atol=1e-9)
+
+
+def test_held_input_takes_the_motors_jitter_with_noise_on() -> None:
+    # Amplitude x 1.1, timing 5 ms late, drift 1 mm, constant over the run: v is read 5 ms late.
+    morph = load_morphology(UNIFORM)
+    assert morph.noise.enabled
+    ones = np.ones((1, 3))
+    knots = noise_model.MotorKnots(1.1 * ones, 0.005 * ones, 0.001 * ones)
+    values = np.array([[0.5, -1.0, 1.0]])
+    t = np.array([0.012, 0.016, 0.024])  # without the delay: values 1, 1, 2
+    u = noise_model.held_input_sequence(morph, knots, t, values, hold_s=0.01)
+    a_r = math.radians(morph.input.amplitude_deg) * morph.tendon.pulley_radius_m
+    expected = 1.1 * a_r * np.array([0.5, -1.0, -1.0]) + morph.input.drift_m + 0.001
+    np.testing.assert_allclose(u[0], expected, rtol=0, atol=1e-15)
