@@ -424,6 +424,23 @@ def test_sample_efficiency_benchmark_runs_on_a_tiny_grid(tmp_path: Path) -> None
     assert hit is None or 1 <= hit <= 2
 
 
+@pytest.mark.parametrize(
+    ("reached", "median"),
+    [
+        ([17, 20, 27, 36, 42, 54, 63, 82, None, None], 54),  # 8 of 10: the median is reached
+        ([11, None, 37, None, 85, None, None, 65, 134, None], None),  # 5 of 10: it is not
+        ([3, 1, 2], 2),
+        ([None], None),
+    ],
+)
+def test_sample_efficiency_median_counts_a_miss_as_the_largest(reached, median) -> None:
+    """The README's rule: a seed that never reaches the target counts as the largest; the median
+    was None as soon as one seed missed."""
+    from codesign.app.search_bench import _median
+
+    assert _median(reached) == median
+
+
 def test_information_objectives_are_study_objectives(tmp_path: Path) -> None:
     two = TINY.replace("n_combinations = 1", "n_combinations = 2")  # two combinations: an SE
     single = write_study(

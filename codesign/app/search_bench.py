@@ -15,7 +15,7 @@ import math
 import os
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -215,7 +215,9 @@ def sample_efficiency(
                 ok = sorted(r for r in reached if r is not None)
                 out["samplers"][sampler] = {
                     "evaluations_to_target": reached,
-                    "median": ok[len(ok) // 2] if len(ok) == len(reached) else None,
+                    # A seed that never reached the target counts as the largest (it was None
+                    # as soon as one seed missed, although the median was reached).
+                    "median": _median(reached),
                     "reached": f"{len(ok)}/{len(reached)}",
                 }
             return out
@@ -272,9 +274,9 @@ class _TargetReached(Exception):
     """Raised by the benchmark's callback to end a run at the first trial on target."""
 
 
-def _median(values: list[float | None]) -> float | None:
-    """The median of ``values``, a run that never reached the target (None) counting as the
-    largest; None when that run is the median."""
+def _median(values: Sequence[float | None]) -> float | None:
+    """The (upper) median of ``values``, ``sorted(values)[n // 2]``, a run that never reached the
+    target (None) counting as the largest; None when such a run is the median."""
     ranked = sorted(values, key=lambda v: math.inf if v is None else v)
     return ranked[len(ranked) // 2]
 
