@@ -28,7 +28,7 @@ tangential and vertical beak force [N] (those the spec records).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
 import numpy as np
@@ -109,19 +109,8 @@ def control_sequence(morph: Morphology, knots: MotorKnots | None, t: FloatArray)
     u(t) = a(t) A R cos(2 pi (t - tau(t)) / T) + Dr + d(t) (eq. ``input`` with the motor's jitter),
     where a, tau and d interpolate the knots linearly between period boundaries, so the command
     stays continuous. With ``knots`` None (or noise off) this is exactly eq. ``input``."""
-    inp = morph.input
-    a_rad = np.radians(inp.amplitude_deg)
-    scale = a_rad * morph.tendon.pulley_radius_m
-    if knots is None or not morph.noise.enabled:
-        # eq. ``input``: u(t) = A R cos(2 pi t / T) + Dr
-        exact: FloatArray = (scale * np.cos(2 * np.pi * t / inp.period_s) + inp.drift_m)[None, :]
-        return exact
-    p, w = _weights(t, inp.period_s, knots.amplitude.shape[1])
-    amp = _interpolate(knots.amplitude, p, w)
-    tau = _interpolate(knots.timing_s, p, w)
-    drift = _interpolate(knots.drift_m, p, w)
-    u: FloatArray = amp * scale * np.cos(2 * np.pi * (t - tau) / inp.period_s) + inp.drift_m + drift
-    return u
+    period_s = morph.input.period_s
+    return _jittered_command(morph, knots, t, lambda s: np.cos(2 * np.pi * s / period_s))
 
 
 def held_input_sequence(
@@ -134,20 +123,37 @@ def held_input_sequence(
     ``hold_s`` [s]; before 0 and after the last value the first and last are held) and a, tau,
     d are the motor's jitter as in :func:`control_sequence` (none with ``knots`` None or noise
     off). ``values`` (1, n_value) drives every trajectory alike."""
+    n_value = values.shape[1]
+
+    def held(s: FloatArray) -> FloatArray:
+        k = np.clip(np.floor(s / hold_s).astype(np.int64), 0, n_value - 1)  # (1 or nbatch, nstep)
+        if k.shape[0] == 1:
+            v: FloatArray = values[:, k[0]]
+            return v
+        out: FloatArray = np.take_along_axis(np.broadcast_to(values, (k.shape[0], n_value)), k, axis=1)
+        return out
+
+    return _jittered_command(morph, knots, t, held)
+
+
+def _jittered_command(
+    morph: Morphology, knots: MotorKnots | None, t: FloatArray, wave: Callable[[FloatArray], FloatArray]
+) -> FloatArray:
+    """u(t) = a(t) A R wave(t - tau(t)) + Dr + d(t) [m] (eq. ``input`` with ``wave`` in place of
+    the cosine, a value in [-1, 1] of the shifted time (1 or nbatch, nstep) [s]): the motor's
+    amplitude, timing and drift jitter interpolated from ``knots`` between period boundaries;
+    exactly A R wave(t) + Dr, (1, nstep) or ``wave``'s rows, with ``knots`` None or noise off."""
     inp = morph.input
     scale = np.radians(inp.amplitude_deg) * morph.tendon.pulley_radius_m
-    n_value = values.shape[1]
     if knots is None or not morph.noise.enabled:
-        k = np.clip(np.floor(t / hold_s).astype(np.int64), 0, n_value - 1)
-        exact: FloatArray = scale * values[:, k] + inp.drift_m
+        # eq. ``input``: u(t) = A R wave(t) + Dr
+        exact: FloatArray = scale * wave(t[None, :]) + inp.drift_m
         return exact
     p, w = _weights(t, inp.period_s, knots.amplitude.shape[1])
     amp = _interpolate(knots.amplitude, p, w)
     tau = _interpolate(knots.timing_s, p, w)
     drift = _interpolate(knots.drift_m, p, w)
-    k = np.clip(np.floor((t - tau) / hold_s).astype(np.int64), 0, n_value - 1)  # (nbatch, nstep)
-    v = np.take_along_axis(np.broadcast_to(values, (k.shape[0], n_value)), k, axis=1)
-    u: FloatArray = amp * scale * v + inp.drift_m + drift
+    u: FloatArray = amp * scale * wave(t - tau) + inp.drift_m + drift
     return u
 
 
