@@ -53,6 +53,7 @@ from codesign.exceptions import ModelError
 
 __all__ = [
     "BuiltModel",
+    "without_contact",
     "LIGAMENT_BASE_ANCHOR_M",
     "LIGAMENT_REACH",
     "LigamentSpan",
@@ -526,6 +527,14 @@ def _finish_spec(morph: Morphology, spec: mujoco.MjSpec, rope: float, rest: list
     spec.tendon("tendon").range = [0.0, rope]
     for name, r in zip(JOINT_NAMES, rest, strict=False):
         spec.tendon(f"lig_{name}").springlength = [0.0, r]
+
+
+def without_contact(model: mujoco.MjModel) -> mujoco.MjModel:
+    """A copy of ``model`` with contact switched off (the plate out of reach: the body alone, for
+    the rest posture, the free modes and the driven IPC run); ``model`` itself is unchanged."""
+    out = copy.copy(model)
+    out.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    return out
 
 
 def build(morph: Morphology) -> BuiltModel:

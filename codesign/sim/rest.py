@@ -13,7 +13,6 @@ A joint is on a stop where MuJoCo's joint-limit constraint is active in the sett
 
 from __future__ import annotations
 
-import copy
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ from mujoco import rollout as mj_rollout
 
 from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology
 from codesign.sim.cpus import usable_cpus
-from codesign.sim.model import build
+from codesign.sim.model import build, without_contact
 
 __all__ = ["RestPosture", "rest_posture", "release_position_m"]
 
@@ -106,8 +105,7 @@ def rest_posture(
     models, states = [], []
     for m, u in zip(designs, spools, strict=True):
         built = build(m)
-        model = copy.copy(built.models[0])  # its own copy: contact is switched off below
-        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+        model = without_contact(built.models[0])
         data = mujoco.MjData(model)
         data.qpos[built.spool_qpos_adr] = u
         data.ctrl[:] = u

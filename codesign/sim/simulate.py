@@ -20,7 +20,6 @@ the data they are scored on.
 
 from __future__ import annotations
 
-import copy
 import logging
 import math
 import os
@@ -45,7 +44,7 @@ from codesign.design.spec import (
 from codesign.exceptions import ResourceLimitError, SimulationDiverged, SpecError
 from codesign.sim import noise as noise_model
 from codesign.sim.cpus import usable_cpus
-from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build
+from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build, without_contact
 
 __all__ = [
     "DrivenRun",
@@ -932,8 +931,7 @@ def acquire_driven(
     states0, _ = initial_states(built, acq)
     model = built.models[0 if plate_class is None else plate_class]
     if plate_class is None:
-        model = copy.copy(model)  # its own copy: contact is switched off below
-        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+        model = without_contact(model)
     n_total = n_washout_input + n_input
     values = np.stack([np.random.default_rng([seed, r]).uniform(-1.0, 1.0, n_total) for r in range(n_run)])
     f_s = morph.sensors.sampling_rate_Hz
@@ -1079,8 +1077,7 @@ def free_modes(morph: Morphology, settle_s: float = 120.0, built: BuiltModel | N
     transition matrix give continuous rates ``log(mu) / dt``. The slowest mode's decay time
     bounds how long the body carries a strike (or its initial state) along."""
     built = build(morph) if built is None else built
-    model = copy.copy(built.models[0])  # its own copy: contact is switched off below
-    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+    model = without_contact(built.models[0])
     data = mujoco.MjData(model)
     inp = morph.input
     release = inp.drift_m - np.radians(inp.amplitude_deg) * morph.tendon.pulley_radius_m
