@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 from dataclasses import replace
 from pathlib import Path
 
@@ -83,7 +84,10 @@ def test_ipc_command_prints_json_and_refuses_bad_input(
         .endswith("--hold-s: hold_s = 0.0123: expected a whole number >= 1 of samples at 700 Hz")
     )
     assert main(["ipc", str(UNIFORM), "--samples", "30"]) == 2
-    assert "--samples: samples = 30: expected more than max_delay + 1 = 41" in capsys.readouterr().err
+    assert (
+        "--samples: samples = 30: expected more than max(max_delay, max_degree) + 1 = 41 inputs"
+        in capsys.readouterr().err
+    )
 
 
 def test_ipc_states_its_memory_before_allocating(
@@ -134,3 +138,122 @@ def test_held_input_takes_the_motors_jitter_with_noise_on() -> None:
     a_r = math.radians(morph.input.amplitude_deg) * morph.tendon.pulley_radius_m
     expected = 1.1 * a_r * np.array([0.5, -1.0, -1.0]) + morph.input.drift_m + 0.001
     np.testing.assert_allclose(u[0], expected, rtol=0, atol=1e-15)
+
+
+# -- the IPC in studies: an analysis stored on trials, and study objectives
+
+_SMALL_IPC = """
+[ipc]
+n_input = 120
+n_run = 2
+washout_s = 0.5
+max_degree = 2
+max_delay = 5
+n_surrogate = 20
+"""
+
+
+def _ipc_study(tmp_path: Path, head: str, tail: str = _SMALL_IPC) -> Path:
+    from tests.conftest import S_AND_D, TINY
+
+    path = tmp_path / "ipc_study.toml"
+    path.write_text(
+        f'name = "ipc_study"\nbase = "{UNIFORM.as_posix()}"\nfidelity = "quick"\nn_trials = 2\n'
+        f'{head}\n[sampler]\nname = "random"\n{TINY}{S_AND_D}{tail}'
+    )
+    return path
+
+
+def test_an_ipc_objective_runs_the_analysis_and_the_ipc_table_is_checked(tmp_path: Path) -> None:
+    from codesign.exceptions import SpecError
+    from codesign.search import load_study
+
+    study = load_study(_ipc_study(tmp_path, 'objective = "ipc"'))
+    assert study.analyses == ("ipc",) and study.directions == ["maximize"]
+    assert study.ipc == IPCSettings(
+        n_input=120, n_run=2, washout_s=0.5, max_degree=2, max_delay=5, n_surrogate=20
+    )
+    pareto = load_study(_ipc_study(tmp_path, 'objective = "ipc_pareto"\nanalyses = ["series"]', ""))
+    assert pareto.analyses == ("series", "ipc") and pareto.ipc is None and len(pareto.directions) == 2
+    cases = [
+        ('objective = "ipc"', "[ipc]\nn_input = 5\n",
+         "ipc.n_input = 5: expected more than max(max_delay, max_degree) + 1 = 41 inputs"),
+        ('objective = "memory_capacity"', "[ipc]\nseed = 3\n", "ipc.seed = 3: unknown field; allowed: n_input"),
+        ('objective = "ipc"', "[ipc]\nplate_class = 3\n",
+         "ipc.plate_class = 3: expected a plate class 0 ... 2 of the design"),
+        ('objective = "ipc"', "[ipc]\nhold_s = 0.0123\n",
+         "ipc.hold_s = 0.0123: expected a whole number >= 1 of samples at 700 Hz"),
+        ('objective = "lp_x_hm"', _SMALL_IPC, 'the settings of the "ipc" analysis: add it to analyses'),
+        ('objective = "ipc"\npruner = "median"', "",
+         "pruner = 'median': objective 'ipc' is the body's IPC, which no readout fidelity changes"),
+    ]  # fmt: skip
+    for head, tail, message in cases:
+        with pytest.raises(SpecError, match=re.escape(message)):
+            load_study(_ipc_study(tmp_path, head, tail))
+
+
+def test_an_ipc_pareto_study_stores_the_capacity_on_every_trial(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from codesign.search import load_study, optimize
+    from codesign.search.optimize import open_study
+    from codesign.search.stale import study_evaluation_key
+    from codesign.store.record import TrialRecord
+
+    monkeypatch.chdir(tmp_path)  # runs/ goes here
+    study = load_study(_ipc_study(tmp_path, 'objective = "ipc_pareto"'))
+    summary = optimize(study)
+    assert summary["trials"]["complete"] == 2 and summary["pareto"]
+    for row in summary["pareto"]:
+        assert set(row["values"]) == {"lp_x_hm", "ipc"} and row["values"]["ipc"] == row["ipc"]
+    ostudy, _ = open_study(study)
+    for t in ostudy.get_trials(deepcopy=False):
+        record = TrialRecord.from_trial(t)
+        assert record.ipc is not None and record.ipc_total is not None and record.memory_capacity is not None
+        groups = record.ipc["groups"]
+        assert record.ipc_total == t.values[1]  # every digit; the summary's table is rounded (1e-6)
+        assert record.ipc_total == pytest.approx(groups["all"]["total"], abs=1e-6)
+        assert record.memory_capacity == pytest.approx(groups["all"]["by_degree"][0], abs=1e-6)
+        assert 0 < record.memory_capacity <= record.ipc_total <= groups["all"]["rank"]
+        assert (
+            record.ipc["settings"]["n_input"] == 120 and record.ipc["settings"]["seed"] == 0
+        )  # + noise.seed 0
+    # The settings are part of what makes the numbers: other settings, another key.
+    morph = study.morphology(ostudy.trials[0].params)
+    assert study.ipc is not None
+    other = replace(study, ipc=replace(study.ipc, n_surrogate=21))
+    assert study_evaluation_key(study, morph) != study_evaluation_key(other, morph)
+    # The plots and the Pareto notebook show the IPC against LP x HM.
+    assert main(["plot", str(study.source), "--out", str(tmp_path / "plots")]) == 0
+    assert (tmp_path / "plots" / "ipc_vs_lp_x_hm.png").is_file()
+    assert (tmp_path / "plots" / "heatmap_ipc.png").is_file()
+    nbformat = pytest.importorskip("nbformat")
+    nbclient = pytest.importorskip("nbclient")
+    monkeypatch.setenv("CODESIGN_NOTEBOOK_STUDY", str(study.source))
+    monkeypatch.setenv(
+        "CODESIGN_NOTEBOOK_STORAGE", f"sqlite:///{(tmp_path / 'runs/ipc_study/study.db').as_posix()}"
+    )
+    path = ROOT / "notebooks" / "pareto_front.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    nbclient.NotebookClient(
+        nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(path.parent)}}
+    ).execute()
+    text = "".join(o.get("text", "") for c in nb.cells if c.cell_type == "code" for o in c.outputs)
+    assert "2 trials recorded the IPC; Spearman rho of IPC and LP x HM" in text
+    assert "ipc_study maximizes ipc_pareto: lp_x_hm against ipc" in text
+
+
+def test_the_ipc_analysis_needs_a_simulated_body() -> None:
+    from codesign.exceptions import SpecError
+    from codesign.score.evaluate import evaluate_recording
+    from codesign.sim.simulate import acquire
+
+    morph = load_morphology(UNIFORM)
+    small = replace(
+        morph, acquisition=replace(morph.acquisition, n_initial_states=3, n_periods=2, n_washout=1)
+    )
+    rec = acquire(small)
+    with pytest.raises(
+        SpecError, match=re.escape("analyses = 'ipc': expected a simulated design (ipc needs its model)")
+    ):
+        evaluate_recording(rec, "quick", ("ipc",))

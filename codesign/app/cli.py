@@ -332,6 +332,56 @@ class Plot(Command):
         return 0
 
 
+class IpcRelation(Command):
+    name = "ipc-relation"
+    help = (
+        "how a body's IPC relates to LP and HM across a study's designs (Spearman per study, the "
+        "seed spread over studies of the same designs)"
+    )
+    example = "codesign ipc-relation noise_grid noise_grid_seed1 --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "studies", nargs="+", help='study TOMLs or names that ran analyses = ["ipc"] (each a draw)'
+        )
+        parser.add_argument("--storage", help="Optuna storage URL of all (default: each study's SQLite file)")
+        parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.search.analysis import load_results
+        from codesign.search.relation import TASK_SCORES, capacity_relation
+
+        relation = capacity_relation([load_results(s, args.storage)[0] for s in args.studies])
+        if args.json:
+            print(_json(json_ready(relation.to_json(), digits=None)))
+            return 0
+        from codesign.app.tables import cell, table
+
+        print(
+            f"Spearman rho, mean [min, max] over {', '.join(relation.studies)} ({relation.n_trials} trials)"
+        )
+        rows = []
+        for m in relation.measures:
+            row: list[object] = [m]
+            for s in TASK_SCORES:
+                mean, lo, hi = relation.spread(m, s)
+                row.append(
+                    f"{cell(mean)} [{cell(lo)}, {cell(hi)}]" if len(relation.studies) > 1 else cell(mean)
+                )
+            rows.append(row)
+        print(table(["capacity", *TASK_SCORES], rows))
+        print()
+        print(
+            table(
+                ["study", "trials", "LP x HM, top IPC quarter", "bottom quarter", "best LP x HM: IPC rank"],
+                [[name, int(q["n"]), q["top_quarter_lp_x_hm"], q["bottom_quarter_lp_x_hm"],
+                  q["best_rank_by_ipc"]]
+                 for name, q in zip(relation.studies, relation.quartiles, strict=True)],
+            )
+        )  # fmt: skip
+        return 0
+
+
 class Discrimination(Command):
     name = "discrimination"
     help = "how well a study's scores tell its designs apart: share near the best, rank agreement"
@@ -494,6 +544,18 @@ def _evaluation_fields(result: dict[str, Any]) -> str:
     return fields(shown)
 
 
+#: Where each IPC setting comes from on ``codesign ipc``'s command line: (option, name).
+_IPC_OPTIONS = {
+    "n_input": ("--samples", "samples"),
+    "n_run": ("--runs", "runs"),
+    "washout_s": ("--washout-s", "washout_s"),
+    "max_degree": ("--max-degree", "max_degree"),
+    "max_delay": ("--max-delay", "max_delay"),
+    "n_surrogate": ("--surrogates", "surrogates"),
+    "plate_class": ("--plate", "plate"),
+}
+
+
 class Ipc(Command):
     name = "ipc"
     help = (
@@ -554,41 +616,21 @@ class Ipc(Command):
         parser.add_argument("--plot", type=Path, help="write the figure (capacity by degree and delay) here")
 
     def run(self, args: argparse.Namespace) -> int:
-        import math
         import time
 
-        from codesign.score.capacity import IPCSettings, capacity_figure_data, ipc_summary, measure_ipc
+        from codesign.score.capacity import (
+            IPCSettings,
+            capacity_figure_data,
+            check_ipc_settings,
+            hold_samples_of,
+            ipc_summary,
+            measure_ipc,
+        )
 
         t0 = time.perf_counter()
         morph = _load(args.spec)
         f_s = morph.sensors.sampling_rate_Hz
-        hold = 10
-        if args.hold_s is not None:
-            samples = args.hold_s * f_s
-            if not (math.isfinite(samples) and samples >= 1 and abs(samples - round(samples)) < 1e-6):
-                raise SpecError(
-                    "--hold-s",
-                    "hold_s",
-                    args.hold_s,
-                    f"expected a whole number >= 1 of samples at {f_s:g} Hz",
-                )
-            hold = int(round(samples))
-        if not (math.isfinite(args.washout_s) and args.washout_s >= 0):
-            raise SpecError("--washout-s", "washout_s", args.washout_s, "expected a number of seconds >= 0")
-        if args.plate is not None and args.plate >= morph.environment.n_classes:
-            raise SpecError(
-                "--plate",
-                "plate",
-                args.plate,
-                f"the spec defines {morph.environment.n_classes} plate classes",
-            )
-        if args.samples <= max(args.max_delay, args.max_degree) + 1:
-            raise SpecError(
-                "--samples",
-                "samples",
-                args.samples,
-                f"expected more than max_delay + 1 = {args.max_delay + 1}",
-            )
+        hold = 10 if args.hold_s is None else hold_samples_of(args.hold_s, f_s, "--hold-s")
         settings = IPCSettings(
             n_input=args.samples,
             n_run=args.runs,
@@ -601,6 +643,7 @@ class Ipc(Command):
             plate_class=args.plate,
             noise=args.noise,
         )
+        check_ipc_settings(settings, morph.environment.n_classes, "codesign ipc", _IPC_OPTIONS)
         result = measure_ipc(morph, settings)
         summary = ipc_summary(result)
         if args.plot is not None:
@@ -1480,6 +1523,7 @@ COMMANDS: tuple[Command, ...] = (
     Simulate(),
     Evaluate(),
     Ipc(),
+    IpcRelation(),
     Optimize(),
     Sweep(),
     Plot(),

@@ -18,6 +18,7 @@ import optuna
 from codesign.app.plotting import log_ticks, pyplot, save_figure
 from codesign.app.staging import final_path, staged
 from codesign.search.analysis import (
+    SCORE_LABELS,
     VALUES,
     HeatmapData,
     HistoryData,
@@ -29,14 +30,17 @@ from codesign.search.analysis import (
     parameter_names,
     pareto_data,
 )
+from codesign.search.relation import CapacityScatter, capacity_scatter
 from codesign.search.study import Study
 
 __all__ = [
     "HEATMAP_LABELS",
     "HEATMAP_VALUES",
+    "ANALYSIS_HEATMAPS",
     "draw_heatmap",
     "draw_history",
     "draw_pareto",
+    "draw_capacity_scatter",
     "draw_importances",
     "write_study_plots",
 ]
@@ -48,7 +52,12 @@ HEATMAP_LABELS = {
     "esp": "ESP index",
     "lp_x_hm": "LP x HM",
     "info_lp_x_hm": "information LP x HM (of log2 K each)",
+    "ipc": "total IPC (capacities)",
+    "memory_capacity": "memory capacity (IPC of degree 1)",
 }
+#: Heatmaps of an analysis a study may not run (``analyses = ["ipc"]``): drawn where its trials
+#: record it, left out without a warning where none does.
+ANALYSIS_HEATMAPS = ("ipc", "memory_capacity")
 #: File suffix (a short name of VALUES) -> (trial attribute, colour-bar label).
 HEATMAP_VALUES = {name: (VALUES[name], label) for name, label in HEATMAP_LABELS.items()}
 
@@ -174,6 +183,22 @@ def draw_pareto(data: ParetoData, path: Path) -> None:
     save_figure(fig, path)
 
 
+def draw_capacity_scatter(data: CapacityScatter, path: Path) -> None:
+    """A capacity measure of the body against a task score, one point per trial, with
+    Spearman's rho in the title (:func:`codesign.search.relation.capacity_scatter`)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5.5, 4.5))
+    ax.plot(data.x, data.y, "o", ms=4, color="C0")
+    ax.set(
+        xlabel=SCORE_LABELS.get(data.measure, data.measure),
+        ylabel=SCORE_LABELS.get(data.score, data.score),
+        title=f"{data.study}: {data.measure} vs {data.score} ({data.x.size} trials, "
+        f"Spearman {data.rho:+.2f})",
+    )
+    ax.title.set_fontsize(9)
+    save_figure(fig, path)
+
+
 def draw_importances(data: ImportanceData, path: Path) -> None:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 0.8 + 0.4 * max(1, len(data.names))))
@@ -202,11 +227,13 @@ def write_study_plots(
 ) -> list[Path]:
     """Write the study's PNG figures into ``out_dir``; returns their paths.
 
-    Heatmaps (``heatmap_{lp,hm,esp,lp_x_hm}.png``) are over ``x`` and ``y`` (default: the first
+    Heatmaps (``heatmap_{lp,hm,esp,lp_x_hm,info_lp_x_hm}.png``, and ``heatmap_{ipc,memory_capacity}.png``
+    where the trials recorded the ``ipc`` analysis) are over ``x`` and ``y`` (default: the first
     two parameters of the study file, or of the trials without one), one inner map per cell of
     the ``outer`` parameters (default: the next up to two); none with fewer than two parameters.
     A heatmap whose value no complete trial records (finite) is left out, with a warning.
-    Always ``history.png``, ``pareto.png`` and ``importances.png``.
+    Always ``history.png``, ``pareto.png`` and ``importances.png``; ``ipc_vs_lp_x_hm.png`` where
+    the trials recorded the ``ipc`` analysis.
     """
     with staged(out_dir) as tmp:
         paths = _write_study_plots(ostudy, study, tmp, x, y, outer)
@@ -231,6 +258,8 @@ def _write_study_plots(
         for suffix, (attr, label) in HEATMAP_VALUES.items():
             data = heatmap_data(ostudy, x, y, attr, outer, study)
             if not data.x_values or not data.y_values:  # no COMPLETE trial records a finite value
+                if suffix in ANALYSIS_HEATMAPS:
+                    continue  # the study did not run the analysis
                 log.warning(
                     "study %r: no complete trial records a finite %s over %s and %s: "
                     "heatmap_%s.png not drawn",
@@ -241,6 +270,9 @@ def _write_study_plots(
     paths.append(_save(draw_history, history_data(ostudy), out / "history.png"))
     objective = study.objective if study is not None else None  # else the stored study's own
     paths.append(_save(draw_pareto, pareto_data(ostudy, objective), out / "pareto.png"))
+    scatter = capacity_scatter(ostudy)
+    if scatter.x.size:  # the trials recorded the ipc analysis
+        paths.append(_save(draw_capacity_scatter, scatter, out / "ipc_vs_lp_x_hm.png"))
     importances = importance_data(ostudy, seed=study.seed if study is not None else 0)
     paths.append(_save(draw_importances, importances, out / "importances.png"))
     return paths

@@ -11,19 +11,25 @@ plate with the noise off, is dropped from the rank).
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass, replace
-from typing import NamedTuple
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from codesign.design.spec import JOINT_NAMES, WASHOUT_PERIODS, Morphology
+from codesign.exceptions import SpecError
 from codesign.score import ipc
 from codesign.sim import simulate
 
 __all__ = [
     "IPCResult",
     "IPCSettings",
+    "check_ipc_settings",
+    "hold_samples_of",
+    "ipc_settings_from_table",
     "CapacityFigure",
     "capacity_figure_data",
     "ipc_memory_bytes",
@@ -54,6 +60,91 @@ class IPCSettings:
     seed: int = 0
     plate_class: int | None = None
     noise: bool | None = None
+
+
+def check_ipc_settings(
+    settings: IPCSettings,
+    n_classes: int,
+    source: str,
+    options: Mapping[str, tuple[str, str]] | None = None,
+) -> None:
+    """Every field of ``settings`` in its range for a design with ``n_classes`` plate classes:
+    counts >= 1 (``max_delay``, ``n_surrogate`` >= 0), ``n_input`` above the basis's longest
+    window, ``washout_s`` finite and >= 0, ``plate_class`` one of the design's. ``options`` names
+    where a field came from, as (source, name) (a command's ``--samples`` for ``n_input``); any
+    other field is ``ipc.<field>`` of ``source``.
+
+    Raises:
+      SpecError: the first field out of range, on one line."""
+
+    def fail(name: str, allowed: str) -> SpecError:
+        src, shown_name = (options or {}).get(name, (source, f"ipc.{name}"))
+        return SpecError(src, shown_name, getattr(settings, name), allowed)
+
+    for name in ("n_input", "n_run", "hold_samples", "max_degree"):
+        value = getattr(settings, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise fail(name, "expected a whole number >= 1")
+    for name in ("max_delay", "n_surrogate", "seed"):
+        value = getattr(settings, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise fail(name, "expected a whole number >= 0")
+    longest = max(settings.max_delay, settings.max_degree) + 1
+    if settings.n_input <= longest:
+        raise fail("n_input", f"expected more than max(max_delay, max_degree) + 1 = {longest} inputs")
+    w = settings.washout_s
+    if isinstance(w, bool) or not isinstance(w, int | float) or not math.isfinite(w) or w < 0:
+        raise fail("washout_s", "expected a number of seconds >= 0")
+    pc = settings.plate_class
+    if pc is not None and (isinstance(pc, bool) or not isinstance(pc, int) or not 0 <= pc < n_classes):
+        raise fail("plate_class", f"expected a plate class 0 ... {n_classes - 1} of the design, or none")
+    if settings.noise is not None and not isinstance(settings.noise, bool):
+        raise fail("noise", "expected true or false (or none: the spec's)")
+
+
+def hold_samples_of(hold_s: float, sampling_rate_Hz: float, source: str, name: str = "hold_s") -> int:
+    """How many samples at ``sampling_rate_Hz`` a hold of ``hold_s`` [s] lasts.
+
+    Raises:
+      SpecError: not a whole number >= 1 of samples."""
+    samples = hold_s * sampling_rate_Hz
+    if not (math.isfinite(samples) and samples >= 1 and abs(samples - round(samples)) < 1e-6):
+        raise SpecError(
+            source, name, hold_s, f"expected a whole number >= 1 of samples at {sampling_rate_Hz:g} Hz"
+        )
+    return int(round(samples))
+
+
+#: The fields a study's ``[ipc]`` table may set: every setting but the seed, which is the
+#: design's ``noise.seed`` (another noise draw of the design draws other inputs too).
+STUDY_FIELDS = tuple(f.name for f in fields(IPCSettings) if f.name != "seed")
+
+
+def ipc_settings_from_table(table: Any, source: str, n_classes: int, sampling_rate_Hz: float) -> IPCSettings:
+    """The :class:`IPCSettings` of a study's ``[ipc]`` table (:data:`STUDY_FIELDS`, or
+    ``hold_s`` [s] instead of ``hold_samples``), checked (:func:`check_ipc_settings`).
+
+    Raises:
+      SpecError: not a table, an unknown field, a value of the wrong type or out of range."""
+    if not isinstance(table, Mapping):
+        raise SpecError(source, "ipc", table, f"expected a table of: {', '.join(STUDY_FIELDS)}")
+    values: dict[str, Any] = {}
+    for key, value in table.items():
+        if key == "hold_s":
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                raise SpecError(source, "ipc.hold_s", value, "expected a number of seconds")
+            values["hold_samples"] = hold_samples_of(float(value), sampling_rate_Hz, source, "ipc.hold_s")
+        elif key in STUDY_FIELDS:
+            values[key] = float(value) if key == "washout_s" and type(value) is int else value
+        else:
+            raise SpecError(
+                source, f"ipc.{key}", value, f"unknown field; allowed: {', '.join(STUDY_FIELDS)}, hold_s"
+            )
+    if "hold_s" in table and "hold_samples" in table:
+        raise SpecError(source, "ipc.hold_s", table["hold_s"], "expected hold_s or hold_samples, not both")
+    settings = IPCSettings(**values)
+    check_ipc_settings(settings, n_classes, source)
+    return settings
 
 
 #: The channel groups, by the names of :attr:`codesign.design.spec.Sensors.channel_names`.
@@ -112,12 +203,10 @@ def measure_ipc(morph: Morphology, settings: IPCSettings | None = None) -> IPCRe
       ResourceLimitError: :func:`ipc_memory_bytes` above the memory limit (checked before the
         model is built).
       SimulationDiverged: as the acquisition.
-      ValueError: settings out of range (counts < 1, a plate class the design lacks)."""
+      SpecError: settings out of range (:func:`check_ipc_settings`: counts < 1, too few inputs
+        for the basis, a plate class the design lacks)."""
     settings = IPCSettings() if settings is None else settings
-    if settings.n_input <= max(settings.max_delay, settings.max_degree) + 1:
-        raise ValueError(
-            f"n_input must exceed max_delay + 1 = {settings.max_delay + 1}, got {settings.n_input}"
-        )
+    check_ipc_settings(settings, morph.environment.n_classes, morph.name)
     simulate.check_memory(
         ipc_memory_bytes(morph, settings),
         f"the IPC of design {morph.name!r}",

@@ -16,7 +16,7 @@ import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, cast
 
 import mujoco
 import numpy as np
@@ -25,6 +25,7 @@ from codesign.design.spec import JOINT_NAMES, Morphology
 from codesign.exceptions import SpecError
 from codesign.readout import accuracy as readout
 from codesign.score import metrics
+from codesign.score.capacity import IPCSettings, ipc_summary, measure_ipc
 from codesign.score.fidelity import Fidelity, apply_fidelity, max_jobs, resolve_fidelity
 from codesign.serialize import json_ready
 from codesign.sim.model import BuiltModel, build
@@ -140,6 +141,17 @@ class Evaluation:
     contact_trace: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
     extras: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
+    @property
+    def ipc_total(self) -> float:
+        """The total IPC of all channels (the ``"ipc"`` analysis); NaN without it."""
+        return float(self.extras.get("ipc_total", math.nan))
+
+    @property
+    def memory_capacity(self) -> float:
+        """The linear memory capacity (IPC of degree 1) of all channels (the ``"ipc"``
+        analysis); NaN without it."""
+        return float(self.extras.get("memory_capacity", math.nan))
+
     def series(self) -> dict[str, np.ndarray]:
         """The time series a report redraws without simulating, as float32 arrays: the
         accuracy curve, sigma(t) of the ESP index (n_sample, 17) [rad], the silhouette of the
@@ -191,14 +203,15 @@ class Evaluation:
             "seconds_simulation": round(self.seconds_simulation, 3),
             "seconds_readout": round(self.seconds_readout, 3),
             "washout_periods": self.washout_periods,
-            **{k: json_ready(v) for k, v in self.extras.items()},
+            # The analyses' tables are rounded; their scalars (the IPC's total) keep every digit below.
+            **{k: v if isinstance(v, float) else json_ready(v) for k, v in self.extras.items()},
         }
         # The scalars keep every digit (the trial record stores them); only NaN becomes null.
         return {k: json_ready(v, digits=None) if isinstance(v, float) else v for k, v in out.items()}
 
 
 #: What :func:`evaluate` can add to ``Evaluation.extras`` besides the scores.
-ANALYSES = ("series", "per_joint", "realtime", "modes")
+ANALYSES = ("series", "per_joint", "realtime", "modes", "ipc")
 
 #: The real-time windows Delta t' [samples] of the "realtime" analysis (clipped to a period).
 REALTIME_WINDOWS = (10, 20, 50, 100, 200, 350, 700)
@@ -325,15 +338,20 @@ def _posture(built: BuiltModel, rec: Recording, n_frame: int = 24) -> np.ndarray
     return out
 
 
-def evaluation_key(morph: Morphology, fidelity: str | Fidelity, analyses: tuple[str, ...] = ()) -> str:
+def evaluation_key(
+    morph: Morphology,
+    fidelity: str | Fidelity,
+    analyses: tuple[str, ...] = (),
+    ipc: IPCSettings | None = None,
+) -> str:
     """What makes an evaluation's numbers, as a hex SHA-256: :data:`EVALUATION_VERSION`, the
     design at the fidelity (every physical field of the resolved spec, the acquisition's and the
     noise's seeds among them; not its name, description or source), the whole fidelity (its seed
-    among them) except ``n_jobs``, which only sets how many processes read out (same numbers), and
-    the ``analyses``, and the MuJoCo and NumPy versions (another physics engine or linear algebra
-    may change the last digits). Two evaluations with the same key give the same numbers (same
-    seed, same numbers), so a search reuses a stored result of the same key instead of simulating
-    again.
+    among them) except ``n_jobs``, which only sets how many processes read out (same numbers), the
+    ``analyses`` (with ``"ipc"``, its settings ``ipc``), and the MuJoCo and NumPy versions (another
+    physics engine or linear algebra may change the last digits). Two evaluations with the same
+    key give the same numbers (same seed, same numbers), so a search reuses a stored result of the
+    same key instead of simulating again.
 
     Raises:
       SpecError: a bad fidelity, like :func:`evaluate`.
@@ -353,6 +371,8 @@ def evaluation_key(morph: Morphology, fidelity: str | Fidelity, analyses: tuple[
         "fidelity": _key_fidelity(fid),
         "analyses": sorted(analyses),
     }
+    if "ipc" in analyses:  # the IPC's settings make its numbers (none of the key before the analysis)
+        what["ipc"] = dataclasses.asdict(IPCSettings() if ipc is None else ipc)
     text = json.dumps(what, sort_keys=True, allow_nan=False, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 
@@ -410,6 +430,7 @@ def evaluate(
     overrides: Mapping[str, Any] | None = None,
     analyses: tuple[str, ...] = (),
     progress: Callable[[str], None] | None = None,
+    ipc: IPCSettings | None = None,
 ) -> Evaluation:
     """Simulate ``morph`` at ``fidelity`` and score it.
 
@@ -432,7 +453,12 @@ def evaluate(
     ``"realtime"`` the accuracy against Delta t' and a plate-switching run (see
     :func:`_realtime`), ``"modes"`` the slowest free modes of the hanging neck and the share of a
     perturbation they keep after one period and after the washout
-    (:func:`codesign.sim.simulate.free_modes`); ``"series"`` needs nothing extra (see
+    (:func:`codesign.sim.simulate.free_modes`), ``"ipc"`` the information processing capacity
+    of the body driven by held random inputs, plate out of reach (:func:`codesign.score.capacity.measure_ipc`
+    at ``ipc``, default :class:`codesign.score.capacity.IPCSettings`, its seed plus ``noise.seed``;
+    one more simulation): ``extras["ipc"]`` its :func:`codesign.score.capacity.ipc_summary`,
+    ``extras["ipc_total"]`` and ``extras["memory_capacity"]`` the total and the degree-1
+    capacity of all channels (the readout's); ``"series"`` needs nothing extra (see
     :meth:`Evaluation.series`).
 
     ``progress``, when given, is called with the name of each stage as it starts: ``"simulate"``,
@@ -458,7 +484,7 @@ def evaluate(
     stage("simulate")
     built = build(morph)
     rec = acquire(morph, built=built)
-    return evaluate_recording(rec, fid, analyses, built=built, progress=progress)
+    return evaluate_recording(rec, fid, analyses, built=built, progress=progress, ipc=ipc)
 
 
 def evaluate_recording(
@@ -468,6 +494,7 @@ def evaluate_recording(
     *,
     built: BuiltModel | None = None,
     progress: Callable[[str], None] | None = None,
+    ipc: IPCSettings | None = None,
 ) -> Evaluation:
     """Score a recording: the readout and every score of :func:`evaluate`, on data already
     recorded (simulated, or a robot's logs read by :mod:`codesign.robot.logs`).
@@ -479,20 +506,23 @@ def evaluate_recording(
     (the model the recording was simulated with) the result is :func:`evaluate`'s exactly: more
     noise draws (``fidelity.n_noise_draws``), the posture, the plate-switching run of ``"realtime"`` and
     ``"modes"``. Without it (a robot's recording) there is one draw, no posture, ``"realtime"``
-    is the accuracy against Delta t' alone and ``"modes"`` is refused. Without the
+    is the accuracy against Delta t' alone and ``"modes"`` and ``"ipc"`` are refused. Without the
     ``diagnostics`` of a simulation (contacts, the exact force, the beak tip), the collision time
     and the scores that need it are NaN.
 
     Raises:
-      SpecError: unknown analyses, ``"modes"`` without a model, too few runs for ``n_train``,
+      SpecError: unknown analyses, ``"modes"`` or ``"ipc"`` without a model, too few runs for ``n_train``,
         ``delta_t`` longer than a period.
     """
     unknown = [a for a in analyses if a not in ANALYSES]
     if unknown:
         raise SpecError("evaluate", "analyses", unknown, f"expected any of: {', '.join(ANALYSES)}")
     fid = resolve_fidelity(fidelity)
-    if built is None and "modes" in analyses:
-        raise SpecError("evaluate", "analyses", "modes", "expected a simulated design (modes need its model)")
+    for name in ("modes", "ipc"):
+        if built is None and name in analyses:
+            raise SpecError(
+                "evaluate", "analyses", name, f"expected a simulated design ({name} needs its model)"
+            )
     n_runs, n_sample = rec.data.shape[1], rec.data.shape[3]
     if not 1 <= fid.n_train < n_runs:
         raise SpecError(
@@ -533,7 +563,7 @@ def evaluate_recording(
         precontact, contact_share = _precontact_memory(rec, first, curve.mean, fid.delta_t, period)
     if analyses:
         stage("analyses")
-    extras = _analyses(analyses, morph, built, rec, joints, fid, collision)
+    extras = _analyses(analyses, morph, built, rec, joints, fid, collision, ipc)
     seconds_readout = time.perf_counter() - t0 - seconds_more_draws
     nodes = readout.node_indices(n_sample, fid.delta_t)
     return Evaluation(
@@ -628,6 +658,7 @@ def _analyses(
     joints: list[int],
     fid: Fidelity,
     collision_time_s: float,
+    ipc: IPCSettings | None = None,
 ) -> dict[str, Any]:
     """``Evaluation.extras``: the results of the requested ``analyses`` (see :func:`evaluate`)."""
     extras: dict[str, Any] = {}
@@ -637,7 +668,24 @@ def _analyses(
         extras.update(_realtime(morph, built, rec.data, fid, collision_time_s))
     if "modes" in analyses and built is not None:  # evaluate_recording refuses modes without a model
         extras["modes"] = _modes(morph, built, fid)
+    if "ipc" in analyses and built is not None:  # evaluate_recording refuses the IPC without a model
+        extras.update(_ipc(morph, ipc))
     return extras
+
+
+def _ipc(morph: Morphology, settings: IPCSettings | None) -> dict[str, Any]:
+    """The body's IPC at ``settings`` (default :class:`IPCSettings`), its draw seeded by their
+    seed plus ``noise.seed`` (another noise draw of the design draws other inputs and surrogates
+    too): the summary, and the total and memory capacity of all channels."""
+    settings = IPCSettings() if settings is None else settings
+    seeded = dataclasses.replace(settings, seed=settings.seed + morph.noise.seed)
+    summary = ipc_summary(measure_ipc(morph, seeded))
+    groups = cast("Mapping[str, Mapping[str, Any]]", summary["groups"])
+    return {
+        "ipc": summary,
+        "ipc_total": float(groups["all"]["total"]),
+        "memory_capacity": float(groups["all"]["memory_capacity"]),
+    }
 
 
 def _per_joint(morph: Morphology, rec: Recording, joints: list[int], fid: Fidelity) -> dict[str, Any]:

@@ -65,6 +65,8 @@ SCORE_LABELS = {
     "info_lp": "learning information [bits] (LP's companion)",
     "info_hm": "haptic information [bits] (HM's companion)",
     "info_lp_x_hm": "information LP x HM (of log2 K each)",
+    "ipc": "total IPC of the body (capacities)",
+    "memory_capacity": "memory capacity (IPC of degree 1)",
 }
 
 #: Units by the suffix of a spec field's name (every field names its unit), longest first.
@@ -171,7 +173,8 @@ class ParetoData(NamedTuple):
     """The pair of scores the study's ``objective`` is made of, for every COMPLETE trial that
     records both, and whether the trial is on their Pareto set (both maximized): LP and HM
     (``x`` = ``"lp"``, ``y`` = ``"hm"``) for an accuracy objective (``lp_x_hm``, ``lp``, ``hm``,
-    ``pareto``), their information in bits (``"info_lp"``, ``"info_hm"``) for an information one.
+    ``pareto``, and the IPC's single objectives), their information in bits (``"info_lp"``,
+    ``"info_hm"``) for an information one, and ``lp_x_hm`` and ``ipc`` for ``ipc_pareto``.
 
     ``best`` is the trial number of the study's best (its highest value among the feasible trials
     of a single objective, the lowest number of a tie; of a Pareto objective the highest product
@@ -456,8 +459,11 @@ def pareto_data(ostudy: optuna.Study, objective: str | None = None) -> ParetoDat
     :func:`stored_objective`) for every COMPLETE trial that records both, their Pareto set and
     the study's best (:class:`ParetoData`)."""
     objective = objective or stored_objective(ostudy)
-    x, y = ("info_lp", "info_hm") if objective.startswith("info_") else ("lp", "hm")
     terms = OBJECTIVE_TERMS[objective]
+    if len(terms) == 2:  # a Pareto objective: its own pair (LP x HM and IPC for ipc_pareto)
+        x, y = terms
+    else:
+        x, y = ("info_lp", "info_hm") if objective.startswith("info_") else ("lp", "hm")
     rows = []
     for t in complete_trials(ostudy):
         r = TrialRecord.from_trial(t)

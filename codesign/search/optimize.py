@@ -356,7 +356,7 @@ def _evaluate_trial(
     if source is not None and storage is not None:
         return _reuse(study, trial, source, store, storage)  # its full result is known: no rungs
     _run_rungs(study, trial, morph, nthread_jobs)
-    ev = evaluate(morph, fidelity, analyses=study.analyses)
+    ev = evaluate(morph, fidelity, analyses=study.analyses, ipc=study.ipc)
     summary = ev.to_json()
     hardware = any(c.metric in HARDWARE_METRICS for c in study.constraints)
     if hardware:

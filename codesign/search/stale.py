@@ -39,10 +39,10 @@ log = logging.getLogger(__name__)
 
 def study_evaluation_key(study: Study, morph: Morphology) -> str:
     """The evaluation key a trial of ``study`` records for its design ``morph``: the design at
-    the study's fidelity with its analyses (the fidelity's ``n_jobs``, which a worker sets, is no
-    part of the key). The one derivation :func:`codesign.search.optimize` writes and
+    the study's fidelity with its analyses and IPC settings (the fidelity's ``n_jobs``, which a
+    worker sets, is no part of the key). The one derivation :func:`codesign.search.optimize` writes and
     :func:`stale_trials` checks."""
-    return evaluation_key(morph, study.fidelity, study.analyses)
+    return evaluation_key(morph, study.fidelity, study.analyses, study.ipc)
 
 
 class StaleReport(NamedTuple):

@@ -7,7 +7,8 @@ fidelity preset and its overrides, the sampler and its settings, the trial budge
 
     name = "quickstart"
     base = "../morphologies/uniform.toml"   # relative to the study file, or "default"
-    objective = "lp_x_hm"                   # lp_x_hm | lp | hm | pareto (LP and HM)
+    objective = "lp_x_hm"                   # lp_x_hm | lp | hm | pareto (LP and HM) | info_* |
+                                            # ipc | memory_capacity | ipc_pareto (LP x HM and IPC)
     fidelity = "quick"
     n_trials = 12
     seed = 0
@@ -56,6 +57,7 @@ from codesign.design.spec import (
     read_toml,
 )
 from codesign.exceptions import SpecError
+from codesign.score.capacity import IPCSettings, ipc_settings_from_table
 from codesign.score.evaluate import ANALYSES
 from codesign.score.fidelity import (
     FIDELITIES,
@@ -78,6 +80,7 @@ __all__ = [
     "Study",
     "load_study",
     "OBJECTIVES",
+    "IPC_OBJECTIVES",
     "OBJECTIVE_TERMS",
     "SCORE_NAMES",
     "SAMPLERS",
@@ -117,10 +120,14 @@ SCORE_NAMES: dict[str, str] = {
     "info_lp_x_hm": "information_objective",
     "info_lp": "learning_information_bits",
     "info_hm": "haptic_information_bits",
+    "ipc": "ipc_total",
+    "memory_capacity": "memory_capacity",
 }
-#: Study objectives: the paper's accuracy scores (LP x HM, LP, HM, the Pareto pair LP and HM)
-#: and their information companions (codesign.score.metrics.score_curve), which do not saturate;
-#: each with its terms (Optuna's values, in order) by their short names (:data:`SCORE_NAMES`).
+#: Study objectives: the paper's accuracy scores (LP x HM, LP, HM, the Pareto pair LP and HM),
+#: their information companions (codesign.score.metrics.score_curve), which do not saturate,
+#: and the task-independent capacity of the body (codesign.score.capacity: the total IPC, the
+#: memory capacity, and the Pareto pair LP x HM and IPC); each with its terms (Optuna's values,
+#: in order) by their short names (:data:`SCORE_NAMES`).
 OBJECTIVE_TERMS: dict[str, tuple[str, ...]] = {
     "lp_x_hm": ("lp_x_hm",),
     "lp": ("lp",),
@@ -130,7 +137,15 @@ OBJECTIVE_TERMS: dict[str, tuple[str, ...]] = {
     "info_lp": ("info_lp",),
     "info_hm": ("info_hm",),
     "info_pareto": ("info_lp", "info_hm"),
+    "ipc": ("ipc",),
+    "memory_capacity": ("memory_capacity",),
+    "ipc_pareto": ("lp_x_hm", "ipc"),
 }
+#: The objectives made of the body's information processing capacity: a study that maximizes
+#: one runs the ``ipc`` analysis on every trial (added to its ``analyses`` when it names none).
+IPC_OBJECTIVES = tuple(
+    objective for objective, terms in OBJECTIVE_TERMS.items() if {"ipc", "memory_capacity"} & set(terms)
+)
 #: Each objective's trial-record keys: of a single objective, or the pair of a Pareto objective.
 OBJECTIVE_KEYS: dict[str, tuple[str, ...]] = {
     objective: tuple(SCORE_NAMES[term] for term in terms) for objective, terms in OBJECTIVE_TERMS.items()
@@ -268,6 +283,9 @@ class Study:
     space: str = "spec"
     #: Multi-fidelity search (``[pruner]``), or None: every trial at the study's fidelity.
     pruner: Pruner | None = None
+    #: How the ``ipc`` analysis measures each trial's body (``[ipc]``; its seed is the design's
+    #: ``noise.seed``); None: the defaults of :class:`codesign.score.capacity.IPCSettings`.
+    ipc: IPCSettings | None = None
 
     @property
     def directions(self) -> list[Literal["maximize"]]:
@@ -469,6 +487,7 @@ _STUDY_KEYS = (
     "analyses",
     "space",
     "pruner",
+    "ipc",
 )
 
 
@@ -506,12 +525,15 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     budget = read_integer(source, "n_trials", budget, low=1)
     seed = read_integer(source, "seed", data.get("seed", 0), low=0)
     analyses = _analyses(source, data)
+    if objective in IPC_OBJECTIVES and "ipc" not in analyses:
+        analyses = (*analyses, "ipc")  # the objective is read from the analysis
+    ipc = _ipc(source, data, apply_fidelity(base, fidelity), analyses)
     pruner = _pruner(source, data, fidelity, sampler, objective)
     study = Study(
         name=name, source=source, base=base, objective=objective, fidelity=fidelity, sampler=sampler,
         sampler_options=options, parameters=parameters, n_trials=budget, seed=seed,
         description=str(data.get("description", "")), raw=data, constraints=constraints,
-        analyses=analyses, space=space, pruner=pruner,
+        analyses=analyses, space=space, pruner=pruner, ipc=ipc,
     )  # fmt: skip
     _check_designs(study)
     return study
@@ -629,7 +651,7 @@ def _sampler(source: str, data: Mapping[str, Any], objective: str) -> tuple[str,
             source,
             "sampler.name",
             sampler,
-            'a single-objective sampler; for objective = "pareto" use nsga2, tpe, random or grid',
+            f"a single-objective sampler; for objective = {objective!r} use nsga2, tpe, random or grid",
         )
     return sampler, options
 
@@ -705,6 +727,25 @@ def _analyses(source: str, data: Mapping[str, Any]) -> tuple[str, ...]:
     return tuple(dict.fromkeys(analyses))
 
 
+def _ipc(
+    source: str, data: Mapping[str, Any], base: Morphology, analyses: tuple[str, ...]
+) -> IPCSettings | None:
+    """The ``[ipc]`` table's settings of the ``ipc`` analysis (None without a table); ``base``
+    with the study's fidelity applied (its plate classes are the fidelity's)."""
+    if "ipc" not in data:
+        return None
+    if "ipc" not in analyses:
+        raise _fail(
+            source,
+            "ipc",
+            data["ipc"],
+            'the settings of the "ipc" analysis: add it to analyses or use an IPC objective',
+        )
+    return ipc_settings_from_table(
+        data["ipc"], source, base.environment.n_classes, base.sensors.sampling_rate_Hz
+    )
+
+
 def _pruner(
     source: str, data: Mapping[str, Any], fidelity: Fidelity, sampler: str, objective: str
 ) -> Pruner | None:
@@ -731,6 +772,13 @@ def _pruner(
     if len(OBJECTIVE_KEYS[objective]) > 1:
         raise _fail(
             source, "pruner", name, f"Optuna prunes single-objective studies only; objective = {objective!r}"
+        )
+    if objective in IPC_OBJECTIVES:
+        raise _fail(
+            source,
+            "pruner",
+            name,
+            f"objective {objective!r} is the body's IPC, which no readout fidelity changes: no cheaper rung",
         )
     if sampler == "cmaes":
         raise _fail(

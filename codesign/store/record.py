@@ -4,7 +4,7 @@ Every evaluated trial of a study stores, as Optuna user attributes under the nam
 fields of :class:`TrialRecord`: the scores of :data:`codesign.score.evaluate.SCORE_KEYS` (LP,
 HM, LP x HM, their companions and standard errors), the ESP index [rad], the best silhouette,
 the collision time [s] and the other scalars of the evaluation, the timings [s], the fidelity,
-the results of the study's ``analyses`` (``per_joint``, ``realtime``, ``modes``), where a
+the results of the study's ``analyses`` (``per_joint``, ``realtime``, ``modes``, ``ipc``), where a
 constraint needs them the hardware metrics, and the constraint violations (<= 0 feasible). A
 diverged or unbuildable design records its ``fail_reason``; every trial its ``seconds_trial`` and
 its ``evaluation_key``; a trial that reused the result of an earlier one of the same key, that
@@ -43,6 +43,9 @@ __all__ = [
     "PER_JOINT",
     "REALTIME",
     "MODES",
+    "IPC",
+    "IPC_TOTAL",
+    "MEMORY_CAPACITY",
     "HARDWARE_KEYS",
     "HARDWARE_PAD_STRAIN",
     "PAD_STRAIN",
@@ -76,6 +79,10 @@ PRUNED_AT_RUNG = "pruned_at_rung"
 PER_JOINT = "per_joint"
 REALTIME = "realtime"
 MODES = "modes"
+#: The ``ipc`` analysis: its summary, the total IPC and the memory capacity of all channels.
+IPC = "ipc"
+IPC_TOTAL = "ipc_total"
+MEMORY_CAPACITY = "memory_capacity"
 #: The study attribute (not a trial's) holding the absolute path of the study file a run used.
 STUDY_FILE_ATTR = "study_file"
 SECONDS_SIMULATION = "seconds_simulation"
@@ -156,6 +163,11 @@ class TrialRecord:
     per_joint: Mapping[str, Any] | None = None
     realtime: Mapping[str, Any] | None = None
     modes: Mapping[str, Any] | None = None
+    #: The ``ipc`` analysis (:func:`codesign.score.capacity.ipc_summary`) and, of all channels,
+    #: the total IPC and the memory capacity (degree 1), both dimensionless (at most the rank).
+    ipc: Mapping[str, Any] | None = None
+    ipc_total: float | None = None
+    memory_capacity: float | None = None
     #: The :class:`codesign.score.fidelity.Fidelity` as a dict; set on every evaluated trial.
     fidelity: Mapping[str, Any] | None = None
     #: Worst per cent error of any joint's S, D or ligament, and the joints missing the tolerance;

@@ -5,8 +5,9 @@
 # then the report (each claim in both settings, side by side), then the provenance (commit,
 # commands, wall time per study). Studies resume: a finished study evaluates nothing, so with the
 # studies already stored under runs/ this only regenerates the report.
-# From scratch: about 4 h on 2 cores at 8 substeps (each setting about 2 h). CODESIGN names the
-# codesign command (default .venv's).
+# From scratch: about 6 h on 2 cores (this machine, issue 24's model: 4 substeps, every sample of
+# an interval read out; about 45 s a reduced-fidelity design with two sweeps at once). CODESIGN
+# names the codesign command (default .venv's).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 CODESIGN=${CODESIGN:-.venv/bin/codesign}
@@ -17,9 +18,13 @@ STUDIES=(
     studies/paper/checks/*.toml
     studies/noise/*_sensitivity.toml
 )
+# The trials published in docs/reproduction/stored/ first, where runs/ lacks a study: the sweeps
+# then resume them (python docs/reproduction/stored.py pack ... stores a partial run, too).
+"$PYTHON" docs/reproduction/stored.py restore "${STUDIES[@]}"
 for f in "${STUDIES[@]}"; do
     "$CODESIGN" sweep "$f"
 done
+"$PYTHON" docs/reproduction/stored.py pack "${STUDIES[@]}"
 # The report is written where the README's recipe writes it, then copied here.
 "$CODESIGN" report "${STUDIES[@]}" --out runs/paper_report
 "$PYTHON" docs/reproduction/provenance.py "${STUDIES[@]}" > runs/paper_report/PROVENANCE.md
