@@ -1,0 +1,698 @@
+"""Identify the built body from its own recordings: fit the simulator to robot logs.
+
+Input: logs of the commissioning protocol (:mod:`codesign.robot.protocol`: every run starts at
+rest and is logged from the release) and the design the robot was built from (its build sheet's
+``as_built.toml``: the starting point and everything that is not fitted). Output: the measured
+design, a morphology spec every command takes, and each fitted parameter with its standard error.
+
+**The model of the data.** Each run is replayed (:func:`codesign.sim.replay.replay`) from rest at
+its first logged posture under its own logged motor signal, so the motor's jitter is in the input
+and the sensors' noise is the only difference between a log and the simulation of the right
+body. The residuals are the logged channels less the simulated ones, each divided by its sensor's
+noise level (joint angles: the encoder's RMS noise and its step / sqrt(12); forces: likewise), so
+that at the truth they are about unit white noise. Least squares (:func:`scipy.optimize.least_squares`,
+trust-region reflective) minimises their sum of squares over the parameters; its Jacobian is
+forward differences, every candidate of one Jacobian in one batched rollout.
+
+**The parameters** (:data:`KINDS`): each joint's stiffness [Nm/rad], viscous damping [Nms/rad]
+and Coulomb friction [Nm] (MuJoCo's ``frictionloss``), the tendon servo's stiffness [N/m] and
+damping [Ns/m], the plate's static stiffness [N/m] and each logged plate's dashpot [N s/m] (the
+foam plate; the paper contact's [1/s^2] and [1/s]). Each is a factor on the design's value,
+fitted as its logarithm (positive, relative steps); a friction the design has at 0 is fitted in Nm.
+
+**What the data determine** is decided from the data before the fit: the Fisher information
+J^T J of the noise-normalised residuals at the design gives every parameter's standard error
+(the inverse's diagonal: correlations included). A joint whose stiffness, damping or friction has
+a relative standard error above ``max_se`` is tied to the other such joints of its region (the
+design's regions, else the paper's three: cranial C2-C5, middle C6-C13, caudal C14-C18): one
+factor for them. A region still above ``max_se`` is not determined: a stiffness or damping is
+then an error (too little data; ``allow_undetermined`` keeps the design's value instead), the
+others keep the design's value and are reported. After the fit, the standard errors come from the
+Jacobian at the optimum, scaled by the residuals' own variance (chi^2 / (N - p)).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from codesign.design.changes import changed_spec, with_changes
+from codesign.design.spec import JOINT_NAMES, REGION_LAYOUTS, Morphology, morphology_from_dict
+from codesign.exceptions import CodesignError, SpecError
+from codesign.robot.logs import FORCE_CHANNELS, RobotLog, read_logs
+from codesign.serialize import dump_toml
+
+__all__ = [
+    "Estimate",
+    "FitError",
+    "Identification",
+    "KINDS",
+    "LoggedRun",
+    "Parameter",
+    "MIN_ROWS",
+    "identify",
+    "measured_toml",
+    "prepare_runs",
+    "read_log_folders",
+]
+
+LOGGER = logging.getLogger(__name__)
+
+#: Each fitted kind: its unit and the spec field it writes (``{contact}``: the contact model's).
+KINDS: dict[str, tuple[str, str]] = {
+    "stiffness": ("Nm/rad", "joints.stiffness_Nm_per_rad"),
+    "damping": ("Nms/rad", "joints.damping_Nms_per_rad"),
+    "friction": ("Nm", "joints.friction_Nm"),
+    "servo_stiffness": ("N/m", "tendon.servo_stiffness_N_per_m"),
+    "servo_damping": ("Ns/m", "tendon.servo_damping_Ns_per_m"),
+    "plate_stiffness": ("N/m", "environment.plate_stiffness_N_per_m"),
+    "plate_damping": ("N s/m", "environment.plate_damping_Ns_per_m"),
+}
+_JOINT_KINDS = ("stiffness", "damping", "friction")
+#: Kinds whose undetermined value is an error unless allowed: what the identification is for.
+REQUIRED = ("stiffness", "damping")
+#: The fewest rows of a run: a run replays from its first row, at rest (the protocol's release:
+#: the motion starts within a sample, as the servo takes up the tendon, so the first row is the
+#: posture and its speed cannot be checked from the rows after it).
+MIN_ROWS = 10
+#: Finite-difference steps of the fitted coordinates: 1 % of a factor (log), 1 mNm of a friction.
+_STEP_LOG = 0.01
+_FRICTION_SCALE_NM = 0.01
+_STEP_ABS = 0.1
+#: The paper contact's fields for the plate kinds.
+_PAPER_FIELDS = {
+    "plate_stiffness": ("1/s^2", "environment.contact_stiffness_per_s2"),
+    "plate_damping": ("1/s", "environment.contact_damping_per_s"),
+}
+
+
+class FitError(CodesignError):
+    """A fit that cannot give an answer: too little data to determine a parameter, or no
+    convergence. The message names the logs and the field."""
+
+
+@dataclass(frozen=True)
+class LoggedRun:
+    """One run ready to replay: its file, plate class, channels (n_sample, n_channel) in the
+    recording's units (rad, N) named by the log, the spool command [m] (n_sample,) and the
+    posture at the release (17,) [rad]."""
+
+    source: str
+    folder: str
+    plate: int
+    channels: np.ndarray
+    command_m: np.ndarray
+    q0_rad: np.ndarray
+    rate_Hz: float
+
+
+def read_log_folders(paths: Sequence[str | Path]) -> list[RobotLog]:
+    """The logs of several protocol steps: each folder (or the folder of each file) read and
+    validated by :func:`codesign.robot.logs.read_logs` on its own, with its own sidecar."""
+    groups: dict[Path, list[str | Path]] = {}
+    for given in paths:
+        p = Path(given)
+        groups.setdefault(p if p.is_dir() else p.parent, []).append(given)
+    return [read_logs(files) for files in groups.values()]
+
+
+def prepare_runs(logs: Sequence[RobotLog], design: Morphology) -> list[LoggedRun]:
+    """Every run of ``logs`` as a :class:`LoggedRun`; the motor angle times the design's pulley
+    radius is the spool command.
+
+    Raises:
+      SpecError: logs without the 17 joint angles, of another rate than the others, with more
+        plates than the design, or a run of fewer than :data:`MIN_ROWS` rows.
+    """
+    runs = []
+    rate = None
+    for log in logs:
+        src = log.meta.source
+        if "C2" not in log.channels:
+            raise SpecError(src, "columns", list(log.channels), "expected the 17 joint angles C2_deg ... C18_deg")
+        if rate is not None and abs(log.sampling_rate_Hz / rate - 1) > 1e-6:
+            raise SpecError(src, "sampling_rate_Hz", log.sampling_rate_Hz, f"expected the other logs' {rate:g} Hz")
+        rate = log.sampling_rate_Hz
+        if len(log.plates) > design.environment.n_classes:
+            raise SpecError(
+                src, "plates", list(log.plates),
+                f"expected at most the design's {design.environment.n_classes} plate classes (plate k is class k)",
+            )  # fmt: skip
+        joints = [log.channels.index(j) for j in JOINT_NAMES]
+        for run in log.runs:
+            n = run.time_s.size
+            if n < MIN_ROWS:
+                raise SpecError(run.source, f"line {run.first_line}", f"{n} rows", f"expected at least {MIN_ROWS}")
+            runs.append(
+                LoggedRun(
+                    source=f"{run.source} (line {run.first_line})",
+                    folder=src,
+                    plate=run.plate,
+                    channels=run.channels,
+                    command_m=run.motor_rad * design.tendon.pulley_radius_m,
+                    q0_rad=run.channels[0, joints],
+                    rate_Hz=log.sampling_rate_Hz,
+                )
+            )
+    return runs
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One fitted coordinate: ``kind`` (:data:`KINDS`) acting on ``members`` (joint names, or
+    plate classes for ``plate_damping``, or ``()`` for a scalar), named ``label``. ``absolute``:
+    the coordinate is the value in units of 10 mNm (a friction the design has at 0); else the
+    log of a factor on every member's design value."""
+
+    kind: str
+    members: tuple[Any, ...]
+    label: str
+    absolute: bool = False
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A fitted (or kept) value: ``field`` the spec path (``joints.stiffness_Nm_per_rad[C5]``),
+    ``value`` and ``se`` in ``unit``, ``resolution`` ``joint``, ``region <name>``, ``scalar``,
+    ``plate`` or ``not determined`` (then ``value`` is the design's), ``design`` the design's
+    value."""
+
+    field: str
+    kind: str
+    value: float
+    se: float
+    unit: str
+    resolution: str
+    design: float
+
+    @property
+    def determined(self) -> bool:
+        return self.resolution != "not determined"
+
+    @property
+    def relative_se(self) -> float:
+        return self.se / abs(self.value) if self.value else math.inf
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The fit's outcome: the ``measured`` design, every :class:`Estimate`, the parameters
+    fitted, ``chi2`` (sum of squared noise-normalised residuals) over ``n_residuals``, the reduced
+    chi^2 ``chi2 / (N - p)`` (about 1 when only sensor noise is left), the condition number of the
+    Jacobian at the optimum, the evaluations, the optimizer's message and what was not determined."""
+
+    measured: Morphology
+    estimates: tuple[Estimate, ...]
+    parameters: tuple[Parameter, ...]
+    chi2: float
+    chi2_start: float
+    n_residuals: int
+    condition: float
+    n_evaluations: int
+    message: str
+    not_determined: tuple[str, ...]
+    files: tuple[str, ...]
+    seconds: float = 0.0
+    covariance: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+
+    @property
+    def reduced_chi2(self) -> float:
+        return self.chi2 / max(1, self.n_residuals - len(self.parameters))
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "design": self.measured.name,
+            "estimates": [
+                {**e.__dict__, "determined": e.determined, "relative_se": e.relative_se} for e in self.estimates
+            ],
+            "parameters": [p.label for p in self.parameters],
+            "chi2": self.chi2,
+            "chi2_start": self.chi2_start,
+            "n_residuals": self.n_residuals,
+            "reduced_chi2": self.reduced_chi2,
+            "condition": self.condition,
+            "n_evaluations": self.n_evaluations,
+            "message": self.message,
+            "not_determined": list(self.not_determined),
+            "files": list(self.files),
+            "seconds": self.seconds,
+        }
+
+
+# --------------------------------------------------------------------------- the model
+
+
+def _field(design: Morphology, kind: str) -> tuple[str, str]:
+    if kind in _PAPER_FIELDS and design.environment.contact_model == "paper":
+        return _PAPER_FIELDS[kind]
+    return KINDS[kind]
+
+
+def _base(design: Morphology) -> dict[str, np.ndarray]:
+    j, env = design.joints, design.environment
+    plate_k = env.plate_stiffness_N_per_m if env.contact_model == "foam" else env.contact_stiffness_per_s2
+    return {
+        "stiffness": np.array(j.stiffness_Nm_per_rad),
+        "damping": np.array(j.damping_Nms_per_rad),
+        "friction": np.array(j.friction_Nm),
+        "servo_stiffness": np.array([design.tendon.servo_stiffness_N_per_m]),
+        "servo_damping": np.array([design.tendon.servo_damping_Ns_per_m]),
+        "plate_stiffness": np.array([plate_k]),
+        "plate_damping": np.array(env.class_damping),
+    }
+
+
+def _index(kind: str, member: Any) -> int:
+    return JOINT_NAMES.index(member) if kind in _JOINT_KINDS else (0 if member is None else int(member))
+
+
+def _values(base: dict[str, np.ndarray], params: Sequence[Parameter], x: np.ndarray) -> dict[str, np.ndarray]:
+    out = {k: v.copy() for k, v in base.items()}
+    for p, xi in zip(params, x, strict=True):
+        idx = [_index(p.kind, m) for m in p.members]
+        if p.absolute:
+            out[p.kind][idx] = xi * _FRICTION_SCALE_NM
+        else:
+            out[p.kind][idx] = base[p.kind][idx] * math.exp(xi)
+    return out
+
+
+def _changes(design: Morphology, v: dict[str, np.ndarray]) -> dict[str, Any]:
+    env = design.environment
+    changes: dict[str, Any] = {
+        "joints": {
+            "layout": "per_joint",
+            "stiffness_Nm_per_rad": [float(x) for x in v["stiffness"]],
+            "damping_Nms_per_rad": [float(x) for x in v["damping"]],
+            "friction_Nm": [float(x) for x in v["friction"]],
+        },
+        "tendon.servo_stiffness_N_per_m": float(v["servo_stiffness"][0]),
+        "tendon.servo_damping_Ns_per_m": float(v["servo_damping"][0]),
+        _field(design, "plate_stiffness")[1]: float(v["plate_stiffness"][0]),
+    }
+    if not np.allclose(v["plate_damping"], env.class_damping, rtol=1e-12, atol=0):
+        changes["environment.class_set"] = "custom"
+        changes[_field(design, "plate_damping")[1]] = [float(x) for x in v["plate_damping"]]
+    return changes
+
+
+def _noise_levels(design: Morphology, channels: tuple[str, ...], log: RobotLog | None = None) -> np.ndarray:
+    """Each channel's noise level [rad, N]: RMS noise and quantization step / sqrt(12)."""
+    nz = design.noise
+    if nz.enabled:
+        j_res = log.meta.joint_resolution_deg if log and log.meta.joint_resolution_deg else nz.joint_resolution_deg
+        f_res = log.meta.force_resolution_N if log and log.meta.force_resolution_N else nz.force_resolution_N
+        joint = math.radians(math.hypot(nz.joint_noise_rms_deg, j_res / math.sqrt(12)))
+        force = [math.hypot(n, f_res / math.sqrt(12)) for n in nz.force_noise_rms_N]
+    else:
+        s = design.sensors
+        levels = 2**s.bits - 1
+        lo, hi = s.joint_angle_range_deg
+        joint = math.radians((hi - lo) / levels / math.sqrt(12))
+        force = [(r[1] - r[0]) / levels / math.sqrt(12) for r in (s.force_tangential_range_N, s.force_vertical_range_N)]
+    return np.array([force[FORCE_CHANNELS.index(c)] if c in FORCE_CHANNELS else joint for c in channels])
+
+
+class _Problem:
+    """The residuals of candidate parameter vectors, every candidate x run in one batched replay."""
+
+    def __init__(
+        self,
+        design: Morphology,
+        logs: Sequence[RobotLog],
+        runs: Sequence[LoggedRun],
+        use_force: bool,
+        nthread: int,
+    ) -> None:
+        channels = logs[0].channels
+        for log in logs[1:]:
+            if log.channels != channels:
+                raise SpecError(log.meta.source, "columns", list(log.channels), f"expected the channels {list(channels)}")
+        kinds = ["joint_angles"] + (["beak_force"] if use_force and "force_vertical" in channels else [])
+        self.design = with_changes(
+            design, {"sensors.sampling_rate_Hz": runs[0].rate_Hz, "sensors.channels": kinds}
+        )
+        self.channel_names = self.design.sensors.channel_names
+        pick = [channels.index(c) for c in self.channel_names]
+        sigma = _noise_levels(self.design, self.channel_names, logs[0])
+        self.runs = list(runs)
+        self.targets = [r.channels[:, pick] / sigma for r in runs]
+        self.sigma = sigma
+        self.base = _base(self.design)
+        self.nthread = nthread
+        self.n_residuals = sum(t.size for t in self.targets)
+        self.cache: dict[bytes, np.ndarray] = {}
+        self.n_evaluations = 0
+
+    def morphology(self, params: Sequence[Parameter], x: np.ndarray, source: str | None = None) -> Morphology:
+        return with_changes(self.design, _changes(self.design, _values(self.base, params, x)), source)
+
+    def residuals(self, params: Sequence[Parameter], xs: Sequence[np.ndarray]) -> list[np.ndarray]:
+        """The residual vector of each candidate ``xs[i]`` (N,), in noise levels."""
+        from codesign.sim.model import build
+        from codesign.sim.replay import replay, rest_state
+
+        todo = [x for x in xs if x.tobytes() not in self.cache]
+        if todo:
+            builds = [build(self.morphology(params, x)) for x in todo]
+            by_length: dict[int, list[int]] = {}
+            for k, r in enumerate(self.runs):
+                by_length.setdefault(r.channels.shape[0], []).append(k)
+            sims: dict[tuple[int, int], np.ndarray] = {}
+            for ks in by_length.values():
+                models, inits, commands, keys = [], [], [], []
+                for c, b in enumerate(builds):
+                    for k in ks:
+                        r = self.runs[k]
+                        models.append(b.models[r.plate])
+                        inits.append(rest_state(b, r.q0_rad, float(r.command_m[0])))
+                        commands.append(r.command_m)
+                        keys.append((c, k))
+                out = replay(self.design, models, np.array(inits), np.array(commands), nthread=self.nthread)
+                for key, y in zip(keys, out, strict=True):
+                    sims[key] = y
+            for c, x in enumerate(todo):
+                res = np.concatenate(
+                    [(sims[(c, k)] / self.sigma - self.targets[k]).ravel() for k in range(len(self.runs))]
+                )
+                self.cache[x.tobytes()] = res
+            self.n_evaluations += len(todo)
+        return [self.cache[x.tobytes()] for x in xs]
+
+    def jacobian(self, params: Sequence[Parameter], x: np.ndarray) -> np.ndarray:
+        steps = np.array([_STEP_ABS if p.absolute else _STEP_LOG for p in params])
+        xs = [x] + [x + steps[i] * np.eye(len(x))[i] for i in range(len(x))]
+        res = self.residuals(params, xs)
+        return np.stack([(res[i + 1] - res[0]) / steps[i] for i in range(len(x))], axis=1)
+
+
+def _standard_errors(jac: np.ndarray, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The covariance (p, p) of the coordinates from the Jacobian of noise-normalised residuals,
+    times ``scale`` (the residuals' variance), and the standard errors (p,); a direction the
+    data do not see at all gets an infinite error."""
+    fisher = jac.T @ jac
+    d = np.sqrt(np.maximum(np.diag(fisher), 1e-300))
+    scaled = fisher / np.outer(d, d)
+    cov = np.linalg.pinv(scaled, rcond=1e-12, hermitian=True) / np.outer(d, d) * scale
+    se = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    se[np.diag(fisher) <= 1e-300] = np.inf
+    return cov, se
+
+
+def _regions(design: Morphology) -> dict[str, tuple[str, ...]]:
+    regions = dict(design.joints.regions)
+    if len(regions) < 2 or design.joints.layout not in ("two_region", "three_region", "custom"):
+        regions = dict(REGION_LAYOUTS["three_region"])
+    return regions
+
+
+def _region_of(regions: dict[str, tuple[str, ...]], joint: str) -> str:
+    return next(name for name, js in regions.items() if joint in js)
+
+
+def _initial_parameters(design: Morphology, base: dict[str, np.ndarray], plates: set[int], fit: Sequence[str]) -> list[Parameter]:
+    params = []
+    for kind in _JOINT_KINDS:
+        if kind not in fit:
+            continue
+        for j in JOINT_NAMES:
+            absolute = kind == "friction" and base["friction"][JOINT_NAMES.index(j)] <= 0
+            params.append(Parameter(kind, (j,), j, absolute))
+    for kind in ("servo_stiffness", "servo_damping", "plate_stiffness"):
+        if kind in fit:
+            params.append(Parameter(kind, (None,), "tendon" if kind.startswith("servo") else "plate"))
+    if "plate_damping" in fit:
+        params += [Parameter("plate_damping", (c,), f"plate{c}") for c in sorted(plates)]
+    return params
+
+
+def _x0(params: Sequence[Parameter], base: dict[str, np.ndarray]) -> np.ndarray:
+    return np.array(
+        [
+            float(np.mean(base[p.kind][[_index(p.kind, m) for m in p.members]])) / _FRICTION_SCALE_NM
+            if p.absolute
+            else 0.0
+            for p in params
+        ]
+    )
+
+
+def _group(members: Sequence[Parameter], label: str) -> Parameter:
+    joints = tuple(m for p in members for m in p.members)
+    return Parameter(members[0].kind, joints, label, members[0].absolute)
+
+
+def _grouped_jacobian(jac: np.ndarray, params: Sequence[Parameter], grouped: Sequence[Parameter]) -> np.ndarray:
+    """The Jacobian of the grouped coordinates from the per-member one: one coordinate moving
+    all its members by the same step is the sum of their columns."""
+    where = {(p.kind, p.members): i for i, p in enumerate(params)}
+    return np.stack(
+        [
+            jac[:, [where[(g.kind, (m,))] for m in g.members]].sum(axis=1)
+            if (g.kind, g.members) not in where
+            else jac[:, where[(g.kind, g.members)]]
+            for g in grouped
+        ],
+        axis=1,
+    )
+
+
+def _relative(p: Parameter, se: float, x: float) -> float:
+    """A coordinate's standard error as a share of its value (a log coordinate's error is one)."""
+    if not p.absolute:
+        return se
+    value = x * _FRICTION_SCALE_NM
+    return se * _FRICTION_SCALE_NM / max(value, _FRICTION_SCALE_NM)
+
+
+def _resolve(
+    params: list[Parameter],
+    jac: np.ndarray,
+    x0: np.ndarray,
+    regions: dict[str, tuple[str, ...]],
+    max_se: float,
+) -> tuple[list[Parameter], list[Parameter]]:
+    """Tie what the data cannot separate into regions; returns (fitted, not determined)."""
+    _, se = _standard_errors(jac)
+    keep: list[Parameter] = []
+    weak: dict[tuple[str, str, bool], list[Parameter]] = {}
+    for i, p in enumerate(params):
+        if p.kind in _JOINT_KINDS and _relative(p, se[i], x0[i]) > max_se:
+            weak.setdefault((p.kind, _region_of(regions, p.members[0]), p.absolute), []).append(p)
+        else:
+            keep.append(p)
+    for (_, region, _), members in weak.items():
+        label = members[0].label if len(members) == 1 else f"{region} ({', '.join(m.label for m in members)})"
+        keep.append(_group(members, label))
+    return _resolve_final(params, jac, x0, keep, [], max_se)
+
+
+def _resolve_final(
+    params: list[Parameter],
+    jac: np.ndarray,
+    x0: np.ndarray,
+    fitted: list[Parameter],
+    dropped: list[Parameter],
+    max_se: float,
+) -> tuple[list[Parameter], list[Parameter]]:
+    """Drop undetermined coordinates one at a time until the rest are all determined."""
+    while fitted:
+        g_jac = _grouped_jacobian(jac, params, fitted)
+        _, gse = _standard_errors(g_jac)
+        gx0 = np.array([_group_x0(params, x0, g) for g in fitted])
+        rel = np.array([_relative(g, gse[i], gx0[i]) for i, g in enumerate(fitted)])
+        if rel.max() <= max_se:
+            break
+        worst = int(np.argmax(rel))
+        dropped.append(fitted.pop(worst))
+    return fitted, dropped
+
+
+def _group_x0(params: list[Parameter], x0: np.ndarray, g: Parameter) -> float:
+    idx = [i for i, p in enumerate(params) if p.kind == g.kind and p.members[0] in g.members]
+    return float(x0[idx].mean()) if g.kind in _JOINT_KINDS else float(x0[params.index(g)])
+
+
+def _range_label(joints: Sequence[str]) -> str:
+    return joints[0] if len(joints) == 1 else f"{joints[0]}-{joints[-1]}"
+
+
+def identify(
+    logs: Sequence[RobotLog],
+    design: Morphology,
+    *,
+    fit: Sequence[str] = tuple(KINDS),
+    max_se: float = 0.1,
+    use_force: bool = True,
+    allow_undetermined: bool = False,
+    max_evaluations: int = 30,
+    nthread: int | None = None,
+    name: str | None = None,
+) -> Identification:
+    """Fit ``design``'s parameters of the kinds ``fit`` (:data:`KINDS`) to protocol ``logs``.
+
+    Args:
+      logs: validated logs, one :class:`RobotLog` per protocol step (:func:`read_log_folders`).
+      design: the design the robot was built from; the start of the fit, and everything not fitted.
+      fit: the kinds to fit.
+      max_se: the largest relative standard error of a determined parameter (0.1: 10 %); joints
+        above it are tied into regions, regions above it are not determined.
+      use_force: fit the beak force channels too (where the logs have them).
+      allow_undetermined: keep the design's value of an undetermined stiffness or damping
+        instead of refusing.
+      max_evaluations: the optimizer's budget of residual evaluations (each Jacobian counts one).
+      nthread: rollout threads (default: the CPUs this process may use).
+      name: the measured design's name (default ``<design>_measured``).
+
+    Raises:
+      SpecError: bad logs (:func:`prepare_runs`), an unknown kind.
+      FitError: fewer residuals than parameters, a stiffness or damping the data do not
+        determine, a fit that does not converge within ``max_evaluations``.
+    """
+    import time
+
+    from scipy.optimize import least_squares
+
+    from codesign.sim.cpus import usable_cpus
+
+    t0 = time.perf_counter()
+    unknown = [k for k in fit if k not in KINDS]
+    if unknown:
+        raise SpecError("--fit", "fit", unknown[0], f"expected some of {', '.join(KINDS)}")
+    if not 0 < max_se <= 1:
+        raise SpecError("--max-se", "max_se", max_se, "expected a share > 0 and <= 1")
+    files = tuple(f for log in logs for f in log.files)
+    where = ", ".join(sorted({log.meta.source for log in logs}))
+    runs = prepare_runs(logs, design)
+    problem = _Problem(design, logs, runs, use_force, usable_cpus() if nthread is None else nthread)
+    base = problem.base
+    params = _initial_parameters(problem.design, base, {r.plate for r in runs}, fit)
+    if problem.n_residuals <= len(params):
+        raise FitError(f"{where}: {problem.n_residuals} logged values for {len(params)} parameters: too little data")
+    x0 = _x0(params, base)
+    LOGGER.info("identify: %d runs, %d residuals, %d candidate parameters", len(runs), problem.n_residuals, len(params))
+    jac0 = problem.jacobian(params, x0)
+    chi2_start = float(np.sum(problem.residuals(params, [x0])[0] ** 2))
+    fitted, dropped = _resolve(params, jac0, x0, _regions(problem.design), max_se)
+    missing = [g for g in dropped if g.kind in REQUIRED]
+    if missing and not allow_undetermined:
+        g = missing[0]
+        _, (unit, path) = g.kind, _field(problem.design, g.kind)
+        raise FitError(
+            f"{where}: {path}[{_range_label(g.members)}]: not determined by these logs (relative standard error "
+            f"above {100 * max_se:g} % even for the region): too little data; record the whole commissioning "
+            "protocol (codesign build-sheet), or pass --allow-undetermined to keep the design's value"
+        )
+    fx0 = np.array([_group_x0(params, x0, g) for g in fitted])
+
+    def fun(x: np.ndarray) -> np.ndarray:
+        return problem.residuals(fitted, [x])[0]
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        return problem.jacobian(fitted, x)
+
+    lower = np.array([0.0 if g.absolute else -np.inf for g in fitted])
+    result = least_squares(
+        fun, fx0, jac=jac, method="trf", bounds=(lower, np.full(len(fitted), np.inf)),
+        x_scale=1.0, xtol=1e-4, ftol=1e-5, gtol=1e-8, max_nfev=max_evaluations,
+    )  # fmt: skip
+    if result.status <= 0:
+        raise FitError(
+            f"{where}: the fit did not converge within {max_evaluations} evaluations ({result.message}); "
+            f"chi^2 went from {chi2_start:.4g} to {2 * result.cost:.4g}: raise --max-evaluations or check the design"
+        )
+    x = result.x
+    n, p = problem.n_residuals, len(fitted)
+    chi2 = float(2 * result.cost)
+    final_jac = problem.jacobian(fitted, x)
+    cov, se = _standard_errors(final_jac, chi2 / max(1, n - p))
+    sv = np.linalg.svd(final_jac / np.maximum(np.linalg.norm(final_jac, axis=0), 1e-300), compute_uv=False)
+    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    measured_name = name or f"{design.name}_measured"
+    values = _values(base, fitted, x)
+    estimates: list[Estimate] = []
+    regions = _regions(problem.design)
+    resolved: dict[tuple[str, Any], tuple[float, str]] = {}
+    for i, g in enumerate(fitted):
+        if g.kind in _JOINT_KINDS:
+            res = "joint" if len(g.members) == 1 else f"region {_region_of(regions, g.members[0])}"
+        else:
+            res = "plate" if g.kind == "plate_damping" else "scalar"
+        for m in g.members:
+            resolved[(g.kind, m)] = (se[i], res)
+    for kind in fit:
+        unit, path = _field(problem.design, kind)
+        members: list[Any] = list(JOINT_NAMES) if kind in _JOINT_KINDS else (
+            sorted({r.plate for r in runs}) if kind == "plate_damping" else [None]
+        )  # fmt: skip
+        for m in members:
+            idx = _index(kind, m)
+            value, d = float(values[kind][idx]), float(base[kind][idx])
+            if (kind, m) in resolved:
+                s, res = resolved[(kind, m)]
+                g = next(g for g in fitted if g.kind == kind and m in g.members)
+                err = s * _FRICTION_SCALE_NM if g.absolute else s * value
+            else:
+                err, res = math.nan, "not determined"
+            label = f"{path}[{m}]" if kind in _JOINT_KINDS else (f"{path}[{m}]" if kind == "plate_damping" else path)
+            estimates.append(Estimate(label, kind, value, float(err), unit, res, d))
+    not_determined = tuple(
+        f"{_field(problem.design, g.kind)[1]}[{_range_label([str(m) for m in g.members])}]" for g in dropped
+    )
+    source = f"{design.name} identified from {where}"
+    measured = with_changes(
+        design,
+        {**_changes(problem.design, values), "name": measured_name,
+         "description": f"Identified by codesign logs identify from {where}"},
+        source,
+    )  # fmt: skip
+    return Identification(
+        measured=measured,
+        estimates=tuple(estimates),
+        parameters=tuple(fitted),
+        chi2=chi2,
+        chi2_start=chi2_start,
+        n_residuals=n,
+        condition=condition,
+        n_evaluations=problem.n_evaluations,
+        message=str(result.message),
+        not_determined=not_determined,
+        files=files,
+        seconds=time.perf_counter() - t0,
+        covariance=cov,
+    )
+
+
+def measured_toml(ident: Identification, design: Morphology) -> str:
+    """The measured design as a spec file: the design's spec with the fitted values, every
+    estimate with its standard error as a comment, validated before it is returned."""
+    lines = [
+        f"# {ident.measured.description}",
+        f"# chi^2 {ident.chi2:.6g} over {ident.n_residuals} residuals (reduced {ident.reduced_chi2:.4g}; "
+        f"start {ident.chi2_start:.6g}), {len(ident.parameters)} parameters, Jacobian condition {ident.condition:.3g}",
+        "# estimate +- standard error [unit] (resolution; design's value):",
+    ]
+    for e in ident.estimates:
+        lines.append(f"#   {e.field} = {e.value:.6g} +- {e.se:.2g} {e.unit} ({e.resolution}; design {e.design:.6g})")
+    if ident.not_determined:
+        lines.append("# not determined by the logs (the design's value kept): " + ", ".join(ident.not_determined))
+    spec = changed_spec(design.raw, _measured_changes(ident, design), design.source)
+    text = "\n".join(lines) + "\n" + dump_toml(spec)
+    import tomllib
+
+    morphology_from_dict(tomllib.loads(text), "measured spec")  # it must read back as a valid spec
+    return text
+
+
+def _measured_changes(ident: Identification, design: Morphology) -> dict[str, Any]:
+    m = ident.measured
+    changes = _changes(design, _base(m))
+    changes["name"] = m.name
+    changes["description"] = m.description
+    return changes
