@@ -1172,6 +1172,10 @@ class TransferGap(Command):
         parser.add_argument(
             "--samples", type=_positive_int, default=8, help="Monte Carlo samples to simulate (default 8)"
         )
+        parser.add_argument(
+            "--measured", metavar="SPEC",
+            help="the body identified from the built robot's logs (codesign logs identify), scored too",
+        )  # fmt: skip
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.app.hardware.transfer_gap import map_and_measure, objective_scores
@@ -1179,11 +1183,12 @@ class TransferGap(Command):
 
         resolve_fidelity(args.fidelity)  # refuse a bad preset before simulating
         morph = _design(args)
+        measured = None if args.measured is None else load_morphology(args.measured)
         result, paths = map_and_measure(
             morph, args.out, fidelity=args.fidelity, n_samples=args.samples, seed=args.seed,
             tolerance_pct=args.tolerance, mould_policy=args.moulds, springs=tuple(args.springs),
             amplitude_rad=args.amplitude_rad, pads=_pads(args), build=_part_build(args),
-            objective=_study_objective(args),
+            objective=_study_objective(args), measured=measured,
         )  # fmt: skip
         if args.json:
             print(_json(result))
@@ -1204,6 +1209,14 @@ class TransferGap(Command):
                      for k in result["target"]],
                 )
             )  # fmt: skip
+            if "as_measured" in result:
+                print(
+                    table(
+                        ["score", "target", "as sheeted", "as measured", "measured - target"],
+                        [[k, result["target"][k], result["as_built"][k], result["as_measured"][k],
+                          result["measured_gap"][k]] for k in result["target"]],
+                    )
+                )  # fmt: skip
             print(f"failed samples: {len(result['failures'])}")
             for failure in result["failures"]:
                 print(f"  {failure}")
@@ -1272,7 +1285,10 @@ def _logs_readout_arguments(parser: argparse.ArgumentParser) -> None:
 
 class Logs(Command):
     name = "logs"
-    help = "score recorded robot runs with the same readout, compare them with a design, calibrate the noise"
+    help = (
+        "score recorded robot runs with the same readout, compare them with a design, calibrate the noise, "
+        "identify the body"
+    )
     example = "codesign logs score docs/logs/example --set n_train=2 --json"
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
@@ -1305,10 +1321,87 @@ class Logs(Command):
             "--out", dest="out_file", type=Path, required=True, help="the [noise] TOML fragment to write"
         )
         calibrate.add_argument("--json", action="store_true", help="print the estimates as one JSON object")
+        identify = sub.add_parser(
+            "identify",
+            help="fit the body (joints' stiffness, damping, friction; tendon servo; plates) to protocol logs",
+            description="fit the simulator to logs of the commissioning protocol (build sheet): each "
+            "estimate with its standard error; joints the data cannot separate are fitted per region; "
+            "writes the measured design as a morphology spec",
+            epilog="example: codesign logs identify runs/identify/logs/slow_sweep runs/identify/logs/pecking "
+            "runs/identify/logs/fast_sweep --design runs/identify/as_sheeted.toml "
+            "--out runs/identify/measured.toml",
+        )
+        identify.add_argument(
+            "logs",
+            nargs="+",
+            metavar="LOGS",
+            help="folders (one per protocol step, with log.toml) or CSV files",
+        )
+        identify.add_argument(
+            "--design", required=True, help="the design the robot was built from (as_built.toml)"
+        )
+        identify.add_argument(
+            "--out", dest="out_file", type=Path, required=True, help="the measured spec to write"
+        )
+        identify.add_argument(
+            "--fit",
+            default="stiffness,damping,friction,servo_stiffness,servo_damping,plate_stiffness,plate_damping",
+            help="comma-separated kinds to fit (default: all of them)",
+        )
+        identify.add_argument(
+            "--max-se", type=float, default=0.1,
+            help="largest relative standard error of a determined parameter (default 0.1: 10 %%)",
+        )  # fmt: skip
+        identify.add_argument(
+            "--max-evaluations", type=_positive_int, default=30,
+            help="the optimizer's budget of evaluations (each Jacobian counts one; default 30)",
+        )  # fmt: skip
+        identify.add_argument("--no-force", action="store_true", help="fit the joint angles only")
+        identify.add_argument(
+            "--allow-undetermined", action="store_true",
+            help="keep the design's value of a stiffness or damping the logs do not determine (else refused)",
+        )  # fmt: skip
+        identify.add_argument("--json", action="store_true", help="print the estimates as one JSON object")
+        protocol = sub.add_parser(
+            "protocol",
+            help="simulate the commissioning protocol of a design and write it as logs (one folder per step)",
+            description="the build sheet's commissioning test, simulated with the design's noise model",
+            epilog="example: codesign logs protocol runs/identify/truth.toml --out runs/identify/logs",
+        )
+        protocol.add_argument("design", metavar="SPEC", help="morphology TOML")
+        protocol.add_argument(
+            "--out", dest="out_dir", type=Path, required=True, help="folder of the step folders"
+        )
+        protocol.add_argument("--json", action="store_true", help="print the steps as one JSON object")
+        check = sub.add_parser(
+            "check-identify",
+            help="validate identify without a robot: a drawn as-built body, its protocol logs, fit and truth",
+            description="map SPEC onto parts, draw a per-joint as-built body from the parts' bands, "
+            "simulate its protocol with noise, fit the as-sheeted design to it and compare joint by joint "
+            "and by score",
+            epilog="example: codesign logs check-identify docs/identify/design.toml --out runs/identify "
+            "--seed 1",
+        )
+        check.add_argument("design", metavar="SPEC", help="the target design (mapped with --moulds joint)")
+        check.add_argument(
+            "--out", dest="out_dir", type=Path, required=True, help="folder for logs, specs, JSON"
+        )
+        check.add_argument("--seed", type=int, default=1, help="the as-built draw (default 1)")
+        check.add_argument("--fidelity", default="quick", help="preset of the scores (default quick)")
+        check.add_argument(
+            "--max-evaluations", type=_positive_int, default=30, help="the fit's budget (default 30)"
+        )
+        check.add_argument("--json", action="store_true", help="print the validation as one JSON object")
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.robot.logs import read_logs, to_recording
 
+        if args.logs_command == "identify":
+            return self._identify(args)
+        if args.logs_command == "protocol":
+            return self._protocol(args)
+        if args.logs_command == "check-identify":
+            return self._check_identify(args)
         design = _load(args.design) if args.design is not None else None
         log = read_logs(args.logs)
         if args.logs_command == "calibrate":
@@ -1458,6 +1551,115 @@ class Logs(Command):
             print(args.out_file)
         return 0
 
+    def _identify(self, args: argparse.Namespace) -> int:
+        from codesign.app.staging import staged
+        from codesign.robot.identify import identify, measured_toml, read_log_folders
+
+        if args.out_file.is_dir():
+            raise SpecError("--out", "out", str(args.out_file), "is a folder; expected a TOML file to write")
+        design = _load(args.design)
+        logs = read_log_folders(args.logs)
+        kinds = tuple(k.strip() for k in args.fit.split(",") if k.strip())
+        ident = identify(
+            logs, design, fit=kinds, max_se=args.max_se, use_force=not args.no_force,
+            allow_undetermined=args.allow_undetermined, max_evaluations=args.max_evaluations,
+        )  # fmt: skip
+        text = measured_toml(ident, design)
+        with staged(args.out_file.parent if str(args.out_file.parent) else Path(".")) as tmp:
+            (tmp / args.out_file.name).write_text(text)
+        if args.json:
+            print(_json({**ident.to_json(), "out": str(args.out_file)}))
+        else:
+            print(_identification_table(ident))
+            print(args.out_file)
+        return 0
+
+    def _protocol(self, args: argparse.Namespace) -> int:
+        from codesign.app.staging import staged
+        from codesign.robot.protocol import protocol_rows, simulate_protocol
+
+        design = _load(args.design)
+        rows = protocol_rows(design)
+        with staged(args.out_dir) as tmp:
+            folders = simulate_protocol(design, tmp)
+        paths = [str(args.out_dir / f.name) for f in folders]
+        if args.json:
+            print(_json({"steps": rows, "folders": paths}))
+        else:
+            from codesign.app.tables import table
+
+            keys = [
+                "step",
+                "amplitude_deg",
+                "period_s",
+                "periods_per_run",
+                "plates",
+                "postures",
+                "duration_s",
+            ]
+            print(table(keys, [[r[k] for k in keys] for r in rows]))
+            print("\n".join(paths))
+        return 0
+
+    def _check_identify(self, args: argparse.Namespace) -> int:
+        from codesign.app.hardware.commissioning import COMPARED_SCORES, validate_identification
+        from codesign.app.staging import staged
+        from codesign.robot.identify import measured_toml
+        from codesign.score.fidelity import resolve_fidelity
+        from codesign.serialize import dump_toml
+
+        resolve_fidelity(args.fidelity)
+        target = _load(args.design)
+        with staged(args.out_dir) as tmp:
+            v = validate_identification(
+                target, tmp, seed=args.seed, fidelity=args.fidelity, max_evaluations=args.max_evaluations
+            )
+            (tmp / "as_sheeted.toml").write_text(dump_toml(dict(v.sheeted.raw)))
+            (tmp / "truth.toml").write_text(dump_toml(dict(v.truth.raw)))
+            (tmp / "measured.toml").write_text(measured_toml(v.identification, v.sheeted))
+            (tmp / "validation.json").write_text(_json(v.to_json(), indent=1))
+        if args.json:
+            print(_json(v.to_json()))
+        else:
+            from codesign.app.tables import table
+
+            print(
+                table(
+                    ["joint", "kind", "true", "as sheeted", "estimate", "+- SE", "resolution", "error %"],
+                    [[r["joint"], r["kind"], r["true"], r["as_sheeted"], r["estimate"], r["se"],
+                      r["resolution"], 100 * r["error"]] for r in v.joints],
+                )
+            )  # fmt: skip
+            print()
+            print(
+                table(
+                    ["score", "target", "as sheeted", "true", "measured", "true SE", "measured SE"],
+                    [[s, v.scores["target"][s], v.scores["as_sheeted"][s], v.scores["true"][s],
+                      v.scores["measured"][s], v.scores["true"][f"{s}_se"], v.scores["measured"][f"{s}_se"]]
+                     for s in COMPARED_SCORES],
+                )
+            )  # fmt: skip
+            print()
+            print(_json(v.summary, indent=1))
+            print(args.out_dir / "validation.json")
+        return 0
+
+
+def _identification_table(ident: Any) -> str:
+    """The estimates of ``logs identify`` as a table, with the fit's summary lines."""
+    from codesign.app.tables import table
+
+    rows = [[e.field, e.value, e.se, e.unit, e.resolution, e.design] for e in ident.estimates]
+    lines = [
+        table(["field", "estimate", "+- SE", "unit", "resolution", "design"], rows),
+        f"chi^2 {ident.chi2:.6g} over {ident.n_residuals} residuals (reduced {ident.reduced_chi2:.4g}; start "
+        f"{ident.chi2_start:.6g}); {len(ident.parameters)} parameters; Jacobian condition "
+        f"{ident.condition:.3g}; {ident.n_evaluations} evaluations; {ident.message}",
+    ]
+    if ident.not_determined:
+        lines.append("not determined (the design's value kept): " + ", ".join(ident.not_determined))
+    return "\n".join(lines)
+
 
 def _logs_info(logged: Any) -> dict[str, Any]:
     """What ``logs score`` and ``compare`` report about the cut: counts, period, rates, drops."""
@@ -1532,7 +1734,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: The options that name an output folder, by their argparse destination.
-_OUTPUT_FOLDERS = {"out": "--out", "plots": "--plots", "export_csv": "--export-csv"}
+_OUTPUT_FOLDERS = {"out": "--out", "out_dir": "--out", "plots": "--plots", "export_csv": "--export-csv"}
 
 
 def _check_output_folder(option: str, path: Path) -> None:

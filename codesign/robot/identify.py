@@ -135,20 +135,27 @@ def prepare_runs(logs: Sequence[RobotLog], design: Morphology) -> list[LoggedRun
     for log in logs:
         src = log.meta.source
         if "C2" not in log.channels:
-            raise SpecError(src, "columns", list(log.channels), "expected the 17 joint angles C2_deg ... C18_deg")
+            raise SpecError(
+                src, "columns", list(log.channels), "expected the 17 joint angles C2_deg ... C18_deg"
+            )
         if rate is not None and abs(log.sampling_rate_Hz / rate - 1) > 1e-6:
-            raise SpecError(src, "sampling_rate_Hz", log.sampling_rate_Hz, f"expected the other logs' {rate:g} Hz")
+            raise SpecError(
+                src, "sampling_rate_Hz", log.sampling_rate_Hz, f"expected the other logs' {rate:g} Hz"
+            )
         rate = log.sampling_rate_Hz
         if len(log.plates) > design.environment.n_classes:
             raise SpecError(
                 src, "plates", list(log.plates),
-                f"expected at most the design's {design.environment.n_classes} plate classes (plate k is class k)",
+                f"expected at most the design's {design.environment.n_classes} plate classes "
+                "(plate k is class k)",
             )  # fmt: skip
         joints = [log.channels.index(j) for j in JOINT_NAMES]
         for run in log.runs:
             n = run.time_s.size
             if n < MIN_ROWS:
-                raise SpecError(run.source, f"line {run.first_line}", f"{n} rows", f"expected at least {MIN_ROWS}")
+                raise SpecError(
+                    run.source, f"line {run.first_line}", f"{n} rows", f"expected at least {MIN_ROWS}"
+                )
             runs.append(
                 LoggedRun(
                     source=f"{run.source} (line {run.first_line})",
@@ -229,7 +236,8 @@ class Identification:
         return {
             "design": self.measured.name,
             "estimates": [
-                {**e.__dict__, "determined": e.determined, "relative_se": e.relative_se} for e in self.estimates
+                {**e.__dict__, "determined": e.determined, "relative_se": e.relative_se}
+                for e in self.estimates
             ],
             "parameters": [p.label for p in self.parameters],
             "chi2": self.chi2,
@@ -306,7 +314,11 @@ def _noise_levels(design: Morphology, channels: tuple[str, ...], log: RobotLog |
     """Each channel's noise level [rad, N]: RMS noise and quantization step / sqrt(12)."""
     nz = design.noise
     if nz.enabled:
-        j_res = log.meta.joint_resolution_deg if log and log.meta.joint_resolution_deg else nz.joint_resolution_deg
+        j_res = (
+            log.meta.joint_resolution_deg
+            if log and log.meta.joint_resolution_deg
+            else nz.joint_resolution_deg
+        )
         f_res = log.meta.force_resolution_N if log and log.meta.force_resolution_N else nz.force_resolution_N
         joint = math.radians(math.hypot(nz.joint_noise_rms_deg, j_res / math.sqrt(12)))
         force = [math.hypot(n, f_res / math.sqrt(12)) for n in nz.force_noise_rms_N]
@@ -315,7 +327,10 @@ def _noise_levels(design: Morphology, channels: tuple[str, ...], log: RobotLog |
         levels = 2**s.bits - 1
         lo, hi = s.joint_angle_range_deg
         joint = math.radians((hi - lo) / levels / math.sqrt(12))
-        force = [(r[1] - r[0]) / levels / math.sqrt(12) for r in (s.force_tangential_range_N, s.force_vertical_range_N)]
+        force = [
+            (r[1] - r[0]) / levels / math.sqrt(12)
+            for r in (s.force_tangential_range_N, s.force_vertical_range_N)
+        ]
     return np.array([force[FORCE_CHANNELS.index(c)] if c in FORCE_CHANNELS else joint for c in channels])
 
 
@@ -333,7 +348,9 @@ class _Problem:
         channels = logs[0].channels
         for log in logs[1:]:
             if log.channels != channels:
-                raise SpecError(log.meta.source, "columns", list(log.channels), f"expected the channels {list(channels)}")
+                raise SpecError(
+                    log.meta.source, "columns", list(log.channels), f"expected the channels {list(channels)}"
+                )
         kinds = ["joint_angles"] + (["beak_force"] if use_force and "force_vertical" in channels else [])
         self.design = with_changes(
             design, {"sensors.sampling_rate_Hz": runs[0].rate_Hz, "sensors.channels": kinds}
@@ -389,6 +406,10 @@ class _Problem:
         steps = np.array([_STEP_ABS if p.absolute else _STEP_LOG for p in params])
         xs = [x] + [x + steps[i] * np.eye(len(x))[i] for i in range(len(x))]
         res = self.residuals(params, xs)
+        LOGGER.info(
+            "identify: Jacobian of %d parameters, chi^2 %.6g (%d evaluations so far)",
+            len(x), float(res[0] @ res[0]), self.n_evaluations,
+        )  # fmt: skip
         return np.stack([(res[i + 1] - res[0]) / steps[i] for i in range(len(x))], axis=1)
 
 
@@ -416,7 +437,9 @@ def _region_of(regions: dict[str, tuple[str, ...]], joint: str) -> str:
     return next(name for name, js in regions.items() if joint in js)
 
 
-def _initial_parameters(design: Morphology, base: dict[str, np.ndarray], plates: set[int], fit: Sequence[str]) -> list[Parameter]:
+def _initial_parameters(
+    design: Morphology, base: dict[str, np.ndarray], plates: set[int], fit: Sequence[str]
+) -> list[Parameter]:
     params = []
     for kind in _JOINT_KINDS:
         if kind not in fit:
@@ -448,7 +471,9 @@ def _group(members: Sequence[Parameter], label: str) -> Parameter:
     return Parameter(members[0].kind, joints, label, members[0].absolute)
 
 
-def _grouped_jacobian(jac: np.ndarray, params: Sequence[Parameter], grouped: Sequence[Parameter]) -> np.ndarray:
+def _grouped_jacobian(
+    jac: np.ndarray, params: Sequence[Parameter], grouped: Sequence[Parameter]
+) -> np.ndarray:
     """The Jacobian of the grouped coordinates from the per-member one: one coordinate moving
     all its members by the same step is the sum of their columns."""
     where = {(p.kind, p.members): i for i, p in enumerate(params)}
@@ -574,9 +599,16 @@ def identify(
     base = problem.base
     params = _initial_parameters(problem.design, base, {r.plate for r in runs}, fit)
     if problem.n_residuals <= len(params):
-        raise FitError(f"{where}: {problem.n_residuals} logged values for {len(params)} parameters: too little data")
+        raise FitError(
+            f"{where}: {problem.n_residuals} logged values for {len(params)} parameters: too little data"
+        )
     x0 = _x0(params, base)
-    LOGGER.info("identify: %d runs, %d residuals, %d candidate parameters", len(runs), problem.n_residuals, len(params))
+    LOGGER.info(
+        "identify: %d runs, %d residuals, %d candidate parameters",
+        len(runs),
+        problem.n_residuals,
+        len(params),
+    )
     jac0 = problem.jacobian(params, x0)
     chi2_start = float(np.sum(problem.residuals(params, [x0])[0] ** 2))
     fitted, dropped = _resolve(params, jac0, x0, _regions(problem.design), max_se)
@@ -585,9 +617,10 @@ def identify(
         g = missing[0]
         _, (unit, path) = g.kind, _field(problem.design, g.kind)
         raise FitError(
-            f"{where}: {path}[{_range_label(g.members)}]: not determined by these logs (relative standard error "
-            f"above {100 * max_se:g} % even for the region): too little data; record the whole commissioning "
-            "protocol (codesign build-sheet), or pass --allow-undetermined to keep the design's value"
+            f"{where}: {path}[{_range_label(g.members)}]: not determined by these logs (relative "
+            f"standard error above {100 * max_se:g} % even for the region): too little data; record the "
+            "whole commissioning protocol (codesign build-sheet), or pass --allow-undetermined to keep "
+            "the design's value"
         )
     fx0 = np.array([_group_x0(params, x0, g) for g in fitted])
 
@@ -604,8 +637,10 @@ def identify(
     )  # fmt: skip
     if result.status <= 0:
         raise FitError(
-            f"{where}: the fit did not converge within {max_evaluations} evaluations ({result.message}); "
-            f"chi^2 went from {chi2_start:.4g} to {2 * result.cost:.4g}: raise --max-evaluations or check the design"
+            f"{where}: the fit did not converge within {max_evaluations} evaluations "
+            f"({result.message}); "
+            f"chi^2 went from {chi2_start:.4g} to {2 * result.cost:.4g}: raise --max-evaluations or check "
+            "the design"
         )
     x = result.x
     n, p = problem.n_residuals, len(fitted)
@@ -640,7 +675,11 @@ def identify(
                 err = s * _FRICTION_SCALE_NM if g.absolute else s * value
             else:
                 err, res = math.nan, "not determined"
-            label = f"{path}[{m}]" if kind in _JOINT_KINDS else (f"{path}[{m}]" if kind == "plate_damping" else path)
+            label = (
+                f"{path}[{m}]"
+                if kind in _JOINT_KINDS
+                else (f"{path}[{m}]" if kind == "plate_damping" else path)
+            )
             estimates.append(Estimate(label, kind, value, float(err), unit, res, d))
     not_determined = tuple(
         f"{_field(problem.design, g.kind)[1]}[{_range_label([str(m) for m in g.members])}]" for g in dropped
@@ -675,13 +714,18 @@ def measured_toml(ident: Identification, design: Morphology) -> str:
     lines = [
         f"# {ident.measured.description}",
         f"# chi^2 {ident.chi2:.6g} over {ident.n_residuals} residuals (reduced {ident.reduced_chi2:.4g}; "
-        f"start {ident.chi2_start:.6g}), {len(ident.parameters)} parameters, Jacobian condition {ident.condition:.3g}",
+        f"start {ident.chi2_start:.6g}), {len(ident.parameters)} parameters, Jacobian condition "
+        f"{ident.condition:.3g}",
         "# estimate +- standard error [unit] (resolution; design's value):",
     ]
     for e in ident.estimates:
-        lines.append(f"#   {e.field} = {e.value:.6g} +- {e.se:.2g} {e.unit} ({e.resolution}; design {e.design:.6g})")
+        lines.append(
+            f"#   {e.field} = {e.value:.6g} +- {e.se:.2g} {e.unit} ({e.resolution}; design {e.design:.6g})"
+        )
     if ident.not_determined:
-        lines.append("# not determined by the logs (the design's value kept): " + ", ".join(ident.not_determined))
+        lines.append(
+            "# not determined by the logs (the design's value kept): " + ", ".join(ident.not_determined)
+        )
     spec = changed_spec(design.raw, _measured_changes(ident, design), design.source)
     text = "\n".join(lines) + "\n" + dump_toml(spec)
     import tomllib

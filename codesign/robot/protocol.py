@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 from codesign.design.changes import with_changes
-from codesign.design.spec import JOINT_NAMES, Morphology
+from codesign.design.spec import Morphology
 from codesign.robot.export import export_recording
 
 __all__ = [
@@ -40,7 +40,6 @@ __all__ = [
     "ProtocolStep",
     "RECORD",
     "protocol_duration_s",
-    "protocol_markdown",
     "protocol_rows",
     "simulate_protocol",
     "step_design",
@@ -122,7 +121,8 @@ def step_postures_deg(morph: Morphology, step: ProtocolStep) -> np.ndarray:
 
     design = step_design(morph, step)
     _, q = initial_states(build(design), design.acquisition)
-    return np.degrees(q)
+    out: np.ndarray = np.degrees(q)
+    return out
 
 
 def protocol_duration_s(morph: Morphology, steps: tuple[ProtocolStep, ...] = COMMISSIONING) -> float:
@@ -156,37 +156,6 @@ def protocol_rows(morph: Morphology, steps: tuple[ProtocolStep, ...] = COMMISSIO
             }
         )
     return rows
-
-
-def protocol_markdown(morph: Morphology, steps: tuple[ProtocolStep, ...] = COMMISSIONING) -> str:
-    """The protocol as a Markdown section (the build sheet prints it): the steps, the set
-    postures per step [deg] and what to record."""
-    rows = protocol_rows(morph, steps)
-    lines = [
-        "## Commissioning test",
-        "",
-        f"Record these runs once the neck is built, then `codesign logs identify LOGS... --design as_built.toml "
-        f"--out measured.toml` estimates the body you have. Logged time {protocol_duration_s(morph, steps):g} s. "
-        "Every run starts at rest: hold the neck still in the step's posture with the motor at its start "
-        "angle (the cosine's maximum), start the logger and release the neck as the motor starts; plates "
-        "are the design's first classes (plate0 = class 0).",
-        "",
-        "| step | A [deg] | T [s] | Dr [m] | periods a run | plates | postures | runs | logged [s] | determines |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['step']} | {r['amplitude_deg']:g} | {r['period_s']:g} | {r['drift_m']:g} | "
-            f"{r['periods_per_run']} | {r['plates']} | {r['postures']} | {r['runs']} | {r['duration_s']:g} | "
-            f"{r['determines']} |"
-        )
-    lines += ["", f"Record: {RECORD}.", "", "Set postures [deg], joint by joint:", ""]
-    lines.append("| step, posture | " + " | ".join(JOINT_NAMES) + " |")
-    lines.append("|---|" + "---|" * len(JOINT_NAMES))
-    for step in steps:
-        for n, q in enumerate(step_postures_deg(morph, step)):
-            lines.append(f"| {step.name} {n} | " + " | ".join(f"{v:.1f}" for v in q) + " |")
-    return "\n".join(lines) + "\n"
 
 
 def simulate_protocol(

@@ -129,6 +129,8 @@ def replay(
             state = st[:, -1].copy()
             out[:, k0:k1] = raw_channels(morph, sd[:, ::sub])
             if sensor is not None and sensor_state is not None:
-                force, sensor_state = noise_model.sense_force(sensor, sd[:, :, c0 : c0 + 3 : 2], step0, sensor_state)
+                force, sensor_state = noise_model.sense_force(
+                    sensor, sd[:, :, c0 : c0 + 3 : 2], step0, sensor_state
+                )
                 out[:, k0:k1, -2:] = force
     return out

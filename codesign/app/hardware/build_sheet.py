@@ -21,12 +21,27 @@ from typing import Any
 import numpy as np
 
 from codesign.app.staging import staged
-from codesign.design.spec import morphology_from_dict
+from codesign.design.spec import JOINT_NAMES, morphology_from_dict
 from codesign.parts.electronics import load_fixed_parts
-from codesign.parts.mapping import BANDED, Build, MonteCarlo, MonteCarloBands, as_built_dict, part_masses
+from codesign.parts.mapping import (
+    BANDED,
+    Build,
+    MonteCarlo,
+    MonteCarloBands,
+    as_built_dict,
+    as_built_morphology,
+    part_masses,
+)
 from codesign.parts.materials import load_materials
 from codesign.parts.pads import load_pad_catalog
 from codesign.parts.springs import Spring, load_custom_limits, load_wire
+from codesign.robot.protocol import (
+    COMMISSIONING,
+    RECORD,
+    protocol_duration_s,
+    protocol_rows,
+    step_postures_deg,
+)
 from codesign.serialize import dump_toml
 
 __all__ = [
@@ -612,10 +627,42 @@ def _strain_note(build: Build) -> str:
     )
 
 
+def _protocol_sections(build: Build) -> list[tuple[str, list[str], list[list[str]]]]:
+    """The commissioning test (:mod:`codesign.robot.protocol`) of the body as built: its steps
+    and their set postures [deg], for ``codesign logs identify``."""
+    morph = as_built_morphology(build)
+    steps = [
+        [r["step"], f"{r['amplitude_deg']:g}", f"{r['period_s']:g}", f"{r['drift_m']:g}",
+         str(r["periods_per_run"]), str(r["plates"]), str(r["postures"]), str(r["runs"]),
+         f"{r['duration_s']:g}", r["determines"]]
+        for r in protocol_rows(morph)
+    ]  # fmt: skip
+    steps.append(
+        ["total", "", "", "", "", "", "", str(sum(int(r[7]) for r in steps)),
+         f"{protocol_duration_s(morph):g}",
+         "every run from rest in its posture, logged from the release; record: " + RECORD]
+    )  # fmt: skip
+    postures = [
+        [f"{step.name} {n}", *(f"{v:.1f}" for v in q)]
+        for step in COMMISSIONING
+        for n, q in enumerate(step_postures_deg(morph, step))
+    ]
+    return [
+        (
+            "Commissioning test (codesign logs identify LOGS... --design as_built.toml --out measured.toml)",
+            ["step", "A [deg]", "T [s]", "Dr [m]", "periods a run", "plates", "postures", "runs",
+             "logged [s]", "determines"],
+            steps,
+        ),
+        ("Commissioning postures [deg] (hold still, release as the motor starts)",
+         ["step, posture", *JOINT_NAMES], postures),
+    ]  # fmt: skip
+
+
 def _markdown(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
     out = [f"# Build sheet: {build.morphology.name}", ""]
     out += [f"- {n}" for n in _notes(build, mc)]
-    for title, header, body in _sections(build, rows, mc):
+    for title, header, body in [*_sections(build, rows, mc), *_protocol_sections(build)]:
         out += ["", f"## {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(c.replace("|", "/") for c in r) + " |" for r in body]
     return "\n".join(out) + "\n"
@@ -636,7 +683,7 @@ def _html(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
         *[f"<li>{e(n)}</li>" for n in _notes(build, mc)],
         "</ul>",
     ]
-    for title, header, body in _sections(build, rows, mc):
+    for title, header, body in [*_sections(build, rows, mc), *_protocol_sections(build)]:
         parts.append(
             f"<h2>{e(title)}</h2><table><tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>"
         )

@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from codesign.design.changes import with_changes
+from codesign.design.spec import Morphology
 from codesign.exceptions import CodesignError
 from codesign.parts.mapping import Build, as_built_changes, monte_carlo_bands, monte_carlo_chunks
 from codesign.search.study import OBJECTIVE_KEYS, SCORE_NAMES
@@ -91,6 +92,9 @@ class TransferGap:
     samples: np.ndarray
     failures: list[str] = field(default_factory=list)
     objective: str | None = None
+    #: The scores of the body identified from the built robot's logs (``codesign logs identify``),
+    #: None without one.
+    as_measured: dict[str, float] | None = None
 
     def stats(self) -> dict[str, dict[str, float]]:
         """Mean, 5 % and 95 % of each score over the Monte Carlo samples (NaN without any)."""
@@ -118,6 +122,14 @@ class TransferGap:
             "gap": json_ready({k: self.as_built[k] - self.target[k] for k in SCORES}),
             "samples": json_ready(self.samples),
             "failures": self.failures,
+            **(
+                {}
+                if self.as_measured is None
+                else {
+                    "as_measured": json_ready(self.as_measured),
+                    "measured_gap": json_ready({k: self.as_measured[k] - self.target[k] for k in SCORES}),
+                }
+            ),
         }
 
 
@@ -126,11 +138,17 @@ def _scores(ev: Any) -> dict[str, float]:
 
 
 def transfer_gap(
-    build: Build, fidelity: str = "quick", n_samples: int = 8, seed: int = 0, objective: str | None = None
+    build: Build,
+    fidelity: str = "quick",
+    n_samples: int = 8,
+    seed: int = 0,
+    objective: str | None = None,
+    measured: Morphology | None = None,
 ) -> TransferGap:
     """Evaluate target, as-built (friction brakes), as-built (viscous brakes) and ``n_samples``
     Monte Carlo samples of the as-built design at ``fidelity``; ``objective``: the objective of
-    the study the design came from (its name, one of :data:`SCORES`' or a Pareto pair of them).
+    the study the design came from (its name, one of :data:`SCORES`' or a Pareto pair of them);
+    ``measured``: the body identified from the built robot's logs, evaluated too (``as_measured``).
 
     Raises:
       ResourceLimitError: :func:`transfer_gap_memory_bytes` is above the memory limit, checked
@@ -139,10 +157,17 @@ def transfer_gap(
         that fails is recorded in ``failures`` instead).
     """
     check_transfer_gap_memory(n_samples)
-    return _measure(build, fidelity, n_samples, seed, objective)
+    return _measure(build, fidelity, n_samples, seed, objective, measured)
 
 
-def _measure(build: Build, fidelity: str, n_samples: int, seed: int, objective: str | None) -> TransferGap:
+def _measure(
+    build: Build,
+    fidelity: str,
+    n_samples: int,
+    seed: int,
+    objective: str | None,
+    measured: Morphology | None = None,
+) -> TransferGap:
     """:func:`transfer_gap`, its memory already checked."""
     from codesign.app.progress import Progress
     from codesign.score.evaluate import evaluate
@@ -159,13 +184,17 @@ def _measure(build: Build, fidelity: str, n_samples: int, seed: int, objective: 
     # On a terminal, a bar over the evaluations: target, as built, viscous, then each sample.
     # Elsewhere (a pipe, a log file), one line per evaluation on stderr.
     desc = f"transfer gap of {build.morphology.name}"
-    with Progress(desc, 3 + n_samples, unit="evaluation", lines=True) as bar:
+    with Progress(desc, 3 + n_samples + (measured is not None), unit="evaluation", lines=True) as bar:
         bar.stage("target")
         target = _scores(evaluate(build.morphology, fidelity))
         bar.stage("as built")
         nominal = _scores(evaluate(with_changes(build.morphology, as_built_changes(build), src), fidelity))
         bar.stage("as built, viscous brakes")
         visc = _scores(evaluate(with_changes(build.morphology, viscous, src), fidelity))
+        as_measured = None
+        if measured is not None:
+            bar.stage("as measured")
+            as_measured = _scores(evaluate(measured, fidelity))
         i = 0
         for mc in monte_carlo_chunks(build, n_samples, seed):  # a chunk of samples at a time
             for row in range(mc.n):
@@ -185,8 +214,9 @@ def _measure(build: Build, fidelity: str, n_samples: int, seed: int, objective: 
         bar.advance()  # the last one done
     samples = scores[:n_ok].copy()
     return TransferGap(
-        build.morphology.name, str(fidelity), seed, target, nominal, visc, samples, failures, objective
-    )
+        build.morphology.name, str(fidelity), seed, target, nominal, visc, samples, failures, objective,
+        as_measured,
+    )  # fmt: skip
 
 
 #: The scores the figure draws: those in [0, 1], on one axis (the information in bits is not).
@@ -251,12 +281,13 @@ def map_and_measure(
     pads: tuple[str, ...] | None = None,
     build: Any = None,
     objective: str | None = None,
+    measured: Morphology | None = None,
 ) -> tuple[dict[str, Any], list[Any]]:
     """Map ``morph``, measure its transfer gap and write ``transfer_gap.json``,
     ``transfer_gap.png`` and ``joints.png`` into ``out``; returns the JSON and the paths. A
     ``build`` given (the parts a trial in part space chose) is measured as it is, unmapped;
     ``pads`` confines the mapping to those pad geometries (``map_design``'s ``pads``);
-    ``objective`` as :func:`transfer_gap` takes it.
+    ``objective`` and ``measured`` as :func:`transfer_gap` takes them.
 
     Raises:
       ResourceLimitError: ``n_samples`` would not fit the memory limit, refused before mapping.
@@ -277,7 +308,7 @@ def map_and_measure(
             morph, motion, tolerance_pct=tolerance_pct, springs=catalogue, mould_policy=mould_policy,
             pads=pads,
         )  # fmt: skip
-    gap = _measure(build, fidelity, n_samples, seed, objective)
+    gap = _measure(build, fidelity, n_samples, seed, objective, measured)
     result = gap.to_json()
     result["region_material"] = dict(build.region_material)
     result["unreachable"] = build.unreachable
