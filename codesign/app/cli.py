@@ -1358,6 +1358,10 @@ class Logs(Command):
         )  # fmt: skip
         identify.add_argument("--no-force", action="store_true", help="fit the joint angles only")
         identify.add_argument(
+            "--resolution", choices=("auto", "region"), default="auto",
+            help="auto: per joint where the logs determine it, else per region (default); region: per region",
+        )  # fmt: skip
+        identify.add_argument(
             "--allow-undetermined", action="store_true",
             help="keep the design's value of a stiffness or damping the logs do not determine (else refused)",
         )  # fmt: skip
@@ -1391,6 +1395,15 @@ class Logs(Command):
         check.add_argument(
             "--max-evaluations", type=_positive_int, default=30, help="the fit's budget (default 30)"
         )
+        check.add_argument(
+            "--protocol", choices=("full", "short"), default="full",
+            help="the build sheet's protocol (full, 13 s logged) or a short one (3 s: slow and fast sweep)",
+        )  # fmt: skip
+        check.add_argument(
+            "--fit",
+            default="stiffness,damping,friction,servo_stiffness,servo_damping,plate_stiffness,plate_damping",
+            help="comma-separated kinds to fit (default: all of them)",
+        )  # fmt: skip
         check.add_argument("--json", action="store_true", help="print the validation as one JSON object")
 
     def run(self, args: argparse.Namespace) -> int:
@@ -1563,6 +1576,7 @@ class Logs(Command):
         ident = identify(
             logs, design, fit=kinds, max_se=args.max_se, use_force=not args.no_force,
             allow_undetermined=args.allow_undetermined, max_evaluations=args.max_evaluations,
+            resolution=args.resolution,
         )  # fmt: skip
         text = measured_toml(ident, design)
         with staged(args.out_file.parent if str(args.out_file.parent) else Path(".")) as tmp:
@@ -1611,9 +1625,13 @@ class Logs(Command):
         resolve_fidelity(args.fidelity)
         target = _load(args.design)
         with staged(args.out_dir) as tmp:
+            from codesign.robot.protocol import COMMISSIONING, SHORT
+
             v = validate_identification(
-                target, tmp, seed=args.seed, fidelity=args.fidelity, max_evaluations=args.max_evaluations
-            )
+                target, tmp, seed=args.seed, fidelity=args.fidelity, max_evaluations=args.max_evaluations,
+                steps=SHORT if args.protocol == "short" else COMMISSIONING,
+                fit=tuple(k.strip() for k in args.fit.split(",") if k.strip()),
+            )  # fmt: skip
             (tmp / "as_sheeted.toml").write_text(dump_toml(dict(v.sheeted.raw)))
             (tmp / "truth.toml").write_text(dump_toml(dict(v.truth.raw)))
             (tmp / "measured.toml").write_text(measured_toml(v.identification, v.sheeted))

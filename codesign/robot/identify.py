@@ -557,6 +557,7 @@ def identify(
     use_force: bool = True,
     allow_undetermined: bool = False,
     max_evaluations: int = 30,
+    resolution: str = "auto",
     nthread: int | None = None,
     name: str | None = None,
 ) -> Identification:
@@ -572,6 +573,8 @@ def identify(
       allow_undetermined: keep the design's value of an undetermined stiffness or damping
         instead of refusing.
       max_evaluations: the optimizer's budget of residual evaluations (each Jacobian counts one).
+      resolution: ``auto`` (per joint where the data determine it, else per region) or
+        ``region`` (one factor per region and kind from the start: fewer rollouts).
       nthread: rollout threads (default: the CPUs this process may use).
       name: the measured design's name (default ``<design>_measured``).
 
@@ -590,6 +593,8 @@ def identify(
     unknown = [k for k in fit if k not in KINDS]
     if unknown:
         raise SpecError("--fit", "fit", unknown[0], f"expected some of {', '.join(KINDS)}")
+    if resolution not in ("auto", "region"):
+        raise SpecError("--resolution", "resolution", resolution, "expected auto or region")
     if not 0 < max_se <= 1:
         raise SpecError("--max-se", "max_se", max_se, "expected a share > 0 and <= 1")
     files = tuple(f for log in logs for f in log.files)
@@ -598,6 +603,19 @@ def identify(
     problem = _Problem(design, logs, runs, use_force, usable_cpus() if nthread is None else nthread)
     base = problem.base
     params = _initial_parameters(problem.design, base, {r.plate for r in runs}, fit)
+    regions = _regions(problem.design)
+    if resolution == "region":  # one factor per region from the start: a smaller, faster fit
+        by_region: dict[tuple[str, str], list[Parameter]] = {}
+        others = []
+        for p in params:
+            if p.kind in _JOINT_KINDS:
+                by_region.setdefault((p.kind, _region_of(regions, p.members[0])), []).append(p)
+            else:
+                others.append(p)
+        params = [
+            _group(ms, f"{region} ({', '.join(m.label for m in ms)})")
+            for (_, region), ms in by_region.items()
+        ] + others
     if problem.n_residuals <= len(params):
         raise FitError(
             f"{where}: {problem.n_residuals} logged values for {len(params)} parameters: too little data"
@@ -611,7 +629,10 @@ def identify(
     )
     jac0 = problem.jacobian(params, x0)
     chi2_start = float(np.sum(problem.residuals(params, [x0])[0] ** 2))
-    fitted, dropped = _resolve(params, jac0, x0, _regions(problem.design), max_se)
+    if resolution == "region":
+        fitted, dropped = _resolve_final(params, jac0, x0, list(params), [], max_se)
+    else:
+        fitted, dropped = _resolve(params, jac0, x0, regions, max_se)
     missing = [g for g in dropped if g.kind in REQUIRED]
     if missing and not allow_undetermined:
         g = missing[0]

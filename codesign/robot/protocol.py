@@ -39,6 +39,7 @@ __all__ = [
     "COMMISSIONING",
     "ProtocolStep",
     "RECORD",
+    "SHORT",
     "protocol_duration_s",
     "protocol_rows",
     "simulate_protocol",
@@ -90,6 +91,14 @@ COMMISSIONING: tuple[ProtocolStep, ...] = (
         60.0, 0.5, 3, 1, 2, 10.0, 103,
     ),
 )  # fmt: skip
+
+
+#: A short protocol (3 s logged: one slow and one fast sweep from one posture each, no plate
+#: struck): what a quick validation and the tests fit; the plates' parameters are not in it.
+SHORT: tuple[ProtocolStep, ...] = (
+    ProtocolStep("slow_sweep", COMMISSIONING[0].purpose, 60.0, 2.0, 1, 1, 1, 10.0, 101),
+    ProtocolStep("fast_sweep", COMMISSIONING[2].purpose, 60.0, 0.5, 2, 1, 1, 10.0, 103),
+)
 
 
 def step_design(morph: Morphology, step: ProtocolStep) -> Morphology:

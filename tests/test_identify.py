@@ -1,0 +1,191 @@
+"""Identifying the body from protocol logs (codesign.robot.identify, codesign.sim.replay,
+codesign.robot.protocol, ``codesign logs identify``), at reduced size: one half-second run from
+rest, region-level fits."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codesign.app.cli import main
+from codesign.design.changes import with_changes
+from codesign.design.spec import JOINT_NAMES, default_morphology, load_morphology
+from codesign.exceptions import SpecError
+from codesign.robot.identify import FitError, identify, read_log_folders
+from codesign.robot.protocol import (
+    COMMISSIONING,
+    ProtocolStep,
+    protocol_duration_s,
+    protocol_rows,
+    simulate_protocol,
+)
+from codesign.sim.model import build
+from codesign.sim.replay import replay, rest_state
+from codesign.sim.simulate import acquire
+
+#: One run: a fast sweep of one period of 0.5 s from one posture, plate 0.
+TINY = (ProtocolStep("tiny", "test", 60.0, 0.5, 1, 1, 1, 10.0, 7),)
+
+
+@pytest.fixture(scope="module")
+def design():
+    return with_changes(default_morphology(), {"environment.class_set": "three"})
+
+
+@pytest.fixture(scope="module")
+def truth(design):
+    # A stiffer cranial and a softer caudal region than the sheet: what the fit must find.
+    s = np.array(design.joints.stiffness_Nm_per_rad)
+    s[:4] *= 1.2
+    s[4:] *= 0.85  # the design's two regions: cranial C2-C5, caudal C6-C18
+    d = np.array(design.joints.damping_Nms_per_rad) * 1.15
+    return with_changes(
+        design,
+        {"joints": {"layout": "per_joint", "stiffness_Nm_per_rad": list(s), "damping_Nms_per_rad": list(d)}},
+    )
+
+
+@pytest.fixture(scope="module")
+def logs(truth, tmp_path_factory):
+    out = tmp_path_factory.mktemp("protocol")
+    return simulate_protocol(truth, out, TINY, nthread=1)
+
+
+def test_replay_of_the_exact_command_matches_the_acquisition(design):
+    """The fast path (replay of a sampled command from a rest state) against the acquisition
+    itself: noise off, the same posture, the command eq. input sampled at f_s."""
+    d = with_changes(
+        design,
+        {"noise.enabled": False, "acquisition.n_washout": 0, "acquisition.n_periods": 1,
+         "acquisition.n_initial_states": 1, "acquisition.initial_angle_spread_deg": 8.0, "input.period_s": 0.5},
+    )  # fmt: skip
+    rec = acquire(d, n_classes=1, quantized=False, nthread=1)
+    built = build(d)
+    t = np.arange(d.samples_per_period) / d.sensors.sampling_rate_Hz
+    from codesign.sim.simulate import control_signal
+
+    u = control_signal(d, t)
+    init = rest_state(built, rec.initial_qpos_rad[0], float(u[0]))
+    out = replay(d, [built.models[0]], init[None], u[None], nthread=1)
+    joints = slice(0, len(JOINT_NAMES))
+    # The command is interpolated between samples (a cosine of 0.5 s: 1e-5 of its amplitude).
+    assert np.abs(out[0, :, joints] - rec.data[0, 0, 0, :, joints]).max() < 2e-4
+
+
+def test_the_protocol_is_what_the_sheet_prints(design):
+    rows = protocol_rows(design)
+    assert [r["step"] for r in rows] == [s.name for s in COMMISSIONING]
+    assert protocol_duration_s(design) == pytest.approx(sum(r["duration_s"] for r in rows))
+    assert protocol_duration_s(design) == pytest.approx(13.0)
+
+
+def test_logs_of_the_protocol_are_robot_logs(logs):
+    (folder,) = logs
+    assert sorted(p.name for p in Path(folder).iterdir()) == ["design.toml", "log.toml", "plate0_run0.csv"]
+    (log,) = read_log_folders(logs)
+    assert log.runs[0].time_s.size == 350
+
+
+def test_a_region_fit_recovers_the_true_body(design, truth, logs):
+    ident = identify(
+        read_log_folders(logs), design, fit=("stiffness", "damping"), resolution="region", nthread=1,
+        max_evaluations=20,
+    )  # fmt: skip
+    by = {e.field: e for e in ident.estimates}
+    for k, j in enumerate(JOINT_NAMES):
+        for attr in ("stiffness_Nm_per_rad", "damping_Nms_per_rad"):
+            e = by[f"joints.{attr}[{j}]"]
+            true = getattr(truth.joints, attr)[k]
+            assert e.resolution.startswith("region")
+            assert abs(e.value / true - 1) < 0.10, (j, attr, e.value, true)
+            assert 0 < e.se < 0.1 * e.value
+    assert ident.chi2 < 0.1 * ident.chi2_start
+    assert ident.measured.joints.layout == "per_joint"
+    # Same logs, same numbers.
+    again = identify(
+        read_log_folders(logs), design, fit=("stiffness", "damping"), resolution="region", nthread=1,
+        max_evaluations=20,
+    )  # fmt: skip
+    assert [e.value for e in again.estimates] == [e.value for e in ident.estimates]
+
+
+def test_a_fit_without_the_budget_to_converge_is_refused(design, logs):
+    with pytest.raises(FitError, match="did not converge within 1 evaluations"):
+        identify(
+            read_log_folders(logs),
+            design,
+            fit=("stiffness",),
+            resolution="region",
+            nthread=1,
+            max_evaluations=1,
+        )
+
+
+def test_too_little_data_names_the_field(design, logs, tmp_path):
+    # The first 12 rows of the run (17 ms) cannot give a region's stiffness to 0.1 %.
+    src = Path(logs[0])
+    short = tmp_path / "short"
+    short.mkdir()
+    for name in ("log.toml", "design.toml"):
+        (short / name).write_text((src / name).read_text())
+    lines = (src / "plate0_run0.csv").read_text().splitlines()
+    (short / "plate0_run0.csv").write_text("\n".join(lines[:13]) + "\n")
+    with pytest.raises(FitError, match=r"joints\.stiffness_Nm_per_rad\[.*\]: not determined by these logs"):
+        identify(
+            read_log_folders([short]), design, fit=("stiffness",), resolution="region", nthread=1, max_se=1e-3
+        )
+
+
+def test_logs_without_joint_angles_are_refused(design, logs, tmp_path):
+    src = Path(logs[0])
+    bad = tmp_path / "forces"
+    bad.mkdir()
+    (bad / "log.toml").write_text((src / "log.toml").read_text())
+    lines = (src / "plate0_run0.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    keep = [i for i, h in enumerate(header) if not h.endswith("_deg") or h == "motor_deg"]
+    (bad / "run.csv").write_text("\n".join(",".join(r.split(",")[i] for i in keep) for r in lines) + "\n")
+    with pytest.raises(SpecError, match="expected the 17 joint angles"):
+        identify(read_log_folders([bad]), design, fit=("stiffness",), nthread=1)
+
+
+def test_the_cli_writes_a_spec_every_command_takes(design, logs, tmp_path, capsys):
+    spec = tmp_path / "design.toml"
+    from codesign.serialize import dump_toml
+
+    spec.write_text(dump_toml(dict(design.raw)))
+    out = tmp_path / "measured.toml"
+    args = ["logs", "identify", str(logs[0]), "--design", str(spec), "--out", str(out), "--fit", "stiffness",
+            "--resolution", "region", "--no-force"]  # fmt: skip
+    assert main(args) == 0
+    measured = load_morphology(out)
+    assert measured.name == f"{design.name}_measured"
+    assert "joints.stiffness_Nm_per_rad[C2]" in capsys.readouterr().out
+    text = out.read_text()
+    assert text.startswith("# Identified by codesign logs identify")
+    # A bad kind: one line, exit 2, nothing written.
+    out2 = tmp_path / "never.toml"
+    assert main([*args[:6], str(out2), "--fit", "elasticity"]) == 2
+    assert "expected some of stiffness" in capsys.readouterr().err
+    assert not out2.exists()
+
+
+def test_identify_refuses_a_folder_as_output(logs, tmp_path, capsys):
+    assert main(["logs", "identify", str(logs[0]), "--design", str(Path(logs[0]) / "design.toml"), "--out",
+                 str(tmp_path)]) == 2  # fmt: skip
+    assert "is a folder" in capsys.readouterr().err
+
+
+def test_the_true_body_is_drawn_per_joint_from_the_parts_bands(design):
+    from codesign.app.hardware.commissioning import draw_true_body
+    from codesign.parts.mapping import given_motion, map_design
+
+    b = map_design(design, given_motion(design, 0.1), mould_policy="joint")
+    a, c = draw_true_body(b, 1), draw_true_body(b, 1)
+    assert a.joints == c.joints  # same seed, same body
+    ratio = np.array(a.joints.stiffness_Nm_per_rad) / [j.predicted_stiffness for j in b.joints]
+    assert np.ptp(ratio) > 0.05  # every pad its own cast
+    assert all(math.isfinite(x) and x > 0 for x in a.joints.friction_Nm if x)
