@@ -12,7 +12,7 @@ import pytest
 
 from codesign.app.cli import main
 from codesign.design.changes import with_changes
-from codesign.design.spec import JOINT_NAMES, default_morphology, load_morphology
+from codesign.design.spec import JOINT_NAMES, Morphology, default_morphology, load_morphology
 from codesign.exceptions import SpecError
 from codesign.robot.identify import FitError, identify, read_log_folders
 from codesign.robot.protocol import (
@@ -31,12 +31,12 @@ TINY = (ProtocolStep("tiny", "test", 60.0, 0.5, 1, 1, 1, 10.0, 7),)
 
 
 @pytest.fixture(scope="module")
-def design():
+def design() -> Morphology:
     return with_changes(default_morphology(), {"environment.class_set": "three"})
 
 
 @pytest.fixture(scope="module")
-def truth(design):
+def truth(design: Morphology) -> Morphology:
     # A stiffer cranial and a softer caudal region than the sheet: what the fit must find.
     s = np.array(design.joints.stiffness_Nm_per_rad)
     s[:4] *= 1.2
@@ -49,12 +49,12 @@ def truth(design):
 
 
 @pytest.fixture(scope="module")
-def logs(truth, tmp_path_factory):
+def logs(truth: Morphology, tmp_path_factory: pytest.TempPathFactory) -> list[Path]:
     out = tmp_path_factory.mktemp("protocol")
     return simulate_protocol(truth, out, TINY, nthread=1)
 
 
-def test_replay_of_the_exact_command_matches_the_acquisition(design):
+def test_replay_of_the_exact_command_matches_the_acquisition(design: Morphology) -> None:
     """The fast path (replay of a sampled command from a rest state) against the acquisition
     itself: noise off, the same posture, the command eq. input sampled at f_s."""
     d = with_changes(
@@ -75,21 +75,21 @@ def test_replay_of_the_exact_command_matches_the_acquisition(design):
     assert np.abs(out[0, :, joints] - rec.data[0, 0, 0, :, joints]).max() < 2e-4
 
 
-def test_the_protocol_is_what_the_sheet_prints(design):
+def test_the_protocol_is_what_the_sheet_prints(design: Morphology) -> None:
     rows = protocol_rows(design)
     assert [r["step"] for r in rows] == [s.name for s in COMMISSIONING]
     assert protocol_duration_s(design) == pytest.approx(sum(r["duration_s"] for r in rows))
     assert protocol_duration_s(design) == pytest.approx(13.0)
 
 
-def test_logs_of_the_protocol_are_robot_logs(logs):
+def test_logs_of_the_protocol_are_robot_logs(logs: list[Path]) -> None:
     (folder,) = logs
     assert sorted(p.name for p in Path(folder).iterdir()) == ["design.toml", "log.toml", "plate0_run0.csv"]
     (log,) = read_log_folders(logs)
     assert log.runs[0].time_s.size == 350
 
 
-def test_a_region_fit_recovers_the_true_body(design, truth, logs):
+def test_a_region_fit_recovers_the_true_body(design: Morphology, truth: Morphology, logs: list[Path]) -> None:
     ident = identify(
         read_log_folders(logs), design, fit=("stiffness", "damping"), resolution="region", nthread=1,
         max_evaluations=20,
@@ -112,7 +112,7 @@ def test_a_region_fit_recovers_the_true_body(design, truth, logs):
     assert [e.value for e in again.estimates] == [e.value for e in ident.estimates]
 
 
-def test_a_fit_without_the_budget_to_converge_is_refused(design, logs):
+def test_a_fit_without_the_budget_to_converge_is_refused(design: Morphology, logs: list[Path]) -> None:
     with pytest.raises(FitError, match="did not converge within 1 evaluations"):
         identify(
             read_log_folders(logs),
@@ -124,7 +124,7 @@ def test_a_fit_without_the_budget_to_converge_is_refused(design, logs):
         )
 
 
-def test_too_little_data_names_the_field(design, logs, tmp_path):
+def test_too_little_data_names_the_field(design: Morphology, logs: list[Path], tmp_path: Path) -> None:
     # The first 12 rows of the run (17 ms) cannot give a region's stiffness to 0.1 %.
     src = Path(logs[0])
     short = tmp_path / "short"
@@ -139,7 +139,7 @@ def test_too_little_data_names_the_field(design, logs, tmp_path):
         )
 
 
-def test_logs_without_joint_angles_are_refused(design, logs, tmp_path):
+def test_logs_without_joint_angles_are_refused(design: Morphology, logs: list[Path], tmp_path: Path) -> None:
     src = Path(logs[0])
     bad = tmp_path / "forces"
     bad.mkdir()
@@ -152,7 +152,9 @@ def test_logs_without_joint_angles_are_refused(design, logs, tmp_path):
         identify(read_log_folders([bad]), design, fit=("stiffness",), nthread=1)
 
 
-def test_the_cli_writes_a_spec_every_command_takes(design, logs, tmp_path, capsys):
+def test_the_cli_writes_a_spec_every_command_takes(
+    design: Morphology, logs: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     spec = tmp_path / "design.toml"
     from codesign.serialize import dump_toml
 
@@ -173,13 +175,15 @@ def test_the_cli_writes_a_spec_every_command_takes(design, logs, tmp_path, capsy
     assert not out2.exists()
 
 
-def test_identify_refuses_a_folder_as_output(logs, tmp_path, capsys):
+def test_identify_refuses_a_folder_as_output(
+    logs: list[Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["logs", "identify", str(logs[0]), "--design", str(Path(logs[0]) / "design.toml"), "--out",
                  str(tmp_path)]) == 2  # fmt: skip
     assert "is a folder" in capsys.readouterr().err
 
 
-def test_the_true_body_is_drawn_per_joint_from_the_parts_bands(design):
+def test_the_true_body_is_drawn_per_joint_from_the_parts_bands(design: Morphology) -> None:
     from codesign.app.hardware.commissioning import draw_true_body
     from codesign.parts.mapping import given_motion, map_design
 

@@ -664,10 +664,10 @@ def identify(
             "the design"
         )
     x = result.x
-    n, p = problem.n_residuals, len(fitted)
+    n, n_par = problem.n_residuals, len(fitted)
     chi2 = float(2 * result.cost)
     final_jac = problem.jacobian(fitted, x)
-    cov, se = _standard_errors(final_jac, chi2 / max(1, n - p))
+    cov, se = _standard_errors(final_jac, chi2 / max(1, n - n_par))
     sv = np.linalg.svd(final_jac / np.maximum(np.linalg.norm(final_jac, axis=0), 1e-300), compute_uv=False)
     condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     measured_name = name or f"{design.name}_measured"
