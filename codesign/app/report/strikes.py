@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 
 from codesign.app.report.results import Row
+from codesign.sim.simulate import STRIKE_GAP_S
 from codesign.store.record import PEAK_FORCE
 
 __all__ = [
@@ -56,7 +57,7 @@ class Strikes(NamedTuple):
 
 
 def first_strikes(
-    beak_tip_m: np.ndarray, contact: np.ndarray, f_s: float, min_free_s: float = 0.01
+    beak_tip_m: np.ndarray, contact: np.ndarray, f_s: float, min_free_s: float = STRIKE_GAP_S
 ) -> Strikes:
     """Collision time and impact speed of each trajectory.
 
@@ -66,7 +67,10 @@ def first_strikes(
       contact: (..., n_sample) beak-plate contacts (count; > 0 touching) at the same samples.
       f_s: sampling rate [Hz].
       min_free_s: the free flight [s] a strike needs before it: a contact that resumes sooner
-        is the same contact (a beak resting or chattering on the plate), not a collision.
+        is the same contact (a beak resting, chattering or bouncing on the plate), not a
+        collision. Default :data:`codesign.sim.simulate.STRIKE_GAP_S` (0.05 s), the gap by
+        which :mod:`codesign.sim.strikes` and the evaluation count strikes, so that the report's
+        collision times are the evaluation's.
 
     The onset is the first sample k >= 1 in contact after ceil(min_free_s f_s) samples (at
     least one) without; the speed is |x(k-1) - x(k-2)| f_s, the last interval the beak flies
