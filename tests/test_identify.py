@@ -193,3 +193,20 @@ def test_the_true_body_is_drawn_per_joint_from_the_parts_bands(design: Morpholog
     ratio = np.array(a.joints.stiffness_Nm_per_rad) / [j.predicted_stiffness for j in b.joints]
     assert np.ptp(ratio) > 0.05  # every pad its own cast
     assert all(math.isfinite(x) and x > 0 for x in a.joints.friction_Nm if x)
+
+
+def test_a_replay_states_its_memory_before_allocating(monkeypatch: pytest.MonkeyPatch) -> None:
+    from codesign.exceptions import ResourceLimitError
+    from codesign.sim.replay import replay_memory_bytes
+    from codesign.sim.simulate import MEMORY_LIMIT_ENV
+
+    morph = default_morphology()
+    built = build(morph)
+    n_sample = 10**6  # 24 min of logs at 700 Hz for 4 candidates: about 1.2 GB of channels
+    monkeypatch.setenv(MEMORY_LIMIT_ENV, str(10**9))
+    assert replay_memory_bytes(4, n_sample, 19) > 10**9
+    with pytest.raises(
+        ResourceLimitError,
+        match="the replay of 4 logged trajectories of design 'paper_best' needs about 1.35 GB",
+    ):
+        replay(morph, [built.models[0]] * 4, np.zeros((4, 1)), np.zeros((4, n_sample)))

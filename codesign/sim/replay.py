@@ -24,9 +24,9 @@ from codesign.design.spec import Morphology
 from codesign.exceptions import SimulationDiverged
 from codesign.sim import noise as noise_model
 from codesign.sim.model import BuiltModel
-from codesign.sim.simulate import MAX_JOINT_SPEED_RAD_S, raw_channels
+from codesign.sim.simulate import MAX_JOINT_SPEED_RAD_S, check_memory, raw_channels
 
-__all__ = ["rest_state", "replay"]
+__all__ = ["rest_state", "replay", "replay_memory_bytes"]
 
 #: What one rollout call's state and sensor buffers may hold [bytes]: the samples per call are
 #: chosen so that nbatch x samples x substeps x (nstate + nsensordata) x 8 B stays below it.
@@ -50,6 +50,13 @@ def rest_state(built: BuiltModel, qpos_rad: np.ndarray, spool_m: float) -> np.nd
     state = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, state, spec)
     return state
+
+
+def replay_memory_bytes(nbatch: int, n_sample: int, n_channel: int) -> int:
+    """An upper estimate [bytes] of :func:`replay`'s peak: its channels (float64), twice (the
+    result and the fit's copy of it), and a rollout chunk's states, sensordata and controls
+    (about :data:`CHUNK_BYTES`, twice with the controls and the sensor's pass)."""
+    return 2 * nbatch * n_sample * n_channel * 8 + 2 * CHUNK_BYTES
 
 
 def replay(
@@ -83,6 +90,7 @@ def replay(
     Raises:
       SimulationDiverged: NaN or a joint faster than the runaway limit, naming the trajectory
         (its index as the initial state) and the step.
+      ResourceLimitError: :func:`replay_memory_bytes` above the memory limit, before allocating.
     """
     nbatch, n_sample = command_m.shape
     sub = morph.acquisition.substeps
@@ -91,6 +99,12 @@ def replay(
     dt = model.opt.timestep
     t_sample = np.arange(n_sample) / f_s
     n_ch = len(morph.sensors.channel_names)
+    check_memory(
+        replay_memory_bytes(nbatch, n_sample, n_ch),
+        f"the replay of {nbatch} logged trajectories of design {morph.name!r}",
+        f"{nbatch} trajectories x {n_sample} samples x {n_ch} channels, rollout chunks of "
+        f"{CHUNK_BYTES // 2**20} MiB",
+    )
     out = np.empty((nbatch, n_sample, n_ch))
     sensor = noise_model.force_sensor(morph) if sensed_force else None
     sensor_state = None if sensor is None else sensor.start(nbatch)
