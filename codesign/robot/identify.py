@@ -56,6 +56,7 @@ __all__ = [
     "LoggedRun",
     "Parameter",
     "MIN_ROWS",
+    "ACF_LAGS",
     "identify",
     "measured_toml",
     "prepare_runs",
@@ -85,6 +86,10 @@ MIN_ROWS = 10
 _STEP_LOG = 0.01
 _FRICTION_SCALE_NM = 0.01
 _STEP_ABS = 0.1
+#: The lags [samples] of :attr:`Identification.residual_autocorrelation`.
+ACF_LAGS = (1, 5, 25)
+#: Finite-difference step of a run's start posture: one joint noise level (0.033 deg for the AS5600).
+_STEP_START = 1.0
 #: The paper contact's fields for the plate kinds.
 _PAPER_FIELDS = {
     "plate_stiffness": ("1/s^2", "environment.contact_stiffness_per_s2"),
@@ -227,10 +232,23 @@ class Identification:
     files: tuple[str, ...]
     seconds: float = 0.0
     covariance: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    #: (n_run, 17) [rad]: each run's fitted start posture less its first logged row ((n_run, 0)
+    #: when the start was not fitted).
+    start_offset_rad: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+    #: The residuals' autocorrelation at the optimum at the lags :data:`ACF_LAGS` [samples]
+    #: (the median over channels and runs): about 0 when only sensor noise is left, which is
+    #: what the standard errors assume; well above it, the model misses something in time (an
+    #: unfitted parameter, a start, a delay) and the errors are too small.
+    residual_autocorrelation: tuple[float, ...] = (math.nan,) * 3
+
+    @property
+    def n_fitted(self) -> int:
+        """Every fitted coordinate: the body's and the runs' start postures."""
+        return len(self.parameters) + self.start_offset_rad.size
 
     @property
     def reduced_chi2(self) -> float:
-        return self.chi2 / max(1, self.n_residuals - len(self.parameters))
+        return self.chi2 / max(1, self.n_residuals - self.n_fitted)
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -250,6 +268,10 @@ class Identification:
             "not_determined": list(self.not_determined),
             "files": list(self.files),
             "seconds": self.seconds,
+            "start_offset_deg": np.degrees(self.start_offset_rad).tolist(),
+            "residual_autocorrelation": {
+                str(lag): a for lag, a in zip(ACF_LAGS, self.residual_autocorrelation, strict=True)
+            },
         }
 
 
@@ -335,7 +357,12 @@ def _noise_levels(design: Morphology, channels: tuple[str, ...], log: RobotLog |
 
 
 class _Problem:
-    """The residuals of candidate parameter vectors, every candidate x run in one batched replay."""
+    """The residuals of candidates, every candidate x run in one batched replay.
+
+    A candidate is the body's coordinates ``x`` (p,) and each run's start offset ``dq``
+    (n_run, 17) in joint noise levels: the run is replayed from its first logged posture plus
+    ``dq x sigma_joint``. Residual blocks are cached per (x, run, that run's offset), so that a
+    start coordinate's Jacobian column replays only its own run."""
 
     def __init__(
         self,
@@ -361,69 +388,138 @@ class _Problem:
         self.runs = list(runs)
         self.targets = [r.channels[:, pick] / sigma for r in runs]
         self.sigma = sigma
+        #: The joint angles' noise level [rad]: the unit of the start coordinates.
+        self.sigma_joint = float(sigma[0])
         self.base = _base(self.design)
         self.nthread = nthread
         self.n_residuals = sum(t.size for t in self.targets)
-        self.cache: dict[bytes, np.ndarray] = {}
+        self.cache: dict[tuple[bytes, int, bytes], np.ndarray] = {}
         self.n_evaluations = 0
+        self._zero = np.zeros((len(self.runs), len(JOINT_NAMES)))
+
+    @property
+    def n_start(self) -> int:
+        """The start coordinates: 17 per run."""
+        return self._zero.size
 
     def morphology(self, params: Sequence[Parameter], x: np.ndarray, source: str | None = None) -> Morphology:
         return with_changes(self.design, _changes(self.design, _values(self.base, params, x)), source)
 
-    def residuals(self, params: Sequence[Parameter], xs: Sequence[np.ndarray]) -> list[np.ndarray]:
-        """The residual vector of each candidate ``xs[i]`` (N,), in noise levels."""
+    def _blocks(
+        self, params: Sequence[Parameter], wanted: Sequence[tuple[np.ndarray, int, np.ndarray]]
+    ) -> list[np.ndarray]:
+        """The residual block (n_sample x n_channel,) of each (x, run k, its offset dq_k (17,))."""
         from codesign.sim.model import build
         from codesign.sim.replay import replay, rest_state
 
-        todo = [x for x in xs if x.tobytes() not in self.cache]
+        keys = [(x.tobytes(), k, dq.tobytes()) for x, k, dq in wanted]
+        todo: dict[tuple[bytes, int, bytes], tuple[np.ndarray, int, np.ndarray]] = {}
+        for key, item in zip(keys, wanted, strict=True):
+            if key not in self.cache:
+                todo.setdefault(key, item)
         if todo:
-            builds = [build(self.morphology(params, x)) for x in todo]
-            by_length: dict[int, list[int]] = {}
-            for k, r in enumerate(self.runs):
-                by_length.setdefault(r.channels.shape[0], []).append(k)
-            sims: dict[tuple[int, int], np.ndarray] = {}
-            for ks in by_length.values():
-                models, inits, commands, keys = [], [], [], []
-                for c, b in enumerate(builds):
-                    for k in ks:
-                        r = self.runs[k]
-                        models.append(b.models[r.plate])
-                        inits.append(rest_state(b, r.q0_rad, float(r.command_m[0])))
-                        commands.append(r.command_m)
-                        keys.append((c, k))
+            builds: dict[bytes, Any] = {}
+            for x, _, _ in todo.values():
+                if x.tobytes() not in builds:
+                    builds[x.tobytes()] = build(self.morphology(params, x))
+            by_length: dict[int, list[tuple[bytes, int, bytes]]] = {}
+            for key in todo:
+                by_length.setdefault(self.runs[key[1]].channels.shape[0], []).append(key)
+            for group in by_length.values():
+                models, inits, commands = [], [], []
+                for key in group:
+                    _, k, dq = todo[key]
+                    b, r = builds[key[0]], self.runs[k]
+                    models.append(b.models[r.plate])
+                    inits.append(rest_state(b, r.q0_rad + dq * self.sigma_joint, float(r.command_m[0])))
+                    commands.append(r.command_m)
                 out = replay(self.design, models, np.array(inits), np.array(commands), nthread=self.nthread)
-                for key, y in zip(keys, out, strict=True):
-                    sims[key] = y
-            for c, x in enumerate(todo):
-                res = np.concatenate(
-                    [(sims[(c, k)] / self.sigma - self.targets[k]).ravel() for k in range(len(self.runs))]
-                )
-                self.cache[x.tobytes()] = res
-            self.n_evaluations += len(todo)
-        return [self.cache[x.tobytes()] for x in xs]
+                for key, y in zip(group, out, strict=True):
+                    self.cache[key] = (y / self.sigma - self.targets[key[1]]).ravel()
+            self.n_evaluations += math.ceil(len(todo) / len(self.runs))
+        return [self.cache[key] for key in keys]
 
-    def jacobian(self, params: Sequence[Parameter], x: np.ndarray) -> np.ndarray:
+    def residuals(
+        self, params: Sequence[Parameter], xs: Sequence[np.ndarray], dqs: Sequence[np.ndarray] | None = None
+    ) -> list[np.ndarray]:
+        """The residual vector (N,) of each candidate ``xs[i]`` with start offsets ``dqs[i]``
+        (n_run, 17) [joint noise levels; default 0], in noise levels."""
+        dqs = [self._zero] * len(xs) if dqs is None else dqs
+        n_run = len(self.runs)
+        wanted = [(x, k, dq[k]) for x, dq in zip(xs, dqs, strict=True) for k in range(n_run)]
+        blocks = self._blocks(params, wanted)
+        return [np.concatenate(blocks[i * n_run : (i + 1) * n_run]) for i in range(len(xs))]
+
+    def jacobian(
+        self, params: Sequence[Parameter], x: np.ndarray, dq: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Forward differences at (x, dq): the body's columns (N, p) and the start coordinates'
+        (N, 17 n_run), run k's joint j at column 17 k + j (zero outside run k's rows). The
+        start columns replay only their own run: 17 run replays each, not 17 x n_run."""
+        dq = self._zero if dq is None else dq
         steps = np.array([_STEP_ABS if p.absolute else _STEP_LOG for p in params])
         xs = [x] + [x + steps[i] * np.eye(len(x))[i] for i in range(len(x))]
-        res = self.residuals(params, xs)
+        res = self.residuals(params, xs, [dq] * len(xs))
+        body = np.stack([(res[i + 1] - res[0]) / steps[i] for i in range(len(x))], axis=1).reshape(
+            res[0].size, len(x)
+        )
+        n_run, n_j = dq.shape
+        wanted = []
+        for k in range(n_run):
+            for j in range(n_j):
+                d = dq[k].copy()
+                d[j] += _STEP_START
+                wanted.append((x, k, d))
+        blocks = self._blocks(params, wanted)
+        start = np.zeros((res[0].size, n_run * n_j))
+        row = 0
+        for k in range(n_run):
+            n = self.targets[k].size
+            base = res[0][row : row + n]
+            for j in range(n_j):
+                start[row : row + n, k * n_j + j] = (blocks[k * n_j + j] - base) / _STEP_START
+            row += n
         LOGGER.info(
-            "identify: Jacobian of %d parameters, chi^2 %.6g (%d evaluations so far)",
-            len(x), float(res[0] @ res[0]), self.n_evaluations,
+            "identify: Jacobian of %d parameters and %d start coordinates, chi^2 %.6g (%d evaluations)",
+            len(x), start.shape[1], float(res[0] @ res[0]), self.n_evaluations,
         )  # fmt: skip
-        return np.stack([(res[i + 1] - res[0]) / steps[i] for i in range(len(x))], axis=1)
+        return body, start
 
 
-def _standard_errors(jac: np.ndarray, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
-    """The covariance (p, p) of the coordinates from the Jacobian of noise-normalised residuals,
-    times ``scale`` (the residuals' variance), and the standard errors (p,); a direction the
-    data do not see at all gets an infinite error."""
-    fisher = jac.T @ jac
+def _standard_errors(
+    jac: np.ndarray, scale: float = 1.0, nuisance: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The covariance (p, p) of the coordinates from the Jacobian (N, p) of noise-normalised
+    residuals, times ``scale`` (the residuals' variance), and the standard errors (p,); a
+    direction the data do not see at all gets an infinite error. ``nuisance`` (N, q): the
+    Jacobian of coordinates fitted alongside (the runs' start postures), whose uncertainty the
+    returned covariance includes: the (p, p) block of the joint inverse, not the inverse of the
+    (p, p) block."""
+    p = jac.shape[1]
+    full = jac if nuisance is None or nuisance.shape[1] == 0 else np.hstack([jac, nuisance])
+    fisher = full.T @ full
     d = np.sqrt(np.maximum(np.diag(fisher), 1e-300))
     scaled = fisher / np.outer(d, d)
-    cov = np.linalg.pinv(scaled, rcond=1e-12, hermitian=True) / np.outer(d, d) * scale
+    cov = (np.linalg.pinv(scaled, rcond=1e-12, hermitian=True) / np.outer(d, d) * scale)[:p, :p]
     se = np.sqrt(np.maximum(np.diag(cov), 0.0))
-    se[np.diag(fisher) <= 1e-300] = np.inf
+    se[np.diag(fisher)[:p] <= 1e-300] = np.inf
     return cov, se
+
+
+def _autocorrelation(res: np.ndarray, shapes: Sequence[tuple[int, ...]]) -> tuple[float, ...]:
+    """The median over runs and channels of the residuals' autocorrelation at :data:`ACF_LAGS`
+    (``res`` (N,): the runs' (n_sample, n_channel) blocks one after the other)."""
+    out: list[list[float]] = [[] for _ in ACF_LAGS]
+    row = 0
+    for n_sample, n_ch in shapes:
+        r = res[row : row + n_sample * n_ch].reshape(n_sample, n_ch)
+        row += n_sample * n_ch
+        r = r - r.mean(axis=0)
+        var = np.maximum((r * r).sum(axis=0), 1e-300)
+        for i, lag in enumerate(ACF_LAGS):
+            if lag < n_sample:
+                out[i] += list((r[lag:] * r[:-lag]).sum(axis=0) / var)
+    return tuple(float(np.median(v)) if v else math.nan for v in out)
 
 
 def _regions(design: Morphology) -> dict[str, tuple[str, ...]]:
@@ -502,9 +598,11 @@ def _resolve(
     x0: np.ndarray,
     regions: dict[str, tuple[str, ...]],
     max_se: float,
+    nuisance: np.ndarray | None = None,
 ) -> tuple[list[Parameter], list[Parameter]]:
-    """Tie what the data cannot separate into regions; returns (fitted, not determined)."""
-    _, se = _standard_errors(jac)
+    """Tie what the data cannot separate into regions; returns (fitted, not determined).
+    ``nuisance``: the start coordinates' Jacobian, whose uncertainty the errors include."""
+    _, se = _standard_errors(jac, nuisance=nuisance)
     keep: list[Parameter] = []
     weak: dict[tuple[str, str, bool], list[Parameter]] = {}
     for i, p in enumerate(params):
@@ -515,7 +613,7 @@ def _resolve(
     for (_, region, _), members in weak.items():
         label = members[0].label if len(members) == 1 else f"{region} ({', '.join(m.label for m in members)})"
         keep.append(_group(members, label))
-    return _resolve_final(params, jac, x0, keep, [], max_se)
+    return _resolve_final(params, jac, x0, keep, [], max_se, nuisance)
 
 
 def _resolve_final(
@@ -525,11 +623,12 @@ def _resolve_final(
     fitted: list[Parameter],
     dropped: list[Parameter],
     max_se: float,
+    nuisance: np.ndarray | None = None,
 ) -> tuple[list[Parameter], list[Parameter]]:
     """Drop undetermined coordinates one at a time until the rest are all determined."""
     while fitted:
         g_jac = _grouped_jacobian(jac, params, fitted)
-        _, gse = _standard_errors(g_jac)
+        _, gse = _standard_errors(g_jac, nuisance=nuisance)
         gx0 = np.array([_group_x0(params, x0, g) for g in fitted])
         rel = np.array([_relative(g, gse[i], gx0[i]) for i, g in enumerate(fitted)])
         if rel.max() <= max_se:
@@ -560,6 +659,7 @@ def identify(
     resolution: str = "auto",
     nthread: int | None = None,
     name: str | None = None,
+    fit_start: bool = True,
 ) -> Identification:
     """Fit ``design``'s parameters of the kinds ``fit`` (:data:`KINDS`) to protocol ``logs``.
 
@@ -577,6 +677,10 @@ def identify(
         ``region`` (one factor per region and kind from the start: fewer rollouts).
       nthread: rollout threads (default: the CPUs this process may use).
       name: the measured design's name (default ``<design>_measured``).
+      fit_start: fit each run's start posture (17 angles per run) alongside the body, as
+        nuisance coordinates whose uncertainty the body's standard errors include; False
+        replays every run from its first logged row as it is (its encoder noise and
+        quantization then bias the body and the errors do not know it).
 
     Raises:
       SpecError: bad logs (:func:`prepare_runs`), an unknown kind.
@@ -627,12 +731,13 @@ def identify(
         problem.n_residuals,
         len(params),
     )
-    jac0 = problem.jacobian(params, x0)
+    jac0, start0 = problem.jacobian(params, x0)
+    nuisance0 = start0 if fit_start else None
     chi2_start = float(np.sum(problem.residuals(params, [x0])[0] ** 2))
     if resolution == "region":
-        fitted, dropped = _resolve_final(params, jac0, x0, list(params), [], max_se)
+        fitted, dropped = _resolve_final(params, jac0, x0, list(params), [], max_se, nuisance0)
     else:
-        fitted, dropped = _resolve(params, jac0, x0, regions, max_se)
+        fitted, dropped = _resolve(params, jac0, x0, regions, max_se, nuisance0)
     missing = [g for g in dropped if g.kind in REQUIRED]
     if missing and not allow_undetermined:
         g = missing[0]
@@ -643,17 +748,26 @@ def identify(
             "whole commissioning protocol (codesign build-sheet), or pass --allow-undetermined to keep "
             "the design's value"
         )
-    fx0 = np.array([_group_x0(params, x0, g) for g in fitted])
+    n_fit = len(fitted)
+    n_start = problem.n_start if fit_start else 0
+    # The fitted vector: the body's coordinates, then (fit_start) each run's start offset in
+    # joint noise levels, run by run, C2 first; the offsets start at 0 (the first logged row).
+    z0 = np.concatenate([[_group_x0(params, x0, g) for g in fitted], np.zeros(n_start)])
 
-    def fun(x: np.ndarray) -> np.ndarray:
-        return problem.residuals(fitted, [x])[0]
+    def split(z: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        return z[:n_fit], (z[n_fit:].reshape(len(runs), -1) if fit_start else None)
 
-    def jac(x: np.ndarray) -> np.ndarray:
-        return problem.jacobian(fitted, x)
+    def fun(z: np.ndarray) -> np.ndarray:
+        x, dq = split(z)
+        return problem.residuals(fitted, [x], None if dq is None else [dq])[0]
 
-    lower = np.array([0.0 if g.absolute else -np.inf for g in fitted])
+    def jac(z: np.ndarray) -> np.ndarray:
+        body, start = problem.jacobian(fitted, *split(z))
+        return np.hstack([body, start]) if fit_start else body
+
+    lower = np.concatenate([[0.0 if g.absolute else -np.inf for g in fitted], np.full(n_start, -np.inf)])
     result = least_squares(
-        fun, fx0, jac=jac, method="trf", bounds=(lower, np.full(len(fitted), np.inf)),
+        fun, z0, jac=jac, method="trf", bounds=(lower, np.full(z0.size, np.inf)),
         x_scale=1.0, xtol=1e-4, ftol=1e-5, gtol=1e-8, max_nfev=max_evaluations,
     )  # fmt: skip
     if result.status <= 0:
@@ -663,12 +777,14 @@ def identify(
             f"chi^2 went from {chi2_start:.4g} to {2 * result.cost:.4g}: raise --max-evaluations or check "
             "the design"
         )
-    x = result.x
-    n, n_par = problem.n_residuals, len(fitted)
+    x, dq = split(result.x)
+    n, n_par = problem.n_residuals, n_fit + n_start
     chi2 = float(2 * result.cost)
-    final_jac = problem.jacobian(fitted, x)
-    cov, se = _standard_errors(final_jac, chi2 / max(1, n - n_par))
-    sv = np.linalg.svd(final_jac / np.maximum(np.linalg.norm(final_jac, axis=0), 1e-300), compute_uv=False)
+    final_jac, final_start = problem.jacobian(fitted, x, dq)
+    nuisance = final_start if fit_start else None
+    cov, se = _standard_errors(final_jac, chi2 / max(1, n - n_par), nuisance)
+    full = final_jac if nuisance is None else np.hstack([final_jac, nuisance])
+    sv = np.linalg.svd(full / np.maximum(np.linalg.norm(full, axis=0), 1e-300), compute_uv=False)
     condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
     measured_name = name or f"{design.name}_measured"
     values = _values(base, fitted, x)
@@ -726,6 +842,8 @@ def identify(
         files=files,
         seconds=time.perf_counter() - t0,
         covariance=cov,
+        start_offset_rad=(np.zeros((len(runs), 0)) if dq is None else dq * problem.sigma_joint),
+        residual_autocorrelation=_autocorrelation(result.fun, [t.shape for t in problem.targets]),
     )
 
 
