@@ -14,7 +14,7 @@ from codesign.app.cli import main
 from codesign.design.changes import with_changes
 from codesign.design.spec import JOINT_NAMES, Morphology, default_morphology, load_morphology
 from codesign.exceptions import SpecError
-from codesign.robot.identify import FitError, identify, read_log_folders
+from codesign.robot.identify import FitError, Identification, identify, read_log_folders
 from codesign.robot.protocol import (
     COMMISSIONING,
     ProtocolStep,
@@ -89,11 +89,51 @@ def test_logs_of_the_protocol_are_robot_logs(logs: list[Path]) -> None:
     assert log.runs[0].time_s.size == 350
 
 
-def test_a_region_fit_recovers_the_true_body(design: Morphology, truth: Morphology, logs: list[Path]) -> None:
-    ident = identify(
+def _region_fit(design: Morphology, logs: list[Path], fit_start: bool = True) -> Identification:
+    return identify(
         read_log_folders(logs), design, fit=("stiffness", "damping"), resolution="region", nthread=1,
-        max_evaluations=20,
+        max_evaluations=20, fit_start=fit_start,
     )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def region_fit(design: Morphology, logs: list[Path]) -> Identification:
+    return _region_fit(design, logs)
+
+
+def _z(ident: Identification, truth: Morphology) -> np.ndarray:
+    """(estimate - truth) / SE of every joint's stiffness and damping."""
+    by = {e.field: e for e in ident.estimates}
+    return np.array(
+        [
+            (by[f"joints.{attr}[{j}]"].value - getattr(truth.joints, attr)[k]) / by[f"joints.{attr}[{j}]"].se
+            for k, j in enumerate(JOINT_NAMES)
+            for attr in ("stiffness_Nm_per_rad", "damping_Nms_per_rad")
+        ]
+    )
+
+
+def test_the_standard_errors_cover_the_error(
+    design: Morphology, truth: Morphology, logs: list[Path], region_fit: Identification
+) -> None:
+    """The start posture fitted alongside the body: every region's error within 3 SE and the
+    residuals white. Replayed from the first logged row as it is (its encoder noise and 0.088 deg
+    step), the same fit is biased by many SE and its residuals are correlated in time: what the
+    check must catch (measured: |z| up to 15, lag-1 autocorrelation 0.19)."""
+    assert np.abs(_z(region_fit, truth)).max() < 3
+    assert region_fit.start_offset_rad.shape == (1, len(JOINT_NAMES))
+    assert abs(region_fit.residual_autocorrelation[0]) < 0.1
+    assert region_fit.reduced_chi2 == pytest.approx(1, abs=0.05)
+    from_row = _region_fit(design, logs, fit_start=False)
+    assert np.abs(_z(from_row, truth)).max() > 5
+    assert from_row.residual_autocorrelation[0] > 0.1
+    assert from_row.start_offset_rad.size == 0
+
+
+def test_a_region_fit_recovers_the_true_body(
+    design: Morphology, truth: Morphology, logs: list[Path], region_fit: Identification
+) -> None:
+    ident = region_fit
     by = {e.field: e for e in ident.estimates}
     for k, j in enumerate(JOINT_NAMES):
         for attr in ("stiffness_Nm_per_rad", "damping_Nms_per_rad"):
@@ -105,10 +145,7 @@ def test_a_region_fit_recovers_the_true_body(design: Morphology, truth: Morpholo
     assert ident.chi2 < 0.1 * ident.chi2_start
     assert ident.measured.joints.layout == "per_joint"
     # Same logs, same numbers.
-    again = identify(
-        read_log_folders(logs), design, fit=("stiffness", "damping"), resolution="region", nthread=1,
-        max_evaluations=20,
-    )  # fmt: skip
+    again = _region_fit(design, logs)
     assert [e.value for e in again.estimates] == [e.value for e in ident.estimates]
 
 
