@@ -1666,13 +1666,18 @@ class Logs(Command):
 def _identification_table(ident: Any) -> str:
     """The estimates of ``logs identify`` as a table, with the fit's summary lines."""
     from codesign.app.tables import table
+    from codesign.robot.identify import ACF_LAGS
 
     rows = [[e.field, e.value, e.se, e.unit, e.resolution, e.design] for e in ident.estimates]
     lines = [
         table(["field", "estimate", "+- SE", "unit", "resolution", "design"], rows),
         f"chi^2 {ident.chi2:.6g} over {ident.n_residuals} residuals (reduced {ident.reduced_chi2:.4g}; start "
-        f"{ident.chi2_start:.6g}); {len(ident.parameters)} parameters; Jacobian condition "
-        f"{ident.condition:.3g}; {ident.n_evaluations} evaluations; {ident.message}",
+        f"{ident.chi2_start:.6g}); {len(ident.parameters)} parameters and "
+        f"{ident.start_offset_rad.size} start angles; Jacobian condition {ident.condition:.3g}; "
+        f"{ident.n_evaluations} evaluations; "
+        f"{ident.message}; residual autocorrelation at lags {', '.join(map(str, ACF_LAGS))}: "
+        + ", ".join(f"{a:.2f}" for a in ident.residual_autocorrelation)
+        + " (about 0 where the SE hold)",
     ]
     if ident.not_determined:
         lines.append("not determined (the design's value kept): " + ", ".join(ident.not_determined))

@@ -5,10 +5,14 @@ rest and is logged from the release) and the design the robot was built from (it
 ``as_built.toml``: the starting point and everything that is not fitted). Output: the measured
 design, a morphology spec every command takes, and each fitted parameter with its standard error.
 
-**The model of the data.** Each run is replayed (:func:`codesign.sim.replay.replay`) from rest at
-its first logged posture under its own logged motor signal, so the motor's jitter is in the input
-and the sensors' noise is the only difference between a log and the simulation of the right
-body. The residuals are the logged channels less the simulated ones, each divided by its sensor's
+**The model of the data.** Each run is replayed (:func:`codesign.sim.replay.replay`) from rest
+under its own logged motor signal, so the motor's jitter is in the input. Its start posture is
+fitted too (17 nuisance angles per run, starting from the first logged row): that row is one
+encoder reading (0.021 deg RMS noise, 0.088 deg step), and a replay started from it as it is
+carries its error through the whole run, correlated in time, which the fit then absorbs into the
+body (measured on the worked example: 5 to 20 standard errors of bias in every stiffness). With
+the start fitted, the sensors' noise is the only difference between a log and the simulation of
+the right body. The residuals are the logged channels less the simulated ones, each divided by its sensor's
 noise level (joint angles: the encoder's RMS noise and its step / sqrt(12); forces: likewise), so
 that at the truth they are about unit white noise. Least squares (:func:`scipy.optimize.least_squares`,
 trust-region reflective) minimises their sum of squares over the parameters; its Jacobian is
@@ -28,7 +32,11 @@ design's regions, else the paper's three: cranial C2-C5, middle C6-C13, caudal C
 factor for them. A region still above ``max_se`` is not determined: a stiffness or damping is
 then an error (too little data; ``allow_undetermined`` keeps the design's value instead), the
 others keep the design's value and are reported. After the fit, the standard errors come from the
-Jacobian at the optimum, scaled by the residuals' own variance (chi^2 / (N - p)).
+Jacobian at the optimum, scaled by the residuals' own variance (chi^2 / (N - p)), the start
+postures' uncertainty included (the body's block of the joint inverse; the grouping uses the same
+errors). They assume white residuals: the fit reports the residuals' autocorrelation at the
+optimum (:attr:`Identification.residual_autocorrelation`, about 0 when only sensor noise is left);
+well above 0, the model misses something in time and the errors are too small.
 """
 
 from __future__ import annotations
@@ -78,9 +86,9 @@ KINDS: dict[str, tuple[str, str]] = {
 _JOINT_KINDS = ("stiffness", "damping", "friction")
 #: Kinds whose undetermined value is an error unless allowed: what the identification is for.
 REQUIRED = ("stiffness", "damping")
-#: The fewest rows of a run: a run replays from its first row, at rest (the protocol's release:
+#: The fewest rows of a run: a run replays from rest near its first row (the protocol's release:
 #: the motion starts within a sample, as the servo takes up the tendon, so the first row is the
-#: posture and its speed cannot be checked from the rows after it).
+#: posture, to an encoder reading, and its speed cannot be checked from the rows after it).
 MIN_ROWS = 10
 #: Finite-difference steps of the fitted coordinates: 1 % of a factor (log), 1 mNm of a friction.
 _STEP_LOG = 0.01
@@ -854,7 +862,10 @@ def measured_toml(ident: Identification, design: Morphology) -> str:
         f"# {ident.measured.description}",
         f"# chi^2 {ident.chi2:.6g} over {ident.n_residuals} residuals (reduced {ident.reduced_chi2:.4g}; "
         f"start {ident.chi2_start:.6g}), {len(ident.parameters)} parameters, Jacobian condition "
-        f"{ident.condition:.3g}",
+        f"{ident.condition:.3g}; {ident.start_offset_rad.size} start angles fitted",
+        f"# residual autocorrelation at lags {', '.join(map(str, ACF_LAGS))} samples: "
+        + ", ".join(f"{a:.2f}" for a in ident.residual_autocorrelation)
+        + " (about 0 where the standard errors hold)",
         "# estimate +- standard error [unit] (resolution; design's value):",
     ]
     for e in ident.estimates:

@@ -138,7 +138,11 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "median_abs_error": float(np.median(errs)) if errs.size else math.nan,
             "max_abs_error": float(errs.max()) if errs.size else math.nan,
             "median_abs_error_as_sheeted": float(np.median(sheet)) if sheet.size else math.nan,
+            # Whether the standard errors are honest: about 68 % within 1 SE, 95 % within 2 and
+            # a median |error| / SE of about 0.67 (the normal distribution's) if they are.
+            "within_1_se": int(np.sum(z <= 1)) if z.size else 0,
             "within_2_se": int(np.sum(z <= 2)) if z.size else 0,
+            "median_abs_z": float(np.median(z)) if z.size else math.nan,
         }
     return out
 
