@@ -36,7 +36,9 @@ rA, rB = d["rA"], d["rB"]
 pB = _Problem(truth, logs, runs_true, True, 2)
 params = _initial_parameters(pB.design, pB.base, {0}, ("stiffness", "damping", "friction"))
 x0 = _x0(params, pB.base)
-val = json.load(open("docs/identify/validation_seed1.json"))
+# The errors of the fit from the first logged row (before the start was fitted):
+#   git show 992d045:docs/identify/validation_seed1.json > runs/diag/before.json
+val = json.load(open("runs/diag/before.json"))
 rows = {(r["kind"], r["joint"]): r for r in val["joints"]}
 actual = np.array(
     [np.log(rows[(p.kind, p.label)]["estimate"] / rows[(p.kind, p.label)]["true"]) for p in params]
@@ -46,7 +48,7 @@ for step in (0.01, 0.003):
     t0 = time.time()
     ident._STEP_LOG = step
     ident._STEP_ABS = 10 * step
-    J = pB.jacobian(params, x0)
+    J, _ = pB.jacobian(params, x0)  # the body columns (the start held at the truth)
     cov, se = _standard_errors(J)
     # friction coordinate is absolute (10 mNm units): convert to relative
     rel_se = np.array(
