@@ -17,6 +17,7 @@ import optuna
 
 from codesign.app.plotting import log_ticks, pyplot, save_figure
 from codesign.app.staging import final_path, staged
+from codesign.score.registry import SCORES
 from codesign.search.analysis import (
     SCORE_LABELS,
     VALUES,
@@ -57,7 +58,7 @@ HEATMAP_LABELS = {
 }
 #: Heatmaps of an analysis a study may not run (``analyses = ["ipc"]``): drawn where its trials
 #: record it, left out without a warning where none does.
-ANALYSIS_HEATMAPS = ("ipc", "memory_capacity")
+ANALYSIS_HEATMAPS = tuple(s.short for s in SCORES if s.analysis is not None and s.short in HEATMAP_LABELS)
 #: File suffix (a short name of VALUES) -> (trial attribute, colour-bar label).
 HEATMAP_VALUES = {name: (VALUES[name], label) for name, label in HEATMAP_LABELS.items()}
 

@@ -27,6 +27,7 @@ from codesign.readout import accuracy as readout
 from codesign.score import metrics
 from codesign.score.capacity import IPCSettings, ipc_summary, measure_ipc
 from codesign.score.fidelity import Fidelity, apply_fidelity, max_jobs, resolve_fidelity
+from codesign.score.registry import SCORE_KEYS
 from codesign.serialize import json_ready
 from codesign.sim.model import BuiltModel, build
 from codesign.sim.simulate import Recording, acquire, acquisition_memory_bytes, check_memory, free_modes
@@ -47,26 +48,9 @@ __all__ = [
 #: (:func:`evaluation_key`).
 EVALUATION_VERSION = 2  # 2: the foam plate, the MMS101's signal path, the peak at every physics step
 
-#: Every scalar score of an :class:`Evaluation` (each also with ``_se``, its standard error,
-#: where one is defined), in the order ``evaluate --json`` and a trial record list them.
-SCORE_KEYS: tuple[str, ...] = (
-    "learning_performance",
-    "learning_performance_se",
-    "haptic_memory",
-    "haptic_memory_se",
-    "objective",
-    "objective_se",
-    "learning_probability",
-    "learning_probability_se",
-    "haptic_probability",
-    "haptic_probability_se",
-    "learning_information_bits",
-    "learning_information_bits_se",
-    "haptic_information_bits",
-    "haptic_information_bits_se",
-    "information_objective",
-    "information_objective_se",
-)
+#: Every scalar score of an :class:`Evaluation` (each with ``_se``, its standard error, where one is
+#: defined), in the order ``evaluate --json`` and a trial record list them: declared in
+#: :mod:`codesign.score.registry`.
 
 
 @dataclass(frozen=True)

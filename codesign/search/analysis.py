@@ -22,6 +22,7 @@ from optuna.distributions import CategoricalDistribution, FloatDistribution, Int
 from optuna.trial import FrozenTrial, TrialState
 
 from codesign.exceptions import SpecError
+from codesign.score.registry import SCORES
 from codesign.search.stale import StaleReport, warn_stale
 from codesign.search.study import OBJECTIVE_KEYS, OBJECTIVE_TERMS, SCORE_NAMES, Study, load_study
 from codesign.store.record import ESP_INDEX, STUDY_FILE_ATTR, TrialRecord
@@ -57,17 +58,8 @@ __all__ = [
 # any other user attribute name works too.
 VALUES = {name: keys[0] for name, keys in OBJECTIVE_KEYS.items() if len(keys) == 1} | {"esp": ESP_INDEX}
 
-#: What each score of an objective is, for an axis: by its short name (:data:`SCORE_NAMES`).
-SCORE_LABELS = {
-    "lp": "learning performance LP (accuracy)",
-    "hm": "haptic memory HM (accuracy)",
-    "lp_x_hm": "LP x HM (accuracy)",
-    "info_lp": "learning information [bits] (LP's companion)",
-    "info_hm": "haptic information [bits] (HM's companion)",
-    "info_lp_x_hm": "information LP x HM (of log2 K each)",
-    "ipc": "total IPC of the body (capacities)",
-    "memory_capacity": "memory capacity (IPC of degree 1)",
-}
+#: What each score is, for an axis: by its short name (:data:`codesign.score.registry.SCORES`).
+SCORE_LABELS = {s.short: s.label for s in SCORES}
 
 #: Units by the suffix of a spec field's name (every field names its unit), longest first.
 _UNIT_SUFFIXES = (

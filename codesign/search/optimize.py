@@ -55,11 +55,12 @@ from optuna.trial import FrozenTrial, TrialState
 
 from codesign.exceptions import CodesignError
 from codesign.score.evaluate import evaluate
+from codesign.score.registry import score
 from codesign.search.adapter import SeededPerTrial, first_pruning_step, grid_point, seeded_grid_sampler
 from codesign.search.cmaes import PycmaSampler, distributions
 from codesign.search.retry import retry_later, retry_orphans, tag
 from codesign.search.stale import study_evaluation_key, warn_stale
-from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, OBJECTIVE_TERMS, SCORE_NAMES, Study
+from codesign.search.study import HARDWARE_METRICS, OBJECTIVE_KEYS, OBJECTIVE_TERMS, Study
 from codesign.serialize import json_ready
 from codesign.store.record import (
     ESP_INDEX,
@@ -719,10 +720,7 @@ def _progress(study: Study, ostudy: optuna.Study, t: FrozenTrial, trials: list[F
 #: stored names; LP x HM and its information companion go by their short names (the stored
 #: ``objective`` is LP x HM, whatever the study maximizes).
 SUMMARY_SCORES: dict[str, str] = {
-    LP: LP,
-    HM: HM,
-    "lp_x_hm": SCORE_NAMES["lp_x_hm"],
-    "info_lp_x_hm": SCORE_NAMES["info_lp_x_hm"],
+    score(short).output: score(short).key for short in ("lp", "hm", "lp_x_hm", "info_lp_x_hm")
 }
 
 
@@ -730,9 +728,9 @@ def summary_scores(objective: str) -> dict[str, str]:
     """:data:`SUMMARY_SCORES`, then the terms of the study's ``objective`` that are not among them
     (the information in bits of ``info_lp``, ``info_hm``, ``info_pareto``) by their short names."""
     extra = {
-        term: SCORE_NAMES[term]
+        score(term).output: score(term).key
         for term in OBJECTIVE_TERMS[objective]
-        if SCORE_NAMES[term] not in SUMMARY_SCORES.values()
+        if score(term).key not in SUMMARY_SCORES.values()
     }
     return {**SUMMARY_SCORES, **extra}
 

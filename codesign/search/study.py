@@ -67,6 +67,8 @@ from codesign.score.fidelity import (
     resolve_fidelity,
     rung_fidelities,
 )
+from codesign.score.registry import OBJECTIVES as REGISTRY_OBJECTIVES
+from codesign.score.registry import SCORES, objective_analyses, objective_keys
 from codesign.search.parts_space import PART_KINDS, SPACES, check_part_space, part_fields, parts_build
 from codesign.store import record
 from codesign.store.storage import check_study_name
@@ -109,46 +111,20 @@ CONSTRAINT_METRICS = (
     *PARTS_METRICS,
 )
 
-#: The scores an objective is made of, by their short names (each one a single objective's name),
-#: and the trial attribute that records each (:class:`codesign.store.record.TrialRecord`). The
-#: stored name ``objective`` is LP x HM whatever a study maximizes: outputs call it ``lp_x_hm``
-#: (and ``information_objective`` ``info_lp_x_hm``), never by the stored name.
-SCORE_NAMES: dict[str, str] = {
-    "lp_x_hm": "objective",
-    "lp": "learning_performance",
-    "hm": "haptic_memory",
-    "info_lp_x_hm": "information_objective",
-    "info_lp": "learning_information_bits",
-    "info_hm": "haptic_information_bits",
-    "ipc": "ipc_total",
-    "memory_capacity": "memory_capacity",
-}
-#: Study objectives: the paper's accuracy scores (LP x HM, LP, HM, the Pareto pair LP and HM),
-#: their information companions (codesign.score.metrics.score_curve), which do not saturate,
-#: and the task-independent capacity of the body (codesign.score.capacity: the total IPC, the
-#: memory capacity, and the Pareto pair LP x HM and IPC); each with its terms (Optuna's values,
-#: in order) by their short names (:data:`SCORE_NAMES`).
-OBJECTIVE_TERMS: dict[str, tuple[str, ...]] = {
-    "lp_x_hm": ("lp_x_hm",),
-    "lp": ("lp",),
-    "hm": ("hm",),
-    "pareto": ("lp", "hm"),
-    "info_lp_x_hm": ("info_lp_x_hm",),
-    "info_lp": ("info_lp",),
-    "info_hm": ("info_hm",),
-    "info_pareto": ("info_lp", "info_hm"),
-    "ipc": ("ipc",),
-    "memory_capacity": ("memory_capacity",),
-    "ipc_pareto": ("lp_x_hm", "ipc"),
-}
+#: The scores an objective may be made of, by their short names (each one a single objective's
+#: name), and the trial attribute that records each (:class:`codesign.store.record.TrialRecord`):
+#: :data:`codesign.score.registry.SCORES`. The stored name ``objective`` is LP x HM whatever a
+#: study maximizes: outputs call it ``lp_x_hm`` (and ``information_objective`` ``info_lp_x_hm``).
+SCORE_NAMES: dict[str, str] = {s.short: s.key for s in SCORES if s.objective}
+#: Study objectives and their terms (Optuna's values, in order) by short names
+#: (:data:`codesign.score.registry.OBJECTIVES`).
+OBJECTIVE_TERMS: dict[str, tuple[str, ...]] = dict(REGISTRY_OBJECTIVES)
 #: The objectives made of the body's information processing capacity: a study that maximizes
 #: one runs the ``ipc`` analysis on every trial (added to its ``analyses`` when it names none).
-IPC_OBJECTIVES = tuple(
-    objective for objective, terms in OBJECTIVE_TERMS.items() if {"ipc", "memory_capacity"} & set(terms)
-)
+IPC_OBJECTIVES = tuple(o for o in OBJECTIVE_TERMS if "ipc" in objective_analyses(o))
 #: Each objective's trial-record keys: of a single objective, or the pair of a Pareto objective.
 OBJECTIVE_KEYS: dict[str, tuple[str, ...]] = {
-    objective: tuple(SCORE_NAMES[term] for term in terms) for objective, terms in OBJECTIVE_TERMS.items()
+    objective: objective_keys(objective) for objective in OBJECTIVE_TERMS
 }
 OBJECTIVES = tuple(OBJECTIVE_KEYS)
 SAMPLERS = ("tpe", "nsga2", "gp", "random", "grid", "cmaes")
@@ -525,8 +501,8 @@ def load_study(path: str | Path, n_trials: int | None = None) -> Study:
     budget = read_integer(source, "n_trials", budget, low=1)
     seed = read_integer(source, "seed", data.get("seed", 0), low=0)
     analyses = _analyses(source, data)
-    if objective in IPC_OBJECTIVES and "ipc" not in analyses:
-        analyses = (*analyses, "ipc")  # the objective is read from the analysis
+    # An objective read from an analysis (the IPC's) runs it.
+    analyses = (*analyses, *(a for a in objective_analyses(objective) if a not in analyses))
     ipc = _ipc(source, data, apply_fidelity(base, fidelity), analyses)
     pruner = _pruner(source, data, fidelity, sampler, objective)
     study = Study(

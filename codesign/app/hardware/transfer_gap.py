@@ -20,7 +20,8 @@ from codesign.design.changes import with_changes
 from codesign.design.spec import Morphology
 from codesign.exceptions import CodesignError
 from codesign.parts.mapping import Build, as_built_changes, monte_carlo_bands, monte_carlo_chunks
-from codesign.search.study import OBJECTIVE_KEYS, SCORE_NAMES
+from codesign.score.registry import score
+from codesign.search.study import OBJECTIVE_KEYS
 from codesign.serialize import json_ready
 
 __all__ = [
@@ -40,12 +41,8 @@ __all__ = [
 #: [0, 1], then the information of LP and HM [bits] (``info_lp``, ``info_hm``), so that a study's
 #: objective, whichever it is, is among them under its name.
 SCORES: dict[str, str] = {
-    "learning_performance": "learning_performance",
-    "haptic_memory": "haptic_memory",
-    "lp_x_hm": SCORE_NAMES["lp_x_hm"],
-    "info_lp_x_hm": SCORE_NAMES["info_lp_x_hm"],
-    "info_lp": SCORE_NAMES["info_lp"],
-    "info_hm": SCORE_NAMES["info_hm"],
+    score(short).output: score(short).key
+    for short in ("lp", "hm", "lp_x_hm", "info_lp_x_hm", "info_lp", "info_hm")
 }
 
 #: What each Monte Carlo sample adds to a run's peak memory [bytes]: its scores (8 B each of
