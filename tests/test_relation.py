@@ -54,7 +54,7 @@ def test_spearman_per_study_and_the_seed_spread_match_scipy() -> None:
     assert mean == pytest.approx(np.mean(expected)) and (lo, hi) == (min(expected), max(expected))
     assert rel.rho["degree_2"]["lp_x_hm"] == pytest.approx(expected)  # a multiple of the total: same ranks
     assert math.isnan(rel.rho["ipc"]["lp"][0])  # LP constant: no rank correlation
-    assert rel.measures == ("ipc", "memory_capacity", "degree_1", "degree_2", "degree_3", "ipc_joints")
+    assert rel.measures == ("ipc", "memory_capacity", "degree_2", "degree_3", "ipc_joints")
     q = rel.quartiles[0]
     order = np.argsort(-ipc)
     assert q["top_quarter_lp_x_hm"] == pytest.approx(seed0[order[:5]].mean())
@@ -90,4 +90,6 @@ def test_ipc_relation_command_prints_the_table_and_json(
     assert out["n_trials"] == [8, 8] and out["quartiles"][0]["best_rank_by_ipc"] == 1
     assert main(["ipc-relation", "grid0", "grid1", "--storage", url]) == 0
     text = capsys.readouterr().out
-    assert "Spearman rho, mean [min, max] over grid0, grid1" in text and "memory_capacity" in text
+    assert (
+        "Spearman rho, mean [min, max] over grid0, grid1 (8, 8 trials)" in text and "memory_capacity" in text
+    )

@@ -357,9 +357,8 @@ class IpcRelation(Command):
             return 0
         from codesign.app.tables import cell, table
 
-        print(
-            f"Spearman rho, mean [min, max] over {', '.join(relation.studies)} ({relation.n_trials} trials)"
-        )
+        counts = ", ".join(str(n) for n in relation.n_trials)
+        print(f"Spearman rho, mean [min, max] over {', '.join(relation.studies)} ({counts} trials)")
         rows = []
         for m in relation.measures:
             row: list[object] = [m]

@@ -49,7 +49,7 @@ TASK_SCORES: dict[str, str] = {
 
 def trial_capacities(record: TrialRecord) -> dict[str, float]:
     """The capacity measures of a trial's ``ipc`` analysis, dimensionless (:data:`CAPACITY_MEASURES`):
-    ``ipc`` and ``memory_capacity`` of all channels, ``degree_<d>`` of all channels,
+    ``ipc`` and ``memory_capacity`` (degree 1) of all channels, ``degree_<d>`` (d >= 2) of all channels,
     ``ipc_joints``, ``ipc_force``; empty where the trial recorded no IPC."""
     if record.ipc is None:
         return {}
@@ -60,7 +60,7 @@ def trial_capacities(record: TrialRecord) -> dict[str, float]:
             record.memory_capacity if record.memory_capacity is not None else groups["all"]["memory_capacity"]
         ),
     }
-    for d, value in enumerate(groups["all"]["by_degree"], start=1):
+    for d, value in enumerate(groups["all"]["by_degree"][1:], start=2):  # degree 1 is the memory capacity
         out[f"degree_{d}"] = float(value)
     for name in ("joints", "force"):
         if name in groups:
@@ -69,7 +69,7 @@ def trial_capacities(record: TrialRecord) -> dict[str, float]:
 
 
 #: The capacity measures, in the order outputs list them (degrees beyond 3 follow where recorded).
-CAPACITY_MEASURES = ("ipc", "memory_capacity", "degree_1", "degree_2", "degree_3", "ipc_joints", "ipc_force")
+CAPACITY_MEASURES = ("ipc", "memory_capacity", "degree_2", "degree_3", "ipc_joints", "ipc_force")
 
 
 class CapacityRelation(NamedTuple):
