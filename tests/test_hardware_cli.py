@@ -170,6 +170,7 @@ def test_transfer_gap_of_the_fixed_value_at_a_tiny_fidelity():
             js[part]["learning_performance"] * js[part]["haptic_memory"], abs=1e-5
         )
     assert js["objective"] is None  # a design file: no study's objective
+    assert "as_measured" not in js and "measured_gap" not in js  # no measured body given
     data = gap_plot_data(gap)
     assert data.scores == PLOTTED and data.target.shape == (4,)
     assert data.samples.shape == (js["n_samples"], 4) and gap.samples.shape == (js["n_samples"], 6)
@@ -249,3 +250,14 @@ def test_a_rounded_negative_zero_reads_as_zero_on_the_sheet():
     from codesign.app.hardware.build_sheet import _fmt
 
     assert _fmt(-0.0) == "0" and _fmt(-0.04) == "-0.04" and _fmt(float("nan")) == "n/a"
+
+
+def test_transfer_gap_scores_the_measured_body_beside_target_and_as_built():
+    # The measured body (codesign logs identify's spec) is evaluated like the target: given the
+    # target itself, its column is the target's and its gap 0.
+    morph = morphology_from_dict({"name": "fixed"})
+    build = map_design(morph, given_motion(morph, 0.1))
+    js = transfer_gap(build, _tiny_fidelity(), n_samples=1, seed=1, measured=morph).to_json()
+    assert list(js["as_measured"]) == list(SCORES)
+    assert js["as_measured"] == pytest.approx(js["target"], abs=1e-12)
+    assert all(v == pytest.approx(0.0, abs=1e-12) for v in js["measured_gap"].values())
