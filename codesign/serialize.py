@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["dump_toml", "json_ready", "toml_value"]
+__all__ = ["dump_toml", "json_ready", "json_text", "toml_value"]
 
 
 def json_ready(value: Any, digits: int | None = 6) -> Any:
@@ -37,6 +37,13 @@ def json_ready(value: Any, digits: int | None = 6) -> Any:
     if isinstance(value, np.integer):
         return int(value)
     return value
+
+
+def json_text(value: Any, indent: int | None = None) -> str:
+    """``value`` as valid JSON text, every digit kept: NaN and infinities become null
+    (:func:`json_ready`), and ``allow_nan=False`` makes sure none is ever written as ``NaN``.
+    What the CLI prints for ``--json`` and the JSON files its commands write."""
+    return json.dumps(json_ready(value, digits=None), indent=indent, allow_nan=False)
 
 
 def toml_value(v: Any) -> str:

@@ -10,7 +10,6 @@ and ``sweep`` run the interrupted trial again when the same command is run again
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import os
 import signal
@@ -18,24 +17,12 @@ import sys
 import threading
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
-import numpy as np
-
-from codesign.design.changes import with_changes
-from codesign.design.spec import (
-    MAX_INITIAL_STATES,
-    MAX_PERIODS,
-    Morphology,
-    default_morphology,
-    load_morphology,
-    read_integer,
-)
+from codesign.design.changes import with_acquisition
+from codesign.design.spec import Morphology, default_morphology, load_morphology
 from codesign.exceptions import CodesignError, SimulationDiverged, SpecError, shown
-from codesign.serialize import json_ready
-
-if TYPE_CHECKING:  # the commands import what they run when they run (fast start)
-    from codesign.sim.simulate import Recording
+from codesign.serialize import json_ready, json_text
 
 __all__ = ["main"]
 
@@ -49,9 +36,8 @@ def _load(spec: str | None) -> Morphology:
 
 
 def _json(value: object, indent: int | None = None) -> str:
-    """``value`` as valid JSON: NaN and infinities become null (codesign.serialize.json_ready,
-    every digit kept), and ``allow_nan=False`` makes sure none is ever printed as ``NaN``."""
-    return json.dumps(json_ready(value, digits=None), indent=indent, allow_nan=False)
+    """``value`` as valid JSON (:func:`codesign.serialize.json_text`: NaN and infinities null)."""
+    return json_text(value, indent)
 
 
 def _check_jobs(n_jobs: int) -> None:
@@ -125,39 +111,18 @@ class Simulate(Command):
     def run(self, args: argparse.Namespace) -> int:
         from codesign.sim.simulate import acquire, summarize
 
-        morph = _load(args.spec)
-        if args.classes is not None and args.classes > morph.environment.n_classes:
-            raise SpecError(
-                "--classes",
-                "classes",
-                args.classes,
-                f"the spec defines {morph.environment.n_classes} plate classes",
-            )
-        # The spec's caps hold for the options too: the design below is changed through
-        # with_changes, which validates it, but the options are named here first.
-        if args.periods is not None:
-            read_integer("--periods", "periods", args.periods, low=1, high=MAX_PERIODS)
-        if args.initial_states is not None:
-            read_integer(
-                "--initial-states", "initial_states", args.initial_states, low=1, high=MAX_INITIAL_STATES
-            )
-        periods = args.periods or morph.acquisition.n_periods
-        washout = morph.acquisition.n_washout if args.washout is None else args.washout
-        if washout >= periods:  # never shortened behind the user's back
-            if args.periods is None:
-                allowed = f"the spec's {periods} periods (acquisition.n_periods; set --periods)"
-                raise SpecError("--washout", "washout", washout, f"expected fewer than {allowed}")
-            if args.washout is None:
-                allowed = f"the spec's {washout} washout periods (acquisition.n_washout; set --washout)"
-            else:
-                allowed = f"the {washout} washout periods of --washout"
-            raise SpecError("--periods", "periods", periods, f"expected more than {allowed}")
-        counts = {"n_periods": periods, "n_washout": washout, "n_initial_states": args.initial_states}
-        morph = with_changes(morph, {f"acquisition.{k}": v for k, v in counts.items() if v is not None})
+        morph = with_acquisition(
+            _load(args.spec), n_classes=args.classes, n_periods=args.periods, n_washout=args.washout,
+            n_initial_states=args.initial_states,
+        )  # fmt: skip
         rec = acquire(morph, n_classes=args.classes)
         summary = summarize(rec)
         if args.out is not None:
-            _write_recording(args.out, rec, summary)
+            from codesign.app.staging import staged
+            from codesign.sim.recording_file import write_recording
+
+            with staged(args.out) as tmp:
+                write_recording(tmp, rec, summary)
             summary["out"] = str(args.out)
         if args.export_csv is not None:
             from codesign.app.staging import staged
@@ -173,26 +138,6 @@ class Simulate(Command):
 
             print(fields({k: v for k, v in summary.items() if k != "channels"}))
         return 0
-
-
-def _write_recording(out: Path, rec: Recording, summary: dict[str, object]) -> None:
-    """Write ``recording.npz`` and ``summary.json`` through a staging folder (moved in when done)."""
-    from codesign.app.staging import staged
-
-    with staged(out) as tmp:
-        arrays: dict[str, np.ndarray] = {
-            "data": rec.data,
-            "time_s": rec.time_s,
-            "channels": np.array(rec.channels),
-            "labels": rec.labels,
-            "contact_damping_per_s": np.array(
-                rec.morphology.environment.contact_damping_per_s[: rec.data.shape[0]]
-            ),
-            "initial_qpos_rad": rec.initial_qpos_rad,
-            **{f"diag_{k}": v for k, v in rec.diagnostics.items()},
-        }
-        np.savez_compressed(tmp / "recording.npz", **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle
-        (tmp / "summary.json").write_text(_json(summary, indent=2))
 
 
 class Optimize(Command):
@@ -1449,7 +1394,7 @@ class Logs(Command):
         check.add_argument("--json", action="store_true", help="print the validation as one JSON object")
 
     def run(self, args: argparse.Namespace) -> int:
-        from codesign.robot.logs import read_logs, to_recording
+        from codesign.robot.logs import read_logs
 
         if args.logs_command == "identify":
             return self._identify(args)
@@ -1460,158 +1405,93 @@ class Logs(Command):
         design = _load(args.design) if args.design is not None else None
         log = read_logs(args.logs)
         if args.logs_command == "calibrate":
-            if args.out_file.is_dir():
-                raise SpecError(
-                    "--out", "out", str(args.out_file), "is a folder; expected a TOML file to write"
-                )
-            return self._calibrate(
-                args,
-                log,
-                design,
-                to_recording(log, log.sampling_rate_Hz, design, washout_periods=args.washout),
-            )
-        from codesign.score.fidelity import resolve_fidelity
+            _check_output_file(args.out_file)
+            return self._calibrate(args, log, design)
+        from codesign.robot.scoring import score_logs
 
-        overrides = dict(args.overrides)
-        fid = resolve_fidelity(args.fidelity, overrides)  # refused before any readout
-        rate = fid.sampling_rate_Hz if args.rate is None else args.rate
-        if not 0 < rate <= 10_000.0:
-            raise SpecError("--rate", "rate", rate, "expected a number > 0 and <= 10000 [Hz]")
-        logged = to_recording(log, rate, design, washout_periods=args.washout)
-        n_runs = logged.recording.data.shape[1]
-        if "n_train" not in overrides and 2 <= n_runs <= fid.n_train:
-            # The preset's training runs need more runs than the logs hold: train on all but one
-            # (an explicit --set n_train=N is refused instead, by evaluate_recording).
-            logging.getLogger(__name__).warning(
-                "n_train %d -> %d: the logs hold %d runs per plate (one is held out); "
-                "--set n_train=N to choose", fid.n_train, n_runs - 1, n_runs,
-            )  # fmt: skip
-            fid = resolve_fidelity(args.fidelity, {**overrides, "n_train": n_runs - 1})
-        from codesign.score.evaluate import evaluate_recording
+        scored = score_logs(
+            log, design, args.fidelity, dict(args.overrides), rate_Hz=args.rate, washout_periods=args.washout,
+            logger=logging.getLogger(__name__),
+        )  # fmt: skip
+        if args.logs_command == "compare":
+            return self._compare(args, scored)
+        result = scored.to_json()
+        if args.plots is not None:
+            from codesign.app.plotting import write_evaluation_plots
+            from codesign.app.staging import final_path, staged
 
-        ev = evaluate_recording(logged.recording, fid, ("realtime",))
-        info = _logs_info(logged)
-        if args.logs_command == "score":
-            result = {**ev.to_json(), "logs": info}
-            if args.plots is not None:
-                from codesign.app.plotting import write_evaluation_plots
-                from codesign.app.staging import final_path, staged
+            with staged(args.plots) as tmp:
+                result["plots"] = [
+                    str(final_path(tmp, args.plots, p))
+                    for p in write_evaluation_plots(scored.evaluation, tmp)
+                ]
+        if args.json:
+            print(_json(result))
+        else:
+            from codesign.app.tables import fields
 
-                with staged(args.plots) as tmp:
-                    result["plots"] = [
-                        str(final_path(tmp, args.plots, p)) for p in write_evaluation_plots(ev, tmp)
-                    ]
-            if args.json:
-                print(_json(result))
-            else:
-                from codesign.app.tables import fields
+            print(_evaluation_fields({k: v for k, v in result.items() if k not in ("logs", "realtime")}))
+            print()
+            print(fields({k: v for k, v in scored.info.items() if k != "files"}))
+        return 0
 
-                print(_evaluation_fields({k: v for k, v in result.items() if k not in ("logs", "realtime")}))
-                print()
-                print(fields({k: v for k, v in info.items() if k != "files"}))
-            return 0
-        return self._compare(args, logged, ev, info, fid)
+    def _compare(self, args: argparse.Namespace, scored: Any) -> int:
+        from codesign.robot.scoring import compare_logs
 
-    def _compare(self, args: argparse.Namespace, logged: Any, ev: Any, info: dict[str, Any], fid: Any) -> int:
-        from codesign.robot.logs import log_design
-        from codesign.score.evaluate import SCORE_KEYS, evaluate_recording
-        from codesign.sim.simulate import acquire
-
-        design = _load(args.design)
-        rec = logged.recording
-        if abs(design.input.period_s / logged.period_s - 1) > 1e-6:
-            raise SpecError(
-                args.design, "input.period_s", design.input.period_s,
-                f"expected the logs' period {logged.period_s:g} s ({logged.period_source}): the same input",
-            )  # fmt: skip
-        n_class, n_runs, n_periods = rec.data.shape[:3]
-        sim_design = log_design(
-            design,
-            logged.log,
-            rec.morphology.sensors.sampling_rate_Hz,
-            logged.period_s,
-            n_runs,
-            n_periods,
-            fid.n_washout,
-        )
-        sim = evaluate_recording(acquire(sim_design), fid, ("realtime",))
-        keys = [k for k in SCORE_KEYS if not k.endswith("_se")] + [
-            "esp_index",
-            "silhouette_max",
-            "silhouette_max_time_s",
-        ]
-        a, b = ev.to_json(), sim.to_json()
-        rows = [
-            [
-                k,
-                a[k],
-                a.get(f"{k}_se"),
-                b[k],
-                b.get(f"{k}_se"),
-                None if a[k] is None or b[k] is None else a[k] - b[k],
-            ]
-            for k in keys
-        ]
-        result: dict[str, Any] = {
-            "logs": {**a, "logs": info},
-            "design": b,
-            "design_washout_periods": fid.n_washout,
-        }
+        comparison = compare_logs(scored, _load(args.design), args.design)
+        result = comparison.to_json()
         if args.plots is not None:
             from codesign.app.logs_plots import write_compare_plots
             from codesign.app.staging import final_path, staged
 
             with staged(args.plots) as tmp:
-                result["plots"] = [
-                    str(final_path(tmp, args.plots, p)) for p in write_compare_plots(ev, sim, tmp)
-                ]
+                plots = write_compare_plots(scored.evaluation, comparison.simulated, tmp)
+                result["plots"] = [str(final_path(tmp, args.plots, p)) for p in plots]
         if args.json:
             print(_json(result))
         else:
             from codesign.app.tables import table
 
+            n_class, n_runs, n_periods = comparison.shape
+            name = comparison.design.name
             print(
-                f"logs: {n_class} plates x {n_runs} runs x {n_periods} periods; design {design.name!r} "
-                f"simulated at the same input and counts ({fid.n_washout} washout periods)"
+                f"logs: {n_class} plates x {n_runs} runs x {n_periods} periods; design {name!r} "
+                f"simulated at the same input and counts ({scored.fidelity.n_washout} washout periods)"
             )
-            print(table(["score", "logs", "+- SE", "design", "+- SE", "logs - design"], rows))
+            print(table(["score", "logs", "+- SE", "design", "+- SE", "logs - design"], comparison.rows))
             for path in result.get("plots", []):
                 print(path)
         return 0
 
-    def _calibrate(self, args: argparse.Namespace, log: Any, design: Any, logged: Any) -> int:
-        from codesign.app.staging import staged
-        from codesign.robot.calibrate import calibrate, fragment_toml
+    def _calibrate(self, args: argparse.Namespace, log: Any, design: Any) -> int:
+        from codesign.app.staging import staged_text
+        from codesign.robot.calibrate import calibrate, checked_fragment_toml
+        from codesign.robot.logs import to_recording
 
+        logged = to_recording(log, log.sampling_rate_Hz, design, washout_periods=args.washout)
         morph = logged.recording.morphology
         cal = calibrate(log, morph, logged.period_s, logged.run_phases_s)
-        text = fragment_toml(cal, ", ".join(args.logs))
-        # Check the fragment is a valid [noise] section of the design before writing it.
-        import tomllib
-
-        from codesign.design.spec import deep_merge, morphology_from_dict
-
-        morphology_from_dict(deep_merge(dict(morph.raw), tomllib.loads(text)), str(args.out_file))
-        with staged(args.out_file.parent if str(args.out_file.parent) else Path(".")) as tmp:
-            (tmp / args.out_file.name).write_text(text)
-        rows = [
-            [e.field, e.value, e.se, e.unit, "yes" if e.determined else "no", e.source] for e in cal.estimates
-        ]
+        staged_text(
+            args.out_file, checked_fragment_toml(cal, ", ".join(args.logs), morph, str(args.out_file))
+        )
         if args.json:
             print(_json({"estimates": [e.__dict__ for e in cal.estimates], "out": str(args.out_file)}))
         else:
             from codesign.app.tables import table
 
+            rows = [
+                [e.field, e.value, e.se, e.unit, "yes" if e.determined else "no", e.source]
+                for e in cal.estimates
+            ]
             print(table(["field", "estimate", "+- SE", "unit", "determined", "estimated from"], rows))
             print(args.out_file)
         return 0
 
     def _identify(self, args: argparse.Namespace) -> int:
-        from codesign.app.staging import staged
+        from codesign.app.staging import staged_text
         from codesign.robot.identify import identify, measured_toml, read_log_folders
 
-        if args.out_file.is_dir():
-            raise SpecError("--out", "out", str(args.out_file), "is a folder; expected a TOML file to write")
+        _check_output_file(args.out_file)
         design = _load(args.design)
         logs = read_log_folders(args.logs)
         kinds = tuple(k.strip() for k in args.fit.split(",") if k.strip())
@@ -1620,9 +1500,7 @@ class Logs(Command):
             allow_undetermined=args.allow_undetermined, max_evaluations=args.max_evaluations,
             resolution=args.resolution,
         )  # fmt: skip
-        text = measured_toml(ident, design)
-        with staged(args.out_file.parent if str(args.out_file.parent) else Path(".")) as tmp:
-            (tmp / args.out_file.name).write_text(text)
+        staged_text(args.out_file, measured_toml(ident, design))
         if args.json:
             print(_json({**ident.to_json(), "out": str(args.out_file)}))
         else:
@@ -1658,11 +1536,13 @@ class Logs(Command):
         return 0
 
     def _check_identify(self, args: argparse.Namespace) -> int:
-        from codesign.app.hardware.commissioning import COMPARED_SCORES, validate_identification
+        from codesign.app.hardware.commissioning import (
+            COMPARED_SCORES,
+            validate_identification,
+            write_validation,
+        )
         from codesign.app.staging import staged
-        from codesign.robot.identify import measured_toml
         from codesign.score.fidelity import resolve_fidelity
-        from codesign.serialize import dump_toml
 
         resolve_fidelity(args.fidelity)
         target = _load(args.design)
@@ -1674,10 +1554,7 @@ class Logs(Command):
                 steps=SHORT if args.protocol == "short" else COMMISSIONING,
                 fit=tuple(k.strip() for k in args.fit.split(",") if k.strip()),
             )  # fmt: skip
-            (tmp / "as_sheeted.toml").write_text(dump_toml(dict(v.sheeted.raw)))
-            (tmp / "truth.toml").write_text(dump_toml(dict(v.truth.raw)))
-            (tmp / "measured.toml").write_text(measured_toml(v.identification, v.sheeted))
-            (tmp / "validation.json").write_text(_json(v.to_json(), indent=1))
+            write_validation(v, tmp)
         if args.json:
             print(_json(v.to_json()))
         else:
@@ -1724,23 +1601,6 @@ def _identification_table(ident: Any) -> str:
     if ident.not_determined:
         lines.append("not determined (the design's value kept): " + ", ".join(ident.not_determined))
     return "\n".join(lines)
-
-
-def _logs_info(logged: Any) -> dict[str, Any]:
-    """What ``logs score`` and ``compare`` report about the cut: counts, period, rates, drops."""
-    rec = logged.recording
-    return {
-        "files": list(logged.log.files),
-        "plates": list(logged.log.plates),
-        "runs_per_plate": rec.data.shape[1],
-        "periods_per_run": rec.data.shape[2],
-        "washout_periods": logged.washout_periods,
-        "period_s": logged.period_s,
-        "period_from": logged.period_source,
-        "log_rate_Hz": logged.log.sampling_rate_Hz,
-        "analysis_rate_Hz": rec.morphology.sensors.sampling_rate_Hz,
-        "dropped": list(logged.dropped),
-    }
 
 
 COMMANDS: tuple[Command, ...] = (
@@ -1822,6 +1682,12 @@ def _check_output_folder(option: str, path: Path) -> None:
         )
     if not os.access(existing, os.W_OK | os.X_OK):
         raise SpecError(option, field, str(path), f"{existing} is not writable")
+
+
+def _check_output_file(path: Path) -> None:
+    """Refuse, before any work, ``--out`` naming a folder where a file is to be written."""
+    if path.is_dir():
+        raise SpecError("--out", "out", str(path), "is a folder; expected a TOML file to write")
 
 
 class _Terminated(KeyboardInterrupt):

@@ -20,7 +20,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["PREFIX", "staged", "stale_staging", "clean_stale_staging", "final_path"]
+__all__ = ["PREFIX", "staged", "staged_text", "stale_staging", "clean_stale_staging", "final_path"]
 
 #: The name every staging folder starts with.
 PREFIX = ".codesign-staging-"
@@ -118,3 +118,12 @@ def staged(out: str | Path) -> Iterator[Path]:
         _move_in(stage, out)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+
+
+def staged_text(path: str | Path, text: str) -> Path:
+    """Write ``text`` to the file ``path`` through a staging folder beside it (:func:`staged`):
+    the file is complete under its name, or left as it was. Returns ``path``."""
+    path = Path(path)
+    with staged(path.parent) as tmp:
+        (tmp / path.name).write_text(text)
+    return path

@@ -37,15 +37,18 @@ from typing import Any
 from codesign.design.spec import (
     DEFAULTS,
     JOINT_NAMES,
+    MAX_INITIAL_STATES,
+    MAX_PERIODS,
     N_JOINTS,
     Morphology,
     deep_merge,
     drop_unchosen,
     morphology_from_dict,
+    read_integer,
 )
 from codesign.exceptions import SpecError, shown
 
-__all__ = ["with_changes", "changed_spec", "parse_assignment"]
+__all__ = ["with_changes", "with_acquisition", "changed_spec", "parse_assignment"]
 
 #: One part of a path: a key, optionally indexed by a joint name or a position.
 _PART = re.compile(r"^(?P<key>[A-Za-z_][A-Za-z0-9_]*)(\[(?P<index>[A-Za-z0-9]+)\])?$")
@@ -65,6 +68,61 @@ def with_changes(morph: Morphology, changes: Mapping[str, Any], source: str | No
     """
     src = morph.source if source is None else source
     return morphology_from_dict(changed_spec(morph.raw, changes, src), src)
+
+
+#: Where each acquisition count comes from, for the errors: (where, field). The defaults are
+#: ``codesign simulate``'s options.
+ACQUISITION_OPTIONS: Mapping[str, tuple[str, str]] = {
+    "n_classes": ("--classes", "classes"),
+    "n_periods": ("--periods", "periods"),
+    "n_washout": ("--washout", "washout"),
+    "n_initial_states": ("--initial-states", "initial_states"),
+}
+
+
+def with_acquisition(
+    morph: Morphology,
+    *,
+    n_classes: int | None = None,
+    n_periods: int | None = None,
+    n_washout: int | None = None,
+    n_initial_states: int | None = None,
+    options: Mapping[str, tuple[str, str]] = ACQUISITION_OPTIONS,
+) -> Morphology:
+    """``morph`` recorded with other counts (None: the spec's): its periods (the washout
+    included), washout periods and initial states. The washout must be shorter than the periods:
+    never shortened behind the user's back, the error names the count to change.
+    ``n_classes`` (the first N plate classes) is only checked against the spec's classes.
+
+    Raises:
+      SpecError: a count out of range, named by its ``options`` entry (where, field).
+    """
+    if n_classes is not None and n_classes > morph.environment.n_classes:
+        where, field = options["n_classes"]
+        raise SpecError(
+            where, field, n_classes, f"the spec defines {morph.environment.n_classes} plate classes"
+        )
+    # The spec's caps hold for the counts too: with_changes below validates the design, but the
+    # counts are named by their option first.
+    if n_periods is not None:
+        read_integer(*options["n_periods"], n_periods, low=1, high=MAX_PERIODS)
+    if n_initial_states is not None:
+        read_integer(*options["n_initial_states"], n_initial_states, low=1, high=MAX_INITIAL_STATES)
+    periods = n_periods or morph.acquisition.n_periods
+    washout = morph.acquisition.n_washout if n_washout is None else n_washout
+    if washout >= periods:
+        periods_at, periods_field = options["n_periods"]
+        washout_at, washout_field = options["n_washout"]
+        if n_periods is None:
+            allowed = f"the spec's {periods} periods (acquisition.n_periods; set {periods_at})"
+            raise SpecError(washout_at, washout_field, washout, f"expected fewer than {allowed}")
+        if n_washout is None:
+            allowed = f"the spec's {washout} washout periods (acquisition.n_washout; set {washout_at})"
+        else:
+            allowed = f"the {washout} washout periods of {washout_at}"
+        raise SpecError(periods_at, periods_field, periods, f"expected more than {allowed}")
+    counts = {"n_periods": periods, "n_washout": washout, "n_initial_states": n_initial_states}
+    return with_changes(morph, {f"acquisition.{k}": v for k, v in counts.items() if v is not None})
 
 
 def changed_spec(spec: Mapping[str, Any], changes: Mapping[str, Any], source: str) -> dict[str, Any]:

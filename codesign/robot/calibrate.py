@@ -26,17 +26,25 @@ strikes). They keep the design's values.
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from codesign.design.spec import JOINT_NAMES, Morphology
+from codesign.design.spec import JOINT_NAMES, Morphology, deep_merge, morphology_from_dict
 from codesign.robot.logs import RobotLog, Run, motor_fit
 from codesign.serialize import toml_value
 
-__all__ = ["Calibration", "Estimate", "calibrate", "fragment_toml", "white_noise_rms"]
+__all__ = [
+    "Calibration",
+    "Estimate",
+    "calibrate",
+    "checked_fragment_toml",
+    "fragment_toml",
+    "white_noise_rms",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -386,3 +394,15 @@ def fragment_toml(cal: Calibration, source: str) -> str:
     for key, value in cal.sensor_fields.items():
         lines.append(f"{key} = {toml_value(value)}  # the sidecar's sensor specification")
     return "\n".join(lines) + "\n"
+
+
+def checked_fragment_toml(cal: Calibration, source: str, morph: Morphology, where: str) -> str:
+    """:func:`fragment_toml`, checked to be a valid ``[noise]`` section of ``morph``: the design
+    with the fragment merged in is read as a spec (named ``where``, the file to be written).
+
+    Raises:
+      SpecError: the merged design is not a valid spec.
+    """
+    text = fragment_toml(cal, source)
+    morphology_from_dict(deep_merge(dict(morph.raw), tomllib.loads(text)), where)
+    return text

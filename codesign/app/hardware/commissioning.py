@@ -25,10 +25,19 @@ import numpy as np
 
 from codesign.design.spec import JOINT_NAMES, Morphology
 from codesign.parts.mapping import Build, as_built_morphology, map_design
-from codesign.robot.identify import Identification, identify, read_log_folders
+from codesign.robot.identify import Identification, identify, measured_toml, read_log_folders
 from codesign.robot.protocol import COMMISSIONING, ProtocolStep, simulate_protocol
+from codesign.serialize import dump_toml, json_text
 
-__all__ = ["Validation", "draw_true_body", "validate_identification", "COMPARED_SCORES", "TOLERANCE"]
+__all__ = [
+    "Validation",
+    "draw_true_body",
+    "validate_identification",
+    "write_validation",
+    "COMPARED_SCORES",
+    "TOLERANCE",
+    "VALIDATION_FILES",
+]
 
 #: The goal on each determined joint's stiffness and damping: 10 %.
 TOLERANCE = 0.10
@@ -199,3 +208,25 @@ def validate_identification(
         for s in COMPARED_SCORES
     }
     return Validation(target, sheeted, truth, ident, rows, scores, summary)
+
+
+#: What :func:`write_validation` writes beside the logs, in this order.
+VALIDATION_FILES = ("as_sheeted.toml", "truth.toml", "measured.toml", "validation.json")
+
+
+def write_validation(v: Validation, folder: str | Path) -> list[Path]:
+    """Write the validation into ``folder`` (the caller stages it), beside its ``logs/``: the
+    as-sheeted and the true design, the measured design (:func:`~codesign.robot.identify.measured_toml`)
+    and ``validation.json`` (:meth:`Validation.to_json`). Returns the paths, as
+    :data:`VALIDATION_FILES`."""
+    folder = Path(folder)
+    texts = (
+        dump_toml(dict(v.sheeted.raw)),
+        dump_toml(dict(v.truth.raw)),
+        measured_toml(v.identification, v.sheeted),
+        json_text(v.to_json(), indent=1),
+    )
+    paths = [folder / name for name in VALIDATION_FILES]
+    for path, text in zip(paths, texts, strict=True):
+        path.write_text(text)
+    return paths
