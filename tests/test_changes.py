@@ -211,3 +211,32 @@ def test_parse_assignment_reads_toml_values_and_bare_words(text, expected):
 def test_parse_assignment_refuses_a_missing_key_or_equals_sign(text):
     with pytest.raises(ValueError, match="expected KEY=VALUE"):
         parse_assignment(text)
+
+
+def test_with_acquisition_sets_the_counts_and_never_shortens_the_washout() -> None:
+    from codesign.design.changes import with_acquisition
+
+    morph = uniform()  # 9 periods, 5 of them washout
+    assert with_acquisition(morph) == morph
+    changed = with_acquisition(morph, n_periods=4, n_washout=1, n_initial_states=2)
+    assert (changed.acquisition.n_periods, changed.acquisition.n_washout) == (4, 1)
+    assert changed.acquisition.n_initial_states == 2
+    cases = [
+        ({"n_classes": 12}, "--classes: classes = 12: the spec defines 9 plate classes"),
+        ({"n_periods": 0}, "--periods: periods = 0: expected an integer >= 1"),
+        ({"n_washout": 9}, "--washout: washout = 9: expected fewer than the spec's 9 periods "
+         "(acquisition.n_periods; set --periods)"),
+        ({"n_periods": 5}, "--periods: periods = 5: expected more than the spec's 5 washout periods "
+         "(acquisition.n_washout; set --washout)"),
+        ({"n_periods": 3, "n_washout": 3}, "--periods: periods = 3: expected more than the 3 washout "
+         "periods of --washout"),
+    ]  # fmt: skip
+    for counts, message in cases:
+        with pytest.raises(SpecError) as err:
+            with_acquisition(morph, **counts)
+        assert str(err.value).startswith(message), (counts, str(err.value))
+    # Other callers name their own options.
+    options = {"n_classes": ("c", "c"), "n_periods": ("p", "p"), "n_washout": ("w", "w"),
+               "n_initial_states": ("i", "i")}  # fmt: skip
+    with pytest.raises(SpecError, match="set p"):
+        with_acquisition(morph, n_washout=9, options=options)

@@ -140,6 +140,21 @@ def test_logs_score_trains_on_all_runs_but_one_when_the_preset_needs_more(capsys
     assert "n_train = 3" in capsys.readouterr().err
 
 
+def test_the_training_runs_follow_the_runs_the_logs_hold(caplog) -> None:
+    """codesign.robot.scoring.training_fidelity, the rule behind the test above: all runs but one
+    where the preset needs more, unless n_train is given; logs of one run are left to the readout."""
+    from codesign.robot.scoring import training_fidelity
+
+    quick = resolve_fidelity("quick")  # trains on 3
+    with caplog.at_level("WARNING", logger="codesign.robot.scoring"):
+        assert training_fidelity(quick, {}, 3).n_train == 2
+    assert "n_train 3 -> 2: the logs hold 3 runs per plate" in caplog.text
+    assert training_fidelity(quick, {}, 4) is quick
+    assert training_fidelity(quick, {}, 1) is quick
+    given = resolve_fidelity("quick", {"n_train": 3})
+    assert training_fidelity(given, {"n_train": 3}, 3) is given
+
+
 def test_calibrate_recovers_known_noise_levels(noisy, tmp_path) -> None:
     """Tolerance: each estimate within 3 of its own standard errors of the true level, and the
     sensor noise within 5 % (their SE is under 1 %). The motor jitter is 120 knots: the draws'
