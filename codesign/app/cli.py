@@ -22,7 +22,7 @@ from typing import Any
 from codesign.design.changes import with_acquisition
 from codesign.design.spec import Morphology, default_morphology, load_morphology
 from codesign.exceptions import CodesignError, SimulationDiverged, SpecError, shown
-from codesign.serialize import json_ready, json_text
+from codesign.serialize import json_text
 
 __all__ = ["main"]
 
@@ -38,16 +38,6 @@ def _load(spec: str | None) -> Morphology:
 def _json(value: object, indent: int | None = None) -> str:
     """``value`` as valid JSON (:func:`codesign.serialize.json_text`: NaN and infinities null)."""
     return json_text(value, indent)
-
-
-def _check_jobs(n_jobs: int) -> None:
-    """Refuse more parallel jobs than this machine has CPUs: each is a process with its own
-    acquisition and readout, so more add memory, not speed."""
-    from codesign.score.fidelity import max_jobs
-
-    cores = max_jobs()
-    if n_jobs > cores:
-        raise SpecError("--n-jobs", "n_jobs", n_jobs, f"expected at most {cores}, the CPUs of this machine")
 
 
 def _int_at_least(low: int, expected: str) -> Callable[[str], int]:
@@ -163,63 +153,19 @@ class Optimize(Command):
     interrupted = "the trial in flight runs again when the same command is run again"
 
     def run(self, args: argparse.Namespace) -> int:
+        from codesign.score.fidelity import check_jobs
         from codesign.search import load_study, optimize
 
-        _check_jobs(args.n_jobs)
+        check_jobs(args.n_jobs)
         study = load_study(args.study, n_trials=args.n_trials)
         from codesign.app.progress import SearchProgress
 
         with SearchProgress(study.name, study.n_trials) as bar:
             summary = optimize(study, args.storage, args.n_jobs, progress=bar.callback, counted=bar.counted)
-        print(_json(summary) if args.json else _study_summary(summary))
+        from codesign.app.views import study_summary
+
+        print(_json(summary) if args.json else study_summary(summary))
         return 0
-
-
-def _study_summary(summary: dict[str, Any]) -> str:
-    """The summary of ``optimize`` and ``sweep`` for a terminal: the counts, then the best trial
-    (its parameters, the study's objective first, the other scores, each with its standard error)
-    or the Pareto set as a table (its objective's terms first). Every score goes by the name the
-    JSON gives it (:func:`codesign.search.optimize.best_summary`)."""
-    from codesign.app.tables import cell, fields, table
-    from codesign.search.optimize import summary_scores
-    from codesign.search.study import OBJECTIVE_TERMS, SCORE_NAMES
-
-    head: dict[str, object] = {
-        "study": summary["study"],
-        "objective": f"{summary['objective']} (maximized)",
-        "trials": {k: v for k, v in summary["trials"].items() if v} or "none",
-    }
-    head.update({k: v for k, v in summary.items() if k not in (*head, "best", "pareto")})  # grid_size, ...
-    for key in ("stale_trials", "stale_trials_without_key"):  # shown only where there are any
-        if not head.get(key):
-            head.pop(key, None)
-    lines = [fields(head)]
-    # Each score by its name in the summary: the objective's terms first, then the others.
-    by_key = {key: name for name, key in summary_scores(summary["objective"]).items()}
-    terms = [by_key[SCORE_NAMES[term]] for term in OBJECTIVE_TERMS[summary["objective"]]]
-    others = [name for name in by_key.values() if name not in terms]
-    if "pareto" in summary:
-        rows = summary["pareto"]
-        params = list(rows[0]["params"]) if rows else []
-        lines += ["", f"Pareto set ({len(rows)} trials; maximized: {', '.join(terms)})"]
-        lines.append(
-            table(
-                ["trial", *params, *terms, *others, "esp_index"],
-                [[r["number"], *(r["params"].get(p) for p in params),
-                  *(r.get(k) for k in (*terms, *others)), r.get("esp_index")] for r in rows],
-            )
-        )  # fmt: skip
-    elif summary.get("best") is None:
-        lines += ["", "best: none (no complete feasible trial yet)"]
-    else:
-        best = summary["best"]
-        lines += ["", f"best: trial {best['number']}"]
-        rows_ = [[name, value, None] for name, value in best["params"].items()]
-        rows_ += [[f"{name} (objective)", best.get(name), best.get(f"{name}_se")] for name in terms]
-        rows_ += [[name, best.get(name), best.get(f"{name}_se")] for name in others]
-        rows_ += [[key, best.get(key), None] for key in ("esp_index", "silhouette_max") if key in best]
-        lines.append(table(["", "value", "+- SE"], [[n, cell(v), cell(se)] for n, v, se in rows_]))
-    return "\n".join(lines)
 
 
 class Sweep(Command):
@@ -238,17 +184,20 @@ class Sweep(Command):
     interrupted = "the grid point in flight runs again when the same command is run again"
 
     def run(self, args: argparse.Namespace) -> int:
+        from codesign.score.fidelity import check_jobs
         from codesign.search import load_study
         from codesign.search.grid import grid_study, sweep
 
-        _check_jobs(args.n_jobs)
+        check_jobs(args.n_jobs)
         study = load_study(args.study)
         size = grid_study(study).n_trials  # refuse a non-grid study before opening any storage
         from codesign.app.progress import SearchProgress
 
         with SearchProgress(study.name, size) as bar:
             summary = sweep(study, args.storage, args.n_jobs, progress=bar.callback, counted=bar.counted)
-        print(_json(summary) if args.json else _study_summary(summary))
+        from codesign.app.views import study_summary
+
+        print(_json(summary) if args.json else study_summary(summary))
         return 0
 
 
@@ -298,7 +247,7 @@ class IpcRelation(Command):
 
         relation = capacity_relation([load_results(s, args.storage)[0] for s in args.studies])
         if args.json:
-            print(_json(json_ready(relation.to_json(), digits=None)))
+            print(_json(relation.to_json()))
             return 0
         from codesign.app.tables import cell, table
 
@@ -351,21 +300,9 @@ class Discrimination(Command):
         parser.add_argument("--json", action="store_true", help="print one JSON object")
 
     def run(self, args: argparse.Namespace) -> int:
-        from codesign.search.analysis import check_stale, discrimination_data, load_results
+        from codesign.search.analysis import discrimination_summary
 
-        ostudy, study = load_results(args.study, args.storage)
-        stale = check_stale(ostudy, study, args.storage)  # one warning line per study of old numbers
-        other, other_stale = None, None
-        if args.other:
-            other, other_study = load_results(args.other, args.storage)
-            other_stale = check_stale(other, other_study, args.storage)
-        out: dict[str, dict[str, Any]] = {}
-        for value in args.value or ["lp_x_hm", "info_lp_x_hm"]:
-            data = discrimination_data(ostudy, other, value, args.within)
-            out[value] = json_ready(data._asdict(), digits=None)  # NaN becomes null
-            # Stored results this code would not give (None: no study file to check them by).
-            out[value]["stale_trials"] = None if stale is None else stale.n_stale
-            out[value]["other_stale_trials"] = None if other_stale is None else other_stale.n_stale
+        out = discrimination_summary(args.study, args.other, args.storage, args.value, args.within)
         if args.json:
             print(_json(out))
         else:
@@ -469,23 +406,10 @@ class Evaluate(Command):
                 with staged(args.plots) as tmp:
                     plots = [final_path(tmp, args.plots, p) for p in write_evaluation_plots(ev, tmp)]
                 result["plots"] = [str(p) for p in plots]
-        print(_json(result) if args.json else _evaluation_fields(result))
+        from codesign.app.views import evaluation_fields
+
+        print(_json(result) if args.json else evaluation_fields(result))
         return 0
-
-
-def _evaluation_fields(result: dict[str, Any]) -> str:
-    """An evaluation's JSON (``Evaluation.to_json``) for a terminal: one line per value, each
-    score with its standard error, without the curves and the fidelity."""
-    from codesign.app.tables import cell, fields
-    from codesign.score.evaluate import SCORE_KEYS
-
-    shown: dict[str, object] = {}
-    for key, value in result.items():
-        if key in ("accuracy_curve", "fidelity") or key.endswith("_se") and key in SCORE_KEYS:
-            continue
-        se = result.get(f"{key}_se") if key in SCORE_KEYS else None
-        shown[key] = f"{cell(value)} +- {cell(se)}" if isinstance(se, float) else value
-    return fields(shown)
 
 
 #: Where each IPC setting comes from on ``codesign ipc``'s command line: (option, name).
@@ -1405,7 +1329,9 @@ class Logs(Command):
         design = _load(args.design) if args.design is not None else None
         log = read_logs(args.logs)
         if args.logs_command == "calibrate":
-            _check_output_file(args.out_file)
+            from codesign.app.staging import check_output_file
+
+            check_output_file("--out", args.out_file)
             return self._calibrate(args, log, design)
         from codesign.robot.scoring import score_logs
 
@@ -1429,8 +1355,9 @@ class Logs(Command):
             print(_json(result))
         else:
             from codesign.app.tables import fields
+            from codesign.app.views import evaluation_fields
 
-            print(_evaluation_fields({k: v for k, v in result.items() if k not in ("logs", "realtime")}))
+            print(evaluation_fields({k: v for k, v in result.items() if k not in ("logs", "realtime")}))
             print()
             print(fields({k: v for k, v in scored.info.items() if k != "files"}))
         return 0
@@ -1488,10 +1415,10 @@ class Logs(Command):
         return 0
 
     def _identify(self, args: argparse.Namespace) -> int:
-        from codesign.app.staging import staged_text
+        from codesign.app.staging import check_output_file, staged_text
         from codesign.robot.identify import identify, measured_toml, read_log_folders
 
-        _check_output_file(args.out_file)
+        check_output_file("--out", args.out_file)
         design = _load(args.design)
         logs = read_log_folders(args.logs)
         kinds = tuple(k.strip() for k in args.fit.split(",") if k.strip())
@@ -1504,7 +1431,9 @@ class Logs(Command):
         if args.json:
             print(_json({**ident.to_json(), "out": str(args.out_file)}))
         else:
-            print(_identification_table(ident))
+            from codesign.app.views import identification_table
+
+            print(identification_table(ident))
             print(args.out_file)
         return 0
 
@@ -1582,27 +1511,6 @@ class Logs(Command):
         return 0
 
 
-def _identification_table(ident: Any) -> str:
-    """The estimates of ``logs identify`` as a table, with the fit's summary lines."""
-    from codesign.app.tables import table
-    from codesign.robot.identify import ACF_LAGS
-
-    rows = [[e.field, e.value, e.se, e.unit, e.resolution, e.design] for e in ident.estimates]
-    lines = [
-        table(["field", "estimate", "+- SE", "unit", "resolution", "design"], rows),
-        f"chi^2 {ident.chi2:.6g} over {ident.n_residuals} residuals (reduced {ident.reduced_chi2:.4g}; start "
-        f"{ident.chi2_start:.6g}); {len(ident.parameters)} parameters and "
-        f"{ident.start_offset_rad.size} start angles; Jacobian condition {ident.condition:.3g}; "
-        f"{ident.n_evaluations} evaluations; "
-        f"{ident.message}; residual autocorrelation at lags {', '.join(map(str, ACF_LAGS))}: "
-        + ", ".join(f"{a:.2f}" for a in ident.residual_autocorrelation)
-        + " (about 0 where the SE hold)",
-    ]
-    if ident.not_determined:
-        lines.append("not determined (the design's value kept): " + ", ".join(ident.not_determined))
-    return "\n".join(lines)
-
-
 COMMANDS: tuple[Command, ...] = (
     Simulate(),
     Evaluate(),
@@ -1663,33 +1571,6 @@ def build_parser() -> argparse.ArgumentParser:
 _OUTPUT_FOLDERS = {"out": "--out", "out_dir": "--out", "plots": "--plots", "export_csv": "--export-csv"}
 
 
-def _check_output_folder(option: str, path: Path) -> None:
-    """Refuse, before any work, an output folder that cannot be one: an existing file, a path
-    through a file, or a place this process cannot write.
-
-    Raises:
-      SpecError: naming the option, the path and what is allowed.
-    """
-    field = option.lstrip("-")
-    if path.exists() and not path.is_dir():
-        raise SpecError(option, field, str(path), "is a file; expected a folder (made if missing)")
-    existing = path.absolute()
-    while not existing.exists() and existing != existing.parent:
-        existing = existing.parent
-    if not existing.is_dir():
-        raise SpecError(
-            option, field, str(path), f"{existing} is a file; expected a folder (made if missing)"
-        )
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise SpecError(option, field, str(path), f"{existing} is not writable")
-
-
-def _check_output_file(path: Path) -> None:
-    """Refuse, before any work, ``--out`` naming a folder where a file is to be written."""
-    if path.is_dir():
-        raise SpecError("--out", "out", str(path), "is a folder; expected a TOML file to write")
-
-
 class _Terminated(KeyboardInterrupt):
     """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that both unwind the same way."""
 
@@ -1737,9 +1618,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
+        from codesign.app.staging import check_output_folder
+
         for dest, option in _OUTPUT_FOLDERS.items():
             if getattr(args, dest, None) is not None:
-                _check_output_folder(option, getattr(args, dest))
+                check_output_folder(option, getattr(args, dest))
         code: int = args.handler.run(args)
         return code
     except SimulationDiverged as exc:

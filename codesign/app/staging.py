@@ -20,7 +20,18 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["PREFIX", "staged", "staged_text", "stale_staging", "clean_stale_staging", "final_path"]
+from codesign.exceptions import SpecError
+
+__all__ = [
+    "PREFIX",
+    "check_output_file",
+    "check_output_folder",
+    "staged",
+    "staged_text",
+    "stale_staging",
+    "clean_stale_staging",
+    "final_path",
+]
 
 #: The name every staging folder starts with.
 PREFIX = ".codesign-staging-"
@@ -127,3 +138,34 @@ def staged_text(path: str | Path, text: str) -> Path:
     with staged(path.parent) as tmp:
         (tmp / path.name).write_text(text)
     return path
+
+
+def check_output_folder(option: str, path: Path) -> None:
+    """Refuse, before any work, an output folder that cannot be one: an existing file, a path
+    through a file, or a place this process cannot write.
+
+    Raises:
+      SpecError: naming the option, the path and what is allowed.
+    """
+    field = option.lstrip("-")
+    if path.exists() and not path.is_dir():
+        raise SpecError(option, field, str(path), "is a file; expected a folder (made if missing)")
+    existing = path.absolute()
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise SpecError(
+            option, field, str(path), f"{existing} is a file; expected a folder (made if missing)"
+        )
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise SpecError(option, field, str(path), f"{existing} is not writable")
+
+
+def check_output_file(option: str, path: Path) -> None:
+    """Refuse, before any work, a folder where a TOML file is to be written.
+
+    Raises:
+      SpecError: naming the option and the path.
+    """
+    if path.is_dir():
+        raise SpecError(option, option.lstrip("-"), str(path), "is a folder; expected a TOML file to write")

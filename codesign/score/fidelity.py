@@ -34,6 +34,7 @@ __all__ = [
     "FIDELITIES",
     "ADAPTIVE_WASHOUT_TOLERANCE",
     "apply_fidelity",
+    "check_jobs",
     "max_jobs",
     "resolve_fidelity",
     "rung_fidelities",
@@ -155,6 +156,18 @@ def max_jobs() -> int:
     More only add memory (each job holds its own acquisition and readout), not speed; the
     count the rollout threads default to (:func:`codesign.sim.cpus.usable_cpus`)."""
     return usable_cpus()
+
+
+def check_jobs(n_jobs: int, where: str = "--n-jobs") -> None:
+    """Refuse more parallel jobs (``optimize --n-jobs``) than :func:`max_jobs`: each is a process
+    with its own acquisition and readout, so more add memory, not speed.
+
+    Raises:
+      SpecError: ``n_jobs`` above the CPUs of this machine, named ``where``.
+    """
+    cores = max_jobs()
+    if n_jobs > cores:
+        raise SpecError(where, "n_jobs", n_jobs, f"expected at most {cores}, the CPUs of this machine")
 
 
 def resolve_fidelity(fidelity: str | Fidelity, overrides: Mapping[str, Any] | None = None) -> Fidelity:

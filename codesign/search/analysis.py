@@ -25,6 +25,7 @@ from codesign.exceptions import SpecError
 from codesign.score.registry import SCORES
 from codesign.search.stale import StaleReport, warn_stale
 from codesign.search.study import OBJECTIVE_KEYS, OBJECTIVE_TERMS, SCORE_NAMES, Study, load_study
+from codesign.serialize import json_ready
 from codesign.store.record import ESP_INDEX, STUDY_FILE_ATTR, TrialRecord
 from codesign.store.storage import STUDY_NAME, default_url, read_storage, redact_url
 
@@ -51,6 +52,8 @@ __all__ = [
     "SCORE_LABELS",
     "DiscriminationData",
     "discrimination_data",
+    "discrimination_summary",
+    "DISCRIMINATION_VALUES",
     "check_stale",
 ]
 
@@ -596,3 +599,35 @@ def discrimination_data(
         draw_sd=draw_sd,
         mean_se=float(np.nanmean(ses)) if np.isfinite(ses).any() else float("nan"),
     )
+
+
+#: The values ``discrimination_summary`` judges unless told.
+DISCRIMINATION_VALUES = ("lp_x_hm", "info_lp_x_hm")
+
+
+def discrimination_summary(
+    study: str,
+    other: str | None = None,
+    storage: str | None = None,
+    values: Sequence[str] | None = None,
+    within: float = 0.05,
+) -> dict[str, dict[str, Any]]:
+    """:func:`discrimination_data` of the stored study ``study`` (a TOML path or a name, read by
+    :func:`load_results` from ``storage``) against ``other`` (the same designs under other draws),
+    for each of ``values`` (default :data:`DISCRIMINATION_VALUES`), JSON-ready (NaN as None), by
+    value; each with ``stale_trials`` and ``other_stale_trials``, the stored results this code
+    would not give (:func:`check_stale`, one warning per study; None: no study file to check them
+    by, or no other study)."""
+    ostudy, parsed = load_results(study, storage)
+    stale = check_stale(ostudy, parsed, storage)
+    other_study, other_stale = None, None
+    if other:
+        other_study, other_parsed = load_results(other, storage)
+        other_stale = check_stale(other_study, other_parsed, storage)
+    out: dict[str, dict[str, Any]] = {}
+    for value in values or DISCRIMINATION_VALUES:
+        data = discrimination_data(ostudy, other_study, value, within)
+        out[value] = json_ready(data._asdict(), digits=None)
+        out[value]["stale_trials"] = None if stale is None else stale.n_stale
+        out[value]["other_stale_trials"] = None if other_stale is None else other_stale.n_stale
+    return out
