@@ -8,10 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from codesign.app.plotting import pyplot, save_figure
-from codesign.design.spec import JOINT_NAMES
+from codesign.design.channels import LOG_UNITS, channel_groups, kind_of_channel
 from codesign.score.evaluate import Evaluation
 
 __all__ = ["write_compare_plots"]
@@ -42,7 +40,8 @@ def _traces(logs: Evaluation, sim: Evaluation, names: list[str], path: Path, nco
     cmap = plt.get_cmap("viridis")  # the colours of codesign.app.plotting: light to heavy damping
     colors = [cmap(k / max(1, logs.n_classes - 1)) for k in range(logs.n_classes)]
     for ax, name in zip(axes.flat, names, strict=False):
-        scale, unit = (180 / np.pi, "deg") if name in JOINT_NAMES else (1.0, "N")
+        unit = kind_of_channel(name).log_units[0]
+        scale = LOG_UNITS[unit][1]
         for ev, style in ((logs, "-"), (sim, "--")):
             k = ev.channels.index(name)
             for c in range(ev.n_classes):
@@ -65,8 +64,9 @@ def write_compare_plots(logs: Evaluation, sim: Evaluation, out_dir: str | Path) 
     paths = [out / "accuracy_curves.png"]
     _accuracy(logs, sim, paths[0])
     common = [c for c in logs.channels if c in sim.channels]
-    joints = [c for c in common if c in JOINT_NAMES]
-    forces = [c for c in common if c.startswith("force")]
+    groups = channel_groups(common)
+    joints = [common[i] for i in groups["joints"]]
+    forces = [common[i] for i in groups["force"]]
     if joints:
         paths.append(out / "joint_trajectories.png")
         _traces(logs, sim, joints, paths[-1], ncols=4)

@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from codesign.design.channels import CHANNEL_KINDS, LOG_UNITS, kind_of_channel
 from codesign.design.spec import JOINT_NAMES
 from codesign.score.capacity import CapacityFigure
 from codesign.score.evaluate import Evaluation
@@ -155,13 +156,14 @@ def plot_silhouette(ev: Evaluation, path: Path) -> None:
 
 def plot_traces(ev: Evaluation, path: Path) -> None:
     plt = pyplot()
-    picks = [c for c in ("C2", "C5", "C10", "C18", "force_tangential", "force_vertical") if c in ev.channels]
+    picks = [c for kind in CHANNEL_KINDS for c in kind.traced if c in ev.channels]
     fig, axes = plt.subplots(len(picks), 1, figsize=(6, 1.4 * len(picks)), sharex=True)
     axes = np.atleast_1d(axes)
     colors = _class_colors(ev.n_classes)
     for ax, name in zip(axes, picks, strict=True):
         k = ev.channels.index(name)
-        scale, unit = (180 / np.pi, "deg") if name.startswith("C") else (1.0, "N")
+        unit = kind_of_channel(name).log_units[0]
+        scale = LOG_UNITS[unit][1]
         for c in range(ev.n_classes):
             ax.plot(ev.sample_time_s, ev.mean_trace[c, :, k] * scale, color=colors[c], lw=0.8)
         ax.set_ylabel(f"{name}\n[{unit}]", fontsize=7)

@@ -15,6 +15,7 @@ import time
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from codesign.design.channels import SENSOR_CHANNELS, channel_kind, channel_names
 from codesign.readout.accuracy import (
     DEFAULT_C,
     DEFAULT_DELTA_T,
@@ -27,7 +28,9 @@ from codesign.readout.accuracy import (
 
 __all__ = ["EXACT_MAX_ITER", "EXACT_TOL", "benchmark_readout", "synthetic_recordings"]
 
-N_JOINT = 17  # joint-angle channels come first, then the 2 beak force components
+# The channels of a recording of every kind: the joint angles first, then the beak force's.
+N_JOINT = len(channel_kind("joint_angles").channels)
+N_CHANNEL = len(channel_names(SENSOR_CHANNELS))
 #: Tolerance and iteration cap of the tightly solved curve of ``benchmark_readout(exact=True)``.
 EXACT_TOL = 1e-6
 EXACT_MAX_ITER = 20_000
@@ -38,7 +41,7 @@ def synthetic_recordings(
     n_initial_state: int = 10,
     n_period: int = 8,
     n_sample: int = 700,
-    n_channel: int = 19,
+    n_channel: int = N_CHANNEL,
     *,
     f_s: float = 700.0,
     damping: tuple[float, float] = (0.05, 0.2),

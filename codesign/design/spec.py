@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from codesign.design.channels import JOINT_NAMES, N_JOINTS, SENSOR_CHANNELS, channel_names
 from codesign.exceptions import SpecError
 
 __all__ = [
@@ -56,7 +57,6 @@ __all__ = [
     "read_integer",
 ]
 
-N_JOINTS = 17
 
 #: Washout [periods] of the spec default and of every fidelity preset. The slowest free mode
 #: of the hanging neck decays in tau = 0.5 s (S = 17.5 Nm/rad, D = 1.5 Nms/rad) to 12 s
@@ -173,8 +173,8 @@ MAX_FORCE_N = 1000.0
 #: 1 MHz) resolves nothing faster.
 MAX_FORCE_RATE_HZ = 1.0e6
 
-#: Joint (and vertebra) names, cranial first: C2 is next to the head, C18 at the base.
-JOINT_NAMES: tuple[str, ...] = tuple(f"C{k}" for k in range(2, 2 + N_JOINTS))
+# N_JOINTS and JOINT_NAMES (joint and vertebra names, cranial first: C2 next to the head, C18 at
+# the base) are the joint-angle channels' names of codesign.design.channels, re-exported here.
 
 #: The paper's region layouts: main text (two regions) and supporting information (three).
 REGION_LAYOUTS: dict[str, dict[str, tuple[str, ...]]] = {
@@ -214,7 +214,6 @@ FOAM_CLASS_SETS: dict[str, tuple[float, ...]] = {
 }
 FOAM_CLASS_SETS["three"] = FOAM_CLASS_SETS["nine"][0::4]
 
-SENSOR_CHANNELS = ("joint_angles", "beak_force")
 INTEGRATORS = ("implicitfast", "implicit", "discrete", "Euler", "RK4")
 
 #: Every default, in spec-file layout. ``morphologies/uniform.toml`` mirrors this table.
@@ -580,12 +579,8 @@ class Sensors:
 
     @property
     def channel_names(self) -> tuple[str, ...]:
-        names: list[str] = []
-        if "joint_angles" in self.channels:
-            names += JOINT_NAMES
-        if "beak_force" in self.channels:
-            names += ["force_tangential", "force_vertical"]
-        return tuple(names)
+        """The recorded channels, in recording order (:func:`codesign.design.channels.channel_names`)."""
+        return channel_names(self.channels)
 
 
 @dataclass(frozen=True)

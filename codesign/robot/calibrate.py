@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from codesign.design.spec import JOINT_NAMES, Morphology
+from codesign.design.channels import channel_groups
+from codesign.design.spec import Morphology
 from codesign.robot.logs import RobotLog, Run, motor_fit
 from codesign.serialize import toml_value
 
@@ -124,7 +125,7 @@ def _sensor_noise(
     sigma: dict[str, float] = {}
     names = log.channels
     n_runs = len(log.runs)
-    joints = [names.index(j) for j in JOINT_NAMES if j in names]
+    joints = channel_groups(names)["joints"]
     if joints:
         # Per run, the RMS pooled over the joints (one noise level for all 17 in the model).
         per_run = [
@@ -142,7 +143,7 @@ def _sensor_noise(
             Estimate("joint_noise_rms_deg", math.degrees(value), math.degrees(se), "deg", what, resolved)
         )
         sigma["joint"] = value
-    forces = [k for k, c in enumerate(names) if c.startswith("force")]
+    forces = channel_groups(names)["force"]
     if forces:
         values, ses, resolved_all = [], [], True
         for k in forces:
@@ -188,7 +189,7 @@ def _force_drift(
     mean of min(x_i, x_j) over pairs (a random walk's covariance). Least squares over the pairs
     and both components; the standard error from the spread of the pairs."""
     names = log.channels
-    forces = [k for k, c in enumerate(names) if c.startswith("force")]
+    forces = channel_groups(names)["force"]
     if not forces:
         return None
     noise = np.array([sigma[names[k]] for k in forces])

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import io
-import math
 from pathlib import Path
 
 import numpy as np
 
-from codesign.design.spec import JOINT_NAMES, Morphology
-from codesign.robot.logs import FORCE_COLUMNS, PLATE_COLUMN, SIDECAR, TIME_COLUMN, joint_column
+from codesign.design.channels import CHANNEL_KINDS, LOG_UNITS, kind_of_channel, log_column
+from codesign.design.spec import Morphology
+from codesign.robot.logs import PLATE_COLUMN, SIDECAR, TIME_COLUMN
 from codesign.serialize import dump_toml, toml_value
 from codesign.sim import noise as noise_model
 from codesign.sim.simulate import Recording
@@ -26,7 +26,8 @@ __all__ = ["DESIGN_FILE", "LOG_DIGITS", "export_recording", "log_ranges", "motor
 
 #: The design the logs were simulated from, beside them.
 DESIGN_FILE = "design.toml"
-#: Decimals written per column kind: time [s], joint angles [deg], forces [N], motor [deg]. The
+#: Decimals written per column kind: time [s], joint angles [deg], forces [N] (a channel kind's
+#: ``stem``, :data:`codesign.design.channels.CHANNEL_KINDS`), motor [deg]. The
 #: joint encoders' step is 0.088 deg and the force sensor's 0.01 N: the rounding (at most half
 #: the last decimal) is 1/1800 and 1/200 of a step, far below the noise.
 LOG_DIGITS = {"time": 6, "joint": 4, "force": 4, "motor": 4}
@@ -35,23 +36,20 @@ LOG_DIGITS = {"time": 6, "joint": 4, "force": 4, "motor": 4}
 def log_ranges(morph: Morphology) -> dict[str, object]:
     """The sensors' full scales and steps of a design, as the sidecar's fields: the robot's
     sensors with noise on (``[noise]``), the quantizer of ``[sensors]`` with it off."""
-    nz, s = morph.noise, morph.sensors
-    if nz.enabled:
-        return {
-            "joint_full_scale_deg": list(nz.joint_range_deg),
-            "force_full_scale_N": list(nz.force_range_N),
-            "joint_resolution_deg": nz.joint_resolution_deg,
-            "force_resolution_N": nz.force_resolution_N,
-        }
-    levels = 2**s.bits - 1
-    lo_t, hi_t = s.force_tangential_range_N
-    lo_z, hi_z = s.force_vertical_range_N
-    return {
-        "joint_full_scale_deg": list(s.joint_angle_range_deg),
-        "force_full_scale_N": [min(lo_t, lo_z), max(hi_t, hi_z)],
-        "joint_resolution_deg": (s.joint_angle_range_deg[1] - s.joint_angle_range_deg[0]) / levels,
-        "force_resolution_N": max(hi_t - lo_t, hi_z - lo_z) / levels,
-    }
+    full_scale: dict[str, object] = {}
+    resolution: dict[str, object] = {}
+    levels = 2**morph.sensors.bits - 1
+    for kind in CHANNEL_KINDS:
+        if morph.noise.enabled:
+            rows = kind.sensor_model(morph.noise)
+            lows, highs, step = [r[2] for r in rows], [r[3] for r in rows], max(r[4] for r in rows)
+        else:
+            ranges = kind.quantizer_range(morph.sensors)
+            lows, highs = [lo for lo, _ in ranges], [hi for _, hi in ranges]
+            step = max(hi - lo for lo, hi in ranges) / levels
+        full_scale[kind.full_scale_field] = [min(lows), max(highs)]
+        resolution[kind.resolution_field] = step
+    return {**full_scale, **resolution}
 
 
 def motor_command_rad(rec: Recording) -> np.ndarray:
@@ -122,14 +120,11 @@ def export_recording(rec: Recording, out: str | Path, digits: dict[str, int] | N
     picks: list[int] = []
     scales: list[float] = []
     for k, name in enumerate(rec.channels):
-        if name in JOINT_NAMES:
-            columns.append(joint_column(name, "deg"))
-            fmts.append(f"%.{places['joint']}f")
-            scales.append(180 / math.pi)
-        else:
-            columns.append(FORCE_COLUMNS[("force_tangential", "force_vertical").index(name)])
-            fmts.append(f"%.{places['force']}f")
-            scales.append(1.0)
+        kind = kind_of_channel(name)
+        unit = kind.log_units[0]
+        columns.append(log_column(name, unit))
+        fmts.append(f"%.{places[kind.stem]}f")
+        scales.append(LOG_UNITS[unit][1])
         picks.append(k)
     columns.append("motor_deg")
     fmts.append(f"%.{places['motor']}f")

@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from codesign.design.changes import with_changes
+from codesign.design.channels import CHANNEL_KINDS, LOG_UNITS, ChannelKind, channel_kind, log_column
 from codesign.design.spec import (
     CLASS_SETS,
     JOINT_NAMES,
@@ -67,8 +68,9 @@ FloatArray = NDArray[np.float64]
 
 TIME_COLUMN = "time_s"
 PLATE_COLUMN = "plate"
-FORCE_COLUMNS = ("force_tangential_N", "force_vertical_N")
-FORCE_CHANNELS = ("force_tangential", "force_vertical")
+#: The force's log columns and channels (:data:`codesign.design.channels.CHANNEL_KINDS`).
+FORCE_COLUMNS = channel_kind("beak_force").log_columns()
+FORCE_CHANNELS = channel_kind("beak_force").channels
 MOTOR_COLUMNS = ("motor_deg", "motor_rad")
 SIDECAR = "log.toml"
 #: A time step more than this share off the log's 1 / f_s is irregular; a step of 1.5 / f_s or
@@ -81,15 +83,13 @@ PERIOD_TOLERANCE = 0.01
 
 def joint_column(joint: str, unit: str = "deg") -> str:
     """The column of a joint angle: ``C2_deg`` (``unit`` deg or rad)."""
-    return f"{joint}_{unit}"
+    return log_column(joint, unit)
 
 
 #: Every column a log may have, with its unit's factor to the recording's unit (rad, N, s).
 _COLUMNS: dict[str, float] = {
     TIME_COLUMN: 1.0,
-    **{joint_column(j, "deg"): math.pi / 180 for j in JOINT_NAMES},
-    **{joint_column(j, "rad"): 1.0 for j in JOINT_NAMES},
-    **dict.fromkeys(FORCE_COLUMNS, 1.0),
+    **{log_column(c, u): LOG_UNITS[u][0] for k in CHANNEL_KINDS for u in k.log_units for c in k.channels},
     "motor_deg": math.pi / 180,
     "motor_rad": 1.0,
 }
@@ -224,17 +224,14 @@ def read_sidecar(path: Path) -> LogMeta:
         if not isinstance(value, str) or not value:
             raise SpecError(source, "design", value, "expected the path of a morphology TOML")
         changes["design"] = str(path.parent / value)
-    if "joint_full_scale_deg" in data:
-        changes["joint_full_scale_deg"] = _interval(
-            source, "joint_full_scale_deg", data["joint_full_scale_deg"], "deg"
-        )
-    if "force_full_scale_N" in data:
-        changes["force_full_scale_N"] = _interval(
-            source, "force_full_scale_N", data["force_full_scale_N"], "N"
-        )
-    for key, unit in (("joint_resolution_deg", "deg"), ("force_resolution_N", "N")):
+    for kind in CHANNEL_KINDS:
+        key = kind.full_scale_field
         if key in data:
-            changes[key] = _positive(source, key, data[key], unit)
+            changes[key] = _interval(source, key, data[key], kind.spec_unit)
+    for kind in CHANNEL_KINDS:
+        key = kind.resolution_field
+        if key in data:
+            changes[key] = _positive(source, key, data[key], kind.spec_unit)
     if "simulated" in data and not isinstance(data["simulated"], Mapping):
         raise SpecError(source, "simulated", data["simulated"], "expected a table")
     return replace(meta, **changes)
@@ -247,14 +244,23 @@ def _cell_error(source: str, line: int, column: str, value: object, allowed: str
     return SpecError(source, f"line {line}, column {column}", value, allowed)
 
 
+def _columns_text(kind: ChannelKind) -> str:
+    """A kind's log columns in words: ``C2_deg ... C18_deg (or _rad)``."""
+    cols = kind.log_columns()
+    text = f"{cols[0]} ... {cols[-1]}" if len(cols) > 2 else ", ".join(cols)
+    others = ", ".join(f"_{u}" for u in kind.log_units[1:])
+    return f"{text} (or {others})" if others else text
+
+
 def _header(source: str, names: list[str], line: int) -> list[str]:
     """Check a header row; returns the column names."""
     seen: set[str] = set()
     for name in names:
         if name not in _COLUMNS and name != PLATE_COLUMN:
             allowed = (
-                f"unknown column; expected {TIME_COLUMN}, C2_deg ... C18_deg (or _rad), "
-                f"{', '.join(FORCE_COLUMNS)}, motor_deg (or motor_rad), {PLATE_COLUMN}"
+                f"unknown column; expected {TIME_COLUMN}, "
+                + "".join(f"{_columns_text(k)}, " for k in CHANNEL_KINDS)
+                + f"motor_deg (or motor_rad), {PLATE_COLUMN}"
             )
             raise SpecError(source, f"line {line}, header", name, allowed)
         if name in seen:
@@ -274,35 +280,33 @@ def _header(source: str, names: list[str], line: int) -> list[str]:
         )
     if set(MOTOR_COLUMNS) <= seen:
         raise SpecError(source, f"line {line}, header", "motor_rad", "give motor_deg or motor_rad, not both")
-    for j in JOINT_NAMES:
-        if {joint_column(j, "deg"), joint_column(j, "rad")} <= seen:
+    given = []
+    for kind in CHANNEL_KINDS:
+        for c in kind.channels:
+            if len(units := [u for u in kind.log_units if log_column(c, u) in seen]) > 1:
+                raise SpecError(
+                    source,
+                    f"line {line}, header",
+                    log_column(c, units[1]),
+                    f"give {' or '.join(log_column(c, u) for u in units)}, not both",
+                )
+        logged = [c for c in kind.channels if any(log_column(c, u) in seen for u in kind.log_units)]
+        if logged and len(logged) != len(kind.channels):
+            missing = [c for c in kind.channels if c not in logged]
             raise SpecError(
-                source, f"line {line}, header", joint_column(j, "rad"), f"give {j}_deg or {j}_rad, not both"
+                source,
+                f"line {line}, header",
+                ",".join(names),
+                f"missing column {log_column(missing[0], kind.log_units[0])}: {kind.all_or_none}",
             )
-    joints = [j for j in JOINT_NAMES if joint_column(j, "deg") in seen or joint_column(j, "rad") in seen]
-    if joints and len(joints) != len(JOINT_NAMES):
-        missing = [j for j in JOINT_NAMES if j not in joints]
+        given += logged
+    if not given:
+        whats = [k.what for k in CHANNEL_KINDS]
         raise SpecError(
             source,
             f"line {line}, header",
             ",".join(names),
-            f"missing column {missing[0]}_deg: all 17 joints or none",
-        )
-    forces = [f for f in FORCE_COLUMNS if f in seen]
-    if forces and len(forces) != len(FORCE_COLUMNS):
-        missing = [f for f in FORCE_COLUMNS if f not in forces]
-        raise SpecError(
-            source,
-            f"line {line}, header",
-            ",".join(names),
-            f"missing column {missing[0]}: both forces or none",
-        )
-    if not joints and not forces:
-        raise SpecError(
-            source,
-            f"line {line}, header",
-            ",".join(names),
-            "no sensor column: expected the 17 joint angles, the 2 forces or both",
+            f"no sensor column: expected {', '.join(whats)} or {'both' if len(whats) == 2 else 'several'}",
         )
     return names
 
@@ -469,21 +473,16 @@ def _read_file(path: Path, meta: LogMeta) -> tuple[list[Run], tuple[str, ...], f
     rate = _check_time(source, t, lines, meta.sampling_rate_Hz)
     names: list[str] = []
     values: list[FloatArray] = []
-    joint_low, joint_high = np.radians(meta.joint_full_scale_deg)
-    for j in JOINT_NAMES:
-        for unit in ("deg", "rad"):
-            name = joint_column(j, unit)
-            if name in col:
-                v = _numbers(source, name, col[name], lines) * _COLUMNS[name]
-                _check_range(source, name, v, lines, joint_low, joint_high, unit, _COLUMNS[name])
-                names.append(j)
-                values.append(v)
-    for name, channel in zip(FORCE_COLUMNS, FORCE_CHANNELS, strict=True):
-        if name in col:
-            v = _numbers(source, name, col[name], lines)
-            _check_range(source, name, v, lines, *meta.force_full_scale_N, "N", 1.0)
-            names.append(channel)
-            values.append(v)
+    for kind in CHANNEL_KINDS:
+        low, high = kind.to_data(getattr(meta, kind.full_scale_field))
+        for c in kind.channels:
+            for unit in kind.log_units:
+                name = log_column(c, unit)
+                if name in col:
+                    v = _numbers(source, name, col[name], lines) * _COLUMNS[name]
+                    _check_range(source, name, v, lines, low, high, unit, _COLUMNS[name])
+                    names.append(c)
+                    values.append(v)
     motor_name = next(m for m in MOTOR_COLUMNS if m in col)
     motor = _numbers(source, motor_name, col[motor_name], lines) * _COLUMNS[motor_name]
     plate = _plates(source, col[PLATE_COLUMN], lines, meta.plates)
@@ -652,9 +651,7 @@ def log_design(
     n_class = len(log.plates)
     changes: dict[str, Any] = {
         "sensors.sampling_rate_Hz": rate_Hz,
-        "sensors.channels": [
-            c for c, n in (("joint_angles", "C2"), ("beak_force", "force_vertical")) if n in log.channels
-        ],
+        "sensors.channels": [k.name for k in CHANNEL_KINDS if k.channels[0] in log.channels],
         "input.period_s": period_s,
         "acquisition.n_initial_states": n_runs,
         "acquisition.n_periods": washout + n_periods,

@@ -19,7 +19,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from codesign.design.spec import JOINT_NAMES, WASHOUT_PERIODS, Morphology
+from codesign.design.channels import ALL_GROUP, CHANNEL_KINDS, channel_groups
+from codesign.design.spec import WASHOUT_PERIODS, Morphology
 from codesign.exceptions import SpecError
 from codesign.score import ipc
 from codesign.sim import simulate
@@ -147,8 +148,9 @@ def ipc_settings_from_table(table: Any, source: str, n_classes: int, sampling_ra
     return settings
 
 
-#: The channel groups, by the names of :attr:`codesign.design.spec.Sensors.channel_names`.
-GROUPS = ("joints", "force", "all")
+#: The channel groups, by the names of :attr:`codesign.design.spec.Sensors.channel_names`: each
+#: kind's group, then every channel (:func:`codesign.design.channels.channel_groups`).
+GROUPS = (*(k.group for k in CHANNEL_KINDS), ALL_GROUP)
 
 
 @dataclass(frozen=True)
@@ -190,10 +192,8 @@ def ipc_memory_bytes(morph: Morphology, settings: IPCSettings) -> int:
 
 
 def _group_index(channels: tuple[str, ...]) -> dict[str, list[int]]:
-    joints = [i for i, c in enumerate(channels) if c in JOINT_NAMES]
-    force = [i for i, c in enumerate(channels) if c.startswith("force")]
-    out = {"joints": joints, "force": force, "all": list(range(len(channels)))}
-    return {k: v for k, v in out.items() if v}
+    """:func:`codesign.design.channels.channel_groups` without the groups nothing is recorded of."""
+    return {k: v for k, v in channel_groups(channels).items() if v}
 
 
 def measure_ipc(morph: Morphology, settings: IPCSettings | None = None) -> IPCResult:

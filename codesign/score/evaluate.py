@@ -21,6 +21,7 @@ from typing import Any, cast
 import mujoco
 import numpy as np
 
+from codesign.design.channels import channel_groups
 from codesign.design.spec import JOINT_NAMES, Morphology
 from codesign.exceptions import SpecError
 from codesign.readout import accuracy as readout
@@ -160,7 +161,7 @@ class Evaluation:
         (count) at every sample of one trajectory per class (``beak_tip_m`` (n_class, n_sample,
         2), ``contact`` (n_class, n_sample); empty for a robot's recording), from which the
         report computes the collision time and the impact speed."""
-        forces = [i for i, c in enumerate(self.channels) if c.startswith("force")]
+        forces = channel_groups(self.channels)["force"]
         return {
             "time_s": self.time_s.astype(np.float32),
             "sample_time_s": self.sample_time_s.astype(np.float32),
@@ -319,7 +320,8 @@ def _collision_time(first: np.ndarray, f_s: float) -> float:
 def _posture(built: BuiltModel, rec: Recording, n_frame: int = 24) -> np.ndarray:
     """Positions (x, z) [m] of the base, every vertebra, head and beak tip over one period,
     by forward kinematics of the recorded joint angles (no simulation)."""
-    if "joint_angles" not in built.morphology.sensors.channels:
+    joints = channel_groups(rec.channels)["joints"]
+    if not joints:
         return np.zeros((0, 0, 2))
     model = built.models[0]
     data = mujoco.MjData(model)
@@ -327,7 +329,7 @@ def _posture(built: BuiltModel, rec: Recording, n_frame: int = 24) -> np.ndarray
     bodies = [model.body(n).id for n in names]
     tip = model.site("beak_tip").id
     adr = [model.jnt_qposadr[model.joint(j).id] for j in JOINT_NAMES]
-    angles = rec.data[0, 0, 0, :, : len(JOINT_NAMES)]
+    angles = rec.data[0, 0, 0][:, joints]
     frames = np.linspace(0, len(angles) - 1, n_frame).astype(int)
     out = np.empty((n_frame, len(bodies) + 1, 2))
     for f, k in enumerate(frames):
@@ -542,10 +544,11 @@ def evaluate_recording(
     stage("read out")
     curve, scores, seconds_more_draws, washout = _read_out(morph, built, rec, fid)
     stage("ESP and separability")
-    joints = [rec.channels.index(j) for j in JOINT_NAMES if j in rec.channels]
+    groups = channel_groups(rec.channels)
+    joints = groups["joints"]
     esp, sigma = metrics.esp_by_class(data, joints)
     esp_se = metrics.esp_standard_error(data, joints)
-    forces = [i for i, c in enumerate(rec.channels) if c.startswith("force")]
+    forces = groups["force"]
     sil = metrics.silhouette_by_channel(
         data,
         fid.joint_noise_rad,

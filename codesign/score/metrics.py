@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from codesign.design.channels import SENSOR_CHANNELS, channel_groups, channel_names
 from codesign.readout import accuracy as readout
 from codesign.readout.accuracy import check_delta_t, information_bits
 
@@ -53,8 +54,11 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-JOINT_CHANNELS: tuple[int, ...] = tuple(range(17))  # x_c2 ... x_c18, head to base
-FORCE_CHANNELS: tuple[int, ...] = (17, 18)  # beak force: tangential, vertical
+#: The channel groups of a recording of every kind (codesign.design.channels): the joint angles
+#: x_c2 ... x_c18, head to base (0 ... 16), and the beak force, tangential and vertical (17, 18).
+_EVERY_GROUP = channel_groups(channel_names(SENSOR_CHANNELS))
+JOINT_CHANNELS: tuple[int, ...] = tuple(_EVERY_GROUP["joints"])
+FORCE_CHANNELS: tuple[int, ...] = tuple(_EVERY_GROUP["force"])
 
 
 # ---------------------------------------------------------------------------------------------

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -48,7 +49,8 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from codesign.design.spec import JOINT_NAMES, Morphology
+from codesign.design.channels import CHANNEL_KINDS
+from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology
 from codesign.exceptions import ModelError
 
 __all__ = [
@@ -58,6 +60,11 @@ __all__ = [
     "LIGAMENT_REACH",
     "LigamentSpan",
     "SENSOR_LAYOUT",
+    "CHANNEL_SENSORS",
+    "ChannelSensors",
+    "NSENSORDATA",
+    "PROBES",
+    "channel_rows",
     "FOAM_CONTACT_SOLIMP",
     "build",
     "build_spec",
@@ -80,17 +87,6 @@ _GRAVITY_M_S2 = 9.81
 LIGAMENT_REACH = 0.25
 #: How far behind the base joint (C18) its ligament is anchored on the base mount [m].
 LIGAMENT_BASE_ANCHOR_M = 0.02
-
-#: Sensor rows of every model, in ``sensordata`` order: name -> (start, size).
-SENSOR_LAYOUT: dict[str, tuple[int, int]] = {
-    **{f"q_{j}": (i, 1) for i, j in enumerate(JOINT_NAMES)},
-    "contact": (17, 3),  # net force on the beak by the plate, world frame (x, y, z) [N]
-    "contact_found": (20, 1),  # number of beak-plate contacts
-    "penetration": (21, 1),  # signed beak-plate distance, < 0 is penetration [m]
-    "tendon_length": (22, 1),  # [m]
-    "beak_tip": (23, 3),  # world position of the beak tip [m]
-}
-NSENSORDATA = 26
 
 
 def _quat_pitch(angle_deg: float) -> list[float]:
@@ -445,8 +441,7 @@ def _add_plate(spec: mujoco.MjSpec, morph: Morphology, plate_class: int) -> None
     spec.add_pair(**pair, solref=[-k_direct, -2.0 * math.sqrt(k_direct)], solimp=solimp)
 
 
-def _add_sensors(spec: mujoco.MjSpec) -> None:
-    """The sensors, in :data:`SENSOR_LAYOUT` order."""
+def _add_joint_sensors(spec: mujoco.MjSpec) -> None:
     for name in JOINT_NAMES:
         spec.add_sensor(
             name=f"q_{name}",
@@ -454,19 +449,32 @@ def _add_sensors(spec: mujoco.MjSpec) -> None:
             objtype=mujoco.mjtObj.mjOBJ_JOINT,
             objname=name,
         )
-    found, force = (
-        1 << int(f) for f in (mujoco.mjtConDataField.mjCONDATA_FOUND, mujoco.mjtConDataField.mjCONDATA_FORCE)
+
+
+# geom1 = plate, geom2 = beak: the force the plate exerts on the beak, world frame.
+_BEAK_PLATE = {
+    "objtype": mujoco.mjtObj.mjOBJ_GEOM,
+    "objname": "plate",
+    "reftype": mujoco.mjtObj.mjOBJ_GEOM,
+    "refname": "beak_tip",
+}
+_FOUND, _FORCE = (
+    1 << int(f) for f in (mujoco.mjtConDataField.mjCONDATA_FOUND, mujoco.mjtConDataField.mjCONDATA_FORCE)
+)
+
+
+def _add_force_sensor(spec: mujoco.MjSpec) -> None:
+    spec.add_sensor(
+        name="contact", type=mujoco.mjtSensor.mjSENS_CONTACT, intprm=[_FORCE, 3, 1], **_BEAK_PLATE
     )
-    # geom1 = plate, geom2 = beak: the force the plate exerts on the beak, world frame.
-    pair = {
-        "objtype": mujoco.mjtObj.mjOBJ_GEOM,
-        "objname": "plate",
-        "reftype": mujoco.mjtObj.mjOBJ_GEOM,
-        "refname": "beak_tip",
-    }
-    spec.add_sensor(name="contact", type=mujoco.mjtSensor.mjSENS_CONTACT, intprm=[force, 3, 1], **pair)
-    spec.add_sensor(name="contact_found", type=mujoco.mjtSensor.mjSENS_CONTACT, intprm=[found, 0, 1], **pair)
-    spec.add_sensor(name="penetration", type=mujoco.mjtSensor.mjSENS_GEOMDIST, cutoff=1.0, **pair)
+
+
+def _add_probes(spec: mujoco.MjSpec) -> None:
+    """The sensors of the physics summaries, after every channel kind's (:data:`PROBES`)."""
+    spec.add_sensor(
+        name="contact_found", type=mujoco.mjtSensor.mjSENS_CONTACT, intprm=[_FOUND, 0, 1], **_BEAK_PLATE
+    )
+    spec.add_sensor(name="penetration", type=mujoco.mjtSensor.mjSENS_GEOMDIST, cutoff=1.0, **_BEAK_PLATE)
     spec.add_sensor(
         name="tendon_length",
         type=mujoco.mjtSensor.mjSENS_TENDONPOS,
@@ -479,6 +487,63 @@ def _add_sensors(spec: mujoco.MjSpec) -> None:
         objtype=mujoco.mjtObj.mjOBJ_SITE,
         objname="beak_tip",
     )
+
+
+def _add_sensors(spec: mujoco.MjSpec) -> None:
+    """The sensors, in :data:`SENSOR_LAYOUT` order: every channel kind's, then the probes."""
+    for kind in CHANNEL_KINDS:
+        CHANNEL_SENSORS[kind.name].add(spec)
+    _add_probes(spec)
+
+
+class ChannelSensors(NamedTuple):
+    """How a channel kind (:data:`codesign.design.channels.CHANNEL_KINDS`) is measured in the
+    model: its MuJoCo sensors ``(name, rows)`` in sensordata order, which of their rows are its
+    channels (``pick``, a slice of its own rows, in the kind's channel order) and the function that
+    adds the sensors to a spec. Every model has every kind's sensors, whatever a spec records."""
+
+    sensors: tuple[tuple[str, int], ...]
+    pick: slice
+    add: Callable[[mujoco.MjSpec], None]
+
+
+#: The physics of every channel kind, by the kind's name.
+CHANNEL_SENSORS: dict[str, ChannelSensors] = {
+    "joint_angles": ChannelSensors(
+        tuple((f"q_{j}", 1) for j in JOINT_NAMES), slice(0, N_JOINTS), _add_joint_sensors
+    ),
+    # The net force on the beak by the plate, world frame (x, y, z) [N]: tangential x, vertical z.
+    "beak_force": ChannelSensors((("contact", 3),), slice(0, 3, 2), _add_force_sensor),
+}
+#: The sensors of the physics summaries (:func:`codesign.sim.simulate.summarize`), after the
+#: channel kinds': number of beak-plate contacts, signed beak-plate distance (< 0 is
+#: penetration) [m], tendon length [m], world position of the beak tip [m].
+PROBES: tuple[tuple[str, int], ...] = (
+    ("contact_found", 1),
+    ("penetration", 1),
+    ("tendon_length", 1),
+    ("beak_tip", 3),
+)
+
+
+def _layout() -> dict[str, tuple[int, int]]:
+    rows = [row for kind in CHANNEL_KINDS for row in CHANNEL_SENSORS[kind.name].sensors] + list(PROBES)
+    starts = np.cumsum([0] + [n for _, n in rows]).tolist()
+    return {name: (start, n) for (name, n), start in zip(rows, starts, strict=False)}
+
+
+#: Sensor rows of every model, in ``sensordata`` order: name -> (start, size).
+SENSOR_LAYOUT: dict[str, tuple[int, int]] = _layout()
+NSENSORDATA = sum(n for _, n in SENSOR_LAYOUT.values())
+
+
+def channel_rows(kind: str) -> slice:
+    """Where the channels of the kind named ``kind`` lie in sensordata (its last axis)."""
+    phys = CHANNEL_SENSORS[kind]
+    start = SENSOR_LAYOUT[phys.sensors[0][0]][0]
+    stop = start + sum(n for _, n in phys.sensors)
+    first, last, step = phys.pick.indices(stop - start)
+    return slice(start + first, start + last, step)
 
 
 def _rest_lengths(morph: Morphology, spec: mujoco.MjSpec) -> tuple[float, list[float], list[float]]:

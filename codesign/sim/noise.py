@@ -34,7 +34,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from codesign.design.spec import JOINT_NAMES, Morphology, Noise
+from codesign.design.channels import SENSOR_CHANNELS, channel_kind, channel_names, kind_slices
+from codesign.design.spec import Morphology, Noise
 
 __all__ = [
     "ForceSensor",
@@ -48,6 +49,8 @@ __all__ = [
     "plate_offsets_m",
     "sense",
     "sense_force",
+    "STEP_SENSORS",
+    "step_sensors",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -221,6 +224,22 @@ def force_sensor(morph: Morphology) -> ForceSensor | None:
     return ForceSensor(np.array([lo, lo]), np.array([hi, hi]), sos, steps_per_output, substeps)
 
 
+#: The channel kinds whose sensor has a signal path at the physics steps, before f_s reads it: the
+#: kind's name -> its sensor of a design (None where nothing passes through it). The acquisition
+#: runs each through :func:`sense_force` on the kind's rows of sensordata.
+STEP_SENSORS: dict[str, Callable[[Morphology], ForceSensor | None]] = {"beak_force": force_sensor}
+
+
+def step_sensors(morph: Morphology) -> dict[str, ForceSensor]:
+    """The signal paths at the physics steps of ``morph``'s recorded kinds (:data:`STEP_SENSORS`)."""
+    out: dict[str, ForceSensor] = {}
+    for name, make in STEP_SENSORS.items():
+        sensor = make(morph)
+        if sensor is not None:
+            out[name] = sensor
+    return out
+
+
 #: Absolute slack [steps] of the output clock's floor: exact for whole steps per word, and a
 #: word time within 1e-6 steps of a step's end counts as taken after that step (the same in
 #: every chunking, since only absolute step indices enter).
@@ -281,39 +300,26 @@ class ChannelModel(NamedTuple):
 
 def channel_model(morph: Morphology) -> ChannelModel:
     """The sensor model of every recorded channel of ``morph`` (joint angles, then force)."""
-    nz = morph.noise
-    rows: list[tuple[float, float, float, float, float]] = []
-    if "joint_angles" in morph.sensors.channels:
-        lo, hi = np.radians(nz.joint_range_deg)
-        row = (
-            np.radians(nz.joint_noise_rms_deg),
-            np.radians(nz.joint_bias_drift_deg_per_sqrt_s),
-            lo,
-            hi,
-            np.radians(nz.joint_resolution_deg),
-        )
-        rows += [row] * len(JOINT_NAMES)
-    if "beak_force" in morph.sensors.channels:
-        lo, hi = nz.force_range_N
-        for rms in nz.force_noise_rms_N:
-            rows.append((rms, nz.force_bias_drift_N_per_sqrt_s, lo, hi, nz.force_resolution_N))
+    rows: list[list[float]] = []
+    for name in morph.sensors.channels:
+        kind = channel_kind(name)
+        rows += [[float(kind.to_data(v)) for v in row] for row in kind.sensor_model(morph.noise)]
     arr = np.array(rows, dtype=float).reshape(-1, 5)
     return ChannelModel(*(arr[:, k].copy() for k in range(5)))
 
 
-#: Noise is drawn for all 17 joint angles and both force components, whatever is recorded.
-_N_DRAWN = len(JOINT_NAMES) + 2
+#: Noise is drawn for every channel of every kind (17 joint angles, 2 forces), whatever is
+#: recorded. A kind added to the registry adds columns to the draws, so it changes the other
+#: channels' noise; append it last and give it its own stream to keep theirs.
+_N_DRAWN = len(channel_names(SENSOR_CHANNELS))
 
 
 def _all_channel_index(morph: Morphology) -> list[int] | slice:
     """Index of each recorded channel among all :data:`_N_DRAWN` (17 joints, 2 forces): draws
     are made for all of them, so that recording fewer channels does not change the others'
     noise. All recorded: ``slice(None)``, which selects them as a view (no copy)."""
-    idx: list[int] = []
-    if "joint_angles" in morph.sensors.channels:
-        idx += list(range(len(JOINT_NAMES)))
-    if "beak_force" in morph.sensors.channels:
-        idx += [len(JOINT_NAMES), len(JOINT_NAMES) + 1]
+    every = kind_slices(SENSOR_CHANNELS)
+    idx = [i for name in morph.sensors.channels for i in range(_N_DRAWN)[every[name]]]
     return slice(None) if idx == list(range(_N_DRAWN)) else idx
 
 

@@ -20,10 +20,11 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from codesign.design.channels import kind_slices
 from codesign.design.spec import Morphology
 from codesign.exceptions import SimulationDiverged
 from codesign.sim import noise as noise_model
-from codesign.sim.model import BuiltModel
+from codesign.sim.model import BuiltModel, channel_rows
 from codesign.sim.simulate import MAX_JOINT_SPEED_RAD_S, raw_channels
 
 __all__ = ["rest_state", "replay"]
@@ -92,9 +93,9 @@ def replay(
     t_sample = np.arange(n_sample) / f_s
     n_ch = len(morph.sensors.channel_names)
     out = np.empty((nbatch, n_sample, n_ch))
-    sensor = noise_model.force_sensor(morph) if sensed_force else None
-    sensor_state = None if sensor is None else sensor.start(nbatch)
-    c0 = model.sensor("contact").adr[0]
+    sensors = noise_model.step_sensors(morph) if sensed_force else {}
+    sensor_states = {name: sensor.start(nbatch) for name, sensor in sensors.items()}
+    in_record = kind_slices(morph.sensors.channels)
     datas = [mujoco.MjData(model) for _ in range(max(1, nthread))]
     qvel = slice(1 + model.nq, 1 + model.nq + model.nv)
     state = np.ascontiguousarray(init)
@@ -128,9 +129,9 @@ def replay(
                 )
             state = st[:, -1].copy()
             out[:, k0:k1] = raw_channels(morph, sd[:, ::sub])
-            if sensor is not None and sensor_state is not None:
-                force, sensor_state = noise_model.sense_force(
-                    sensor, sd[:, :, c0 : c0 + 3 : 2], step0, sensor_state
+            for name, sensor in sensors.items():
+                sensed, sensor_states[name] = noise_model.sense_force(
+                    sensor, sd[:, :, channel_rows(name)], step0, sensor_states[name]
                 )
-                out[:, k0:k1, -2:] = force
+                out[:, k0:k1, in_record[name]] = sensed
     return out

@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from codesign.design.channels import channel_kind, kind_slices
 from codesign.design.spec import (
     JOINT_NAMES,
     MAX_INITIAL_STATES,
@@ -44,7 +45,7 @@ from codesign.design.spec import (
 from codesign.exceptions import ResourceLimitError, SimulationDiverged, SpecError
 from codesign.sim import noise as noise_model
 from codesign.sim.cpus import usable_cpus
-from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build, without_contact
+from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build, channel_rows, without_contact
 
 __all__ = [
     "DrivenRun",
@@ -232,29 +233,26 @@ def _channel_ranges(morph: Morphology) -> tuple[np.ndarray, np.ndarray]:
     if morph.noise.enabled:
         model = noise_model.channel_model(morph)
         return model.low, model.high
-    s = morph.sensors
-    lo, hi = [], []
-    if "joint_angles" in s.channels:
-        lo += [np.radians(s.joint_angle_range_deg[0])] * len(JOINT_NAMES)
-        hi += [np.radians(s.joint_angle_range_deg[1])] * len(JOINT_NAMES)
-    if "beak_force" in s.channels:
-        lo += [s.force_tangential_range_N[0], s.force_vertical_range_N[0]]
-        hi += [s.force_tangential_range_N[1], s.force_vertical_range_N[1]]
+    ranges = [r for name in morph.sensors.channels for r in _quantizer_ranges(morph, name)]
+    lo, hi = zip(*ranges, strict=True)
     return np.array(lo), np.array(hi)
+
+
+def _quantizer_ranges(morph: Morphology, name: str) -> list[tuple[float, float]]:
+    """The ``[sensors]`` range of each channel of the kind ``name``, in the recording's unit."""
+    kind = channel_kind(name)
+    return [
+        (float(kind.to_data(lo)), float(kind.to_data(hi))) for lo, hi in kind.quantizer_range(morph.sensors)
+    ]
 
 
 def raw_channels(morph: Morphology, sensordata: np.ndarray) -> np.ndarray:
     """Select the recorded channels from MuJoCo sensordata (..., nsensordata): joint angles
     [rad] and the force of the plate on the beak, tangential (world x) and vertical (world z)
     [N]."""
-    parts = []
-    if "joint_angles" in morph.sensors.channels:
-        parts.append(sensordata[..., : len(JOINT_NAMES)])
-    if "beak_force" in morph.sensors.channels:
-        c0 = SENSOR_LAYOUT["contact"][0]
-        # With geom1 = plate, geom2 = beak, the net-force contact sensor gives the force that
-        # the plate exerts on the beak, in the world frame (checked in tests: +z at rest).
-        parts.append(sensordata[..., [c0, c0 + 2]])
+    # With geom1 = plate, geom2 = beak, the net-force contact sensor gives the force that the
+    # plate exerts on the beak, in the world frame (checked in tests: +z at rest).
+    parts = [sensordata[..., channel_rows(name)] for name in morph.sensors.channels]
     return np.concatenate(parts, axis=-1)
 
 
@@ -674,9 +672,11 @@ def _run_periods(
     knots = None
     if noise.enabled:
         knots = noise_model.motor_knots(noise, classes.tolist(), states.tolist(), n_periods)
-    force_sensor = noise_model.force_sensor(morph) if sensed else None
-    force_state = None if force_sensor is None else force_sensor.start(nbatch)
-    c0 = SENSOR_LAYOUT["contact"][0]
+    # The kinds whose sensors filter at the physics steps (the force sensor), their state and
+    # where they are in sensordata and among the recorded channels.
+    step_sensors = noise_model.step_sensors(morph) if sensed else {}
+    step_states = {name: sensor.start(nbatch) for name, sensor in step_sensors.items()}
+    in_record = kind_slices(morph.sensors.channels)
     control_spec = mujoco.mjtState.mjSTATE_CTRL
     if noise.moves_plate:
         # The plate is a mocap body: its position is part of the control vector [u, x, y, z].
@@ -732,18 +732,18 @@ def _run_periods(
             # Sample k of a period is the sensor reading at physics step k * substeps.
             samples = sd[:, ::sub].reshape(nbatch, n_p, spp, -1)
             first = max(0, washout - period)
-            sensed_force = None
-            if force_sensor is not None and force_state is not None:
-                # x and z as a strided view: the sensor's clip makes the one copy.
-                sensed_force, force_state = noise_model.sense_force(
-                    force_sensor, sd[:, :, c0 : c0 + 3 : 2], step0, force_state
+            sensed_steps = {}
+            for name, sensor in step_sensors.items():
+                # The kind's rows as a strided view: the sensor's clip makes the one copy.
+                sensed_steps[name], step_states[name] = noise_model.sense_force(
+                    sensor, sd[:, :, channel_rows(name)], step0, step_states[name]
                 )
             if first < n_p:
                 dst = period + first - washout
                 kept = out[:, dst : dst + n_p - first]
                 kept[:] = raw_channels(morph, samples[:, first:])
-                if sensed_force is not None:  # the force channels come last
-                    kept[..., -2:] = sensed_force.reshape(nbatch, n_p, spp, 2)[:, first:]
+                for name, sensed_rows in sensed_steps.items():
+                    kept[..., in_record[name]] = sensed_rows.reshape(nbatch, n_p, spp, -1)[:, first:]
                 diag = _diagnostics(built, samples[:, first:])
                 diag["force_vertical_peak_N"] = _period_peaks(sd, n_p)[:, first:]
                 diag_parts.append(diag)
