@@ -43,9 +43,10 @@ from typing import Any
 import numpy as np
 
 from codesign.design.changes import changed_spec, with_changes
+from codesign.design.channels import CHANNEL_KINDS
 from codesign.design.spec import JOINT_NAMES, REGION_LAYOUTS, Morphology, morphology_from_dict
 from codesign.exceptions import CodesignError, SpecError
-from codesign.robot.logs import FORCE_CHANNELS, RobotLog, read_logs
+from codesign.robot.logs import RobotLog, read_logs
 from codesign.serialize import dump_toml
 
 __all__ = [
@@ -312,26 +313,18 @@ def _changes(design: Morphology, v: dict[str, np.ndarray]) -> dict[str, Any]:
 
 def _noise_levels(design: Morphology, channels: tuple[str, ...], log: RobotLog | None = None) -> np.ndarray:
     """Each channel's noise level [rad, N]: RMS noise and quantization step / sqrt(12)."""
-    nz = design.noise
-    if nz.enabled:
-        j_res = (
-            log.meta.joint_resolution_deg
-            if log and log.meta.joint_resolution_deg
-            else nz.joint_resolution_deg
-        )
-        f_res = log.meta.force_resolution_N if log and log.meta.force_resolution_N else nz.force_resolution_N
-        joint = math.radians(math.hypot(nz.joint_noise_rms_deg, j_res / math.sqrt(12)))
-        force = [math.hypot(n, f_res / math.sqrt(12)) for n in nz.force_noise_rms_N]
-    else:
-        s = design.sensors
-        levels = 2**s.bits - 1
-        lo, hi = s.joint_angle_range_deg
-        joint = math.radians((hi - lo) / levels / math.sqrt(12))
-        force = [
-            (r[1] - r[0]) / levels / math.sqrt(12)
-            for r in (s.force_tangential_range_N, s.force_vertical_range_N)
-        ]
-    return np.array([force[FORCE_CHANNELS.index(c)] if c in FORCE_CHANNELS else joint for c in channels])
+    nz, s = design.noise, design.sensors
+    levels = 2**s.bits - 1
+    level: dict[str, float] = {}
+    for kind in CHANNEL_KINDS:
+        if nz.enabled:
+            # The step: the sidecar's where it gives one, else the design's.
+            logged = getattr(log.meta, kind.resolution_field) if log else None
+            spec_unit = [math.hypot(r[0], (logged or r[4]) / math.sqrt(12)) for r in kind.sensor_model(nz)]
+        else:
+            spec_unit = [(hi - lo) / levels / math.sqrt(12) for lo, hi in kind.quantizer_range(s)]
+        level.update(zip(kind.channels, (float(kind.to_data(v)) for v in spec_unit), strict=True))
+    return np.array([level[c] for c in channels])
 
 
 class _Problem:
