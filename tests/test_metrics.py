@@ -293,6 +293,18 @@ def test_silhouette_by_channel_force_together_and_each_joint_alone() -> None:
     force = [silhouette_score(trials[:, t, 17:], labels) for t in range(8)]
     np.testing.assert_allclose(out.force.values, force)
     np.testing.assert_allclose(out.joints_time_of_max, out.joints_index_of_max / 8.0)
+    # A recording of the force alone (logs without joint angles): no joint rows, the force's same.
+    alone = silhouette_by_channel(
+        rec[..., 17:],
+        joint_noise=0.0,
+        force_noise=0.0,
+        seed=0,
+        f_s=8.0,
+        joint_channels=(),
+        force_channels=(0, 1),
+    )
+    assert alone.joints.shape == (0, 8) and alone.joints_value_of_max.shape == (0,)
+    np.testing.assert_allclose(alone.force.values, force)
 
 
 # ---------------------------------------------------------------------------------------------

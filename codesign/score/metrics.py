@@ -552,9 +552,10 @@ def silhouette_by_channel(
         silhouette_series(trials[..., j], labels, joint_noise, int(s.generate_state(1)[0]), f_s)
         for j, s in zip(joint_channels, seeds[1:], strict=True)
     ]
+    n_sample = arr.shape[3]
     return ChannelSilhouette(
         force,
-        np.stack([s.values for s in joints]),
+        np.stack([s.values for s in joints]) if joints else np.zeros((0, n_sample)),  # no joint recorded
         np.array([s.index_of_max for s in joints], dtype=np.int64),
         np.array([s.time_of_max for s in joints]),
         np.array([s.value_of_max for s in joints]),
