@@ -168,3 +168,55 @@ def test_every_package_has_a_layer() -> None:
             _layer(path.name)
         elif path.suffix == ".py" and path.name != "__init__.py":
             _layer(path.stem)
+
+
+def _package_api(unit: str) -> set[str] | None:
+    """The names of ``codesign/<unit>/__init__.py``'s ``__all__`` (None for a module such as
+    ``exceptions``, whose own ``__all__`` is its API)."""
+    init = PACKAGE / unit / "__init__.py"
+    if not init.exists() or unit == "app":  # the top: nothing below uses it
+        return None
+    for node in ast.parse(init.read_text()).body:
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
+        ):
+            return set(ast.literal_eval(node.value))
+    return set()
+
+
+def _is_module(dotted: str) -> bool:
+    path = PACKAGE / dotted.removeprefix("codesign.").replace(".", "/")
+    return path.with_suffix(".py").exists() or (path / "__init__.py").exists()
+
+
+@pytest.mark.parametrize("rel", [m[0] for m in MODULES])
+def test_imports_from_another_package_name_its_api(rel: str) -> None:
+    # Each package's __init__ names what the others may use (ARCHITECTURE.md, "Rules at the
+    # seams"): a name imported from another package, or read from one of its modules imported
+    # whole, must be in that package's __all__. A new use is a deliberate edit of that list.
+    _, path, tree = next(m for m in MODULES if m[0] == rel)
+    own = rel.split("/")[0].removesuffix(".py")
+    aliases: dict[str, str] = {}  # local name of a module of another package -> that package
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            unit = _unit(node.module)
+            if unit is None or unit == own or (api := _package_api(unit)) is None:
+                continue
+            for a in node.names:
+                if _is_module(f"{node.module}.{a.name}"):
+                    aliases[a.asname or a.name] = unit  # imported whole: its attributes are checked below
+                else:
+                    assert a.name in api, (
+                        f"{path}:{node.lineno}: imports {a.name} from {node.module}, not in codesign.{unit}'s API"
+                    )
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                unit = _unit(a.name)
+                if a.asname and unit is not None and unit != own and _package_api(unit) is not None:
+                    aliases[a.asname] = unit
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id in aliases:
+            unit = aliases[node.value.id]
+            assert node.attr in (_package_api(unit) or set()), (
+                f"{path}:{node.lineno}: reads {node.value.id}.{node.attr}, not in codesign.{unit}'s API"
+            )

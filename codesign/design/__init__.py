@@ -1,1 +1,93 @@
-"""Where a design is described: the morphology spec (read, validated, changed)."""
+"""Where a design is described: the morphology spec (read, validated, changed).
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+"""
+
+from __future__ import (
+    annotations,
+)
+
+from codesign.design.changes import (
+    changed_spec,
+    parse_assignment,
+    with_changes,
+)
+from codesign.design.channels import (
+    ALL_GROUP,
+    CHANNEL_KINDS,
+    LOG_UNITS,
+    SENSOR_CHANNELS,
+    ChannelKind,
+    channel_groups,
+    channel_kind,
+    channel_names,
+    kind_of_channel,
+    kind_slices,
+    log_column,
+)
+from codesign.design.spec import (
+    CLASS_SETS,
+    JOINT_NAMES,
+    MAX_INITIAL_STATES,
+    MAX_PERIODS,
+    MAX_SAMPLING_RATE_HZ,
+    MAX_WASHOUT_TOLERANCE,
+    N_JOINTS,
+    REGION_LAYOUTS,
+    WASHOUT_PERIODS,
+    Acquisition,
+    Morphology,
+    Noise,
+    deep_merge,
+    default_morphology,
+    load_morphology,
+    morphology_from_dict,
+    read_integer,
+    read_number,
+    read_text,
+    read_toml,
+)
+
+__all__ = [
+    "ALL_GROUP",
+    "Acquisition",
+    "CHANNEL_KINDS",
+    "CLASS_SETS",
+    "ChannelKind",
+    "JOINT_NAMES",
+    "LOG_UNITS",
+    "MAX_INITIAL_STATES",
+    "MAX_PERIODS",
+    "MAX_SAMPLING_RATE_HZ",
+    "MAX_WASHOUT_TOLERANCE",
+    "Morphology",
+    "N_JOINTS",
+    "Noise",
+    "REGION_LAYOUTS",
+    "SENSOR_CHANNELS",
+    "WASHOUT_PERIODS",
+    "annotations",
+    "changed_spec",
+    "channel_groups",
+    "channel_kind",
+    "channel_names",
+    "deep_merge",
+    "default_morphology",
+    "kind_of_channel",
+    "kind_slices",
+    "load_morphology",
+    "log_column",
+    "morphology_from_dict",
+    "parse_assignment",
+    "read_integer",
+    "read_number",
+    "read_text",
+    "read_toml",
+    "with_changes",
+]

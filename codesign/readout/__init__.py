@@ -1,1 +1,69 @@
-"""Where a design is read out: the softmax readout on time-multiplexed sensor data (offline, real time)."""
+"""Where a design is read out: the softmax readout on time-multiplexed sensor data (offline, real time).
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+"""
+
+from __future__ import (
+    annotations,
+)
+
+from codesign.readout.accuracy import (
+    DEFAULT_C,
+    DEFAULT_DELTA_T,
+    DEFAULT_INTERVAL_SAMPLES,
+    DEFAULT_MAX_ITER,
+    DEFAULT_N_COMBINATIONS,
+    DEFAULT_TOL,
+    REFERENCE_MAX_ITER,
+    REFERENCE_TOL,
+    AccuracyCurve,
+    IntervalSamples,
+    accuracy_curve,
+    check_delta_t,
+    information_bits,
+    interval_samples_allowed,
+    node_indices,
+    readout_memory_bytes,
+    reference_accuracy_curve,
+    reference_accuracy_curve_counted,
+    sample_indices,
+    samples_per_interval,
+)
+from codesign.readout.realtime import (
+    RealtimeReadout,
+    accuracy_vs_window,
+    plate_switching,
+)
+
+__all__ = [
+    "AccuracyCurve",
+    "DEFAULT_C",
+    "DEFAULT_DELTA_T",
+    "DEFAULT_INTERVAL_SAMPLES",
+    "DEFAULT_MAX_ITER",
+    "DEFAULT_N_COMBINATIONS",
+    "DEFAULT_TOL",
+    "IntervalSamples",
+    "REFERENCE_MAX_ITER",
+    "REFERENCE_TOL",
+    "RealtimeReadout",
+    "accuracy_curve",
+    "accuracy_vs_window",
+    "annotations",
+    "check_delta_t",
+    "information_bits",
+    "interval_samples_allowed",
+    "node_indices",
+    "plate_switching",
+    "readout_memory_bytes",
+    "reference_accuracy_curve",
+    "reference_accuracy_curve_counted",
+    "sample_indices",
+    "samples_per_interval",
+]

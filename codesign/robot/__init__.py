@@ -1,2 +1,74 @@
 """The recorded robot: its logs (format, reader, periods), the exporter of simulated runs as logs,
-and the calibration of the simulator's noise model from logs."""
+and the calibration of the simulator's noise model from logs.
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+"""
+
+from __future__ import (
+    annotations,
+)
+
+from codesign.robot.calibrate import (
+    calibrate,
+    fragment_toml,
+)
+from codesign.robot.export import (
+    export_recording,
+)
+from codesign.robot.identify import (
+    ACF_LAGS,
+    KINDS,
+    Identification,
+    identify,
+    measured_toml,
+    prepare_runs,
+    read_log_folders,
+)
+from codesign.robot.logs import (
+    log_design,
+    read_logs,
+    to_recording,
+)
+from codesign.robot.protocol import (
+    COMMISSIONING,
+    RECORD,
+    SHORT,
+    ProtocolStep,
+    protocol_duration_s,
+    protocol_rows,
+    simulate_protocol,
+    step_design,
+    step_postures_deg,
+)
+
+__all__ = [
+    "ACF_LAGS",
+    "COMMISSIONING",
+    "Identification",
+    "KINDS",
+    "ProtocolStep",
+    "RECORD",
+    "SHORT",
+    "annotations",
+    "calibrate",
+    "export_recording",
+    "fragment_toml",
+    "identify",
+    "log_design",
+    "measured_toml",
+    "prepare_runs",
+    "protocol_duration_s",
+    "protocol_rows",
+    "read_log_folders",
+    "read_logs",
+    "simulate_protocol",
+    "step_design",
+    "step_postures_deg",
+    "to_recording",
+]

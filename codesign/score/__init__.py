@@ -1,1 +1,87 @@
-"""Where a design is scored: LP, HM, their companions, ESP and separability, and the evaluator."""
+"""Where a design is scored: LP, HM, their companions, ESP and separability, and the evaluator.
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+"""
+
+from __future__ import (
+    annotations,
+)
+
+from codesign.score.capacity import (
+    CapacityFigure,
+    IPCSettings,
+    capacity_figure_data,
+    check_ipc_settings,
+    hold_samples_of,
+    ipc_settings_from_table,
+    ipc_summary,
+    measure_ipc,
+)
+from codesign.score.evaluate import (
+    ANALYSES,
+    SCORE_KEYS,
+    Evaluation,
+    evaluate,
+    evaluate_recording,
+    evaluation_key,
+)
+from codesign.score.fidelity import (
+    ADAPTIVE_WASHOUT_TOLERANCE,
+    FIDELITIES,
+    Fidelity,
+    apply_fidelity,
+    max_jobs,
+    max_rungs,
+    resolve_fidelity,
+    rung_fidelities,
+)
+from codesign.score.metrics import (
+    score_curve,
+    spearman,
+)
+from codesign.score.registry import (
+    OBJECTIVES,
+    SCORES,
+    objective_analyses,
+    objective_keys,
+    score,
+)
+
+__all__ = [
+    "ADAPTIVE_WASHOUT_TOLERANCE",
+    "ANALYSES",
+    "CapacityFigure",
+    "Evaluation",
+    "FIDELITIES",
+    "Fidelity",
+    "IPCSettings",
+    "OBJECTIVES",
+    "SCORES",
+    "SCORE_KEYS",
+    "annotations",
+    "apply_fidelity",
+    "capacity_figure_data",
+    "check_ipc_settings",
+    "evaluate",
+    "evaluate_recording",
+    "evaluation_key",
+    "hold_samples_of",
+    "ipc_settings_from_table",
+    "ipc_summary",
+    "max_jobs",
+    "max_rungs",
+    "measure_ipc",
+    "objective_analyses",
+    "objective_keys",
+    "resolve_fidelity",
+    "rung_fidelities",
+    "score",
+    "score_curve",
+    "spearman",
+]

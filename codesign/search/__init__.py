@@ -1,6 +1,107 @@
-"""Co-design searches: study files, Optuna samplers and pycma's CMA-ES on one storage."""
+"""Co-design searches: study files, Optuna samplers and pycma's CMA-ES on one storage.
 
-from codesign.search.optimize import best_summary, open_study, optimize, run_worker
-from codesign.search.study import Parameter, Study, load_study
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
 
-__all__ = ["Parameter", "Study", "load_study", "optimize", "run_worker", "open_study", "best_summary"]
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+"""
+
+from __future__ import (
+    annotations,
+)
+
+from codesign.search.analysis import (
+    SCORE_LABELS,
+    VALUES,
+    HeatmapData,
+    HistoryData,
+    ImportanceData,
+    ParetoData,
+    check_stale,
+    complete_trials,
+    discrimination_data,
+    heatmap_data,
+    history_data,
+    importance_data,
+    load_results,
+    parameter_names,
+    pareto_data,
+)
+from codesign.search.grid import (
+    grid_study,
+    sweep,
+)
+from codesign.search.optimize import (
+    TrialProgress,
+    best_summary,
+    make_sampler,
+    open_study,
+    optimize,
+    run_worker,
+    search_space,
+    suggest,
+    summary_scores,
+)
+from codesign.search.relation import (
+    TASK_SCORES,
+    CapacityScatter,
+    capacity_relation,
+    capacity_scatter,
+    trial_capacities,
+)
+from codesign.search.study import (
+    OBJECTIVE_KEYS,
+    OBJECTIVE_TERMS,
+    PRUNERS,
+    SAMPLERS,
+    SCORE_NAMES,
+    Parameter,
+    Study,
+    load_study,
+)
+
+__all__ = [
+    "CapacityScatter",
+    "HeatmapData",
+    "HistoryData",
+    "ImportanceData",
+    "OBJECTIVE_KEYS",
+    "OBJECTIVE_TERMS",
+    "PRUNERS",
+    "Parameter",
+    "ParetoData",
+    "SAMPLERS",
+    "SCORE_LABELS",
+    "SCORE_NAMES",
+    "Study",
+    "TASK_SCORES",
+    "TrialProgress",
+    "VALUES",
+    "annotations",
+    "best_summary",
+    "capacity_relation",
+    "capacity_scatter",
+    "check_stale",
+    "complete_trials",
+    "discrimination_data",
+    "grid_study",
+    "heatmap_data",
+    "history_data",
+    "importance_data",
+    "load_results",
+    "load_study",
+    "make_sampler",
+    "open_study",
+    "optimize",
+    "parameter_names",
+    "pareto_data",
+    "run_worker",
+    "search_space",
+    "suggest",
+    "summary_scores",
+    "sweep",
+    "trial_capacities",
+]

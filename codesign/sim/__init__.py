@@ -1,1 +1,72 @@
-"""Where a design is simulated: the MuJoCo model, the batched acquisition and the robot's noise."""
+"""Where a design is simulated: the MuJoCo model, the batched acquisition and the robot's noise.
+
+The package's API: the names the other packages of codesign, the notebooks and the docs'
+scripts use; ``tests/test_architecture.py`` checks that every import from another package names
+one of them (``__all__``). Anything else is the package's own.
+"""
+
+from __future__ import annotations
+
+from codesign.sim.cpus import (
+    usable_cpus,
+)
+from codesign.sim.model import (
+    BuiltModel,
+    build,
+    export_mjcf,
+    ligament_spans,
+)
+from codesign.sim.noise import (
+    control_sequence,
+    motor_knots,
+)
+from codesign.sim.replay import (
+    replay,
+    rest_state,
+)
+from codesign.sim.rest import (
+    rest_posture,
+)
+from codesign.sim.simulate import (
+    STRIKE_GAP_S,
+    Recording,
+    acquire,
+    acquire_driven,
+    acquire_switching,
+    acquisition_memory_bytes,
+    check_memory,
+    control_signal,
+    driven_memory_bytes,
+    free_modes,
+    initial_states,
+    summarize,
+)
+from codesign.sim.strikes import (
+    strikes,
+)
+
+__all__ = [
+    "BuiltModel",
+    "Recording",
+    "STRIKE_GAP_S",
+    "acquire",
+    "acquire_driven",
+    "acquire_switching",
+    "acquisition_memory_bytes",
+    "build",
+    "check_memory",
+    "control_sequence",
+    "control_signal",
+    "driven_memory_bytes",
+    "export_mjcf",
+    "free_modes",
+    "initial_states",
+    "ligament_spans",
+    "motor_knots",
+    "replay",
+    "rest_posture",
+    "rest_state",
+    "strikes",
+    "summarize",
+    "usable_cpus",
+]
