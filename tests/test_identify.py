@@ -247,3 +247,32 @@ def test_a_replay_states_its_memory_before_allocating(monkeypatch: pytest.Monkey
         match="the replay of 4 logged trajectories of design 'paper_best' needs about 1.35 GB",
     ):
         replay(morph, [built.models[0]] * 4, np.zeros((4, 1)), np.zeros((4, n_sample)))
+
+
+def test_the_plate_and_the_servo_are_recovered_from_a_strike(design: Morphology, tmp_path: Path) -> None:
+    # The tiny run strikes plate 0: its foam's stiffness and the tendon servo's, both off the
+    # sheet (measured: 1954.8 +- 2.7 N/m for 1950, 15996 +- 11 N/m for 16000).
+    env, tendon = design.environment, design.tendon
+    truth = with_changes(
+        design,
+        {
+            "environment.plate_stiffness_N_per_m": env.plate_stiffness_N_per_m * 1.3,
+            "tendon.servo_stiffness_N_per_m": tendon.servo_stiffness_N_per_m * 0.8,
+        },
+    )
+    logs = simulate_protocol(truth, tmp_path, TINY, nthread=1)
+    ident = identify(
+        read_log_folders(logs),
+        design,
+        fit=("plate_stiffness", "servo_stiffness"),
+        nthread=1,
+        max_evaluations=20,
+    )
+    by = {e.field: e for e in ident.estimates}
+    for field, true in (
+        ("environment.plate_stiffness_N_per_m", truth.environment.plate_stiffness_N_per_m),
+        ("tendon.servo_stiffness_N_per_m", truth.tendon.servo_stiffness_N_per_m),
+    ):
+        e = by[field]
+        assert abs(e.value / true - 1) < 0.02 and abs(e.value - true) < 3 * e.se, (field, e.value, e.se, true)
+    assert not ident.not_determined
