@@ -63,7 +63,7 @@ def pack(study_files: list[str]) -> list[str]:
         name, budget = _name(f)
         db = ROOT / "runs" / name / "study.db"
         if not db.is_file():
-            lines.append(f"| `{name}` | not run | {budget} |")
+            lines.append(f"| `{name}` | `{f}` | not run | {budget} |")
             continue
         with tempfile.TemporaryDirectory() as tmp:
             copy = Path(tmp) / "study.db"
@@ -89,7 +89,7 @@ def pack(study_files: list[str]) -> list[str]:
                         with open(path, "rb") as fh:
                             tar.addfile(info, io.BytesIO(fh.read()))
             part.replace(target)
-        lines.append(f"| `{name}` | {done} | {budget} |")
+        lines.append(f"| `{name}` | `{f}` | {done} | {budget} |")
     return lines
 
 
@@ -125,9 +125,11 @@ def main() -> int:
     lines = pack(args.studies)
     (STORED / "README.md").write_text(
         "# The reproduction's stored trials\n\n"
-        "Written by `python docs/reproduction/stored.py pack ...` (see its docstring); "
-        "`docs/reproduction/reproduce.sh` restores them into `runs/` first, so a rerun resumes.\n\n"
-        "| study | complete trials | budget |\n|---|---|---|\n" + "\n".join(lines) + "\n"
+        "Written by `python docs/reproduction/stored.py pack STUDY.toml ...` (see its docstring). "
+        "`python docs/reproduction/stored.py restore STUDY.toml ...` puts a study back under `runs/` "
+        "(never over one there), and `codesign sweep STUDY.toml` then resumes it; "
+        "`docs/reproduction/reproduce.sh` does both for the reproduction's studies.\n\n"
+        "| study | file | complete trials | budget |\n|---|---|---|---|\n" + "\n".join(lines) + "\n"
     )
     return 0
 
