@@ -15,7 +15,6 @@ from __future__ import (
 )
 
 from codesign.robot.calibrate import (
-    calibrate,
     checked_fragment_toml,
     fragment_toml,
 )
@@ -26,7 +25,6 @@ from codesign.robot.identify import (
     ACF_LAGS,
     KINDS,
     Identification,
-    identify,
     measured_toml,
     prepare_runs,
     read_log_folders,

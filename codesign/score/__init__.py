@@ -27,7 +27,6 @@ from codesign.score.evaluate import (
     ANALYSES,
     SCORE_KEYS,
     Evaluation,
-    evaluate,
     evaluate_recording,
     evaluation_key,
 )

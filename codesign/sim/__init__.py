@@ -7,6 +7,10 @@ one of them (``__all__``). Anything else is the package's own.
 
 from __future__ import annotations
 
+from codesign.sim import (
+    replay,  # the module (its replay() shares the name: reach it there)
+    strikes,  # the module (its strikes() shares the name: reach it there)
+)
 from codesign.sim.cpus import (
     usable_cpus,
 )
@@ -28,7 +32,6 @@ from codesign.sim.recording_file import (
     write_recording,
 )
 from codesign.sim.replay import (
-    replay,
     rest_state,
 )
 from codesign.sim.rest import (
@@ -47,9 +50,6 @@ from codesign.sim.simulate import (
     free_modes,
     initial_states,
     summarize,
-)
-from codesign.sim.strikes import (
-    strikes,
 )
 
 __all__ = [
