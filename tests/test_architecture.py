@@ -220,3 +220,26 @@ def test_imports_from_another_package_name_its_api(rel: str) -> None:
             assert node.attr in (_package_api(unit) or set()), (
                 f"{path}:{node.lineno}: reads {node.value.id}.{node.attr}, not in codesign.{unit}'s API"
             )
+
+
+#: A package API name that is also one of its modules and is bound to the function instead: the
+#: search package's optimize() from before the package APIs (import its module with importlib).
+SHADOWED_MODULES = {("search", "optimize")}
+
+
+def test_a_package_never_hides_one_of_its_modules_behind_a_name() -> None:
+    # 'import codesign.score.evaluate as m' reads the package's attribute: bound to the function
+    # evaluate(), it would give the function, and monkeypatching the module would patch nothing.
+    import importlib
+    import pkgutil
+    import types
+
+    for init in sorted(PACKAGE.glob("*/__init__.py")):
+        unit = init.parent.name
+        package = importlib.import_module(f"codesign.{unit}")
+        for info in pkgutil.iter_modules(package.__path__):
+            bound = getattr(package, info.name, None)
+            if bound is not None and (unit, info.name) not in SHADOWED_MODULES:
+                assert isinstance(bound, types.ModuleType), (
+                    f"codesign/{unit}/__init__.py binds {info.name} to {bound!r}, hiding codesign.{unit}.{info.name}"
+                )
