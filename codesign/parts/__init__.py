@@ -1,12 +1,8 @@
 """Real parts: silicone pads, friction brakes, ligament springs and the mapping of a design onto them.
 
-The package's API: the names the other packages of codesign, the notebooks and the docs'
-scripts use; ``tests/test_architecture.py`` checks that every import from another package names
-one of them (``__all__``). Anything else is the package's own.
+``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 
-The package's API: the names the other packages of codesign, the notebooks and the docs'
-scripts use; ``tests/test_architecture.py`` checks that every import from another package names
-one of them (``__all__``). Anything else is the package's own.
+``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (

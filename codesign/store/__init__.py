@@ -1,12 +1,8 @@
 """Where trials live: the storage (URL, heartbeat, artifact store) and what a trial records.
 
-The package's API: the names the other packages of codesign, the notebooks and the docs'
-scripts use; ``tests/test_architecture.py`` checks that every import from another package names
-one of them (``__all__``). Anything else is the package's own.
+``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 
-The package's API: the names the other packages of codesign, the notebooks and the docs'
-scripts use; ``tests/test_architecture.py`` checks that every import from another package names
-one of them (``__all__``). Anything else is the package's own.
+``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (
