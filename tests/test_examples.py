@@ -188,16 +188,17 @@ def test_the_wheel_ships_the_examples_and_its_examples_command_copies_them(tmp_p
     assert _copied(tmp_path / "copy") == SHIPPED
 
 
-def test_readme_dashboard_command_names_the_artifact_folder(
+def test_the_guide_dashboard_command_names_the_artifact_folder(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """optuna-dashboard answers HTTP 400 "Cannot access to the artifacts." without
-    ``--artifact-dir``: the README's command gives the folder the trials write their artifacts to."""
+    ``--artifact-dir``: the user guide's command (docs/guide/studies.md) gives the folder the trials
+    write their artifacts to."""
     from codesign.store.storage import artifact_store, default_url
 
-    readme = (ROOT / "README.md").read_text()
-    commands = re.findall(r"optuna-dashboard (sqlite:///\S+) --artifact-dir (\S+)", readme)
-    assert commands, "no optuna-dashboard command with --artifact-dir in the README"
+    guide = (ROOT / "docs/guide/studies.md").read_text()
+    commands = re.findall(r"optuna-dashboard (sqlite:///\S+) --artifact-dir (\S+)", guide)
+    assert commands, "no optuna-dashboard command with --artifact-dir in docs/guide/studies.md"
     monkeypatch.chdir(tmp_path)
     for url, folder in commands:
         assert url == default_url("quickstart")

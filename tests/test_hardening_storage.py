@@ -124,7 +124,7 @@ def test_the_report_does_not_write_the_password(
     assert SECRET not in (tmp_path / "r2/report.html").read_text()
 
 
-# --------------------------------------------------------------------------- 2. the README's URL
+# ---------------------------------------------------------------- 2. the user guide's URL
 
 
 def _find_spec(missing: set[str]) -> Any:
@@ -139,7 +139,7 @@ def _find_spec(missing: set[str]) -> Any:
 def test_a_plain_postgresql_url_uses_psycopg2_without_psycopg(monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("psycopg2")
     monkeypatch.setattr(importlib.util, "find_spec", _find_spec({"psycopg"}))
-    url = "postgresql://user:password@dbhost/codesign"  # the README's form
+    url = "postgresql://user:password@dbhost/codesign"  # the user guide's form (docs/guide/studies.md)
     assert checked_url(url) == "postgresql+psycopg2://user:password@dbhost/codesign"
     assert checked_url("postgresql+psycopg2://u@h/db") == "postgresql+psycopg2://u@h/db"  # a driver named
     assert checked_url("sqlite:///x.db", create=True) == "sqlite:///x.db"

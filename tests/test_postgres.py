@@ -67,9 +67,9 @@ def test_two_processes_share_one_study_on_postgresql(tmp_path: Path, postgres_ur
 def test_the_readme_url_works_and_never_shows_its_password(
     tmp_path: Path, postgres_url: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """The README's recipe as written: a plain ``postgresql://user:password@...`` URL with the
-    ``postgres`` extra (psycopg 3), ``--n-jobs 2``; the password (trust authentication ignores
-    it) appears in no output, message or file."""
+    """The user guide's recipe as written (docs/guide/studies.md): a plain
+    ``postgresql://user:password@...`` URL with the ``postgres`` extra (psycopg 3), ``--n-jobs 2``;
+    the password (trust authentication ignores it) appears in no output, message or file."""
     from codesign.app.cli import main
 
     secret = "pw-s3cr3t"
@@ -103,7 +103,7 @@ def test_the_readme_url_works_and_never_shows_its_password(
 
 
 def test_stock_optuna_reads_the_study_through_the_readme_url(tmp_path: Path, postgres_url: str) -> None:
-    """The README's plain ``postgresql://`` URL works for codesign and for Optuna's own CLI
+    """The user guide's plain ``postgresql://`` URL works for codesign and for Optuna's own CLI
     (``optuna studies``, ``optuna trials``) with the one driver of the ``postgres`` extra: psycopg2
     is hidden from both processes (an ``import psycopg2`` that fails), so only psycopg 3 serves."""
     plain = postgres_url.replace("postgresql+psycopg://", "postgresql://")

@@ -504,7 +504,8 @@ def acquire(
     Args:
       morph: the design.
       n_classes: use the first ``n_classes`` plate classes (default: all of the spec).
-      n_initial_states, n_periods: override the spec's acquisition (P includes the washout).
+      n_initial_states: override the spec's initial states N.
+      n_periods: override the spec's periods P (P includes the washout).
       nthread: rollout threads (default: ``CODESIGN_NTHREAD`` or one per core).
       quantized: what the sensors report: with ``noise.enabled`` the robot's sensor model (the
         force sensor's signal path, :func:`codesign.sim.noise.sense_force`, then
