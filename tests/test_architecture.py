@@ -243,3 +243,26 @@ def test_a_package_never_hides_one_of_its_modules_behind_a_name() -> None:
                 assert isinstance(bound, types.ModuleType), (
                     f"codesign/{unit}/__init__.py binds {info.name} to {bound!r}, hiding codesign.{unit}.{info.name}"
                 )
+
+
+def test_every_api_name_is_a_name_of_the_package() -> None:
+    # An __all__ entry that the package does not define (a typo, a removed function, the
+    # ``annotations`` feature of ``from __future__ import annotations``) breaks ``import *`` and
+    # tells readers of the API a name that is not there.
+    import __future__
+
+    import importlib
+
+    for init in sorted(PACKAGE.glob("*/__init__.py")):
+        unit = init.parent.name
+        api = _package_api(unit)
+        if not api:
+            continue
+        package = importlib.import_module(f"codesign.{unit}")
+        for name in sorted(api):
+            assert hasattr(package, name), (
+                f"codesign/{unit}/__init__.py lists {name} in __all__ but defines no such name"
+            )
+            assert not isinstance(getattr(package, name), __future__._Feature), (
+                f"codesign/{unit}/__init__.py lists the __future__ feature {name} in __all__"
+            )

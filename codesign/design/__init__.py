@@ -69,7 +69,6 @@ __all__ = [
     "REGION_LAYOUTS",
     "SENSOR_CHANNELS",
     "WASHOUT_PERIODS",
-    "annotations",
     "changed_spec",
     "channel_groups",
     "channel_kind",

@@ -66,7 +66,6 @@ __all__ = [
     "MonteCarlo",
     "MonteCarloBands",
     "Spring",
-    "annotations",
     "as_built_changes",
     "as_built_dict",
     "as_built_morphology",

@@ -51,7 +51,6 @@ __all__ = [
     "RealtimeReadout",
     "accuracy_curve",
     "accuracy_vs_window",
-    "annotations",
     "check_delta_t",
     "information_bits",
     "interval_samples_allowed",

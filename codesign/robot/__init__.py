@@ -60,7 +60,6 @@ __all__ = [
     "ProtocolStep",
     "RECORD",
     "SHORT",
-    "annotations",
     "calibrate",
     "COMPARED_KEYS",
     "MAX_RATE_HZ",

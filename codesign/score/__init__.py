@@ -60,7 +60,6 @@ __all__ = [
     "OBJECTIVES",
     "SCORES",
     "SCORE_KEYS",
-    "annotations",
     "apply_fidelity",
     "capacity_figure_data",
     "check_ipc_settings",

@@ -78,7 +78,6 @@ __all__ = [
     "TASK_SCORES",
     "TrialProgress",
     "VALUES",
-    "annotations",
     "best_summary",
     "capacity_relation",
     "capacity_scatter",

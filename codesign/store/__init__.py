@@ -77,7 +77,6 @@ __all__ = [
     "STUDY_NAME",
     "TrialRecord",
     "WASHOUT_PERIODS",
-    "annotations",
     "artifact_store",
     "check_study_name",
     "default_url",
