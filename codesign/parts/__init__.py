@@ -18,6 +18,7 @@ from codesign.parts.electronics import (
 from codesign.parts.mapping import (
     BANDED,
     Build,
+    JointBuild,
     JointMotion,
     JointParts,
     MonteCarlo,
@@ -38,6 +39,16 @@ from codesign.parts.mapping import (
     mould_labels,
     parse_mould_label,
     part_masses,
+)
+from codesign.parts.kind import (
+    Contribution,
+    MappingJob,
+    PartChoice,
+    PartKind,
+    total,
+)
+from codesign.parts.kinds import (
+    KINDS,
 )
 from codesign.parts.materials import (
     load_materials,
@@ -61,6 +72,13 @@ from codesign.parts.springs import (
 __all__ = [
     "BANDED",
     "Build",
+    "Contribution",
+    "JointBuild",
+    "KINDS",
+    "MappingJob",
+    "PartChoice",
+    "PartKind",
+    "total",
     "JointMotion",
     "JointParts",
     "MonteCarlo",

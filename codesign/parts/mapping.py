@@ -45,43 +45,20 @@ import numpy as np
 
 from codesign.design.changes import changed_spec, with_changes
 from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology
+from codesign.exceptions import SpecError
 from codesign.parts.brakes import (
     Brake,
-    brake_equivalent_damping_Nms_per_rad,
-    brake_torque_for_damping_Nm,
     energy_equivalent_amplitude_rad,
     harmonic_amplitude_rad,
     load_brakes,
 )
 from codesign.parts.electronics import load_fixed_parts, load_structure
-from codesign.parts.materials import (
-    Material,
-    load_materials,
-    sample_moduli_Pa,
-    sample_tan_delta,
-    tan_delta,
-)
-from codesign.parts.pads import (
-    PadCatalog,
-    PadGeometry,
-    fits_joint,
-    hysteretic_damping_Nms_per_rad,
-    joint_pad_stiffness_Nm_per_rad,
-    load_pad_catalog,
-    mould_grid,
-    pad_strain,
-)
+from codesign.parts.kind import Contribution, JointMotion, MappingJob, PartChoice, total
+from codesign.parts.kinds import KINDS, MOULD_POLICIES, grid_labels, ligament_pretension_N, mould_label
+from codesign.parts.pads import fits_joint, load_pad_catalog, mould_grid, pad_strain
 from codesign.parts.quantiles import percentile_working_bytes, streamed_percentiles
-from codesign.parts.springs import (
-    Spring,
-    design_custom_spring,
-    ligament_joint_stiffness_Nm_per_rad,
-    ligament_length_m,
-    load_springs,
-    load_wire,
-)
+from codesign.parts.springs import Spring, load_springs
 from codesign.serialize import json_ready
-from codesign.sim.model import ligament_spans
 from codesign.sim.simulate import check_memory
 
 __all__ = [
@@ -119,24 +96,6 @@ __all__ = [
 
 DEFAULT_TOLERANCE_PCT = 10.0
 _AS_BUILT_FLAG = "as built >"  # what marks check_strain_as_built's flag
-MAX_PARALLEL_SPRINGS = 4  # springs side by side on one lever arm (project choice)
-
-
-@dataclass(frozen=True)
-class JointMotion:
-    """How each joint moves in the design's own pecking (17,) arrays, cranial first [rad]:
-    ``equivalent_amplitude_rad`` sets the brakes, ``peak_angle_rad`` bounds the pads' strain,
-    ``harmonic_amplitude_rad`` (the fundamental) is reported; ``how`` says measured or given."""
-
-    omega_rad_per_s: float
-    equivalent_amplitude_rad: np.ndarray
-    harmonic_amplitude_rad: np.ndarray
-    peak_angle_rad: np.ndarray
-    how: str
-
-    @property
-    def frequency_Hz(self) -> float:
-        return self.omega_rad_per_s / (2.0 * math.pi)
 
 
 def _omega(morph: Morphology) -> float:
@@ -177,89 +136,122 @@ def given_motion(morph: Morphology, amplitude_rad: float) -> JointMotion:
     return JointMotion(_omega(morph), a, a, a, f"given: {amplitude_rad:g} rad at every joint")
 
 
-def ligament_pretension_N(morph: Morphology) -> np.ndarray:
-    """Tension of each ligament at the straight neck (17,) [N], as :func:`codesign.sim.model.build`
-    sets it (its share of the gravity torque); zeros without ligaments."""
-    if not morph.ligaments.enabled:
-        return np.zeros(N_JOINTS)
-    from codesign.sim.model import build
-
-    built = build(morph)
-    model = built.models[0]
-    data = mujoco.MjData(model)
-    mujoco.mj_forward(model, data)
-    out = np.empty(N_JOINTS)
-    for k, name in enumerate(JOINT_NAMES):
-        length = float(data.ten_length[model.tendon(f"lig_{name}").id])
-        out[k] = morph.ligaments.stiffness_N_per_m[k] * (length - built.ligament_rest_length_m[k])
-    return out
+#: The joint row's columns in the order the sheets have always had (a kind's columns not named
+#: here follow, in the registry's order, before ``flags`` and ``reachable``).
+_ROW_ORDER = (
+    "joint", "region", "material", "pad_diameter_m", "pad_thickness_m", "pad_offset_m", "pad_strain",
+    "target_stiffness", "predicted_stiffness", "stiffness_error", "target_damping", "pad_damping",
+    "brake_torque_Nm", "brake_damping", "predicted_damping", "damping_error", "amplitude_rad", "peak_angle_rad",
+    "ligament", "target_ligament_N_per_m", "spring_part", "spring_count", "predicted_ligament_N_per_m",
+    "ligament_error", "pretension_N", "spring_peak_force_N", "ligament_joint_stiffness",
+    "spring_installed_length_m", "pad_mass_kg", "as_built_peak_angle_rad", "as_built_pad_strain",
+    "spring_custom", "spring_wire_m", "spring_outside_diameter_m", "spring_free_length_m",
+    "spring_initial_tension_N", "spring_max_load_N",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
 class JointBuild:
-    """The parts of one joint and what they give. Stiffness [Nm/rad], damping [Nms/rad],
-    torque [Nm], lengths [m], ligament rates [N/m], forces [N]; errors in per cent of the
-    target; ``flags`` names every limit missed. ``pad_strain`` [1] is r theta_peak / t at the
-    peak angle of the motion the build was mapped at (``peak_angle_rad``);
-    ``as_built_pad_strain`` the same at the peak angle of the as-built neck's own motion
-    (``as_built_peak_angle_rad``; NaN until :func:`check_strain_as_built`)."""
+    """The parts of one joint and what they give: one :class:`~codesign.parts.kind.PartChoice`
+    per kind of :data:`codesign.parts.kinds.KINDS` (``parts``, by kind) and the summary a reader
+    needs: target and predicted stiffness S [Nm/rad] and damping D [Nms/rad] (pads' damping plus
+    the brakes' equivalent at ``amplitude_rad``), their errors in per cent of the target, the
+    motion's equivalent amplitude and peak angle [rad], ``flags`` naming every limit missed, and
+    the peak angle of the as-built neck's own motion (``as_built_peak_angle_rad``; NaN until
+    :func:`check_strain_as_built`). A part's columns read as attributes (``j.material``,
+    ``j.brake_torque_Nm``, ``j.spring_part``), and a kind's name gives its part object
+    (``j.spring``: the :class:`~codesign.parts.springs.Spring`, None without one)."""
 
     joint: str
     region: str
-    material: str
-    pad_diameter_m: float
-    pad_thickness_m: float
-    pad_offset_m: float
-    pad_strain: float
     target_stiffness: float
     predicted_stiffness: float
     stiffness_error: float
     target_damping: float
-    pad_damping: float
-    brake_torque_Nm: float
-    brake_damping: float
     predicted_damping: float
     damping_error: float
     amplitude_rad: float
     peak_angle_rad: float
-    ligament: bool
-    target_ligament_N_per_m: float
-    spring_part: str
-    spring_count: int
-    predicted_ligament_N_per_m: float
-    ligament_error: float
-    pretension_N: float
-    spring_peak_force_N: float
-    ligament_joint_stiffness: float
+    parts: Mapping[str, PartChoice]
     flags: tuple[str, ...] = ()
-    spring: Spring | None = field(default=None, repr=False, compare=False)
-    spring_installed_length_m: float = 0.0
-    pad_mass_kg: float = 0.0
     as_built_peak_angle_rad: float = math.nan
-    as_built_pad_strain: float = math.nan
+
+    def __getattr__(self, name: str) -> Any:
+        parts = self.__dict__.get("parts", {})
+        for choice in parts.values():
+            if name in choice.fields:
+                return choice.fields[name]
+        if name in parts:
+            return parts[name].part
+        raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r} (nor has any of its parts)")
 
     @property
     def reachable(self) -> bool:
         return not self.flags
 
     @property
-    def spring_custom(self) -> bool:
-        return self.spring is not None and self.spring.custom
+    def contribution(self) -> Contribution:
+        """What the joint's parts give together (:func:`codesign.parts.kind.total`)."""
+        return total([c.contribution for c in self.parts.values()])
+
+    @property
+    def errors_pct(self) -> list[float]:
+        """Every per cent miss: S, D and each part's own (a ligament's rate)."""
+        return [self.stiffness_error, self.damping_error, *(e for c in self.parts.values() for e in c.errors_pct)]
 
     def row(self) -> dict[str, Any]:
-        """The per-joint row of the build sheet (JSON/CSV ready)."""
-        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k not in ("flags", "spring")}
-        s = self.spring
-        out["spring_custom"] = self.spring_custom
-        out["spring_wire_m"] = 0.0 if s is None else s.wire_m
-        out["spring_outside_diameter_m"] = 0.0 if s is None else s.outside_diameter_m
-        out["spring_free_length_m"] = math.nan if s is None or s.free_length_m is None else s.free_length_m
-        out["spring_initial_tension_N"] = 0.0 if s is None else s.initial_tension_N
-        out["spring_max_load_N"] = 0.0 if s is None else s.max_load_N
-        out["flags"] = "; ".join(self.flags)
-        out["reachable"] = self.reachable
-        row: dict[str, Any] = json_ready(out)
+        """The per-joint row of the build sheet (JSON/CSV ready): the summary and every part's
+        columns, then the flags and whether the joint is reachable."""
+        out: dict[str, Any] = {k: getattr(self, k) for k in self.__dataclass_fields__ if k not in ("flags", "parts")}
+        for choice in self.parts.values():
+            out.update(choice.fields)
+        rank = {k: i for i, k in enumerate(_ROW_ORDER)}
+        ordered = {k: out[k] for k in sorted(out, key=lambda k: rank.get(k, len(rank)))}
+        ordered["flags"] = "; ".join(self.flags)
+        ordered["reachable"] = self.reachable
+        row: dict[str, Any] = json_ready(ordered)
         return row
+
+
+def replace_part(joint: JointBuild, kind: str, **fields: Any) -> JointBuild:
+    """``joint`` with some of ``kind``'s columns changed (a re-check of its part)."""
+    choice = joint.parts[kind]
+    changed = replace(choice, fields={**choice.fields, **fields})
+    return replace(joint, parts={**joint.parts, kind: changed})
+
+
+def _pct(pred: float, target: float) -> float:
+    return 100.0 * (pred - target) / target
+
+
+def _joint(
+    job: MappingJob, k: int, region: str, parts: dict[str, PartChoice], targets: tuple[float, float] | None
+) -> JointBuild:
+    """One joint's summary of its parts; ``targets`` (S, D) to map to, None: what the parts give
+    (every error 0). The S and D misses are flagged after the first kind's flags (the joint's
+    main part), before the others'."""
+    c = total([p.contribution for p in parts.values()])
+    s = float(c.stiffness_Nm_per_rad)
+    d = float(c.damping_Nms_per_rad + c.equivalent_damping_Nms_per_rad)
+    own: list[str] = []
+    if targets is None:
+        target_s, target_d, es, ed = s, d, 0.0, 0.0
+    else:
+        target_s, target_d = targets
+        es, ed = _pct(s, target_s), _pct(d, target_d)
+        if not abs(es) <= job.tolerance_pct:
+            own.append(f"stiffness off by {es:+.1f} %")
+        if not abs(ed) <= job.tolerance_pct:
+            own.append(f"damping off by {ed:+.1f} %" + (" (the pad alone damps more)" if c.friction_Nm == 0 else ""))
+    flags = [list(p.flags) for p in parts.values()]
+    flags.insert(1, own)
+    return JointBuild(
+        joint=JOINT_NAMES[k], region=region, target_stiffness=target_s, predicted_stiffness=s,
+        stiffness_error=es, target_damping=target_d, predicted_damping=d, damping_error=ed,
+        amplitude_rad=float(job.motion.equivalent_amplitude_rad[k]),
+        peak_angle_rad=float(job.motion.peak_angle_rad[k]), parts=parts,
+        flags=tuple(f for group in flags for f in group),
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -284,9 +276,7 @@ class Build:
 
     @property
     def max_error_pct(self) -> float:
-        errs = [abs(j.stiffness_error) for j in self.joints] + [abs(j.damping_error) for j in self.joints]
-        errs += [abs(j.ligament_error) for j in self.joints if j.ligament]
-        return float(max(errs))
+        return float(max(abs(e) for j in self.joints for e in j.errors_pct))
 
     @property
     def strained_as_built(self) -> list[str]:
@@ -295,216 +285,36 @@ class Build:
         return [j.joint for j in self.joints if catalog.past_strain_limit(j.as_built_pad_strain)]
 
 
-def _density(material: Material) -> float:
-    """Silicone density [kg/m^3] from its specific gravity (NaN where the library has none)."""
-    sg = material.get("specific_gravity")
-    return math.nan if sg is None else 1000.0 * float(sg)
+def _job(morph: Morphology, motion: JointMotion, tolerance_pct: float, options: Mapping[str, Any]) -> MappingJob:
+    """The job every kind chooses from; ``make_up`` asks the kinds after the one asking."""
+    names = list(KINDS)
+
+    def make_up(asking: str, residual: np.ndarray) -> np.ndarray:
+        added = np.zeros_like(residual)
+        for name in names[names.index(asking) + 1 :]:
+            added = added + KINDS[name].makes_up(job, residual - added)
+        return added
+
+    region = {j: name for name, joints in morph.joints.regions.items() for j in joints}
+    job = MappingJob(
+        morph, motion, tolerance_pct, dict(options), np.array(morph.joints.stiffness_Nm_per_rad),
+        np.array(morph.joints.damping_Nms_per_rad), region, make_up,
+    )  # fmt: skip
+    return job
 
 
-def _pct(pred: float, target: float) -> float:
-    return 100.0 * (pred - target) / target
-
-
-MOULD_POLICIES = ("shared", "region", "joint")
-
-
-@dataclass(frozen=True)
-class _PadTable:
-    """Every (material, geometry) at every joint: predicted S, pad damping, brake torque and D,
-    and the worst of the two per cent errors (M materials x G geometries x 17 joints)."""
-
-    keys: tuple[str, ...]
-    diameter_m: np.ndarray  # (G,)
-    thickness_m: np.ndarray
-    offset_m: np.ndarray
-    stiffness: np.ndarray  # (M, G)
-    pad_damping: np.ndarray  # (M, G)
-    brake_torque: np.ndarray  # (M, G, 17)
-    damping: np.ndarray  # (M, G, 17)
-    error: np.ndarray  # (M, G, 17) worst of |S error|, |D error| [%]; inf where the pad does not fit
-    rank: np.ndarray  # (M,) tie-break rank of each material (lower is preferred)
-
-
-def _pad_table(
-    morph: Morphology,
-    motion: JointMotion,
-    catalog: PadCatalog,
-    materials: Sequence[Material],
-    brake: Brake,
-    pads: Sequence[str] | None = None,
-) -> _PadTable:
-    g = morph.geometry
-    grid = mould_grid(catalog)
-    d, t, r = grid.diameter_m, grid.thickness_m, grid.offset_m
-    if pads is not None:  # only the named geometries may be chosen
-        named = np.isin(_grid_labels(grid), list(pads))
-        d, t, r = d[named], t[named], r[named]
-    fits = np.array(
-        [
-            fits_joint(catalog, d, t, r, g.link_radius_m, g.link_length_m[k], float(motion.peak_angle_rad[k]))
-            for k in range(N_JOINTS)
-        ]
-    )  # (17, G)
-    w = motion.omega_rad_per_s
-    E = np.array([m.nominal_modulus_Pa for m in materials])[:, None]
-    loss = np.array([tan_delta(m, motion.frequency_Hz) for m in materials])[:, None]
-    k = np.asarray(joint_pad_stiffness_Nm_per_rad(E, d[None], t[None], r[None]))  # (M, G)
-    c_pad = np.asarray(hysteretic_damping_Nms_per_rad(k, loss, w))
-    S = np.array(morph.joints.stiffness_Nm_per_rad)
-    D = np.array(morph.joints.damping_Nms_per_rad)
-    amp = motion.equivalent_amplitude_rad
-    tau = np.clip(
-        brake_torque_for_damping_Nm(D - c_pad[..., None], w, amp), brake.torque_min_Nm, brake.torque_max_Nm
-    )
-    damping = c_pad[..., None] + brake_equivalent_damping_Nms_per_rad(tau, w, amp)
-    err = np.maximum(np.abs(k[..., None] / S - 1.0), np.abs(damping / D - 1.0)) * 100.0
-    err = np.where(fits.T[None], err, np.inf)
-    # Ties (several materials meet the targets) go to the material with a complete casting
-    # record (mix ratio, pot life, cure time), then to the narrowest modulus band: the most
-    # predictable as-built joint. Then the library's order.
-    complete = [
-        all(m.get(x) is not None for x in ("mix_ratio", "pot_life_min", "cure_time_h")) for m in materials
-    ]
-    band = [math.log(m.modulus_band_Pa[1] / m.modulus_band_Pa[0]) for m in materials]
-    order = sorted(range(len(materials)), key=lambda i: (not complete[i], round(band[i], 3), i))
-    rank = np.empty(len(materials), dtype=int)
-    rank[order] = np.arange(len(materials))
-    return _PadTable(tuple(m.key for m in materials), d, t, r, k, c_pad, tau, damping, err, rank)
-
-
-def _key(errors: np.ndarray, rank: int, tolerance_pct: float) -> tuple[Any, ...]:
-    """Sort key of one choice: feasible first, then the material's rank, then the worst error."""
-    worst = float(np.max(errors))
-    return (
-        not worst <= tolerance_pct,
-        rank if worst <= tolerance_pct else 0,
-        round(worst, 6),
-        float(np.sum(errors)),
-    )
-
-
-def _best_geometry(tab: _PadTable, m: int, k: int) -> int:
-    """The geometry nearest a joint's target for material m; ties to the thickest, smallest pad."""
-    e = np.round(tab.error[m, :, k], 6)
-    return int(np.lexsort((tab.diameter_m, -tab.thickness_m, e))[0])
-
-
-def _choose_pads(
-    morph: Morphology, tab: _PadTable, policy: str, tolerance_pct: float
-) -> tuple[dict[str, int], np.ndarray]:
-    """Material index per region and geometry index per joint (17,) under the mould policy:
-    ``shared`` one pad geometry for the whole neck (the robot's spacers: the material sets the
-    stiffness), ``region`` one per region, ``joint`` one per joint."""
-    regions = {name: [JOINT_NAMES.index(j) for j in js] for name, js in morph.joints.regions.items()}
-    n_mat, n_geo = tab.stiffness.shape
-
-    def region_choice(idx: list[int], geo: np.ndarray | None) -> tuple[tuple[Any, ...], int, np.ndarray]:
-        best: tuple[tuple[Any, ...], int, np.ndarray] | None = None
-        for m in range(n_mat):
-            if geo is None:  # joint policy: each joint its own nearest geometry
-                gsel = np.array([_best_geometry(tab, m, k) for k in idx])
-                cands = [gsel]
-            else:
-                cands = [geo]
-            for gs in cands:
-                errs = tab.error[m, gs, idx]
-                key = _key(errs, int(tab.rank[m]), tolerance_pct)
-                if best is None or key < best[0]:
-                    best = (key, m, gs)
-        assert best is not None
-        return best
-
-    geometry = np.zeros(N_JOINTS, dtype=int)
-    material: dict[str, int] = {}
-    if policy == "joint":
-        for name, idx in regions.items():
-            _, m, gs = region_choice(idx, None)
-            material[name], geometry[idx] = m, gs
-        return material, geometry
-    if policy == "region":
-        for name, idx in regions.items():
-            best = min((region_choice(idx, np.full(len(idx), g)) for g in range(n_geo)), key=lambda c: c[0])
-            material[name], geometry[idx] = best[1], best[2]
-        return material, geometry
-    best_total: tuple[tuple[Any, ...], int, dict[str, int]] | None = None
-    for g in range(n_geo):
-        picks = {name: region_choice(idx, np.full(len(idx), g)) for name, idx in regions.items()}
-        keys = [c[0] for c in picks.values()]
-        total = (
-            any(k[0] for k in keys),
-            max(k[1] for k in keys),
-            max(k[2] for k in keys),
-            sum(k[3] for k in keys),
-        )
-        if best_total is None or total < best_total[0]:
-            best_total = (total, g, {name: c[1] for name, c in picks.items()})
-    assert best_total is not None
-    return best_total[2], np.full(N_JOINTS, best_total[1])
-
-
-def _installed_length_m(spring: Spring, force_N: float) -> float | None:
-    """Length of ``spring`` carrying ``force_N`` [m] (None without a listed free length)."""
-    if spring.free_length_m is None:
-        return None
-    return spring.free_length_m + max(0.0, force_N - spring.initial_tension_N) / spring.rate_N_per_m
-
-
-def _spring_problems(spring: Spring, n: int, pretension: float, stretch_m: float, span_m: float) -> list[str]:
-    """What keeps ``n`` springs side by side from carrying the ligament (empty: they fit)."""
-    peak = pretension / n + spring.rate_N_per_m * stretch_m
-    problems = []
-    if n * spring.initial_tension_N > pretension + 1e-9:
-        problems.append(
-            f"initial tension {n * spring.initial_tension_N:.3g} N above the pretension {pretension:.3g} N"
-        )
-    if peak > spring.max_load_N:
-        problems.append(f"peak force {peak:.3g} N above the max load {spring.max_load_N:.3g} N")
-    if spring.free_length_m is not None and spring.max_extended_length_m is not None:
-        ext = max(0.0, peak - spring.initial_tension_N) / spring.rate_N_per_m
-        if ext > spring.max_extended_length_m - spring.free_length_m + 1e-12:
-            problems.append(f"extension {1e3 * ext:.3g} mm beyond the max extended length")
-    installed = _installed_length_m(spring, pretension / n)
-    if installed is not None and installed > span_m + 1e-9:
-        problems.append(
-            f"installed length {1e3 * installed:.3g} mm longer than the span {1e3 * span_m:.3g} mm"
-        )
-    return problems
-
-
-def _spring_choice(
-    springs: Sequence[Spring],
-    target: float,
-    pretension: float,
-    stretch_m: float,
-    width_m: float,
-    span_m: float,
-    tolerance_pct: float,
-    name: str,
-) -> tuple[Spring, int, float, list[str]]:
-    """Nearest rate among feasible (spring, count) options of the catalogue; where none is
-    within the tolerance, the nearest feasible made-to-order design (1 ... ``max_parallel``
-    side by side); the nearest overall if nothing fits."""
-    options = []
-    for s in springs:
-        for n in range(1, MAX_PARALLEL_SPRINGS + 1):
-            if n * s.outside_diameter_m > width_m + 1e-12:
-                break
-            problems = _spring_problems(s, n, pretension, stretch_m, span_m)
-            options.append((bool(problems), abs(math.log(n * s.rate_N_per_m / target)), n, s, problems))
-    options.sort(key=lambda o: (o[0], o[1], o[2]))
-    if not options or options[0][0] or 100.0 * (math.exp(options[0][1]) - 1.0) > tolerance_pct:
-        for n in range(1, MAX_PARALLEL_SPRINGS + 1):
-            custom = design_custom_spring(
-                target / n, pretension / n, stretch_m, width_m / n, span_m,
-                name=name,
-            )  # fmt: skip
-            if custom is not None:
-                problems = _spring_problems(custom, n, pretension, stretch_m, span_m)
-                error = abs(math.log(n * custom.rate_N_per_m / target))
-                options.insert(0, (bool(problems), error, n, custom, problems))
-                break
-    _, _, n, s, problems = options[0]
-    return s, n, n * s.rate_N_per_m, problems
+def _build(
+    job: MappingJob, chosen: Mapping[str, tuple[PartChoice, ...]], regions: Sequence[str], mapped: bool,
+    region_material: Mapping[str, str],
+) -> Build:  # fmt: skip
+    joints = []
+    for k in range(N_JOINTS):
+        parts = {name: chosen[name][k] for name in KINDS}
+        targets = (float(job.stiffness[k]), float(job.damping[k])) if mapped else None
+        joints.append(_joint(job, k, regions[k], parts, targets))
+    springs = job.options.get("springs") or ()
+    brake = load_brakes()[job.options.get("brake", "mk08")]
+    return Build(job.morph, tuple(joints), region_material, brake, job.motion, job.tolerance_pct, tuple(springs))
 
 
 def map_design(
@@ -518,7 +328,8 @@ def map_design(
     mould_policy: str = "shared",
     pads: Sequence[str] | None = None,
 ) -> Build:
-    """Choose material, pad, brake setting and spring for every joint of ``morph``.
+    """Choose every kind's part (:data:`codesign.parts.kinds.KINDS`: material and pad, brake
+    setting, spring) for every joint of ``morph``, kind after kind.
 
     Args:
       morph: the target design (its S, D per joint and its ligaments).
@@ -535,154 +346,21 @@ def map_design(
         fits (envelope, strain at its peak angle) gets one of them all the same, flagged.
 
     Raises:
-      SpecError: an unknown material, brake key or pad. SimulationDiverged: while measuring.
+      SpecError: an unknown material, brake key, mould policy or pad. SimulationDiverged: while measuring.
     """
-    from codesign.exceptions import SpecError
-
-    library = load_materials()
-    keys = [k for k, m in library.items() if m.castable] if materials is None else list(materials)
-    for key in keys:
-        if key not in library:
-            raise SpecError("--materials", "materials", key, f"expected keys of: {', '.join(library)}")
-    brakes = load_brakes()
-    if brake not in brakes:
-        raise SpecError("--brake", "brake", brake, f"expected one of: {', '.join(brakes)}")
-    the_brake = brakes[brake]
-    if mould_policy not in MOULD_POLICIES:
-        raise SpecError("--moulds", "moulds", mould_policy, f"expected one of: {', '.join(MOULD_POLICIES)}")
-    catalog: PadCatalog = load_pad_catalog()
-    if pads is not None:
-        _check_pads(pads)
+    options = {"materials": materials, "brake": brake, "mould_policy": mould_policy, "pads": pads}
+    for kind in KINDS.values():
+        kind.check_options(options)
     motion = measure_motion(morph) if motion is None else motion
-    springs = load_springs() if springs is None else list(springs)
-    g = morph.geometry
-    w = motion.omega_rad_per_s
-    S, D = morph.joints.stiffness_Nm_per_rad, morph.joints.damping_Nms_per_rad
-    tab = _pad_table(morph, motion, catalog, [library[k] for k in keys], the_brake, pads)
-    region_index, geometry = _choose_pads(morph, tab, mould_policy, tolerance_pct)
-    region_material = {name: tab.keys[m] for name, m in region_index.items()}
-    owner = {j: name for name, joints in morph.joints.regions.items() for j in joints}
-
-    pretension = ligament_pretension_N(morph)
-    lig = morph.ligaments
-    spans = ligament_spans(morph)  # where the model attaches each ligament
-    heights = np.array([span.height_m for span in spans])
-    stretch_stop = heights * np.radians(-np.array([lo for lo, _ in g.joint_range_deg]))
-    rows: list[JointBuild] = []
-    for k, j in enumerate(JOINT_NAMES):
-        flags: list[str] = []
-        m, gi = region_index[owner[j]], int(geometry[k])
-        mat = library[tab.keys[m]]
-        amp = float(motion.equivalent_amplitude_rad[k])
-        dia, thick, off = float(tab.diameter_m[gi]), float(tab.thickness_m[gi]), float(tab.offset_m[gi])
-        kp, c_pad = float(tab.stiffness[m, gi]), float(tab.pad_damping[m, gi])
-        tau, dp = float(tab.brake_torque[m, gi, k]), float(tab.damping[m, gi, k])
-        if not np.isfinite(tab.error[m, gi, k]):
-            flags.append("the pad breaks the joint's envelope or strain limit at its peak angle")
-        es, ed = _pct(kp, S[k]), _pct(dp, D[k])
-        if not abs(es) <= tolerance_pct:
-            flags.append(f"stiffness off by {es:+.1f} %")
-        if not abs(ed) <= tolerance_pct:
-            flags.append(f"damping off by {ed:+.1f} %" + (" (the pad alone damps more)" if tau == 0 else ""))
-        pad_mass = catalog.pads_per_joint * math.pi * dia**2 / 4 * thick * _density(mat)
-        installed = 0.0
-        chosen: Spring | None = None
-        if lig.enabled:
-            width = 2.0 * g.link_radius_m
-            span = spans[k]
-            span_m = float(ligament_length_m(0.0, span.before_m, span.after_m, span.height_m))
-            spring, n, rate, problems = _spring_choice(
-                springs, lig.stiffness_N_per_m[k], float(pretension[k]), float(stretch_stop[k]), width,
-                span_m, tolerance_pct, f"custom {j}",
-            )  # fmt: skip
-            chosen = spring
-            installed = _installed_length_m(spring, float(pretension[k]) / n) or 0.0
-            el = _pct(rate, lig.stiffness_N_per_m[k])
-            flags += problems
-            if abs(el) > tolerance_pct:
-                flags.append(f"ligament rate off by {el:+.1f} %")
-            peak = float(pretension[k]) / n + spring.rate_N_per_m * float(stretch_stop[k])
-            k_joint = ligament_joint_stiffness_Nm_per_rad(
-                rate, float(pretension[k]), span.before_m, span.after_m, span.height_m
-            )
-            ligament: dict[str, Any] = {
-                "ligament": True,
-                "target_ligament_N_per_m": lig.stiffness_N_per_m[k],
-                "spring_part": spring.part,
-                "spring_count": n,
-                "predicted_ligament_N_per_m": rate,
-                "ligament_error": el,
-                "pretension_N": float(pretension[k]),
-                "spring_peak_force_N": peak,
-                "ligament_joint_stiffness": k_joint,
-            }
-        else:
-            ligament = {
-                "ligament": False,
-                "target_ligament_N_per_m": 0.0,
-                "spring_part": "",
-                "spring_count": 0,
-                "predicted_ligament_N_per_m": 0.0,
-                "ligament_error": 0.0,
-                "pretension_N": 0.0,
-                "spring_peak_force_N": 0.0,
-                "ligament_joint_stiffness": 0.0,
-            }
-        rows.append(
-            JointBuild(
-                joint=j,
-                region=owner[j],
-                material=mat.key,
-                pad_diameter_m=dia,
-                pad_thickness_m=thick,
-                pad_offset_m=off,
-                pad_strain=float(pad_strain(off, thick, float(motion.peak_angle_rad[k]))),
-                target_stiffness=S[k],
-                predicted_stiffness=kp,
-                stiffness_error=es,
-                target_damping=D[k],
-                pad_damping=c_pad,
-                brake_torque_Nm=tau,
-                brake_damping=float(brake_equivalent_damping_Nms_per_rad(tau, w, amp)),
-                predicted_damping=dp,
-                damping_error=ed,
-                amplitude_rad=amp,
-                peak_angle_rad=float(motion.peak_angle_rad[k]),
-                **ligament,
-                flags=tuple(flags),
-                spring=chosen,
-                spring_installed_length_m=installed,
-                pad_mass_kg=pad_mass if math.isfinite(pad_mass) else 0.0,
-            )
-        )
-    return Build(morph, tuple(rows), region_material, the_brake, motion, tolerance_pct, tuple(springs))
-
-
-def _grid_labels(grid: PadGeometry) -> list[str]:
-    """The :func:`mould_label` of every geometry of ``grid``, in its order."""
-    return [
-        mould_label(float(d), float(t), float(r))
-        for d, t, r in zip(grid.diameter_m, grid.thickness_m, grid.offset_m, strict=True)
-    ]
-
-
-def _check_pads(pads: Sequence[str]) -> None:
-    """Refuse an empty list of pad geometries or a name that is not one of ``data/pads.toml``.
-
-    Raises:
-      SpecError: naming ``--pads``, the value and what is allowed.
-    """
-    from codesign.exceptions import SpecError
-
-    known = set(_grid_labels(mould_grid(load_pad_catalog())))
-    if not pads:
-        raise SpecError("--pads", "pads", list(pads), "expected at least one pad geometry, e.g. d4_t10_r6")
-    for label in pads:
-        if label not in known:
-            raise SpecError(
-                "--pads", "pads", label,
-                f'expected a pad geometry of data/pads.toml "dD_tT_rR" in mm ({len(known)}), e.g. d4_t10_r6',
-            )  # fmt: skip
+    options["springs"] = load_springs() if springs is None else list(springs)
+    job = _job(morph, motion, tolerance_pct, options)
+    chosen: dict[str, tuple[PartChoice, ...]] = {}
+    for name, kind in KINDS.items():
+        chosen[name] = kind.choose(job, dict(chosen))
+    regions = [job.region[j] for j in JOINT_NAMES]
+    region_material = {name: chosen[next(iter(KINDS))][JOINT_NAMES.index(js[0])].fields.get("material", "")
+                       for name, js in morph.joints.regions.items()}  # fmt: skip
+    return _build(job, chosen, regions, True, region_material)
 
 
 def pad_strains(build: Build, motion: JointMotion) -> np.ndarray:
@@ -721,9 +399,8 @@ def check_strain_as_built(build: Build, motion: JointMotion | None = None) -> Bu
         if catalog.past_strain_limit(float(x)):
             limit_pct = 100.0 * catalog.max_strain
             flags = (*flags, f"pad strain {100.0 * x:.1f} % {_AS_BUILT_FLAG} {limit_pct:g} %")
-        joints.append(
-            replace(j, as_built_peak_angle_rad=float(peak), as_built_pad_strain=float(x), flags=flags)
-        )
+        checked = replace_part(j, "pad", as_built_pad_strain=float(x))
+        joints.append(replace(checked, as_built_peak_angle_rad=float(peak), flags=flags))
     return replace(build, joints=tuple(joints), as_built_motion=motion)
 
 
@@ -772,39 +449,22 @@ def monte_carlo_chunks(
 ) -> Iterator[MonteCarlo]:
     """The samples of :func:`monte_carlo` ``(build, n_samples, seed)``, the same numbers bit for
     bit, as consecutive chunks of at most ``chunk_rows`` samples: memory bounded whatever
-    ``n_samples``. The draws come in one stream, as they always did: each material's moduli
-    (n each), each material's loss factors (n each), the brakes' factors (n x 17), the springs'
-    (n x 17); each section is read by its own generator started at its offset in that stream."""
-    library = load_materials()
-    _, tol = load_wire()
-    w = build.motion.omega_rad_per_s
-    n = n_samples
-    used = sorted({j.material for j in build.joints})
-    modulus_rng = {m: _drawn_after(seed, i * n) for i, m in enumerate(used)}
-    loss_rng = {m: _drawn_after(seed, (len(used) + i) * n) for i, m in enumerate(used)}
-    brake_rng = _drawn_after(seed, 2 * len(used) * n)
-    rate_rng = _drawn_after(seed, 2 * len(used) * n + N_JOINTS * n)
-    s_brake = build.brake.setting_spread
-    s_rate = float(tol["rate_spread"].value)
-    torque = np.array([j.brake_torque_Nm for j in build.joints])
-    amp = np.array([j.amplitude_rad for j in build.joints])
-    rate = np.array([j.predicted_ligament_N_per_m for j in build.joints])
-    for start in range(0, n, chunk_rows):
-        m = min(chunk_rows, n - start)
-        modulus = {k: sample_moduli_Pa(library[k], modulus_rng[k], m) for k in used}
-        loss = {k: sample_tan_delta(library[k], w / (2 * math.pi), loss_rng[k], m) for k in used}
-        brake_factor = brake_rng.uniform(1 - s_brake, 1 + s_brake, size=(m, N_JOINTS))
-        rate_factor = rate_rng.uniform(1 - s_rate, 1 + s_rate, size=(m, N_JOINTS))
-        stiff = np.empty((m, N_JOINTS))
-        pad_c = np.empty_like(stiff)
-        for k, j in enumerate(build.joints):
-            stiff[:, k] = joint_pad_stiffness_Nm_per_rad(
-                modulus[j.material], j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m
-            )
-            pad_c[:, k] = hysteretic_damping_Nms_per_rad(stiff[:, k], loss[j.material], w)
-        tau = brake_factor * torque
-        damping = pad_c + brake_equivalent_damping_Nms_per_rad(tau, w, amp)
-        yield MonteCarlo(seed, stiff, pad_c, tau, damping, rate_factor * rate)
+    ``n_samples``. The draws come in one stream, kind after kind of
+    :data:`codesign.parts.kinds.KINDS` (:meth:`PartKind.sampler`: the pads' moduli and loss
+    factors, the brakes' factors, the springs'), each kind reading its section with its own
+    generator started at its offset in that stream; a chunk is the sum of every kind's
+    :class:`~codesign.parts.kind.Contribution`."""
+    draws, offset = [], 0
+    for kind in KINDS.values():
+        start = offset
+        used, draw = kind.sampler(build, n_samples, lambda k, start=start: _drawn_after(seed, start + k))
+        draws.append(draw)
+        offset += used
+    for start in range(0, n_samples, chunk_rows):
+        m = min(chunk_rows, n_samples - start)
+        c = total([draw(m) for draw in draws])
+        damping = c.damping_Nms_per_rad + c.equivalent_damping_Nms_per_rad
+        yield MonteCarlo(seed, c.stiffness_Nm_per_rad, c.damping_Nms_per_rad, c.friction_Nm, damping, c.ligament_N_per_m)
 
 
 def _chunk_bytes(n_samples: int) -> int:
@@ -898,30 +558,50 @@ def monte_carlo_bands(
     return MonteCarloBands(seed, n_samples, bands)
 
 
+#: The mass table's columns and the mass sources in the order the sheets have always had (a
+#: further kind's after them).
+_MASS_ORDER = ("brake", "electronics", "pads", "springs")
+_SOURCE_ORDER = ("structure", "brake", "electronics", "head", "pads", "springs")
+
+
 @dataclass(frozen=True)
 class PartMasses:
-    """What the parts of each joint weigh (17,) [kg], cranial first: the brake (where it is set
-    to a torque > 0), the fixed parts of every joint (encoder board, magnet:
-    ``data/electronics.toml``), the two silicone pads (volume x specific gravity) and the
-    springs (wire mass); ``head_kg`` what the head carries (the beak's force sensor).
-    ``structure_kg`` (17,) is the vertebra's own structure and ``head_structure_kg`` the head's
-    (``data/structure.toml``; the beak's mass is not in it: the model carries the beak in its
-    own geoms). Each joint's parts sit on its own vertebra (uniformly along the link: the model
-    has one capsule per vertebra). ``sources`` names where each kind of mass comes from."""
+    """What the parts of each joint weigh (17,) [kg], cranial first: ``kinds_kg`` each kind's
+    parts by its :attr:`PartKind.mass_name` (the brake where set to a torque > 0, the two
+    silicone pads' volume x specific gravity, the springs' wire), readable as attributes
+    (``brake_kg``, ``pads_kg``, ``springs_kg``); the fixed parts of every joint (encoder board,
+    magnet: ``data/electronics.toml``); ``head_kg`` what the head carries (the beak's force
+    sensor). ``structure_kg`` (17,) is the vertebra's own structure and ``head_structure_kg``
+    the head's (``data/structure.toml``; the beak's mass is not in it: the model carries the
+    beak in its own geoms). Each joint's parts sit on its own vertebra (uniformly along the
+    link: the model has one capsule per vertebra). ``sources`` names where each kind of mass
+    comes from."""
 
-    brake_kg: np.ndarray
+    kinds_kg: Mapping[str, np.ndarray]
     electronics_kg: np.ndarray
-    pads_kg: np.ndarray
-    springs_kg: np.ndarray
     head_kg: float
     structure_kg: np.ndarray
     head_structure_kg: float
     sources: dict[str, str]
 
+    def __getattr__(self, name: str) -> Any:
+        kinds = self.__dict__.get("kinds_kg", {})
+        if name.endswith("_kg") and name[:-3] in kinds:
+            return kinds[name[:-3]]
+        raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r}")
+
+    @property
+    def columns(self) -> dict[str, np.ndarray]:
+        """Each mass on a joint (17,) [kg] by name, in the mass table's order (the sheets' own:
+        brake, electronics, pads, springs; a further kind's after)."""
+        named = {"electronics": self.electronics_kg, **self.kinds_kg}
+        rank = {k: i for i, k in enumerate(_MASS_ORDER)}
+        return {k: named[k] for k in sorted(named, key=lambda k: rank.get(k, len(rank)))}
+
     @property
     def joint_kg(self) -> np.ndarray:
         """The parts on each vertebra (17,) [kg], its structure not included."""
-        total: np.ndarray = self.brake_kg + self.electronics_kg + self.pads_kg + self.springs_kg
+        total: np.ndarray = sum(self.columns.values(), np.zeros(N_JOINTS))
         return total
 
     @property
@@ -943,36 +623,26 @@ def part_masses(build: Build) -> PartMasses:
     head = sum(p.quantity * p.mass_kg for p in fixed if p.per == "head")
     vertebra = sum(p.quantity * p.mass_kg for p in structure if p.per == "joint")
     skull = sum(p.quantity * p.mass_kg for p in structure if p.per == "head")
-    brake = np.array([build.brake.mass_kg if j.brake_torque_Nm > 0 else 0.0 for j in build.joints])
-    springs = np.array(
-        [
-            j.spring_count * (j.spring.mass_kg or 0.0) if j.ligament and j.spring is not None else 0.0
-            for j in build.joints
-        ]
-    )
-    b = build.brake.provenance["mass_kg"]
 
     def status(xs: Sequence[Any]) -> str:
         return "; ".join(f"{p.name}: {p.mass.status} ({p.mass.source})" for p in xs)
 
     sources = {
         "structure": status([p for p in structure if p.per in ("joint", "head")]),
-        "brake": f"{build.brake.name}: {b.status} ({b.source})",
         "electronics": status([p for p in fixed if p.per == "joint"]),
         "head": status([p for p in fixed if p.per == "head"]),
-        "pads": "pad volume x the silicone's specific gravity (materials.toml)",
-        "springs": "wire volume x steel density (wire.toml [custom], assumed) for springs with known coils; "
-        "0 where the catalogue lists no coil count",
+        **{kind.mass_name: kind.mass_source(build) for kind in KINDS.values()},
     }
+    rank = {k: i for i, k in enumerate(_SOURCE_ORDER)}
     return PartMasses(
-        brake_kg=brake,
+        kinds_kg={
+            kind.mass_name: np.array([j.parts[name].mass_kg for j in build.joints]) for name, kind in KINDS.items()
+        },
         electronics_kg=np.full(N_JOINTS, per_joint),
-        pads_kg=np.array([j.pad_mass_kg for j in build.joints]),
-        springs_kg=springs,
         head_kg=float(head),
         structure_kg=np.full(N_JOINTS, float(vertebra)),
         head_structure_kg=float(skull),
-        sources=sources,
+        sources={k: sources[k] for k in sorted(sources, key=lambda k: rank.get(k, len(rank)))},
     )
 
 
@@ -993,10 +663,10 @@ def as_built_changes(
     and the head as built (``geometry.head_mass_kg``: its structure plus the force sensor),
     replacing the target's masses; everything else stays as in the target. Defaults are the
     nominal build; a Monte Carlo sample passes its own values."""
-    j = build.joints
-    stiffness = [x.predicted_stiffness for x in j] if stiffness is None else stiffness
-    pad_damping = [x.pad_damping for x in j] if pad_damping is None else pad_damping
-    brake_torque_Nm = [x.brake_torque_Nm for x in j] if brake_torque_Nm is None else brake_torque_Nm
+    c = [j.contribution for j in build.joints]
+    stiffness = [x.stiffness_Nm_per_rad for x in c] if stiffness is None else stiffness
+    pad_damping = [x.damping_Nms_per_rad for x in c] if pad_damping is None else pad_damping
+    brake_torque_Nm = [x.friction_Nm for x in c] if brake_torque_Nm is None else brake_torque_Nm
     changes: dict[str, Any] = {
         "name": name or f"{build.morphology.name}_as_built",
         "description": (
@@ -1010,7 +680,7 @@ def as_built_changes(
         },
     }
     if build.morphology.ligaments.enabled:
-        rates = [x.predicted_ligament_N_per_m for x in j] if ligament_N_per_m is None else ligament_N_per_m
+        rates = [x.ligament_N_per_m for x in c] if ligament_N_per_m is None else ligament_N_per_m
         changes["ligaments.stiffness_N_per_m"] = [float(x) for x in rates]
     if masses:
         pm = part_masses(build)
@@ -1065,12 +735,6 @@ def buildability(
     return out
 
 
-def mould_label(diameter_m: float, thickness_m: float, offset_m: float) -> str:
-    """The name of one pad geometry of the catalogue: ``d8_t4_r7`` is a disc 8 mm across and 4 mm
-    thick, its centre 7 mm from the hinge axle (the mould makes the disc, the spacer places it)."""
-    return f"d{1e3 * diameter_m:g}_t{1e3 * thickness_m:g}_r{1e3 * offset_m:g}"
-
-
 def parse_mould_label(label: str) -> tuple[float, float, float] | None:
     """(diameter, thickness, offset) [m] of a :func:`mould_label`, or None if it is not one."""
     parts = label.split("_") if isinstance(label, str) else []
@@ -1103,7 +767,7 @@ def mould_labels(morph: Morphology, joints: Sequence[str] = JOINT_NAMES) -> list
             g.link_length_m[k],
             0.0,
         )
-    return [label for label, fit in zip(_grid_labels(grid), ok, strict=True) if fit]
+    return [label for label, fit in zip(grid_labels(grid), ok, strict=True) if fit]
 
 
 @dataclass(frozen=True)
@@ -1132,137 +796,41 @@ def build_from_parts(
     tolerance_pct: float = DEFAULT_TOLERANCE_PCT,
 ) -> Build:
     """The :class:`Build` of parts chosen directly (17 :class:`JointParts`, cranial first), not
-    mapped from targets: each joint's pad stiffness S = joint_pad_stiffness(E_nominal, d, t, r)
-    and hysteretic damping k tan(delta) / w from the pad physics (:mod:`codesign.parts.pads`),
-    the brake at its set torque, the springs' rates. The build's target
-    (``Build.morphology``) is ``morph`` with what the parts give: per-joint S, D = pad damping
-    plus the brake's equivalent viscous damping at ``motion`` (energy per cycle), the springs'
-    rates as ligament rates; every error is 0 by construction. ``motion`` only sets the brakes'
-    equivalent damping and the pads' strain check: :func:`as_built_morphology` of the result
-    (what a trial in part space simulates: brakes as joint friction, part masses on the
-    vertebrae) does not depend on it. A joint is flagged where its pad breaks the envelope or
-    the strain limit at ``motion``'s peak angle, its brake is outside the brake's range, or its
-    springs do not fit the ligament.
+    mapped from targets: what each kind's part gives (:meth:`PartKind.nominal`: the pads'
+    stiffness and hysteretic damping at the nominal modulus, the brake at its set torque, the
+    springs' rates). The build's target (``Build.morphology``) is ``morph`` with what the parts
+    give: per-joint S, D = the viscous damping plus the friction's equivalent at ``motion``
+    (energy per cycle), the springs' rates as ligament rates; every error is 0 by construction.
+    ``motion`` only sets the brakes' equivalent damping and the pads' strain check:
+    :func:`as_built_morphology` of the result (what a trial in part space simulates: brakes as
+    joint friction, part masses on the vertebrae) does not depend on it. Each kind flags what
+    misses its limits (:meth:`PartKind.given`: a pad past the envelope or strain limit, a brake
+    outside its range, springs that do not fit the ligament).
 
     Raises:
       SpecError: not 17 joints, an unknown silicone or brake key.
     """
-    from codesign.exceptions import SpecError
-
     if len(parts) != N_JOINTS:
         raise SpecError("parts", "parts", len(parts), f"expected {N_JOINTS} joints, cranial first")
-    library = load_materials()
-    brakes = load_brakes()
-    if brake not in brakes:
-        raise SpecError("--brake", "brake", brake, f"expected one of: {', '.join(brakes)}")
-    the_brake = brakes[brake]
-    for p in parts:
-        if p.material not in library:
-            raise SpecError("parts", "material", p.material, f"expected keys of: {', '.join(library)}")
-    catalog = load_pad_catalog()
-    g, lig = morph.geometry, morph.ligaments
-    w, f = motion.omega_rad_per_s, motion.frequency_Hz
-    amp = motion.equivalent_amplitude_rad
-    stiff, pad_c, brake_c = np.empty(N_JOINTS), np.empty(N_JOINTS), np.empty(N_JOINTS)
-    for k, p in enumerate(parts):
-        mat = library[p.material]
-        stiff[k] = float(
-            joint_pad_stiffness_Nm_per_rad(mat.nominal_modulus_Pa, p.diameter_m, p.thickness_m, p.offset_m)
-        )
-        pad_c[k] = float(hysteretic_damping_Nms_per_rad(stiff[k], tan_delta(mat, f), w))
-        brake_c[k] = float(brake_equivalent_damping_Nms_per_rad(p.brake_torque_Nm, w, float(amp[k])))
-    rates = np.array([p.spring_count * p.spring.rate_N_per_m if p.spring is not None else 0.0 for p in parts])
+    options = {"brake": brake}
+    for kind in KINDS.values():
+        kind.check_options(options)
+    job = _job(morph, motion, tolerance_pct, options)
+    c = [total([kind.nominal(job, p, k) for kind in KINDS.values()]) for k, p in enumerate(parts)]
     changes: dict[str, Any] = {
         "name": morph.name,
         "joints": {
             "layout": "per_joint",
-            "stiffness_Nm_per_rad": [float(x) for x in stiff],
-            "damping_Nms_per_rad": [float(x) for x in pad_c + brake_c],
+            "stiffness_Nm_per_rad": [float(x.stiffness_Nm_per_rad) for x in c],
+            "damping_Nms_per_rad": [float(x.damping_Nms_per_rad + x.equivalent_damping_Nms_per_rad) for x in c],
         },
     }
-    if lig.enabled:
-        changes["ligaments.stiffness_N_per_m"] = [float(x) for x in rates]
+    if morph.ligaments.enabled:
+        changes["ligaments.stiffness_N_per_m"] = [float(x.ligament_N_per_m) for x in c]
     target = with_changes(morph, changes, f"{morph.name} (from its parts)")
-    pretension = ligament_pretension_N(target)
-    spans = ligament_spans(target)
-    stretch_stop = np.array([s.height_m for s in spans]) * np.radians(
-        -np.array([lo for lo, _ in g.joint_range_deg])
-    )
-    rows: list[JointBuild] = []
-    for k, (j, p) in enumerate(zip(JOINT_NAMES, parts, strict=True)):
-        flags: list[str] = []
-        peak = float(motion.peak_angle_rad[k])
-        fit = fits_joint(
-            catalog, np.array(p.diameter_m), np.array(p.thickness_m), np.array(p.offset_m), g.link_radius_m,
-            g.link_length_m[k], peak,
-        )  # fmt: skip
-        if not bool(fit):
-            flags.append("the pad breaks the joint's envelope or strain limit at its peak angle")
-        if not the_brake.torque_min_Nm <= p.brake_torque_Nm <= the_brake.torque_max_Nm:
-            flags.append(
-                f"brake torque {p.brake_torque_Nm:g} Nm outside the brake's range "
-                f"{the_brake.torque_min_Nm:g}-{the_brake.torque_max_Nm:g} Nm"
-            )
-        mat = library[p.material]
-        ligament: dict[str, Any] = {
-            "ligament": False, "target_ligament_N_per_m": 0.0, "spring_part": "", "spring_count": 0,
-            "predicted_ligament_N_per_m": 0.0, "ligament_error": 0.0, "pretension_N": 0.0,
-            "spring_peak_force_N": 0.0, "ligament_joint_stiffness": 0.0,
-        }  # fmt: skip
-        installed = 0.0
-        if lig.enabled:
-            if p.spring is None or p.spring_count < 1:
-                raise SpecError(
-                    "parts", f"spring[{j}]", p.spring, "the design has ligaments: each joint needs a spring"
-                )
-            span = spans[k]
-            span_m = float(ligament_length_m(0.0, span.before_m, span.after_m, span.height_m))
-            n, pre = p.spring_count, float(pretension[k])
-            if n * p.spring.outside_diameter_m > 2.0 * g.link_radius_m + 1e-12:
-                flags.append(f"{n} springs side by side wider than the vertebra")
-            flags += _spring_problems(p.spring, n, pre, float(stretch_stop[k]), span_m)
-            installed = _installed_length_m(p.spring, pre / n) or 0.0
-            ligament = {
-                "ligament": True,
-                "target_ligament_N_per_m": float(rates[k]),
-                "spring_part": p.spring.part,
-                "spring_count": n,
-                "predicted_ligament_N_per_m": float(rates[k]),
-                "ligament_error": 0.0,
-                "pretension_N": pre,
-                "spring_peak_force_N": pre / n + p.spring.rate_N_per_m * float(stretch_stop[k]),
-                "ligament_joint_stiffness": ligament_joint_stiffness_Nm_per_rad(
-                    float(rates[k]), pre, span.before_m, span.after_m, span.height_m
-                ),
-            }
-        pad_mass = catalog.pads_per_joint * math.pi * p.diameter_m**2 / 4 * p.thickness_m * _density(mat)
-        rows.append(
-            JointBuild(
-                joint=j,
-                region=p.region,
-                material=p.material,
-                pad_diameter_m=p.diameter_m,
-                pad_thickness_m=p.thickness_m,
-                pad_offset_m=p.offset_m,
-                pad_strain=float(pad_strain(p.offset_m, p.thickness_m, peak)),
-                target_stiffness=float(stiff[k]),
-                predicted_stiffness=float(stiff[k]),
-                stiffness_error=0.0,
-                target_damping=float(pad_c[k] + brake_c[k]),
-                pad_damping=float(pad_c[k]),
-                brake_torque_Nm=float(p.brake_torque_Nm),
-                brake_damping=float(brake_c[k]),
-                predicted_damping=float(pad_c[k] + brake_c[k]),
-                damping_error=0.0,
-                amplitude_rad=float(amp[k]),
-                peak_angle_rad=peak,
-                **ligament,
-                flags=tuple(flags),
-                spring=p.spring if lig.enabled else None,
-                spring_installed_length_m=installed,
-                pad_mass_kg=pad_mass if math.isfinite(pad_mass) else 0.0,
-            )
-        )
+    job = _job(target, motion, tolerance_pct, options)
+    chosen = {name: kind.given(job, parts) for name, kind in KINDS.items()}
     region_material = {p.region: p.material for p in parts}
+    build = _build(job, chosen, [p.region for p in parts], False, region_material)
     springs = tuple(dict.fromkeys(p.spring for p in parts if p.spring is not None))
-    return Build(target, tuple(rows), region_material, the_brake, motion, tolerance_pct, springs)
+    return replace(build, springs=springs)

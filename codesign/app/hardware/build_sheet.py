@@ -23,6 +23,7 @@ import numpy as np
 from codesign.app.staging import staged
 from codesign.design.spec import JOINT_NAMES, morphology_from_dict
 from codesign.parts.electronics import load_fixed_parts
+from codesign.parts.kinds import KINDS
 from codesign.parts.mapping import (
     BANDED,
     Build,
@@ -704,25 +705,12 @@ _CSV_NAMES = {
     "predicted_stiffness": "predicted_stiffness_Nm_per_rad",
     "stiffness_error": "stiffness_error_pct",
     "target_damping": "target_damping_Nms_per_rad",
-    "pad_damping": "pad_damping_Nms_per_rad",
-    "brake_damping": "brake_damping_Nms_per_rad",
     "predicted_damping": "predicted_damping_Nms_per_rad",
     "damping_error": "damping_error_pct",
-    "ligament_error": "ligament_error_pct",
-    "pad_strain": "pad_strain_1",
-    "as_built_pad_strain": "as_built_pad_strain_1",
-    "ligament_joint_stiffness": "ligament_joint_stiffness_Nm_per_rad",
-    "stiffness_median": "stiffness_median_Nm_per_rad",
-    "stiffness_p5": "stiffness_p5_Nm_per_rad",
-    "stiffness_p95": "stiffness_p95_Nm_per_rad",
-    "damping_median": "damping_median_Nms_per_rad",
-    "damping_p5": "damping_p5_Nms_per_rad",
-    "damping_p95": "damping_p95_Nms_per_rad",
-    "ligament_median": "ligament_median_N_per_m",
-    "ligament_p5": "ligament_p5_N_per_m",
-    "ligament_p95": "ligament_p95_N_per_m",
-    "spring_count": "spring_count_1",
-}
+    **{f"{q}_{p}": f"{q}_{p}_{unit}" for q, unit in (("stiffness", "Nm_per_rad"), ("damping", "Nms_per_rad"),
+                                                     ("ligament", "N_per_m")) for p in ("median", "p5", "p95")},
+    **{k: v for kind in KINDS.values() for k, v in kind.csv_names.items()},
+}  # fmt: skip
 
 
 def csv_columns(rows: list[dict[str, Any]]) -> list[str]:

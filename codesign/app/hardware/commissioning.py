@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from codesign.design.spec import JOINT_NAMES, Morphology
-from codesign.parts.mapping import Build, as_built_morphology, map_design
+from codesign.parts import KINDS, Build, as_built_morphology, map_design, total
 from codesign.robot.identify import Identification, identify, measured_toml, read_log_folders
 from codesign.robot.protocol import COMMISSIONING, ProtocolStep, simulate_protocol
 from codesign.serialize import dump_toml, json_text
@@ -46,28 +46,15 @@ COMPARED_SCORES = ("learning_performance", "haptic_memory", "objective", "inform
 
 
 def draw_true_body(build: Build, seed: int) -> Morphology:
-    """One as-built body drawn from the parts' bands, per joint (see the module's docstring)."""
-    from codesign.parts.materials import load_materials, sample_moduli_Pa, sample_tan_delta
-    from codesign.parts.pads import hysteretic_damping_Nms_per_rad, joint_pad_stiffness_Nm_per_rad
-
+    """One as-built body drawn from the parts' bands, joint by joint and, at each joint, kind by
+    kind of :data:`codesign.parts.KINDS` (:meth:`PartKind.draw_one`; see the module's docstring)."""
     rng = np.random.default_rng(seed)
-    library = load_materials()
-    w = build.motion.omega_rad_per_s
-    stiffness, damping, torque = [], [], []
-    spread = build.brake.setting_spread
-    for j in build.joints:
-        material = library[j.material]
-        modulus = sample_moduli_Pa(material, rng, 1)
-        loss = sample_tan_delta(material, w / (2 * math.pi), rng, 1)
-        s = joint_pad_stiffness_Nm_per_rad(modulus, j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m)
-        stiffness.append(float(np.asarray(s).ravel()[0]))
-        damping.append(float(np.asarray(hysteretic_damping_Nms_per_rad(s, loss, w)).ravel()[0]))
-        torque.append(float(j.brake_torque_Nm * rng.uniform(1 - spread, 1 + spread)))
+    drawn = [total([KINDS[name].draw_one(c, build, rng) for name, c in j.parts.items()]) for j in build.joints]
     return as_built_morphology(
         build,
-        stiffness=stiffness,
-        pad_damping=damping,
-        brake_torque_Nm=torque,
+        stiffness=[float(c.stiffness_Nm_per_rad) for c in drawn],
+        pad_damping=[float(c.damping_Nms_per_rad) for c in drawn],
+        brake_torque_Nm=[float(c.friction_Nm) for c in drawn],
         name=f"{build.morphology.name}_true_seed{seed}",
     )
 
