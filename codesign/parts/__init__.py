@@ -15,6 +15,16 @@ from codesign.parts.brakes import (
 from codesign.parts.electronics import (
     load_fixed_parts,
 )
+from codesign.parts.kind import (
+    Contribution,
+    MappingJob,
+    PartChoice,
+    PartKind,
+    total,
+)
+from codesign.parts.kinds import (
+    KINDS,
+)
 from codesign.parts.mapping import (
     BANDED,
     Build,
@@ -39,16 +49,6 @@ from codesign.parts.mapping import (
     mould_labels,
     parse_mould_label,
     part_masses,
-)
-from codesign.parts.kind import (
-    Contribution,
-    MappingJob,
-    PartChoice,
-    PartKind,
-    total,
-)
-from codesign.parts.kinds import (
-    KINDS,
 )
 from codesign.parts.materials import (
     load_materials,

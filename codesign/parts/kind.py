@@ -127,11 +127,20 @@ Sampler = tuple[int, Callable[[int], Contribution]]
 class PartKind(Protocol):
     """One kind of part. ``name`` keys it in :attr:`JointBuild.parts`; ``mass_name`` names its
     column of the mass table (``pads`` gives ``pads_g`` and :attr:`PartMasses.pads_kg`);
-    ``csv_names`` gives each of its row keys that lacks its unit the CSV column with it."""
+    ``csv_names`` gives each of its row keys that lacks its unit the CSV column with it;
+    ``parameters`` are the part-space study parameters it answers (``"silicone":
+    "categorical"``) and ``parameter_groups`` which of them give a joint one of its parts (a
+    joint takes each group from exactly one parameter)."""
 
     name: str
     mass_name: str
     csv_names: Mapping[str, str]
+    parameters: Mapping[str, str]
+    parameter_groups: Mapping[str, tuple[str, ...]]
+
+    def needed(self, morph: Morphology) -> bool:
+        """Whether every joint of ``morph`` needs this kind's part (a spring: only with ligaments)."""
+        ...
 
     def check_options(self, options: Mapping[str, Any]) -> None:
         """Refuse a bad option of :func:`~codesign.parts.mapping.map_design` (one line, SpecError)."""

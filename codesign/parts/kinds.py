@@ -24,10 +24,9 @@ from codesign.parts.brakes import (
     brake_torque_for_damping_Nm,
     load_brakes,
 )
-from codesign.parts.kind import Contribution, JointMotion, MappingJob, PartChoice, PartKind, Sampler
+from codesign.parts.kind import Contribution, MappingJob, PartChoice, PartKind, Sampler
 from codesign.parts.materials import Material, load_materials, sample_moduli_Pa, sample_tan_delta, tan_delta
 from codesign.parts.pads import (
-    PadCatalog,
     PadGeometry,
     fits_joint,
     hysteretic_damping_Nms_per_rad,
@@ -109,7 +108,9 @@ class _PadTable:
             d, t, r = d[named], t[named], r[named]
         fits = np.array(
             [
-                fits_joint(catalog, d, t, r, g.link_radius_m, g.link_length_m[k], float(motion.peak_angle_rad[k]))
+                fits_joint(
+                    catalog, d, t, r, g.link_radius_m, g.link_length_m[k], float(motion.peak_angle_rad[k])
+                )
                 for k in range(N_JOINTS)
             ]
         )  # (17, G)
@@ -119,7 +120,10 @@ class _PadTable:
         k = np.asarray(joint_pad_stiffness_Nm_per_rad(E, d[None], t[None], r[None]))  # (M, G)
         c_pad = np.asarray(hysteretic_damping_Nms_per_rad(k, loss, w))
         damping = c_pad[..., None] + job.make_up("pad", job.damping - c_pad[..., None])
-        err = np.maximum(np.abs(k[..., None] / job.stiffness - 1.0), np.abs(damping / job.damping - 1.0)) * 100.0
+        err = (
+            np.maximum(np.abs(k[..., None] / job.stiffness - 1.0), np.abs(damping / job.damping - 1.0))
+            * 100.0
+        )
         self.error = np.where(fits.T[None], err, np.inf)
         # Ties (several materials meet the targets) go to the material with a complete casting
         # record (mix ratio, pot life, cure time), then to the narrowest modulus band: the most
@@ -192,9 +196,17 @@ def _choose_pads(
         return material, geometry
     best_total: tuple[tuple[Any, ...], int, dict[str, int]] | None = None
     for g in range(n_geo):
-        picks = {name: _region_choice(tab, idx, np.full(len(idx), g), tolerance_pct) for name, idx in regions.items()}
+        picks = {
+            name: _region_choice(tab, idx, np.full(len(idx), g), tolerance_pct)
+            for name, idx in regions.items()
+        }
         keys = [c[0] for c in picks.values()]
-        total = (any(k[0] for k in keys), max(k[1] for k in keys), max(k[2] for k in keys), sum(k[3] for k in keys))
+        total = (
+            any(k[0] for k in keys),
+            max(k[1] for k in keys),
+            max(k[2] for k in keys),
+            sum(k[3] for k in keys),
+        )
         if best_total is None or total < best_total[0]:
             best_total = (total, g, {name: c[1] for name, c in picks.items()})
     assert best_total is not None
@@ -225,11 +237,16 @@ class PadKind:
 
     name = "pad"
     mass_name = "pads"
+    parameters: Mapping[str, str] = {"silicone": "categorical", "mould": "categorical"}
+    parameter_groups: Mapping[str, tuple[str, ...]] = {"silicone": ("silicone",), "mould": ("mould",)}
     csv_names: Mapping[str, str] = {
         "pad_damping": "pad_damping_Nms_per_rad",
         "pad_strain": "pad_strain_1",
         "as_built_pad_strain": "as_built_pad_strain_1",
     }
+
+    def needed(self, morph: Morphology) -> bool:
+        return True
 
     def check_options(self, options: Mapping[str, Any]) -> None:
         library = load_materials()
@@ -249,8 +266,8 @@ class PadKind:
         return [k for k, m in library.items() if m.castable] if materials is None else list(materials)
 
     def _choice(
-        self, job: MappingJob, k: int, mat: Material, dtr: tuple[float, float, float], kc: tuple[float, float],
-        fits: bool,
+        self, job: MappingJob, k: int, mat: Material, dtr: tuple[float, float, float],
+        kc: tuple[float, float], fits: bool,
     ) -> PartChoice:  # fmt: skip
         dia, thick, off = dtr
         pad_mass = load_pad_catalog().pads_per_joint * math.pi * dia**2 / 4 * thick * _density(mat)
@@ -272,13 +289,17 @@ class PadKind:
         library = load_materials()
         materials = [library[k] for k in self._keys(job.options)]
         tab = _PadTable(job, materials, job.options.get("pads"))
-        region_index, geometry = _choose_pads(job.morph, tab, job.options.get("mould_policy", "shared"), job.tolerance_pct)
+        region_index, geometry = _choose_pads(
+            job.morph, tab, job.options.get("mould_policy", "shared"), job.tolerance_pct
+        )
         out = []
         for k, j in enumerate(JOINT_NAMES):
             m, gi = region_index[job.region[j]], int(geometry[k])
             dtr = (float(tab.diameter_m[gi]), float(tab.thickness_m[gi]), float(tab.offset_m[gi]))
             kc = (float(tab.stiffness[m, gi]), float(tab.pad_damping[m, gi]))
-            out.append(self._choice(job, k, library[tab.keys[m]], dtr, kc, bool(np.isfinite(tab.error[m, gi, k]))))
+            out.append(
+                self._choice(job, k, library[tab.keys[m]], dtr, kc, bool(np.isfinite(tab.error[m, gi, k])))
+            )
         return tuple(out)
 
     def makes_up(self, job: MappingJob, residual_Nms_per_rad: np.ndarray) -> np.ndarray:
@@ -289,9 +310,15 @@ class PadKind:
 
     def nominal(self, job: MappingJob, part: JointParts, k: int) -> Contribution:
         mat = load_materials()[part.material]
-        s = float(joint_pad_stiffness_Nm_per_rad(mat.nominal_modulus_Pa, part.diameter_m, part.thickness_m, part.offset_m))
+        s = float(
+            joint_pad_stiffness_Nm_per_rad(
+                mat.nominal_modulus_Pa, part.diameter_m, part.thickness_m, part.offset_m
+            )
+        )
         w = job.motion.omega_rad_per_s
-        return Contribution(s, float(hysteretic_damping_Nms_per_rad(s, tan_delta(mat, job.motion.frequency_Hz), w)))
+        return Contribution(
+            s, float(hysteretic_damping_Nms_per_rad(s, tan_delta(mat, job.motion.frequency_Hz), w))
+        )
 
     def given(self, job: MappingJob, parts: Sequence[JointParts]) -> tuple[PartChoice, ...]:
         library = load_materials()
@@ -302,8 +329,8 @@ class PadKind:
         out = []
         for k, p in enumerate(parts):
             fit = fits_joint(
-                catalog, np.array(p.diameter_m), np.array(p.thickness_m), np.array(p.offset_m), g.link_radius_m,
-                g.link_length_m[k], float(job.motion.peak_angle_rad[k]),
+                catalog, np.array(p.diameter_m), np.array(p.thickness_m), np.array(p.offset_m),
+                g.link_radius_m, g.link_length_m[k], float(job.motion.peak_angle_rad[k]),
             )  # fmt: skip
             c = self.nominal(job, p, k)
             dtr = (p.diameter_m, p.thickness_m, p.offset_m)
@@ -338,7 +365,9 @@ class PadKind:
         w = build.motion.omega_rad_per_s
         modulus = sample_moduli_Pa(material, rng, 1)
         loss = sample_tan_delta(material, w / (2 * math.pi), rng, 1)
-        s = joint_pad_stiffness_Nm_per_rad(modulus, f["pad_diameter_m"], f["pad_thickness_m"], f["pad_offset_m"])
+        s = joint_pad_stiffness_Nm_per_rad(
+            modulus, f["pad_diameter_m"], f["pad_thickness_m"], f["pad_offset_m"]
+        )
         c = hysteretic_damping_Nms_per_rad(s, loss, w)
         return Contribution(float(np.asarray(s).ravel()[0]), float(np.asarray(c).ravel()[0]))
 
@@ -354,7 +383,12 @@ class BrakeKind:
 
     name = "brake"
     mass_name = "brake"
+    parameters: Mapping[str, str] = {"brake_Nm": "float"}
+    parameter_groups: Mapping[str, tuple[str, ...]] = {"brake": ("brake_Nm",)}
     csv_names: Mapping[str, str] = {"brake_damping": "brake_damping_Nms_per_rad"}
+
+    def needed(self, morph: Morphology) -> bool:
+        return True
 
     def check_options(self, options: Mapping[str, Any]) -> None:
         brakes, key = load_brakes(), options.get("brake", "mk08")
@@ -373,7 +407,9 @@ class BrakeKind:
 
     def makes_up(self, job: MappingJob, residual_Nms_per_rad: np.ndarray) -> np.ndarray:
         w, amp = job.motion.omega_rad_per_s, job.motion.equivalent_amplitude_rad
-        return np.asarray(brake_equivalent_damping_Nms_per_rad(self._torque(job, residual_Nms_per_rad), w, amp))
+        return np.asarray(
+            brake_equivalent_damping_Nms_per_rad(self._torque(job, residual_Nms_per_rad), w, amp)
+        )
 
     def mass_source(self, build: Build) -> str:
         b = build.brake.provenance["mass_kg"]
@@ -419,13 +455,17 @@ class BrakeKind:
 
         def draw(m: int) -> Contribution:
             tau = rng.uniform(1 - spread, 1 + spread, size=(m, N_JOINTS)) * torque
-            return Contribution(_zeros(m), _zeros(m), tau, brake_equivalent_damping_Nms_per_rad(tau, w, amp), _zeros(m))
+            return Contribution(
+                _zeros(m), _zeros(m), tau, brake_equivalent_damping_Nms_per_rad(tau, w, amp), _zeros(m)
+            )
 
         return N_JOINTS * n, draw
 
     def draw_one(self, choice: PartChoice, build: Build, rng: np.random.Generator) -> Contribution:
         spread = build.brake.setting_spread
-        return Contribution(0.0, 0.0, float(choice.fields["brake_torque_Nm"] * rng.uniform(1 - spread, 1 + spread)))
+        return Contribution(
+            0.0, 0.0, float(choice.fields["brake_torque_Nm"] * rng.uniform(1 - spread, 1 + spread))
+        )
 
 
 # --------------------------------------------------------------------------- ligament springs
@@ -477,8 +517,8 @@ def _spring_problems(spring: Spring, n: int, pretension: float, stretch_m: float
 
 
 def _spring_choice(
-    springs: Sequence[Spring], target: float, pretension: float, stretch_m: float, width_m: float, span_m: float,
-    tolerance_pct: float, name: str,
+    springs: Sequence[Spring], target: float, pretension: float, stretch_m: float, width_m: float,
+    span_m: float, tolerance_pct: float, name: str,
 ) -> tuple[Spring, int, float, list[str]]:  # fmt: skip
     """Nearest rate among feasible (spring, count) options of the catalogue; where none is
     within the tolerance, the nearest feasible made-to-order design (1 ... ``max_parallel``
@@ -493,7 +533,9 @@ def _spring_choice(
     options.sort(key=lambda o: (o[0], o[1], o[2]))
     if not options or options[0][0] or 100.0 * (math.exp(options[0][1]) - 1.0) > tolerance_pct:
         for n in range(1, MAX_PARALLEL_SPRINGS + 1):
-            custom = design_custom_spring(target / n, pretension / n, stretch_m, width_m / n, span_m, name=name)
+            custom = design_custom_spring(
+                target / n, pretension / n, stretch_m, width_m / n, span_m, name=name
+            )
             if custom is not None:
                 problems = _spring_problems(custom, n, pretension, stretch_m, span_m)
                 error = abs(math.log(n * custom.rate_N_per_m / target))
@@ -518,11 +560,16 @@ class SpringKind:
 
     name = "spring"
     mass_name = "springs"
+    parameters: Mapping[str, str] = {"spring": "categorical", "custom_spring_N_per_m": "float"}
+    parameter_groups: Mapping[str, tuple[str, ...]] = {"spring": ("spring", "custom_spring_N_per_m")}
     csv_names: Mapping[str, str] = {
         "ligament_error": "ligament_error_pct",
         "ligament_joint_stiffness": "ligament_joint_stiffness_Nm_per_rad",
         "spring_count": "spring_count_1",
     }
+
+    def needed(self, morph: Morphology) -> bool:
+        return morph.ligaments.enabled
 
     def check_options(self, options: Mapping[str, Any]) -> None:
         return None  # a catalogue is validated as it is read (load_springs)
@@ -548,8 +595,9 @@ class SpringKind:
         rate = n * spring.rate_N_per_m
         error = 100.0 * (rate - target) / target
         fields = {
-            "ligament": True, "target_ligament_N_per_m": target, "spring_part": spring.part, "spring_count": n,
-            "predicted_ligament_N_per_m": rate, "ligament_error": error, "pretension_N": pre,
+            "ligament": True, "target_ligament_N_per_m": target, "spring_part": spring.part,
+            "spring_count": n, "predicted_ligament_N_per_m": rate, "ligament_error": error,
+            "pretension_N": pre,
             "spring_peak_force_N": pre / n + spring.rate_N_per_m * stretch,
             "ligament_joint_stiffness": ligament_joint_stiffness_Nm_per_rad(
                 rate, pre, span.before_m, span.after_m, span.height_m
@@ -558,13 +606,17 @@ class SpringKind:
         }  # fmt: skip
         mass = n * (spring.mass_kg or 0.0)
         contribution = Contribution(ligament_N_per_m=rate)
-        return PartChoice(self.name, self._fields(spring, fields), contribution, mass, tuple(flags), (error,), spring)
+        return PartChoice(
+            self.name, self._fields(spring, fields), contribution, mass, tuple(flags), (error,), spring
+        )
 
     @staticmethod
     def _geometry(morph: Morphology) -> list[tuple[Any, float, float]]:
         """Per joint: the ligament's span, its length straight [m], its stretch to the stop [m]."""
         g, spans = morph.geometry, ligament_spans(morph)
-        stop = np.array([s.height_m for s in spans]) * np.radians(-np.array([lo for lo, _ in g.joint_range_deg]))
+        stop = np.array([s.height_m for s in spans]) * np.radians(
+            -np.array([lo for lo, _ in g.joint_range_deg])
+        )
         return [
             (s, float(ligament_length_m(0.0, s.before_m, s.after_m, s.height_m)), float(stop[k]))
             for k, s in enumerate(spans)
@@ -613,7 +665,9 @@ class SpringKind:
         out = []
         for k, (j, p, geo) in enumerate(zip(JOINT_NAMES, parts, self._geometry(morph), strict=True)):
             if p.spring is None or p.spring_count < 1:
-                raise SpecError("parts", f"spring[{j}]", p.spring, "the design has ligaments: each joint needs a spring")
+                raise SpecError(
+                    "parts", f"spring[{j}]", p.spring, "the design has ligaments: each joint needs a spring"
+                )
             n, pre, flags = p.spring_count, float(pretension[k]), []
             if n * p.spring.outside_diameter_m > width + 1e-12:
                 flags.append(f"{n} springs side by side wider than the vertebra")

@@ -35,12 +35,12 @@ estimates its memory and refuses what would not fit.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-import mujoco
 import numpy as np
 
 from codesign.design.changes import changed_spec, with_changes
@@ -54,7 +54,7 @@ from codesign.parts.brakes import (
 )
 from codesign.parts.electronics import load_fixed_parts, load_structure
 from codesign.parts.kind import Contribution, JointMotion, MappingJob, PartChoice, total
-from codesign.parts.kinds import KINDS, MOULD_POLICIES, grid_labels, ligament_pretension_N, mould_label
+from codesign.parts.kinds import KINDS, grid_labels, ligament_pretension_N, mould_label
 from codesign.parts.pads import fits_joint, load_pad_catalog, mould_grid, pad_strain
 from codesign.parts.quantiles import percentile_working_bytes, streamed_percentiles
 from codesign.parts.springs import Spring, load_springs
@@ -141,7 +141,8 @@ def given_motion(morph: Morphology, amplitude_rad: float) -> JointMotion:
 _ROW_ORDER = (
     "joint", "region", "material", "pad_diameter_m", "pad_thickness_m", "pad_offset_m", "pad_strain",
     "target_stiffness", "predicted_stiffness", "stiffness_error", "target_damping", "pad_damping",
-    "brake_torque_Nm", "brake_damping", "predicted_damping", "damping_error", "amplitude_rad", "peak_angle_rad",
+    "brake_torque_Nm", "brake_damping", "predicted_damping", "damping_error", "amplitude_rad",
+    "peak_angle_rad",
     "ligament", "target_ligament_N_per_m", "spring_part", "spring_count", "predicted_ligament_N_per_m",
     "ligament_error", "pretension_N", "spring_peak_force_N", "ligament_joint_stiffness",
     "spring_installed_length_m", "pad_mass_kg", "as_built_peak_angle_rad", "as_built_pad_strain",
@@ -197,12 +198,18 @@ class JointBuild:
     @property
     def errors_pct(self) -> list[float]:
         """Every per cent miss: S, D and each part's own (a ligament's rate)."""
-        return [self.stiffness_error, self.damping_error, *(e for c in self.parts.values() for e in c.errors_pct)]
+        return [
+            self.stiffness_error,
+            self.damping_error,
+            *(e for c in self.parts.values() for e in c.errors_pct),
+        ]
 
     def row(self) -> dict[str, Any]:
         """The per-joint row of the build sheet (JSON/CSV ready): the summary and every part's
         columns, then the flags and whether the joint is reachable."""
-        out: dict[str, Any] = {k: getattr(self, k) for k in self.__dataclass_fields__ if k not in ("flags", "parts")}
+        out: dict[str, Any] = {
+            k: getattr(self, k) for k in self.__dataclass_fields__ if k not in ("flags", "parts")
+        }
         for choice in self.parts.values():
             out.update(choice.fields)
         rank = {k: i for i, k in enumerate(_ROW_ORDER)}
@@ -242,7 +249,9 @@ def _joint(
         if not abs(es) <= job.tolerance_pct:
             own.append(f"stiffness off by {es:+.1f} %")
         if not abs(ed) <= job.tolerance_pct:
-            own.append(f"damping off by {ed:+.1f} %" + (" (the pad alone damps more)" if c.friction_Nm == 0 else ""))
+            own.append(
+                f"damping off by {ed:+.1f} %" + (" (the pad alone damps more)" if c.friction_Nm == 0 else "")
+            )
     flags = [list(p.flags) for p in parts.values()]
     flags.insert(1, own)
     return JointBuild(
@@ -285,7 +294,9 @@ class Build:
         return [j.joint for j in self.joints if catalog.past_strain_limit(j.as_built_pad_strain)]
 
 
-def _job(morph: Morphology, motion: JointMotion, tolerance_pct: float, options: Mapping[str, Any]) -> MappingJob:
+def _job(
+    morph: Morphology, motion: JointMotion, tolerance_pct: float, options: Mapping[str, Any]
+) -> MappingJob:
     """The job every kind chooses from; ``make_up`` asks the kinds after the one asking."""
     names = list(KINDS)
 
@@ -314,7 +325,9 @@ def _build(
         joints.append(_joint(job, k, regions[k], parts, targets))
     springs = job.options.get("springs") or ()
     brake = load_brakes()[job.options.get("brake", "mk08")]
-    return Build(job.morph, tuple(joints), region_material, brake, job.motion, job.tolerance_pct, tuple(springs))
+    return Build(
+        job.morph, tuple(joints), region_material, brake, job.motion, job.tolerance_pct, tuple(springs)
+    )
 
 
 def map_design(
@@ -348,7 +361,12 @@ def map_design(
     Raises:
       SpecError: an unknown material, brake key, mould policy or pad. SimulationDiverged: while measuring.
     """
-    options = {"materials": materials, "brake": brake, "mould_policy": mould_policy, "pads": pads}
+    options: dict[str, Any] = {
+        "materials": materials,
+        "brake": brake,
+        "mould_policy": mould_policy,
+        "pads": pads,
+    }
     for kind in KINDS.values():
         kind.check_options(options)
     motion = measure_motion(morph) if motion is None else motion
@@ -444,6 +462,10 @@ def _drawn_after(seed: int, draws: int) -> np.random.Generator:
     return np.random.Generator(bits)
 
 
+def _drawn_after_offset(seed: int, offset: int, draws: int) -> np.random.Generator:
+    return _drawn_after(seed, offset + draws)
+
+
 def monte_carlo_chunks(
     build: Build, n_samples: int = 1000, seed: int = 0, chunk_rows: int = MC_CHUNK_ROWS
 ) -> Iterator[MonteCarlo]:
@@ -456,15 +478,16 @@ def monte_carlo_chunks(
     :class:`~codesign.parts.kind.Contribution`."""
     draws, offset = [], 0
     for kind in KINDS.values():
-        start = offset
-        used, draw = kind.sampler(build, n_samples, lambda k, start=start: _drawn_after(seed, start + k))
+        used, draw = kind.sampler(build, n_samples, functools.partial(_drawn_after_offset, seed, offset))
         draws.append(draw)
         offset += used
     for start in range(0, n_samples, chunk_rows):
         m = min(chunk_rows, n_samples - start)
         c = total([draw(m) for draw in draws])
         damping = c.damping_Nms_per_rad + c.equivalent_damping_Nms_per_rad
-        yield MonteCarlo(seed, c.stiffness_Nm_per_rad, c.damping_Nms_per_rad, c.friction_Nm, damping, c.ligament_N_per_m)
+        yield MonteCarlo(
+            seed, c.stiffness_Nm_per_rad, c.damping_Nms_per_rad, c.friction_Nm, damping, c.ligament_N_per_m
+        )
 
 
 def _chunk_bytes(n_samples: int) -> int:
@@ -636,7 +659,8 @@ def part_masses(build: Build) -> PartMasses:
     rank = {k: i for i, k in enumerate(_SOURCE_ORDER)}
     return PartMasses(
         kinds_kg={
-            kind.mass_name: np.array([j.parts[name].mass_kg for j in build.joints]) for name, kind in KINDS.items()
+            kind.mass_name: np.array([j.parts[name].mass_kg for j in build.joints])
+            for name, kind in KINDS.items()
         },
         electronics_kg=np.full(N_JOINTS, per_joint),
         head_kg=float(head),
@@ -822,7 +846,9 @@ def build_from_parts(
         "joints": {
             "layout": "per_joint",
             "stiffness_Nm_per_rad": [float(x.stiffness_Nm_per_rad) for x in c],
-            "damping_Nms_per_rad": [float(x.damping_Nms_per_rad + x.equivalent_damping_Nms_per_rad) for x in c],
+            "damping_Nms_per_rad": [
+                float(x.damping_Nms_per_rad + x.equivalent_damping_Nms_per_rad) for x in c
+            ],
         },
     }
     if morph.ligaments.enabled:

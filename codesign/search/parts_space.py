@@ -53,6 +53,7 @@ import numpy as np
 from codesign.design.spec import JOINT_NAMES, Morphology
 from codesign.exceptions import SpecError
 from codesign.parts.brakes import load_brakes
+from codesign.parts.kinds import KINDS
 from codesign.parts.mapping import (
     Build,
     JointMotion,
@@ -88,13 +89,7 @@ __all__ = [
 #: What a study searches: spec fields (``path``) or real parts (``part``).
 SPACES = ("spec", "parts")
 #: The parts a parameter can choose, with the parameter kind each is.
-PART_KINDS = {
-    "silicone": "categorical",
-    "mould": "categorical",
-    "brake_Nm": "float",
-    "spring": "categorical",
-    "custom_spring_N_per_m": "float",
-}
+PART_KINDS = {part: kind for k in KINDS.values() for part, kind in k.parameters.items()}
 #: The brake of every joint (data/brakes.toml), the robot's.
 BRAKE = "mk08"
 #: The joint amplitude [rad] at which a trial's build states each brake's equivalent viscous
@@ -105,7 +100,6 @@ REFERENCE_AMPLITUDE_RAD = 0.1
 #: the trial's own evaluation (``[[constraints]] metric = "pad_strain_pct"``, ``max = 30.0``:
 #: ``max_strain`` of data/pads.toml).
 PAD_STRAIN_METRIC = "pad_strain_pct"
-_SPRING_GROUPS = ("spring", "custom_spring_N_per_m")
 _MAX_SIDE_BY_SIDE = 4
 
 
@@ -177,7 +171,7 @@ def part_fields(source: str, where: str, table: Mapping[str, Any], base: Morphol
     if not isinstance(name, str) or not name:
         raise _fail(source, f"{where}.name", name, "expected a string")
     kind = PART_KINDS[part]
-    if part in _SPRING_GROUPS and not base.ligaments.enabled:
+    if not next(k for k in KINDS.values() if part in k.parameters).needed(base):
         raise _fail(
             source, f"{where}.part", part, "the base morphology has no ligaments ([ligaments] enabled = true)"
         )
@@ -308,12 +302,7 @@ def check_part_space(source: str, parameters: Sequence[Parameter], base: Morphol
     Raises:
       SpecError: naming the parameter (or ``parameters``) and what is missing or doubled.
     """
-    groups = {
-        "silicone": ("silicone",),
-        "mould": ("mould",),
-        "brake": ("brake_Nm",),
-        "spring": _SPRING_GROUPS,
-    }
+    groups = {group: parts for k in KINDS.values() for group, parts in k.parameter_groups.items()}
     owner: dict[tuple[str, str], int] = {}
     for i, p in enumerate(parameters):
         if not p.part:
@@ -332,7 +321,7 @@ def check_part_space(source: str, parameters: Sequence[Parameter], base: Morphol
                     f"{j} already gets its {group} from parameters[{other}] ({parameters[other].name!r})",
                 )  # fmt: skip
             owner[(group, j)] = i
-    needed = ["silicone", "mould", "brake"] + (["spring"] if base.ligaments.enabled else [])
+    needed = [group for k in KINDS.values() if k.needed(base) for group in k.parameter_groups]
     for group in needed:
         missing = [j for j in JOINT_NAMES if (group, j) not in owner]
         if missing:
@@ -490,4 +479,4 @@ def pad_strain_pct(build: Build) -> float:
     """The worst pad strain [%] of any joint of ``build`` at its motion's peak angle
     (r theta_peak / t, :func:`codesign.parts.pads.pad_strain`): what :data:`PAD_STRAIN_METRIC`
     bounds."""
-    return 100.0 * max(j.pad_strain for j in build.joints)
+    return 100.0 * max(float(j.pad_strain) for j in build.joints)

@@ -700,6 +700,7 @@ def _html(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
 
 #: The CSV's column names with their units: a joint row's key -> the column name (keys that
 #: carry their unit already are kept).
+_BAND_UNITS = (("stiffness", "Nm_per_rad"), ("damping", "Nms_per_rad"), ("ligament", "N_per_m"))
 _CSV_NAMES = {
     "target_stiffness": "target_stiffness_Nm_per_rad",
     "predicted_stiffness": "predicted_stiffness_Nm_per_rad",
@@ -707,8 +708,7 @@ _CSV_NAMES = {
     "target_damping": "target_damping_Nms_per_rad",
     "predicted_damping": "predicted_damping_Nms_per_rad",
     "damping_error": "damping_error_pct",
-    **{f"{q}_{p}": f"{q}_{p}_{unit}" for q, unit in (("stiffness", "Nm_per_rad"), ("damping", "Nms_per_rad"),
-                                                     ("ligament", "N_per_m")) for p in ("median", "p5", "p95")},
+    **{f"{q}_{p}": f"{q}_{p}_{unit}" for q, unit in _BAND_UNITS for p in ("median", "p5", "p95")},
     **{k: v for kind in KINDS.values() for k, v in kind.csv_names.items()},
 }  # fmt: skip
 

@@ -49,7 +49,9 @@ def draw_true_body(build: Build, seed: int) -> Morphology:
     """One as-built body drawn from the parts' bands, joint by joint and, at each joint, kind by
     kind of :data:`codesign.parts.KINDS` (:meth:`PartKind.draw_one`; see the module's docstring)."""
     rng = np.random.default_rng(seed)
-    drawn = [total([KINDS[name].draw_one(c, build, rng) for name, c in j.parts.items()]) for j in build.joints]
+    drawn = [
+        total([KINDS[name].draw_one(c, build, rng) for name, c in j.parts.items()]) for j in build.joints
+    ]
     return as_built_morphology(
         build,
         stiffness=[float(c.stiffness_Nm_per_rad) for c in drawn],
