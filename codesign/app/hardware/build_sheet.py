@@ -709,13 +709,14 @@ _CSV_NAMES = {
     "predicted_damping": "predicted_damping_Nms_per_rad",
     "damping_error": "damping_error_pct",
     **{f"{q}_{p}": f"{q}_{p}_{unit}" for q, unit in _BAND_UNITS for p in ("median", "p5", "p95")},
-    **{k: v for kind in KINDS.values() for k, v in kind.csv_names.items()},
 }  # fmt: skip
 
 
 def csv_columns(rows: list[dict[str, Any]]) -> list[str]:
-    """The CSV header for joint rows: every column with its unit (:data:`_CSV_NAMES`)."""
-    return [_CSV_NAMES.get(k, k) for k in rows[0]]
+    """The CSV header for joint rows: every column with its unit (:data:`_CSV_NAMES` and each
+    kind's :attr:`PartKind.csv_names`, read as the registry is now)."""
+    names = {**_CSV_NAMES, **{k: v for kind in KINDS.values() for k, v in kind.csv_names.items()}}
+    return [names.get(k, k) for k in rows[0]]
 
 
 def _csv_value(key: str, v: Any) -> Any:
