@@ -131,4 +131,6 @@ def test_the_monte_carlo_of_the_kinds_is_the_stream_it_always_was():
     rng = np.random.default_rng(3)
     rng.uniform(size=2 * used * 20)  # the pads' section
     factor = rng.uniform(1 - build.brake.setting_spread, 1 + build.brake.setting_spread, size=(20, N_JOINTS))
-    assert chunk.brake_torque_Nm == pytest.approx(factor * np.array([j.brake_torque_Nm for j in build.joints]))
+    assert chunk.brake_torque_Nm == pytest.approx(
+        factor * np.array([j.brake_torque_Nm for j in build.joints])
+    )
