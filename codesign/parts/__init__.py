@@ -15,9 +15,20 @@ from codesign.parts.brakes import (
 from codesign.parts.electronics import (
     load_fixed_parts,
 )
+from codesign.parts.kind import (
+    Contribution,
+    MappingJob,
+    PartChoice,
+    PartKind,
+    total,
+)
+from codesign.parts.kinds import (
+    KINDS,
+)
 from codesign.parts.mapping import (
     BANDED,
     Build,
+    JointBuild,
     JointMotion,
     JointParts,
     MonteCarlo,
@@ -61,6 +72,13 @@ from codesign.parts.springs import (
 __all__ = [
     "BANDED",
     "Build",
+    "Contribution",
+    "JointBuild",
+    "KINDS",
+    "MappingJob",
+    "PartChoice",
+    "PartKind",
+    "total",
     "JointMotion",
     "JointParts",
     "MonteCarlo",

@@ -23,6 +23,7 @@ import numpy as np
 from codesign.app.staging import staged
 from codesign.design.spec import JOINT_NAMES, morphology_from_dict
 from codesign.parts.electronics import load_fixed_parts
+from codesign.parts.kinds import KINDS
 from codesign.parts.mapping import (
     BANDED,
     Build,
@@ -699,35 +700,23 @@ def _html(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
 
 #: The CSV's column names with their units: a joint row's key -> the column name (keys that
 #: carry their unit already are kept).
+_BAND_UNITS = (("stiffness", "Nm_per_rad"), ("damping", "Nms_per_rad"), ("ligament", "N_per_m"))
 _CSV_NAMES = {
     "target_stiffness": "target_stiffness_Nm_per_rad",
     "predicted_stiffness": "predicted_stiffness_Nm_per_rad",
     "stiffness_error": "stiffness_error_pct",
     "target_damping": "target_damping_Nms_per_rad",
-    "pad_damping": "pad_damping_Nms_per_rad",
-    "brake_damping": "brake_damping_Nms_per_rad",
     "predicted_damping": "predicted_damping_Nms_per_rad",
     "damping_error": "damping_error_pct",
-    "ligament_error": "ligament_error_pct",
-    "pad_strain": "pad_strain_1",
-    "as_built_pad_strain": "as_built_pad_strain_1",
-    "ligament_joint_stiffness": "ligament_joint_stiffness_Nm_per_rad",
-    "stiffness_median": "stiffness_median_Nm_per_rad",
-    "stiffness_p5": "stiffness_p5_Nm_per_rad",
-    "stiffness_p95": "stiffness_p95_Nm_per_rad",
-    "damping_median": "damping_median_Nms_per_rad",
-    "damping_p5": "damping_p5_Nms_per_rad",
-    "damping_p95": "damping_p95_Nms_per_rad",
-    "ligament_median": "ligament_median_N_per_m",
-    "ligament_p5": "ligament_p5_N_per_m",
-    "ligament_p95": "ligament_p95_N_per_m",
-    "spring_count": "spring_count_1",
-}
+    **{f"{q}_{p}": f"{q}_{p}_{unit}" for q, unit in _BAND_UNITS for p in ("median", "p5", "p95")},
+}  # fmt: skip
 
 
 def csv_columns(rows: list[dict[str, Any]]) -> list[str]:
-    """The CSV header for joint rows: every column with its unit (:data:`_CSV_NAMES`)."""
-    return [_CSV_NAMES.get(k, k) for k in rows[0]]
+    """The CSV header for joint rows: every column with its unit (:data:`_CSV_NAMES` and each
+    kind's :attr:`PartKind.csv_names`, read as the registry is now)."""
+    names = {**_CSV_NAMES, **{k: v for kind in KINDS.values() for k, v in kind.csv_names.items()}}
+    return [names.get(k, k) for k in rows[0]]
 
 
 def _csv_value(key: str, v: Any) -> Any:
