@@ -257,3 +257,22 @@ def test_the_ipc_analysis_needs_a_simulated_body() -> None:
         SpecError, match=re.escape("analyses = 'ipc': expected a simulated design (ipc needs its model)")
     ):
         evaluate_recording(rec, "quick", ("ipc",))
+
+
+def test_ipc_settings_is_the_one_constructor_of_the_command_and_a_study() -> None:
+    from codesign.exceptions import SpecError
+    from codesign.score.capacity import ipc_settings, ipc_settings_from_table
+
+    table = {"n_input": 120, "hold_s": 0.02, "washout_s": 1, "plate_class": 2}
+    settings = ipc_settings(table, "s.toml", 3, 700.0)
+    assert settings == IPCSettings(n_input=120, hold_samples=14, washout_s=1.0, plate_class=2)
+    assert type(settings.washout_s) is float
+    assert ipc_settings_from_table(table, "s.toml", 3, 700.0) == settings
+    assert ipc_settings({}, "s.toml", 3, 700.0) == IPCSettings()
+    options = {"hold_s": ("--hold-s", "hold_s"), "plate_class": ("--plate", "plate")}
+    with pytest.raises(SpecError, match=re.escape("--hold-s: hold_s = 0.0123: expected a whole number")):
+        ipc_settings({"hold_s": 0.0123}, "codesign ipc", 3, 700.0, options)
+    with pytest.raises(SpecError, match=re.escape("--plate: plate = 3: expected a plate class 0 ... 2")):
+        ipc_settings({"plate_class": 3}, "codesign ipc", 3, 700.0, options)
+    with pytest.raises(SpecError, match=re.escape("s.toml: ipc.hold_s = 0.0123: expected a whole")):
+        ipc_settings({"hold_s": 0.0123}, "s.toml", 3, 700.0)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+import pytest
 
 from codesign.app.cli import main
 from tests.conftest import ROOT
@@ -80,6 +81,36 @@ def test_every_command_has_help_with_an_example() -> None:
         assert result.returncode == 0 and "example: codesign " + cmd in result.stdout
 
 
+def test_bench_alone_lists_every_benchmark_and_each_has_help_with_an_example(capsys) -> None:
+    from codesign.app.cli import BENCHMARKS
+
+    assert main(["bench"]) == 0
+    listing = capsys.readouterr().out
+    assert listing.startswith("usage: codesign bench")
+    for benchmark in BENCHMARKS:
+        assert f"    {benchmark.name}" in listing
+        with pytest.raises(SystemExit) as exc:
+            main(["bench", benchmark.name, "--help"])
+        assert exc.value.code == 0
+        text = capsys.readouterr().out
+        assert f"usage: codesign bench {benchmark.name}" in text
+        assert f"example: codesign bench {benchmark.name}" in text
+
+
+def test_bench_takes_no_flags_of_a_benchmark_without_its_subcommand(capsys) -> None:
+    with pytest.raises(SystemExit) as exc:
+        main(["bench", "--pruning"])
+    assert exc.value.code == 2 and "unrecognized arguments: --pruning" in capsys.readouterr().err
+
+
+def test_export_mjcf_refuses_a_plate_class_the_design_lacks(tmp_path: Path, capsys) -> None:
+    argv = ["export-mjcf", str(ROOT / "morphologies/uniform.toml"), "-o", str(tmp_path / "o")]
+    assert main([*argv, "--plate-class", "9"]) == 2
+    err = capsys.readouterr().err
+    assert err == "codesign: error: --plate-class: plate_class = 9: expected 0 ... 8\n"
+    assert not (tmp_path / "o").exists()
+
+
 def test_bench_json_keys(capsys, monkeypatch) -> None:
     import codesign.app.bench as bench
 
@@ -87,7 +118,7 @@ def test_bench_json_keys(capsys, monkeypatch) -> None:
     monkeypatch.setattr(
         bench, "bench_simulation", lambda m, repeat: real(m, n_classes=1, n_periods=1, repeat=1)
     )
-    assert main(["bench", "--json", "--repeat", "1", "--readout", "none"]) == 0
+    assert main(["bench", "simulation", "--json", "--repeat", "1"]) == 0
     result = json.loads(capsys.readouterr().out)
     for key in (
         "steps_per_second_acquisition",

@@ -97,7 +97,6 @@ def test_study_at_quick_fidelity_on_one_body() -> None:
 
 
 def test_bench_convergence_command(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
-    from codesign.app import bench
     from codesign.app.cli import main
 
     calls: list[dict] = []
@@ -108,15 +107,14 @@ def test_bench_convergence_command(monkeypatch: pytest.MonkeyPatch, capsys: pyte
         return {"noise": {"summary": {"chosen": "4 implicitfast"}}, "raw": None}
 
     monkeypatch.setattr(cb, "convergence_bench", fake)
-    monkeypatch.setattr(bench, "bench_simulation", lambda morph, repeat: {"n_steps": 1})
-    code = main(["bench", "--readout", "none", "--convergence", "--convergence-seeds", "2", "--json"])
+    code = main(["bench", "convergence", "--seeds", "2", "--json"])
     assert code == 0
     result = json.loads(capsys.readouterr().out)
     assert result["convergence"]["noise"]["summary"]["chosen"] == "4 implicitfast"
     assert calls[0]["morph"] is None  # the bodies study's uniform base
     assert calls[0]["n_seeds"] == 2 and calls[0]["fidelity"] == "reduced" and not calls[0]["raw"]
     with pytest.raises(SystemExit):  # argparse's usage error, before anything runs
-        main(["bench", "--convergence", "--convergence-fidelity", "slow", "--readout", "none"])
+        main(["bench", "convergence", "--fidelity", "slow"])
     assert len(calls) == 1
 
 

@@ -27,7 +27,7 @@ from tests.test_search import S_AND_D, TINY, write_study
 @pytest.fixture
 def postgres_url() -> Iterator[str]:
     """Start a PostgreSQL server for this test (:func:`codesign.app.postgres.temporary_postgres`,
-    the recipe ``codesign bench --workers`` uses); yield a SQLAlchemy URL to an empty database."""
+    the recipe ``codesign bench workers`` uses); yield a SQLAlchemy URL to an empty database."""
     if postgres_bin() is None:
         pytest.skip("PostgreSQL binaries (initdb, pg_ctl, createdb) not found: apt-get install postgresql")
     with temporary_postgres() as database:

@@ -1,5 +1,5 @@
 """Multi-fidelity search: rungs derived from a study's fidelity, Optuna's pruners on them, what a
-pruned trial records, and the benchmarks ``codesign bench --pruning`` / ``--workers``."""
+pruned trial records, and the benchmarks ``codesign bench pruning`` / ``workers``."""
 
 from __future__ import annotations
 
@@ -240,11 +240,11 @@ def test_worker_scaling_on_a_throwaway_postgresql_server() -> None:
 def test_bench_throughput_options_refuse_bad_input_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     from codesign.app.cli import main
 
-    assert main(["bench", "--pruning", "--pruner", "asha"]) == 2
+    assert main(["bench", "pruning", "--pruner", "asha"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--pruner: pruner = 'asha': expected one of: successive_halving," in err
     with pytest.raises(SystemExit) as exc:
-        main(["bench", "--workers", "4,2"])
+        main(["bench", "workers", "4,2"])
     assert exc.value.code == 2
     assert "'4,2': expected rising worker counts, e.g. 1,2,4" in capsys.readouterr().err
 

@@ -90,12 +90,10 @@ def test_strikes_bench_summary_counts_the_designs_within_the_rating() -> None:
 
 
 def test_strikes_bench_refuses_a_bad_change_in_one_line(tmp_path, capsys) -> None:
-    from codesign.app.strikes_bench import main
+    from codesign.app.cli import main
 
-    assert (
-        main(["--out", str(tmp_path / "o"), "--bodies-only", "--set", "environment.contact_model=spring"])
-        == 2
-    )
+    argv = ["--out", str(tmp_path / "o"), "--bodies-only", "--set", "environment.contact_model=spring"]
+    assert main(["bench", "strikes", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "expected one of: foam, paper" in err[0] and not (tmp_path / "o").exists()
 

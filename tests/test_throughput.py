@@ -65,7 +65,7 @@ def test_saving_switched_off_is_the_before_column() -> None:
     ],
 )
 def test_bad_designs_per_hour_options_are_one_line(argv: list[str], message: str, capsys) -> None:
-    assert main(["bench", "--designs-per-hour", *argv]) == 2
+    assert main(["bench", "designs-per-hour", *argv]) == 2
     err = capsys.readouterr().err
     assert err.startswith(message) and err.count("\n") == 1
 

@@ -1,4 +1,4 @@
-"""``codesign bench``: throughput of the acquisition path against its two yardsticks.
+"""``codesign bench simulation``: throughput of the acquisition path against its two yardsticks.
 
 All three run the same design for the same simulated time in one process: the acquisition
 (:func:`codesign.sim.simulate.acquire`), a plain Python ``mj_step`` loop recording the same sensors,
@@ -21,7 +21,8 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from codesign.app.convergence_bench import CONVERGENCE_SCORES
-from codesign.design.spec import Morphology
+from codesign.design.changes import with_changes
+from codesign.design.spec import Morphology, read_number
 from codesign.sim.model import build
 from codesign.sim.simulate import acquire, control_signal, initial_states
 
@@ -84,7 +85,7 @@ def bench_simulation(
     sensordata = np.empty((nbatch, steps, built.models[0].nsensordata))
     acq_times, bare_times, quiet_times = [], [], []
     # The same acquisition with the noise model off (the paper's idealized sensors, exact input).
-    quiet = replace(morph, noise=replace(morph.noise, enabled=False))
+    quiet = with_changes(morph, {"noise.enabled": False})
     quiet_built = replace(built, morphology=quiet)
     with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
         # Interleaved rounds, so that a slow spell of this shared machine hits both alike.
@@ -334,7 +335,10 @@ def designs_per_hour(
     :data:`codesign.score.fidelity.ADAPTIVE_WASHOUT_TOLERANCE`). ``scores`` compares the first
     pass's scores of the two columns, with the "before" column's standard errors. ``bodies``
     (names of the study's ``body`` presets) and fidelity ``overrides`` (numbers) shrink the
-    benchmark for tests."""
+    benchmark for tests.
+
+    Raises:
+      SpecError: an unknown preset, a ``washout_tolerance`` outside [0, 1], before anything runs."""
     import tempfile
 
     import optuna
@@ -343,6 +347,9 @@ def designs_per_hour(
     from codesign.search.optimize import open_study, run_worker
     from codesign.search.study import load_study
 
+    presets = tuple(resolve_fidelity(p).name for p in presets)  # every name checked first
+    if washout_tolerance is not None:
+        read_number("--washout-tolerance", "washout_tolerance", washout_tolerance, low=0.0, high=1.0)
     say = progress or (lambda text: None)
     n = len(bodies)
     result: dict[str, Any] = {

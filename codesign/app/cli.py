@@ -15,7 +15,7 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -335,16 +335,10 @@ class ExportMjcf(Command):
         parser.add_argument("--plate-class", type=int, default=0, help="plate class of scene.xml (default 0)")
 
     def run(self, args: argparse.Namespace) -> int:
-        from codesign.sim.model import export_mjcf
+        from codesign.sim.model import check_plate_class, export_mjcf
 
         morph = _load(args.spec)
-        if not 0 <= args.plate_class < morph.environment.n_classes:
-            raise SpecError(
-                "--plate-class",
-                "plate_class",
-                args.plate_class,
-                f"expected 0 ... {morph.environment.n_classes - 1}",
-            )
+        check_plate_class(morph, args.plate_class, "--plate-class")
         from codesign.app.staging import final_path, staged
 
         with staged(args.out) as tmp:
@@ -421,6 +415,7 @@ _IPC_OPTIONS = {
     "max_delay": ("--max-delay", "max_delay"),
     "n_surrogate": ("--surrogates", "surrogates"),
     "plate_class": ("--plate", "plate"),
+    "hold_s": ("--hold-s", "hold_s"),
 }
 
 
@@ -486,32 +481,19 @@ class Ipc(Command):
     def run(self, args: argparse.Namespace) -> int:
         import time
 
-        from codesign.score.capacity import (
-            IPCSettings,
-            capacity_figure_data,
-            check_ipc_settings,
-            hold_samples_of,
-            ipc_summary,
-            measure_ipc,
-        )
+        from codesign.score.capacity import capacity_figure_data, ipc_settings, ipc_summary, measure_ipc
 
         t0 = time.perf_counter()
         morph = _load(args.spec)
         f_s = morph.sensors.sampling_rate_Hz
-        hold = 10 if args.hold_s is None else hold_samples_of(args.hold_s, f_s, "--hold-s")
-        settings = IPCSettings(
-            n_input=args.samples,
-            n_run=args.runs,
-            hold_samples=hold,
-            washout_s=args.washout_s,
-            max_degree=args.max_degree,
-            max_delay=args.max_delay,
-            n_surrogate=args.surrogates,
-            seed=args.seed,
-            plate_class=args.plate,
-            noise=args.noise,
-        )
-        check_ipc_settings(settings, morph.environment.n_classes, "codesign ipc", _IPC_OPTIONS)
+        values = {
+            "n_input": args.samples, "n_run": args.runs, "washout_s": args.washout_s,
+            "max_degree": args.max_degree, "max_delay": args.max_delay, "n_surrogate": args.surrogates,
+            "seed": args.seed, "plate_class": args.plate, "noise": args.noise,
+        }  # fmt: skip
+        if args.hold_s is not None:
+            values["hold_s"] = args.hold_s
+        settings = ipc_settings(values, "codesign ipc", morph.environment.n_classes, f_s, _IPC_OPTIONS)
         result = measure_ipc(morph, settings)
         summary = ipc_summary(result)
         if args.plot is not None:
@@ -519,346 +501,505 @@ class Ipc(Command):
             from codesign.app.staging import final_path, staged
 
             with staged(args.plot) as tmp:
-                data = capacity_figure_data(
-                    result, "all" if "all" in result.profiles else next(iter(result.profiles)), f_s
-                )
                 path = tmp / "ipc.png"
-                plot_capacity(data, path)
+                plot_capacity(capacity_figure_data(result, sampling_rate_Hz=f_s), path)
                 summary["plots"] = [str(final_path(tmp, args.plot, path))]
         summary["seconds"] = time.perf_counter() - t0
         if args.json:
             print(_json(summary))
-            return 0
-        from codesign.app.tables import cell, table
+        else:
+            from codesign.app.views import ipc_text
 
-        groups: dict[str, Any] = summary["groups"]  # type: ignore[assignment]
-        header = [
-            "group",
-            "total",
-            *[f"degree {d}" for d in range(1, args.max_degree + 1)],
-            "rank",
-            "channels",
-        ]
-        rows = [
-            [name, cell(g["total"]), *[cell(v) for v in g["by_degree"]], g["rank"], g["n_feature"]]
-            for name, g in groups.items()
-        ]
-        print(
-            f"{result.design}: IPC (degree 1 = linear memory capacity), {args.runs} x {args.samples} inputs"
-        )
-        print(table(header, rows))
-        print(
-            f"time: {summary['seconds']:.1f} s (simulation {result.seconds_simulation:.1f} s, "
-            f"capacities {result.seconds_capacity:.1f} s)"
-        )
-        for p in summary.get("plots", []):  # type: ignore[attr-defined]
-            print(f"figure: {p}")
+            print(ipc_text(summary, result))
         return 0
 
 
-class Bench(Command):
-    name = "bench"
-    help = "steps per second: acquisition vs a Python mj_step loop vs a bare mujoco.rollout"
-    example = "codesign bench --json"
+class Benchmark(Command):
+    """One ``codesign bench`` subcommand: what it measures and its units in ``help``."""
+
+
+class BenchSimulation(Benchmark):
+    name = "simulation"
+    help = (
+        "steps per second [1/s] of the acquisition (noise on, and off: ratio_noise_on_vs_off), of a "
+        "plain Python mj_step loop and of a bare mujoco.rollout, best of --repeat runs"
+    )
+    example = "codesign bench simulation morphologies/uniform.toml --repeat 3 --json"
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument("spec", nargs="?", help=f"morphology TOML (default: {DEFAULT_MORPHOLOGY})")
         parser.add_argument("--repeat", type=_positive_int, default=3, help="best of N runs (default 3)")
+        _json_argument(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app import bench
+
+        with _bench_progress(self) as bar:
+            bar.stage("simulation")
+            result = bench.bench_simulation(_load(args.spec), repeat=args.repeat)
+        return _print_bench(args, result)
+
+
+class BenchReadout(Benchmark):
+    name = "readout"
+    help = (
+        "the readout's time [s] against the simulation's and a plain scikit-learn reference's, and "
+        "their largest accuracy difference, on one evaluation (paper fidelity: several minutes)"
+    )
+    example = "codesign bench readout --fidelity quick --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("spec", nargs="?", help=f"morphology TOML (default: {DEFAULT_MORPHOLOGY})")
         parser.add_argument(
-            "--readout",
-            choices=("none", "quick", "paper"),
+            "--fidelity",
+            choices=("quick", "paper"),
             default="paper",
-            help="also time the readout against a plain scikit-learn reference at this fidelity "
-            "(default paper; the reference alone takes minutes)",
+            help="the evaluation's fidelity (default paper; the reference alone takes minutes)",
         )
+        _json_argument(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app import bench
+
+        with _bench_progress(self) as bar:
+            bar.stage(f"readout ({args.fidelity})")
+            result = bench.bench_readout(_load(args.spec), args.fidelity)
+        return _print_bench(args, result)
+
+
+class BenchReadoutStrength(Benchmark):
+    name = "readout-strength"
+    help = (
+        "LP, HM, LP x HM and their information companions against the readout's L2 strength C, on "
+        "four bodies (flex ... high) at reduced fidelity: the rule behind the presets' C (about a "
+        "minute on 2 cores)"
+    )
+    example = "codesign bench readout-strength --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
-            "--search",
-            action="store_true",
-            help="also run the search benchmarks: samplers vs the 15 x 15 grid (sample efficiency) and "
-            "--n-jobs 2 vs 1 (parallel efficiency); about half an hour on 2 cores at quick fidelity",
+            "spec", nargs="?", help=f"the base morphology TOML (default: {DEFAULT_MORPHOLOGY})"
         )
+        _json_argument(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app import bench
+
+        with _bench_progress(self):
+            result = {"readout_strength": bench.readout_strength(_load(args.spec))}
+        return _print_bench(args, result)
+
+
+class BenchSearch(Benchmark):
+    name = "search"
+    help = (
+        "the samplers' sample efficiency (evaluations to 95 % of the best of the 15 x 15 uniform S-D "
+        "grid) and, on a new grid, the parallel efficiency of --n-jobs 2 (wall seconds); about half "
+        "an hour on 2 cores at quick fidelity"
+    )
+    example = "codesign bench search --grid studies/noise/grid.toml --budget 150 --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
-            "--search-fidelity",
+            "--fidelity",
             default="quick",
-            help="fidelity of the sample-efficiency problem: quick (default; 3 classes, LP x HM "
-            "saturates at 1.0 for many bodies) or reduced (9 classes; about twice as long)",
+            help="fidelity of a new grid: quick (default; 3 classes, LP x HM saturates at 1.0 for many "
+            "bodies) or reduced (9 classes; about twice as long)",
         )
         parser.add_argument(
-            "--search-seeds",
+            "--seeds",
             type=_positive_int,
             default=10,
             help="seeds per sampler (default 10; samplers replay the evaluated grid: no simulation)",
         )
         parser.add_argument(
-            "--search-live",
+            "--live",
             action="store_true",
             help="evaluate every sampler suggestion instead of replaying the grid (slow)",
         )
         parser.add_argument(
-            "--search-grid",
+            "--grid",
             help="replay the samplers on this stored 15 x 15 uniform S-D grid study (TOML or name, e.g. "
             "studies/noise/grid.toml after codesign sweep) instead of evaluating a new grid",
         )
         parser.add_argument(
-            "--search-budget",
-            type=_positive_int,
-            default=45,
-            help="evaluations each sampler may spend (default 45)",
+            "--budget", type=_positive_int, default=45, help="evaluations each sampler may spend (default 45)"
         )
         parser.add_argument(
-            "--search-value",
+            "--value",
             default="objective",
             help="the trial attribute the samplers maximize (default objective, LP x HM; e.g. "
             "information_objective)",
         )
-        parser.add_argument(
-            "--readout-strength",
-            action="store_true",
-            help="also sweep the readout's L2 strength C on four bodies (flex ... high) at reduced "
-            "fidelity: the rule behind the presets' C (about a minute on 2 cores)",
-        )
-        parser.add_argument(
-            "--convergence",
-            action="store_true",
-            help="also run the time-step convergence study: implicitfast at 2, 4, 8 substeps against 16, "
-            "discrete at 2 and 4, Euler at 4, on the five bodies of studies/paper/bodies.toml, noise on, "
-            "over noise seeds (docs/convergence.md; about 20 minutes on 2 cores at reduced fidelity)",
-        )
-        parser.add_argument(
-            "--convergence-fidelity",
-            choices=("quick", "reduced", "paper"),
-            default="reduced",
-            help="fidelity of the convergence study (default reduced)",
-        )
-        parser.add_argument(
-            "--convergence-seeds",
-            type=_positive_int,
-            default=3,
-            help="noise seeds of the convergence study (default 3: 0, 1, 2)",
-        )
-        parser.add_argument(
-            "--convergence-raw",
-            action="store_true",
-            help="the convergence study also with the noise model off (one seed, 2, 4, 8 substeps vs 16)",
-        )
-        self._add_designs_per_hour(parser)
-        self._throughput_arguments(parser)
-        parser.add_argument("--json", action="store_true", help="print one JSON object")
+        _json_argument(parser)
 
-    @staticmethod
-    def _add_designs_per_hour(parser: argparse.ArgumentParser) -> None:
-        parser.add_argument(
-            "--designs-per-hour",
-            action="store_true",
-            help="instead: designs per hour at each preset through the optimize path (five bodies of "
-            "studies/paper/bodies.toml, each twice), before and after the savings in one run, with the "
-            "split and the scores of both columns (reduced: about 5 min on 2 cores; paper: 20 min)",
-        )
-        parser.add_argument(
-            "--presets",
-            default="quick,reduced,paper",
-            help="with --designs-per-hour: comma-separated fidelity presets (default quick,reduced,paper)",
-        )
-        parser.add_argument(
-            "--no-adaptive-washout",
-            action="store_true",
-            help="with --designs-per-hour: the 'after' column keeps the fixed washout",
-        )
-        parser.add_argument(
-            "--no-cache",
-            action="store_true",
-            help="with --designs-per-hour: the 'after' column simulates a design proposed again",
-        )
-        parser.add_argument(
-            "--washout-tolerance",
-            type=float,
-            help="with --designs-per-hour: the adaptive washout's tolerance (default: the preset's or 0.1)",
-        )
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app.search_bench import search_benchmarks
 
-    @staticmethod
-    def _designs_per_hour(args: argparse.Namespace) -> int:
-        from codesign.app.bench import designs_per_hour
-        from codesign.app.progress import Progress
-        from codesign.design.spec import read_number
-        from codesign.score.fidelity import resolve_fidelity
+        with _bench_progress(self) as bar:
+            result = search_benchmarks(
+                seeds=tuple(range(args.seeds)), fidelity=args.fidelity, live=args.live,
+                grid_study=args.grid, value=args.value, budget=args.budget, progress=bar.stage,
+            )  # fmt: skip
+        return _print_bench(args, result)
 
-        presets = tuple(resolve_fidelity(p.strip()).name for p in args.presets.split(",") if p.strip())
-        if args.washout_tolerance is not None:
-            read_number("--washout-tolerance", "washout_tolerance", args.washout_tolerance, low=0.0, high=1.0)
-        with Progress("bench: designs per hour") as bar:
-            result = designs_per_hour(
-                presets,
-                adaptive_washout=not args.no_adaptive_washout,
-                cache=not args.no_cache,
-                washout_tolerance=args.washout_tolerance,
-                progress=bar.stage,
-            )
-        if args.json:
-            print(_json(result))
-        else:
-            from codesign.app.bench import designs_per_hour_tables
 
-            print(designs_per_hour_tables(result))
-        return 0
+class BenchPruning(Benchmark):
+    name = "pruning"
+    help = (
+        "the multi-fidelity benchmark: CPU-seconds to 95 % of the best LP x HM of a stored grid for a "
+        "sampler without and with a pruner, live, at the grid's fidelity (about 10 CPU-s per reduced "
+        "evaluation: tens of minutes)"
+    )
+    example = "codesign bench pruning --sampler tpe --json"
 
-    @staticmethod
-    def _throughput_arguments(parser: argparse.ArgumentParser) -> None:
-        """``--pruning`` and ``--workers``: each runs only its own benchmark."""
-
-        def counts(text: str) -> tuple[int, ...]:
-            try:
-                values = tuple(int(v) for v in text.split(","))
-            except ValueError:
-                values = ()
-            if not values or min(values) < 1 or list(values) != sorted(set(values)):
-                raise argparse.ArgumentTypeError(f"{shown(text)}: expected rising worker counts, e.g. 1,2,4")
-            return values
-
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         parser.add_argument(
-            "--pruning",
-            action="store_true",
-            help="only the multi-fidelity benchmark: CPU-seconds to 95 %% of the best LP x HM of a stored "
-            "grid (--pruning-grid) for a sampler without and with a pruner, live, at the grid's fidelity "
-            "(about 10 CPU-s per reduced evaluation: tens of minutes)",
+            "--grid", default="studies/noise/grid.toml", help="the stored grid study (default %(default)s)"
         )
-        parser.add_argument(
-            "--pruning-grid",
-            default="studies/noise/grid.toml",
-            help="the stored grid study (default %(default)s)",
-        )
-        parser.add_argument("--pruning-sampler", default="gp", help="the sampler (default %(default)s)")
+        parser.add_argument("--sampler", default="gp", help="the sampler (default %(default)s)")
         parser.add_argument(
             "--pruner",
             default="successive_halving",
             help="the pruner: successive_halving (default), hyperband or median",
         )
-        parser.add_argument("--pruning-seeds", type=_positive_int, default=3, help="seeds (default 3)")
+        parser.add_argument("--seeds", type=_positive_int, default=3, help="seeds (default 3)")
         parser.add_argument(
-            "--pruning-budget", type=_positive_int, default=30, help="trials a run may spend (default 30)"
+            "--budget", type=_positive_int, default=30, help="trials a run may spend (default 30)"
         )
         parser.add_argument(
-            "--pruning-cpu-budget",
+            "--cpu-budget",
             type=float,
-            help="CPU-seconds a run may spend (default: no limit but --pruning-budget); with it, give "
-            "a large --pruning-budget: a pruned trial costs less than a full one",
+            help="CPU-seconds a run may spend (default: no limit but --budget); with it, give a large "
+            "--budget: a pruned trial costs less than a full one",
         )
-        parser.add_argument(
-            "--workers",
-            type=counts,
-            help="only the worker scaling: one study on a throwaway PostgreSQL server run by each of these "
-            "numbers of worker processes (one rollout thread each), e.g. 1,2,4",
-        )
-        parser.add_argument(
-            "--workers-trials", type=_positive_int, default=4, help="trials per worker (default 4)"
-        )
-        parser.add_argument(
-            "--workers-fidelity", default="quick", help="fidelity of the scaling study (default quick)"
-        )
-
-    def _throughput(self, args: argparse.Namespace) -> int:
-        """``--pruning`` / ``--workers``: those benchmarks only."""
-        from codesign.app import search_bench
-        from codesign.app.progress import Progress
-        from codesign.score.fidelity import resolve_fidelity
-        from codesign.search.study import PRUNERS, SAMPLERS
-
-        if args.pruner not in PRUNERS:
-            raise SpecError("--pruner", "pruner", args.pruner, f"expected one of: {', '.join(PRUNERS)}")
-        if args.pruning_sampler not in SAMPLERS or args.pruning_sampler in ("grid", "cmaes"):
-            allowed = ", ".join(s for s in SAMPLERS if s not in ("grid", "cmaes"))
-            raise SpecError(
-                "--pruning-sampler", "sampler", args.pruning_sampler, f"expected one of: {allowed}"
-            )
-        result: dict[str, object] = {}
-        with Progress("bench") as bar:
-            if args.pruning:
-                bar.stage("pruning")
-                result["pruning"] = search_bench.pruning_efficiency(
-                    args.pruning_grid,
-                    sampler=args.pruning_sampler,
-                    pruner=args.pruner,
-                    seeds=tuple(range(args.pruning_seeds)),
-                    budget=args.pruning_budget,
-                    cpu_budget_s=args.pruning_cpu_budget,
-                    progress=bar.message,
-                )
-            if args.workers:
-                bar.stage("workers")
-                result["workers"] = search_bench.worker_scaling(
-                    args.workers,
-                    trials_per_worker=args.workers_trials,
-                    fidelity=resolve_fidelity(args.workers_fidelity).name,
-                    progress=bar.message,
-                )
-        if args.json:
-            print(_json(result))
-        else:
-            from codesign.app.tables import fields
-
-            workers = result.pop("workers", None)
-            if result:
-                print(fields(result))
-            if isinstance(workers, dict):
-                print(search_bench.worker_scaling_table(workers))
-        return 0
+        _json_argument(parser)
 
     def run(self, args: argparse.Namespace) -> int:
-        if args.pruning or args.workers:
-            return self._throughput(args)
-        from codesign.app.bench import bench_readout, bench_simulation
-        from codesign.app.progress import Progress
-        from codesign.score.fidelity import resolve_fidelity
+        from codesign.app import search_bench
 
-        if args.designs_per_hour:
-            return self._designs_per_hour(args)
-        morph = _load(args.spec)
-        with Progress("bench") as bar:  # on a terminal: the benchmark it is in
-            bar.stage("simulation")
-            result: dict[str, object] = dict(bench_simulation(morph, repeat=args.repeat))
-            if args.readout != "none":
-                bar.stage(f"readout ({args.readout})")
-                result.update(bench_readout(morph, args.readout))
-            if args.search:
-                from codesign.app.search_bench import parallel_efficiency, sample_efficiency
+        search_bench.check_pruning_choices(args.sampler, args.pruner)
+        with _bench_progress(self) as bar:
+            bar.stage("pruning")
+            result = {
+                "pruning": search_bench.pruning_efficiency(
+                    args.grid,
+                    sampler=args.sampler,
+                    pruner=args.pruner,
+                    seeds=tuple(range(args.seeds)),
+                    budget=args.budget,
+                    cpu_budget_s=args.cpu_budget,
+                    progress=bar.message,
+                )  # fmt: skip
+            }
+        return _print_bench(args, result)
 
-                bar.stage("search: sample efficiency")
-                result["sample_efficiency"] = sample_efficiency(
-                    seeds=tuple(range(args.search_seeds)),
-                    fidelity=resolve_fidelity(args.search_fidelity).name,
-                    live=args.search_live,
-                    grid_study=args.search_grid,
-                    value=args.search_value,
-                    budget=args.search_budget,
-                )
-                if not args.search_grid:
-                    bar.stage("search: parallel efficiency")
-                    result.update(parallel_efficiency())
-            if args.readout_strength:
-                from codesign.app.bench import readout_strength
 
-                bar.stage("readout strength")
-                result["readout_strength"] = readout_strength(morph)
-            if args.convergence:
-                from codesign.app.convergence_bench import convergence_bench
+def _worker_counts(text: str) -> tuple[int, ...]:
+    """An argparse type: rising worker counts, ``1,2,4``."""
+    try:
+        values = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if not values or min(values) < 1 or list(values) != sorted(set(values)):
+        raise argparse.ArgumentTypeError(f"{shown(text)}: expected rising worker counts, e.g. 1,2,4")
+    return values
 
-                bar.stage("convergence")
-                # Without a spec, the base of studies/paper/bodies.toml (the uniform design).
-                result["convergence"] = convergence_bench(
-                    None if args.spec is None else morph,
-                    fidelity=args.convergence_fidelity,
-                    n_seeds=args.convergence_seeds,
-                    raw=args.convergence_raw,
-                    on_run=lambda row: bar.stage(
-                        f"convergence: {row['body']} {row['setting']} seed {row['seed']}"
-                    ),
-                )
+
+class BenchWorkers(Benchmark):
+    name = "workers"
+    help = (
+        "the worker scaling: trials per hour of one study on a throwaway PostgreSQL server run by each "
+        "number of worker processes (one rollout thread each), the parallel efficiency and the seconds "
+        "per trial spent in the storage path"
+    )
+    example = "codesign bench workers 1,2,4 --trials 4"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "counts", type=_worker_counts, help="rising numbers of worker processes, e.g. 1,2,4"
+        )
+        parser.add_argument("--trials", type=_positive_int, default=4, help="trials per worker (default 4)")
+        parser.add_argument("--fidelity", default="quick", help="fidelity of the study (default quick)")
+        _json_argument(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app import search_bench
+
+        with _bench_progress(self) as bar:
+            bar.stage("workers")
+            workers = search_bench.worker_scaling(
+                args.counts, trials_per_worker=args.trials, fidelity=args.fidelity, progress=bar.message
+            )
         if args.json:
-            print(_json(result))
+            print(_json({"workers": workers}))
         else:
-            from codesign.app.tables import fields
-
-            print(fields(result))
+            print(search_bench.worker_scaling_table(workers))
         return 0
+
+
+def _comma_list(text: str) -> tuple[str, ...]:
+    """An argparse type: comma-separated words, blanks dropped."""
+    return tuple(p.strip() for p in text.split(",") if p.strip())
+
+
+class BenchDesignsPerHour(Benchmark):
+    name = "designs-per-hour"
+    help = (
+        "designs per hour at each preset through the optimize path (the five bodies of "
+        "studies/paper/bodies.toml, each twice), before and after the savings in one run, with the "
+        "split [s] and the scores of both columns (reduced: about 5 min on 2 cores; paper: 20 min)"
+    )
+    example = "codesign bench designs-per-hour --presets quick,reduced"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "--presets",
+            type=_comma_list,
+            default=("quick", "reduced", "paper"),
+            help="comma-separated fidelity presets (default quick,reduced,paper)",
+        )
+        parser.add_argument(
+            "--no-adaptive-washout", action="store_true", help="the 'after' column keeps the fixed washout"
+        )
+        parser.add_argument(
+            "--no-cache", action="store_true", help="the 'after' column simulates a design proposed again"
+        )
+        parser.add_argument(
+            "--washout-tolerance",
+            type=float,
+            help="the adaptive washout's tolerance (default: the preset's or 0.1)",
+        )
+        _json_argument(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app import bench
+
+        with _bench_progress(self) as bar:
+            result = bench.designs_per_hour(
+                args.presets, adaptive_washout=not args.no_adaptive_washout, cache=not args.no_cache,
+                washout_tolerance=args.washout_tolerance, progress=bar.stage,
+            )  # fmt: skip
+        print(_json(result) if args.json else bench.designs_per_hour_tables(result))
+        return 0
+
+
+class BenchConvergence(Benchmark):
+    name = "convergence"
+    help = (
+        "the time-step convergence study: the scores' differences to 16 substeps (implicitfast at 2, "
+        "4, 8 substeps, discrete at 2 and 4, Euler at 4) on the five bodies of "
+        "studies/paper/bodies.toml, noise on, over noise seeds (docs/convergence.md; about 20 minutes "
+        "on 2 cores at reduced fidelity)"
+    )
+    example = "codesign bench convergence --seeds 3 --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument(
+            "spec", nargs="?", help="the base morphology TOML (default: the uniform base of the bodies study)"
+        )
+        parser.add_argument(
+            "--fidelity",
+            choices=("quick", "reduced", "paper"),
+            default="reduced",
+            help="fidelity of the study (default reduced)",
+        )
+        parser.add_argument("--seeds", type=_positive_int, default=3, help="noise seeds (default 3: 0, 1, 2)")
+        parser.add_argument(
+            "--raw",
+            action="store_true",
+            help="also with the noise model off (one seed, 2, 4, 8 substeps vs 16)",
+        )
+        _json_argument(parser)
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app.convergence_bench import convergence_bench, run_label
+
+        with _bench_progress(self) as bar:
+            result = {
+                "convergence": convergence_bench(
+                    None if args.spec is None else _load(args.spec),
+                    fidelity=args.fidelity,
+                    n_seeds=args.seeds,
+                    raw=args.raw,
+                    on_run=lambda row: bar.stage(run_label(row)),
+                )  # fmt: skip
+            }
+        return _print_bench(args, result)
+
+
+class BenchStrikes(Benchmark):
+    name = "strikes"
+    help = (
+        "how hard, how deep and when the beak strikes over the uniform S-D grid and the paper's bodies: "
+        "peak vertical force [N] against the sensor's 40 N rating, indentation [m], contact and "
+        "collision times [s]; writes strikes.json, prints its summary"
+    )
+    example = "codesign bench strikes --out docs/plate/strikes --levels 15"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--out", type=Path, required=True, help="a folder for strikes.json")
+        _root_argument(parser)
+        parser.add_argument(
+            "--levels", type=_positive_int, default=15, help="grid levels per axis (default 15)"
+        )
+        parser.add_argument(
+            "--initial-states", type=_positive_int, default=1, help="initial neck states (default 1)"
+        )
+        parser.add_argument(
+            "--periods", type=_positive_int, default=1, help="kept periods after the washout (default 1)"
+        )
+        parser.add_argument("--bodies-only", action="store_true", help="the five paper bodies only")
+        parser.add_argument(
+            "--set",
+            dest="changes",
+            action="append",
+            type=_override,
+            default=[],
+            metavar="KEY=VALUE",
+            help="a spec change for every design, e.g. --set environment.contact_model=paper (repeatable)",
+        )
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app import strikes_bench
+        from codesign.app.staging import staged_text
+
+        result = strikes_bench.run(
+            args.root, args.levels, args.initial_states, args.periods, dict(args.changes), args.bodies_only
+        )
+        staged_text(args.out / "strikes.json", strikes_bench.strikes_json(result))
+        print(strikes_bench.strikes_json(result["summary"]))
+        return 0
+
+
+class BenchPlateSensitivity(Benchmark):
+    name = "plate-sensitivity"
+    help = (
+        "LP, HM, LP x HM with their standard errors and the peak vertical beak force [N] of the paper's "
+        "five bodies with each of the foam plate's assumed values at the ends of its range; writes "
+        "sensitivity.json"
+    )
+    example = "codesign bench plate-sensitivity --out docs/plate/sensitivity --fidelity reduced"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        from codesign.app.plate_sensitivity import VARIANTS
+
+        parser.add_argument("--out", type=Path, required=True, help="a folder for sensitivity.json")
+        _root_argument(parser)
+        parser.add_argument(
+            "--fidelity", default="reduced", help="the evaluations' fidelity (default reduced)"
+        )
+        parser.add_argument(
+            "--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS), help="(default: all)"
+        )
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app import plate_sensitivity
+        from codesign.app.staging import staged_text
+
+        rows = plate_sensitivity.run(args.root, args.fidelity, args.variants)
+        staged_text(args.out / "sensitivity.json", plate_sensitivity.sensitivity_json(args.fidelity, rows))
+        return 0
+
+
+class BenchRestPosture(Benchmark):
+    name = "rest-posture"
+    help = (
+        "the rest posture under gravity of the uniform body over the paper grid's S levels, with and "
+        "without ligaments: which joints rest on their angle limiters, the angles [deg]; writes "
+        "rest_posture.md (about 10 min on 2 busy cores)"
+    )
+    example = "codesign bench rest-posture --out docs/physical_model"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--out", type=Path, required=True, help="the folder for rest_posture.md")
+        _root_argument(parser)
+        parser.add_argument(
+            "--max-settle-s",
+            type=float,
+            default=300.0,
+            help="simulated time allowed per design [s] (default 300)",
+        )
+
+    def run(self, args: argparse.Namespace) -> int:
+        from codesign.app import rest_posture
+        from codesign.app.staging import staged_text
+
+        table = rest_posture.rest_table(args.root, args.max_settle_s)
+        command = rest_posture.command_line(args.out, args.root, args.max_settle_s)
+        print(staged_text(args.out / "rest_posture.md", rest_posture.markdown(table, command)))
+        return 0
+
+
+#: ``codesign bench``'s subcommands, in the order ``codesign bench`` lists them.
+BENCHMARKS: tuple[Benchmark, ...] = (
+    BenchSimulation(),
+    BenchReadout(),
+    BenchReadoutStrength(),
+    BenchSearch(),
+    BenchPruning(),
+    BenchWorkers(),
+    BenchDesignsPerHour(),
+    BenchConvergence(),
+    BenchStrikes(),
+    BenchPlateSensitivity(),
+    BenchRestPosture(),
+)
+
+
+def _json_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _root_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--root",
+        type=Path,
+        default=Path("."),
+        help="the folder holding morphologies/ and studies/ (default: the current folder)",
+    )
+
+
+def _bench_progress(benchmark: Benchmark) -> Any:
+    from codesign.app.progress import Progress
+
+    return Progress(f"bench {benchmark.name}")
+
+
+def _print_bench(args: argparse.Namespace, result: Mapping[str, object]) -> int:
+    if args.json:
+        print(_json(result))
+    else:
+        from codesign.app.tables import fields
+
+        print(fields(result))
+    return 0
+
+
+class Bench(Command):
+    name = "bench"
+    help = "benchmarks, one subcommand each: codesign bench lists them, codesign bench NAME --help tells more"
+    example = "codesign bench simulation --json"
+
+    def add_arguments(self, parser: argparse.ArgumentParser) -> None:
+        sub = parser.add_subparsers(dest="benchmark", metavar="BENCHMARK")
+        for benchmark in BENCHMARKS:
+            p = sub.add_parser(
+                benchmark.name,
+                help=benchmark.help.replace("%", "%%"),  # argparse expands a listing's help
+                description=benchmark.help,
+                epilog=f"example: {benchmark.example}",
+            )
+            benchmark.add_arguments(p)
+            p.set_defaults(benchmark_handler=benchmark)
+        parser.set_defaults(bench_help=parser.format_help)
+
+    def run(self, args: argparse.Namespace) -> int:
+        if args.benchmark is None:
+            print(args.bench_help(), end="")
+            return 0
+        code: int = args.benchmark_handler.run(args)
+        return code
 
 
 class Report(Command):

@@ -45,6 +45,7 @@ __all__ = [
     "SETTINGS",
     "Setting",
     "convergence_bench",
+    "run_label",
     "convergence_study",
     "setting_label",
     "summarize",
@@ -285,6 +286,11 @@ def uniform_base() -> Morphology:
     """The base design of ``studies/paper/bodies.toml``: ``morphologies/uniform.toml``, every
     default of :data:`codesign.design.spec.DEFAULTS` (uniform joints, no ligaments)."""
     return morphology_from_dict({"name": "uniform"}, "<uniform>")
+
+
+def run_label(row: Mapping[str, Any]) -> str:
+    """The progress line of one finished run of :func:`convergence_bench` (its ``on_run`` row)."""
+    return f"convergence: {row['body']} {row['setting']} seed {row['seed']}"
 
 
 def convergence_bench(

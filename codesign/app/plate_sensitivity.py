@@ -5,21 +5,20 @@ Every value of the foam plate (``environment.plate_*``) is an assumption with a 
 range, on the five bodies of ``studies/paper/bodies.toml`` (uniform joints, A = 90 deg, T = 1 s),
 and records LP, HM, LP x HM with their standard errors and the peak vertical beak force. Run::
 
-    python -m codesign.app.plate_sensitivity --out docs/plate/sensitivity [--fidelity reduced]
+    codesign bench plate-sensitivity --out docs/plate/sensitivity [--fidelity reduced]
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
-from codesign.serialize import json_ready
+from codesign.serialize import json_ready, json_text
 
-__all__ = ["VARIANTS", "main", "run"]
+__all__ = ["VARIANTS", "run", "sensitivity_json"]
 
 #: One assumption at a time, at the ends of its range (docs/plate.md), beside the default.
 VARIANTS: dict[str, dict[str, Any]] = {
@@ -86,28 +85,6 @@ def run(root: Path, fidelity: str, variants: list[str]) -> list[dict[str, Any]]:
     return rows
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m codesign.app.plate_sensitivity", description=__doc__)
-    parser.add_argument("--out", type=Path, required=True)
-    parser.add_argument("--root", type=Path, default=Path("."))
-    parser.add_argument("--fidelity", default="reduced")
-    parser.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
-    args = parser.parse_args(argv)
-    from codesign.exceptions import CodesignError
-
-    try:
-        rows = run(args.root, args.fidelity, args.variants)
-    except CodesignError as exc:
-        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    tmp = args.out / "sensitivity.json.tmp"
-    tmp.write_text(
-        json.dumps(json_ready({"fidelity": args.fidelity, "rows": rows}), indent=2), encoding="utf-8"
-    )
-    tmp.replace(args.out / "sensitivity.json")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def sensitivity_json(fidelity: str, rows: list[dict[str, Any]]) -> str:
+    """``sensitivity.json``'s text: the fidelity and :func:`run`'s rows, 6 digits, NaN as null."""
+    return json_text(json_ready({"fidelity": fidelity, "rows": rows}), indent=2)

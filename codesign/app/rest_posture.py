@@ -4,7 +4,7 @@ at rest (:func:`codesign.sim.rest.rest_posture`), for the uniform body (``morpho
 with and without ligaments, at the as-built default masses and at the 10 g vertebrae and 30 g
 head the model had before them. Run (about 10 min on 2 busy cores)::
 
-    python -m codesign.app.rest_posture --out docs/physical_model
+    codesign bench rest-posture --out docs/physical_model
 
 The S levels are those of ``studies/paper_grid.toml`` (15, geometric, 0.1 ... 17.5 Nm/rad); D
 stays the uniform body's 0.0935 Nms/rad (viscous damping does not move a rest posture).
@@ -12,9 +12,7 @@ stays the uniform body's 0.0935 Nms/rad (viscous damping does not move a rest po
 
 from __future__ import annotations
 
-import argparse
 import shlex
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,7 +21,7 @@ import numpy as np
 
 from codesign.design.spec import JOINT_NAMES
 
-__all__ = ["Case", "CASES", "RestTable", "rest_table", "markdown", "main"]
+__all__ = ["Case", "CASES", "RestTable", "command_line", "rest_table", "markdown"]
 
 #: The masses the model had before issue 24 (undocumented estimates).
 LIGHT_MASSES = {"geometry.link_mass_kg": 0.01, "geometry.head_mass_kg": 0.03}
@@ -181,35 +179,12 @@ def markdown(t: RestTable, command: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="python -m codesign.app.rest_posture",
-        description="Write rest_posture.md: which joints rest on their stops over the paper grid's S levels.",
-        epilog="example: python -m codesign.app.rest_posture --out docs/physical_model",
-    )
-    parser.add_argument(
-        "--root", type=Path, default=Path("."), help="the folder holding morphologies/ and studies/"
-    )
-    parser.add_argument("--out", type=Path, required=True, help="the folder for rest_posture.md")
-    parser.add_argument(
-        "--max-settle-s", type=float, default=300.0, help="simulated time allowed per design [s]"
-    )
-    args = parser.parse_args(argv)
-    from codesign.app.staging import staged
-    from codesign.exceptions import CodesignError
-
-    try:
-        table = rest_table(args.root, args.max_settle_s)
-    except CodesignError as exc:
-        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
-        return 2
-    argv_used = sys.argv[1:] if argv is None else argv
-    command = " ".join(["python -m codesign.app.rest_posture", *map(shlex.quote, argv_used)])
-    with staged(args.out) as stage:
-        (stage / "rest_posture.md").write_text(markdown(table, command), encoding="utf-8")
-    print(args.out / "rest_posture.md")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def command_line(out: Path, root: Path = Path("."), max_settle_s: float = 300.0) -> str:
+    """The command that makes the page with these settings (the defaults left out), as the page
+    names it."""
+    words = ["codesign", "bench", "rest-posture", "--out", str(out)]
+    if root != Path("."):
+        words += ["--root", str(root)]
+    if max_settle_s != 300.0:
+        words += ["--max-settle-s", f"{max_settle_s:g}"]
+    return " ".join(map(shlex.quote, words))

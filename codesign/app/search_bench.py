@@ -1,7 +1,7 @@
-"""Search benchmarks (``codesign bench --search``): sample efficiency of each sampler against
+"""Search benchmarks (``codesign bench search``): sample efficiency of each sampler against
 the paper's 15 x 15 grid as ground truth, and parallel efficiency of ``--n-jobs 2``; and
-(``codesign bench --pruning``) the CPU-seconds a sampler needs to reach the grid's target with
-and without a multi-fidelity pruner; (``codesign bench --workers 1,2,4``) the trials per hour of
+(``codesign bench pruning``) the CPU-seconds a sampler needs to reach the grid's target with
+and without a multi-fidelity pruner; (``codesign bench workers 1,2,4``) the trials per hour of
 1, 2, 4 worker processes on one PostgreSQL server and the time each spends in the storage path.
 
 The problem is the uniform body's (S, D) at quick fidelity (LP x HM), the grid the paper's
@@ -15,18 +15,22 @@ import math
 import os
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from optuna.trial import TrialState
 
+from codesign.exceptions import SpecError
+from codesign.score.fidelity import resolve_fidelity
 from codesign.search.optimize import open_study, optimize, run_worker
-from codesign.search.study import load_study
+from codesign.search.study import PRUNERS, SAMPLERS, load_study
 from codesign.store.record import OBJECTIVE, TrialRecord
 
 __all__ = [
+    "check_pruning_choices",
+    "search_benchmarks",
     "sample_efficiency",
     "parallel_efficiency",
     "pruning_efficiency",
@@ -225,6 +229,33 @@ def sample_efficiency(
             os.chdir(old)
 
 
+def search_benchmarks(
+    *,
+    seeds: tuple[int, ...],
+    fidelity: str = "quick",
+    live: bool = False,
+    grid_study: str | None = None,
+    value: str = "objective",
+    budget: int = 45,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """``codesign bench search``: ``sample_efficiency`` (:func:`sample_efficiency` at the preset
+    ``fidelity``, checked first) and, on a new grid (no ``grid_study``), the keys of
+    :func:`parallel_efficiency`. ``progress`` is called with the name of each stage."""
+    say = progress or (lambda text: None)
+    name = resolve_fidelity(fidelity).name
+    say("search: sample efficiency")
+    result: dict[str, Any] = {
+        "sample_efficiency": sample_efficiency(
+            seeds=seeds, fidelity=name, live=live, grid_study=grid_study, value=value, budget=budget
+        )
+    }
+    if grid_study is None:
+        say("search: parallel efficiency")
+        result.update(parallel_efficiency())
+    return result
+
+
 def parallel_efficiency(n_trials: int = 8) -> dict[str, float]:
     """Wall time of ``n_trials`` quick trials: one worker on one core, one worker on every core
     (the default: MuJoCo's rollout threads and the readout's processes), and ``--n-jobs 2``.
@@ -288,6 +319,24 @@ def _spearman(a: list[float], b: list[float]) -> float | None:
 
     rho = float(spearmanr(a, b).statistic)
     return None if rho != rho else rho
+
+
+#: The samplers the pruning benchmark may run: each of the study file's but the two that keep
+#: their own order (the grid, CMA-ES's generations).
+PRUNING_SAMPLERS = tuple(s for s in SAMPLERS if s not in ("grid", "cmaes"))
+
+
+def check_pruning_choices(sampler: str, pruner: str) -> None:
+    """Refuse, before anything runs, a ``pruner`` not in :data:`codesign.search.study.PRUNERS` or a
+    ``sampler`` not in :data:`PRUNING_SAMPLERS` (``codesign bench pruning``'s ``--pruner`` and
+    ``--sampler``).
+
+    Raises:
+      SpecError: the first one not allowed, on one line."""
+    if pruner not in PRUNERS:
+        raise SpecError("--pruner", "pruner", pruner, f"expected one of: {', '.join(PRUNERS)}")
+    if sampler not in PRUNING_SAMPLERS:
+        raise SpecError("--sampler", "sampler", sampler, f"expected one of: {', '.join(PRUNING_SAMPLERS)}")
 
 
 def pruning_efficiency(
@@ -521,6 +570,7 @@ def worker_scaling(
 
     from codesign.app.postgres import temporary_postgres
 
+    fidelity = resolve_fidelity(fidelity).name  # before the server starts
     rows: list[dict[str, Any]] = []
     previous = {k: os.environ.get(k) for k in ("CODESIGN_NTHREAD", "CODESIGN_ARTIFACTS")}
     old = os.getcwd()

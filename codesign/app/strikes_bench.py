@@ -5,7 +5,7 @@ beak at physics-step resolution against the sensor's 40 N rating, the object's i
 strikes' contact times and the collision time within the period against T/4 (the haptic-memory
 window). Run::
 
-    python -m codesign.app.strikes_bench --out docs/plate/strikes [--levels 15] [--initial-states 1]
+    codesign bench strikes --out docs/plate/strikes [--levels 15] [--initial-states 1]
         [--periods 1] [--set environment.contact_model=paper ...]
 
 It simulates the uniform body (``morphologies/uniform.toml``) at A = 90 deg, T = 1 s on the
@@ -16,8 +16,6 @@ noise as in the spec (the force is taken before the sensor), and the five bodies
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -27,9 +25,9 @@ from typing import Any
 import numpy as np
 
 from codesign.app.report.strikes import FORCE_RATING_N
-from codesign.serialize import json_ready
+from codesign.serialize import json_ready, json_text
 
-__all__ = ["design_strikes", "grid_levels", "main", "run", "summary"]
+__all__ = ["design_strikes", "grid_levels", "run", "strikes_json", "summary"]
 
 
 def grid_levels(low: float, high: float, levels: int) -> list[float]:
@@ -180,37 +178,6 @@ def summary(rows: Sequence[Mapping[str, Any]], period_s: float) -> dict[str, Any
     return out
 
 
-def _parse_set(items: Sequence[str]) -> dict[str, Any]:
-    from codesign.design.changes import parse_assignment
-
-    return dict(parse_assignment(item) for item in items)
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m codesign.app.strikes_bench", description=__doc__)
-    parser.add_argument("--out", type=Path, required=True, help="a folder for strikes.json")
-    parser.add_argument("--root", type=Path, default=Path("."), help="the folder holding morphologies/")
-    parser.add_argument("--levels", type=int, default=15, help="grid levels per axis (default 15)")
-    parser.add_argument("--initial-states", type=int, default=1)
-    parser.add_argument("--periods", type=int, default=1, help="kept periods after the washout")
-    parser.add_argument("--bodies-only", action="store_true", help="the five paper bodies only")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a spec change")
-    args = parser.parse_args(argv)
-    from codesign.exceptions import CodesignError
-
-    try:
-        changes = _parse_set(args.set)
-        result = run(args.root, args.levels, args.initial_states, args.periods, changes, args.bodies_only)
-    except (CodesignError, ValueError) as exc:
-        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
-        return 2
-    args.out.mkdir(parents=True, exist_ok=True)
-    tmp = args.out / "strikes.json.tmp"
-    tmp.write_text(json.dumps(json_ready(result), indent=2), encoding="utf-8")
-    tmp.replace(args.out / "strikes.json")
-    print(json.dumps(json_ready(result["summary"]), indent=2))
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+def strikes_json(value: Any) -> str:
+    """``strikes.json``'s text (and the summary printed): 6 digits, NaN as null, indented."""
+    return json_text(json_ready(value), indent=2)

@@ -14,7 +14,7 @@ from codesign.score.evaluate import SCORE_KEYS
 from codesign.search.optimize import summary_scores
 from codesign.search.study import OBJECTIVE_TERMS, SCORE_NAMES
 
-__all__ = ["evaluation_fields", "identification_table", "study_summary"]
+__all__ = ["evaluation_fields", "identification_table", "ipc_text", "study_summary"]
 
 
 def study_summary(summary: dict[str, Any]) -> str:
@@ -87,4 +87,24 @@ def identification_table(ident: Any) -> str:
     ]
     if ident.not_determined:
         lines.append("not determined (the design's value kept): " + ", ".join(ident.not_determined))
+    return "\n".join(lines)
+
+
+def ipc_text(summary: dict[str, Any], result: Any) -> str:
+    """``codesign ipc`` for a terminal: per channel group the total capacity, the capacity by
+    degree, the rank and the channels (:func:`codesign.score.capacity.ipc_summary`), then the
+    times [s] and the figure's path. ``result`` is the :class:`codesign.score.capacity.IPCResult`."""
+    s = result.settings
+    header = ["group", "total", *[f"degree {d}" for d in range(1, s.max_degree + 1)], "rank", "channels"]
+    rows = [
+        [name, cell(g["total"]), *[cell(v) for v in g["by_degree"]], g["rank"], g["n_feature"]]
+        for name, g in summary["groups"].items()
+    ]
+    lines = [
+        f"{result.design}: IPC (degree 1 = linear memory capacity), {s.n_run} x {s.n_input} inputs",
+        table(header, rows),
+        f"time: {summary['seconds']:.1f} s (simulation {result.seconds_simulation:.1f} s, "
+        f"capacities {result.seconds_capacity:.1f} s)",
+    ]
+    lines += [f"figure: {p}" for p in summary.get("plots", [])]
     return "\n".join(lines)

@@ -14,11 +14,12 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from codesign.design.changes import with_changes
 from codesign.design.channels import ALL_GROUP, CHANNEL_KINDS, channel_groups
 from codesign.design.spec import WASHOUT_PERIODS, Morphology
 from codesign.exceptions import SpecError
@@ -30,6 +31,7 @@ __all__ = [
     "IPCSettings",
     "check_ipc_settings",
     "hold_samples_of",
+    "ipc_settings",
     "ipc_settings_from_table",
     "CapacityFigure",
     "capacity_figure_data",
@@ -121,31 +123,51 @@ def hold_samples_of(hold_s: float, sampling_rate_Hz: float, source: str, name: s
 STUDY_FIELDS = tuple(f.name for f in fields(IPCSettings) if f.name != "seed")
 
 
+def ipc_settings(
+    values: Mapping[str, Any],
+    source: str,
+    n_classes: int,
+    sampling_rate_Hz: float,
+    options: Mapping[str, tuple[str, str]] | None = None,
+) -> IPCSettings:
+    """The checked :class:`IPCSettings` of ``values`` (field names of :class:`IPCSettings`, or
+    ``hold_s`` [s] instead of ``hold_samples``; a field not given keeps its default) for a design
+    with ``n_classes`` plate classes sampled at ``sampling_rate_Hz`` [Hz]: the one constructor of
+    ``codesign ipc``'s options and a study's ``[ipc]`` table. ``source`` and ``options`` name where
+    a field came from (:func:`check_ipc_settings`; ``hold_s`` too).
+
+    Raises:
+      SpecError: a hold that is not a whole number of samples, a field out of range."""
+    values = dict(values)
+    if "hold_s" in values:
+        where, name = (options or {}).get("hold_s", (source, "ipc.hold_s"))
+        values["hold_samples"] = hold_samples_of(float(values.pop("hold_s")), sampling_rate_Hz, where, name)
+    if type(values.get("washout_s")) is int:
+        values["washout_s"] = float(values["washout_s"])
+    settings = IPCSettings(**values)
+    check_ipc_settings(settings, n_classes, source, options)
+    return settings
+
+
 def ipc_settings_from_table(table: Any, source: str, n_classes: int, sampling_rate_Hz: float) -> IPCSettings:
     """The :class:`IPCSettings` of a study's ``[ipc]`` table (:data:`STUDY_FIELDS`, or
-    ``hold_s`` [s] instead of ``hold_samples``), checked (:func:`check_ipc_settings`).
+    ``hold_s`` [s] instead of ``hold_samples``), checked (:func:`ipc_settings`).
 
     Raises:
       SpecError: not a table, an unknown field, a value of the wrong type or out of range."""
     if not isinstance(table, Mapping):
         raise SpecError(source, "ipc", table, f"expected a table of: {', '.join(STUDY_FIELDS)}")
-    values: dict[str, Any] = {}
     for key, value in table.items():
         if key == "hold_s":
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise SpecError(source, "ipc.hold_s", value, "expected a number of seconds")
-            values["hold_samples"] = hold_samples_of(float(value), sampling_rate_Hz, source, "ipc.hold_s")
-        elif key in STUDY_FIELDS:
-            values[key] = float(value) if key == "washout_s" and type(value) is int else value
-        else:
+        elif key not in STUDY_FIELDS:
             raise SpecError(
                 source, f"ipc.{key}", value, f"unknown field; allowed: {', '.join(STUDY_FIELDS)}, hold_s"
             )
     if "hold_s" in table and "hold_samples" in table:
         raise SpecError(source, "ipc.hold_s", table["hold_s"], "expected hold_s or hold_samples, not both")
-    settings = IPCSettings(**values)
-    check_ipc_settings(settings, n_classes, source)
-    return settings
+    return ipc_settings(table, source, n_classes, sampling_rate_Hz)
 
 
 #: The channel groups, by the names of :attr:`codesign.design.spec.Sensors.channel_names`: each
@@ -171,7 +193,7 @@ def _morph_for(morph: Morphology, settings: IPCSettings) -> tuple[Morphology, bo
     """The design with the requested noise model, and whether the sensors report (quantized)."""
     if settings.noise is None:
         return morph, True
-    return replace(morph, noise=replace(morph.noise, enabled=settings.noise)), settings.noise
+    return with_changes(morph, {"noise.enabled": settings.noise}), settings.noise
 
 
 def _washout_inputs(morph: Morphology, settings: IPCSettings) -> int:
@@ -287,9 +309,12 @@ class CapacityFigure(NamedTuple):
 
 
 def capacity_figure_data(
-    result: IPCResult, group: str = "all", sampling_rate_Hz: float = 700.0
+    result: IPCResult, group: str | None = None, sampling_rate_Hz: float = 700.0
 ) -> CapacityFigure:
-    """The figure's data for one channel group (pure: matplotlib only draws it)."""
+    """The figure's data for one channel group (pure: matplotlib only draws it); ``group`` None
+    is ``all`` where the spec records it, else its first group."""
+    if group is None:
+        group = ALL_GROUP if ALL_GROUP in result.profiles else next(iter(result.profiles))
     s = result.settings
     p = result.profiles[group]
     cap = np.zeros((s.max_degree, s.max_delay + 1))

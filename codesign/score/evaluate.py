@@ -21,6 +21,7 @@ from typing import Any, cast
 import mujoco
 import numpy as np
 
+from codesign.design.changes import with_changes
 from codesign.design.channels import channel_groups
 from codesign.design.spec import JOINT_NAMES, Morphology
 from codesign.exceptions import SpecError
@@ -622,7 +623,7 @@ def _read_out(
     n_draws = fid.n_noise_draws if morph.noise.enabled and built is not None else 1
     for k in range(1, n_draws):
         # Another independent draw of every disturbance (noise.seed + k): same body, same model.
-        other = dataclasses.replace(morph, noise=dataclasses.replace(morph.noise, seed=morph.noise.seed + k))
+        other = with_changes(morph, {"noise.seed": morph.noise.seed + k})
         rec_k = acquire(other, built=built)
         seconds_more_draws += rec_k.seconds
         washout = max(washout, rec_k.washout_periods)

@@ -15,6 +15,7 @@ from codesign.sim.cpus import (
 from codesign.sim.model import (
     BuiltModel,
     build,
+    check_plate_class,
     export_mjcf,
     ligament_spans,
 )
@@ -63,6 +64,7 @@ __all__ = [
     "control_sequence",
     "control_signal",
     "driven_memory_bytes",
+    "check_plate_class",
     "export_mjcf",
     "free_modes",
     "initial_states",

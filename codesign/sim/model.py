@@ -51,7 +51,7 @@ import numpy as np
 
 from codesign.design.channels import CHANNEL_KINDS
 from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology
-from codesign.exceptions import ModelError
+from codesign.exceptions import ModelError, SpecError
 
 __all__ = [
     "BuiltModel",
@@ -68,6 +68,7 @@ __all__ = [
     "FOAM_CONTACT_SOLIMP",
     "build",
     "build_spec",
+    "check_plate_class",
     "export_mjcf",
     "ligament_spans",
 ]
@@ -623,11 +624,26 @@ def build(morph: Morphology) -> BuiltModel:
     return BuiltModel(morph, spec, tuple(models), rope, tuple(rest), tuple(gravity))
 
 
+def check_plate_class(morph: Morphology, plate_class: int, source: str = "plate_class") -> None:
+    """Refuse a ``plate_class`` that is not one of ``morph``'s (0 ... n_classes - 1); ``source``
+    names where it came from (a command's option).
+
+    Raises:
+      SpecError: out of range, on one line."""
+    n = morph.environment.n_classes
+    if isinstance(plate_class, bool) or not isinstance(plate_class, int) or not 0 <= plate_class < n:
+        raise SpecError(source, "plate_class", plate_class, f"expected 0 ... {n - 1}")
+
+
 def export_mjcf(morph: Morphology, out_dir: str | Path, plate_class: int = 0) -> list[Path]:
     """Write ``robot.xml`` (the neck alone) and ``scene.xml`` (neck, plate of ``plate_class``,
     floor, light) to ``out_dir``; both open in MuJoCo's viewer (``python -m mujoco.viewer``).
 
-    Returns the written paths. Files are written only after both models compiled."""
+    Returns the written paths. Files are written only after both models compiled.
+
+    Raises:
+      SpecError: ``plate_class`` not one of the design's (:func:`check_plate_class`)."""
+    check_plate_class(morph, plate_class)
     built = build(morph)
     scene = build_spec(morph, plate_class)
     _finish_spec(morph, scene, built.tendon_rest_length_m, list(built.ligament_rest_length_m))

@@ -32,6 +32,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
 
+from codesign.design.changes import with_changes
 from codesign.design.channels import channel_kind, kind_slices
 from codesign.design.spec import (
     JOINT_NAMES,
@@ -458,7 +459,12 @@ def _with_acquisition(morph: Morphology, n_initial_states: int | None, n_periods
             morph.name, acq.n_washout, acq.n_periods - 1, acq.n_periods,
         )  # fmt: skip
         acq = replace(acq, n_washout=acq.n_periods - 1)
-    return replace(morph, acquisition=acq)
+    counts = {
+        "n_initial_states": acq.n_initial_states,
+        "n_periods": acq.n_periods,
+        "n_washout": acq.n_washout,
+    }
+    return with_changes(morph, {f"acquisition.{k}": v for k, v in counts.items()})
 
 
 def acquisition_memory_bytes(
@@ -925,6 +931,8 @@ def acquire_driven(
     acq = replace(
         morph.acquisition, n_initial_states=n_run, n_periods=n_periods, n_washout=0, washout_tolerance=0.0
     )
+    # Not with_changes: a driven run's periods may exceed the spec's cap (MAX_PERIODS), and this
+    # design is only simulated here, never changed again.
     morph = replace(morph, acquisition=acq)
     if built is None or replace(built.morphology, acquisition=acq) != morph:
         built = build(morph)
