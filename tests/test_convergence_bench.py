@@ -1,4 +1,4 @@
-"""The time-step convergence study (``codesign bench --convergence``): its comparison logic on
+"""The time-step convergence study (``codesign bench convergence``): its comparison logic on
 rows made by hand, one tiny study at quick fidelity, and the command's wiring."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""``codesign bench --convergence``: time-step and integrator convergence of the scores.
+"""``codesign bench convergence``: time-step and integrator convergence of the scores.
 
 Every body of the ``bodies`` study (``studies/paper/bodies.toml``: low, flex, proper, rigid,
 high viscoelasticity, at the rapid input A = 90 deg, T = 1 s) is evaluated
@@ -301,7 +301,7 @@ def convergence_bench(
     raw: bool = False,
     on_run: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """The study of ``codesign bench --convergence`` on ``morph`` (default :func:`uniform_base`):
+    """The study of ``codesign bench convergence`` on ``morph`` (default :func:`uniform_base`):
     noise on over seeds ``0 .. n_seeds - 1``
     (:data:`SETTINGS` against :data:`REFERENCE`) and, with ``raw``, noise off on seed 0
     (:data:`RAW_SETTINGS` against 16 substeps). Returns ``{"noise": study, "raw": study or

@@ -1,4 +1,4 @@
-"""A throwaway PostgreSQL server for measurements (``codesign bench --workers``).
+"""A throwaway PostgreSQL server for measurements (``codesign bench workers``).
 
 :func:`temporary_postgres` starts a server on a data folder in a temporary directory: no TCP
 (a Unix socket in that directory only), trust authentication, ``fsync`` off (nothing here has to

@@ -1,6 +1,6 @@
 """Timing of the fast readout against the scikit-learn reference, and synthetic recordings.
 
-``benchmark_readout`` gives the readout's share of ``codesign bench`` (JSON keys
+``benchmark_readout`` gives the readout's share of ``codesign bench readout`` (JSON keys
 ``seconds_readout``, ``seconds_readout_reference``, ``accuracy_difference_vs_reference``) and,
 with ``exact``, how far both are from the tightly solved optimum.
 ``synthetic_recordings`` makes arrays of the simulator's shape with a known class structure,

@@ -40,7 +40,7 @@ __all__ = [
     "rung_fidelities",
 ]
 
-#: The adaptive washout's tolerance that ``codesign bench --designs-per-hour`` tries where a
+#: The adaptive washout's tolerance that ``codesign bench designs-per-hour`` tries where a
 #: preset has none (every preset keeps the fixed washout, ``washout_tolerance = 0``): the strobe of
 #: every trajectory moves by at most 10 % of its swing in a period. With the robot's noise a stiff
 #: body's strobe settles at 2 ... 5 % (the motor's jitter) after 2 ... 3 periods; a flexible one
@@ -76,7 +76,7 @@ class Fidelity:
     force_noise_N: float = 0.05
     n_jobs: int = -1
     #: Inverse L2 strength of the softmax readout (scikit-learn's C). 0.1 by a fixed rule: the
-    #: sweep ``codesign bench --readout-strength`` (noise on, reduced fidelity, four bodies from
+    #: sweep ``codesign bench readout-strength`` (noise on, reduced fidelity, four bodies from
     #: flex to high viscoelasticity, C = 0.001 ... 3) puts the mean information objective's
     #: maximum at C = 0.1 (0.197; 0.182 at 0.03, 0.180 at 0.3, 0.138 at 1) while mean LP x HM is
     #: flat from 0.03 to 1 (0.298 ... 0.305; 0.304 at 0.1). Overconfident models (large C) lose
