@@ -1,4 +1,4 @@
-"""``codesign bench``: throughput of the acquisition path against its two yardsticks.
+"""``codesign bench simulation``: throughput of the acquisition path against its two yardsticks.
 
 All three run the same design for the same simulated time in one process: the acquisition
 (:func:`codesign.sim.simulate.acquire`), a plain Python ``mj_step`` loop recording the same sensors,
@@ -21,7 +21,8 @@ import numpy as np
 from mujoco import rollout as mj_rollout
 
 from codesign.app.convergence_bench import CONVERGENCE_SCORES
-from codesign.design.spec import Morphology
+from codesign.design.changes import with_changes
+from codesign.design.spec import Morphology, read_number
 from codesign.sim.model import build
 from codesign.sim.simulate import acquire, control_signal, initial_states
 
@@ -84,7 +85,7 @@ def bench_simulation(
     sensordata = np.empty((nbatch, steps, built.models[0].nsensordata))
     acq_times, bare_times, quiet_times = [], [], []
     # The same acquisition with the noise model off (the paper's idealized sensors, exact input).
-    quiet = replace(morph, noise=replace(morph.noise, enabled=False))
+    quiet = with_changes(morph, {"noise.enabled": False})
     quiet_built = replace(built, morphology=quiet)
     with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
         # Interleaved rounds, so that a slow spell of this shared machine hits both alike.
@@ -334,7 +335,10 @@ def designs_per_hour(
     :data:`codesign.score.fidelity.ADAPTIVE_WASHOUT_TOLERANCE`). ``scores`` compares the first
     pass's scores of the two columns, with the "before" column's standard errors. ``bodies``
     (names of the study's ``body`` presets) and fidelity ``overrides`` (numbers) shrink the
-    benchmark for tests."""
+    benchmark for tests.
+
+    Raises:
+      SpecError: an unknown preset, a ``washout_tolerance`` outside [0, 1], before anything runs."""
     import tempfile
 
     import optuna
@@ -343,6 +347,9 @@ def designs_per_hour(
     from codesign.search.optimize import open_study, run_worker
     from codesign.search.study import load_study
 
+    presets = tuple(resolve_fidelity(p).name for p in presets)  # every name checked first
+    if washout_tolerance is not None:
+        read_number("--washout-tolerance", "washout_tolerance", washout_tolerance, low=0.0, high=1.0)
     say = progress or (lambda text: None)
     n = len(bodies)
     result: dict[str, Any] = {
@@ -381,19 +388,26 @@ def designs_per_hour(
                 )
                 rows[column] = [_trial_row(t) for t in trials]
             out: dict[str, Any] = {"washout_tolerance": columns["after"][0], "n_washout": fid.n_washout}
-            for column, r in rows.items():
-                out[column] = _column(r[:n])
-                out[column]["trials_per_hour_with_repeats"] = 3600.0 * len(r) / sum(x["seconds"] for x in r)
-                out[column]["repeat_seconds"] = sum(x["seconds"] for x in r[n:]) / max(1, len(r) - n)
-            out["ratio_designs_per_hour"] = (
-                out["after"]["designs_per_hour"] / out["before"]["designs_per_hour"]
-            )
-            out["ratio_trials_per_hour_with_repeats"] = (
-                out["after"]["trials_per_hour_with_repeats"] / out["before"]["trials_per_hour_with_repeats"]
-            )
-            out["scores"] = _score_table(rows["before"][:n], rows["after"][:n])
+            out.update(_compare_columns(rows, n))
             result[preset] = out
     return result
+
+
+def _compare_columns(rows: dict[str, list[dict[str, Any]]], n: int) -> dict[str, Any]:
+    """The two columns of one preset from their trials' rows (``n`` bodies, each twice): each
+    column's :func:`_column` of the first pass with the trials per hour over both passes and the
+    mean seconds of a repeated design, the after/before ratios and the scores table."""
+    out: dict[str, Any] = {}
+    for column, r in rows.items():
+        out[column] = _column(r[:n])
+        out[column]["trials_per_hour_with_repeats"] = 3600.0 * len(r) / sum(x["seconds"] for x in r)
+        out[column]["repeat_seconds"] = sum(x["seconds"] for x in r[n:]) / max(1, len(r) - n)
+    out["ratio_designs_per_hour"] = out["after"]["designs_per_hour"] / out["before"]["designs_per_hour"]
+    out["ratio_trials_per_hour_with_repeats"] = (
+        out["after"]["trials_per_hour_with_repeats"] / out["before"]["trials_per_hour_with_repeats"]
+    )
+    out["scores"] = _score_table(rows["before"][:n], rows["after"][:n])
+    return out
 
 
 def _score_table(before: list[dict[str, Any]], after: list[dict[str, Any]]) -> list[dict[str, Any]]:

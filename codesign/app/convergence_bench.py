@@ -1,4 +1,4 @@
-"""``codesign bench --convergence``: time-step and integrator convergence of the scores.
+"""``codesign bench convergence``: time-step and integrator convergence of the scores.
 
 Every body of the ``bodies`` study (``studies/paper/bodies.toml``: low, flex, proper, rigid,
 high viscoelasticity, at the rapid input A = 90 deg, T = 1 s) is evaluated
@@ -45,6 +45,7 @@ __all__ = [
     "SETTINGS",
     "Setting",
     "convergence_bench",
+    "run_label",
     "convergence_study",
     "setting_label",
     "summarize",
@@ -287,6 +288,11 @@ def uniform_base() -> Morphology:
     return morphology_from_dict({"name": "uniform"}, "<uniform>")
 
 
+def run_label(row: Mapping[str, Any]) -> str:
+    """The progress line of one finished run of :func:`convergence_bench` (its ``on_run`` row)."""
+    return f"convergence: {row['body']} {row['setting']} seed {row['seed']}"
+
+
 def convergence_bench(
     morph: Morphology | None = None,
     *,
@@ -295,7 +301,7 @@ def convergence_bench(
     raw: bool = False,
     on_run: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
-    """The study of ``codesign bench --convergence`` on ``morph`` (default :func:`uniform_base`):
+    """The study of ``codesign bench convergence`` on ``morph`` (default :func:`uniform_base`):
     noise on over seeds ``0 .. n_seeds - 1``
     (:data:`SETTINGS` against :data:`REFERENCE`) and, with ``raw``, noise off on seed 0
     (:data:`RAW_SETTINGS` against 16 substeps). Returns ``{"noise": study, "raw": study or
