@@ -44,7 +44,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import mujoco
 import numpy as np
@@ -400,6 +400,21 @@ def _add_plate(spec: mujoco.MjSpec, morph: Morphology, plate_class: int) -> None
         solref = [-env.contact_stiffness_per_s2, -env.contact_damping_per_s[plate_class]]
         spec.add_pair(**pair, solref=solref, solimp=list(_SOLIMP))
         return
+    _add_foam_plate(spec, morph, mount, box, pair, plate_class)
+
+
+def _add_foam_plate(
+    spec: mujoco.MjSpec,
+    morph: Morphology,
+    mount: mujoco.MjsBody,
+    box: dict[str, Any],
+    pair: dict[str, Any],
+    plate_class: int,
+) -> None:
+    """The foam plate under ``mount``: the foam's mass on a slide spring (its damping that of
+    ``plate_class``), the surface sheet on a second spring in series, and the sheet's contact pair
+    with the beak tip (``box``: the sheet's geom, ``pair``: the pair's name, geoms and friction)."""
+    env = morph.environment
     k1, kc = env.plate_series_stiffness_N_per_m
     m_foam, m_sheet = env.plate_foam_mass_kg, env.plate_surface_mass_kg
     # Gravity along the slides (the plate's normal); springref puts the rest posture at q = 0.

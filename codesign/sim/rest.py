@@ -102,6 +102,35 @@ def rest_posture(
         spools = np.array([release_position_m(m) for m in designs])
     else:
         spools = np.broadcast_to(np.asarray(spool_m, dtype=float), (n,)).copy()
+    models, states = _straight_at_rest(designs, spools)
+    settle = np.zeros(n)
+    speed = np.full(n, np.inf)
+    groups: dict[tuple[float, ...], list[int]] = {}
+    for i, model in enumerate(models):
+        groups.setdefault(_size_key(model), []).append(i)
+    threads = usable_cpus() if nthread is None else nthread
+    for members in groups.values():
+        _settle_batch(
+            models,
+            states,
+            spools,
+            members,
+            settle,
+            speed,
+            threads,
+            speed_tol_rad_per_s=speed_tol_rad_per_s,
+            max_settle_s=max_settle_s,
+            chunk_s=chunk_s,
+        )
+    angle, stop, torque, taut = _stops(models, states)
+    return RestPosture(angle, stop, torque, taut, spools, settle, speed, speed < speed_tol_rad_per_s)
+
+
+def _straight_at_rest(
+    designs: Sequence[Morphology], spools: np.ndarray
+) -> tuple[list[mujoco.MjModel], list[np.ndarray]]:
+    """Each design's model without its plate contact and its starting state: the straight neck,
+    the spool (and the motor's target) at ``spools[i]`` [m]; states are FULLPHYSICS vectors."""
     models, states = [], []
     for m, u in zip(designs, spools, strict=True):
         built = build(m)
@@ -114,36 +143,55 @@ def rest_posture(
         mujoco.mj_getState(model, data, state, _STATE)
         models.append(model)
         states.append(state)
+    return models, states
 
-    settle = np.zeros(n)
-    speed = np.full(n, np.inf)
-    groups: dict[tuple[float, ...], list[int]] = {}
-    for i, model in enumerate(models):
-        groups.setdefault(_size_key(model), []).append(i)
-    threads = usable_cpus() if nthread is None else nthread
-    for members in groups.values():
-        first = models[members[0]]
-        steps = max(1, int(round(chunk_s / first.opt.timestep)))
-        vel = slice(1 + first.nq, 1 + first.nq + first.nv)  # FULLPHYSICS: time, qpos, qvel, ...
-        datas = [mujoco.MjData(first) for _ in range(max(1, min(threads, len(members))))]
-        current = np.array([states[i] for i in members])
-        active = np.arange(len(members))
-        elapsed = 0.0
-        with mj_rollout.Rollout(nthread=len(datas)) as runner:
-            while active.size and elapsed < max_settle_s:
-                ctrl = np.repeat(spools[[members[a] for a in active]][:, None, None], steps, axis=1)
-                traj, _ = runner.rollout(
-                    [models[members[a]] for a in active], datas, current[active], ctrl, nstep=steps
-                )
-                current[active] = traj[:, -1]
-                elapsed += steps * first.opt.timestep
-                fastest = np.abs(traj[:, :, vel]).max(axis=(1, 2))
-                for a, s in zip(active, fastest, strict=True):
-                    speed[members[a]], settle[members[a]] = s, elapsed
-                active = active[fastest >= speed_tol_rad_per_s]
-        for k, i in enumerate(members):
-            states[i] = current[k]
 
+def _settle_batch(
+    models: list[mujoco.MjModel],
+    states: list[np.ndarray],
+    spools: np.ndarray,
+    members: list[int],
+    settle: np.ndarray,
+    speed: np.ndarray,
+    threads: int,
+    *,
+    speed_tol_rad_per_s: float,
+    max_settle_s: float,
+    chunk_s: float,
+) -> None:
+    """Roll the designs ``members`` (models of one size and timestep) on in chunks of ``chunk_s``
+    [s] until each one's fastest joint over a chunk is below ``speed_tol_rad_per_s`` or
+    ``max_settle_s`` [s] has passed; writes their settled ``states``, ``settle`` [s] and ``speed``
+    [rad/s] in place."""
+    first = models[members[0]]
+    steps = max(1, int(round(chunk_s / first.opt.timestep)))
+    vel = slice(1 + first.nq, 1 + first.nq + first.nv)  # FULLPHYSICS: time, qpos, qvel, ...
+    datas = [mujoco.MjData(first) for _ in range(max(1, min(threads, len(members))))]
+    current = np.array([states[i] for i in members])
+    active = np.arange(len(members))
+    elapsed = 0.0
+    with mj_rollout.Rollout(nthread=len(datas)) as runner:
+        while active.size and elapsed < max_settle_s:
+            ctrl = np.repeat(spools[[members[a] for a in active]][:, None, None], steps, axis=1)
+            traj, _ = runner.rollout(
+                [models[members[a]] for a in active], datas, current[active], ctrl, nstep=steps
+            )
+            current[active] = traj[:, -1]
+            elapsed += steps * first.opt.timestep
+            fastest = np.abs(traj[:, :, vel]).max(axis=(1, 2))
+            for a, s in zip(active, fastest, strict=True):
+                speed[members[a]], settle[members[a]] = s, elapsed
+            active = active[fastest >= speed_tol_rad_per_s]
+    for k, i in enumerate(members):
+        states[i] = current[k]
+
+
+def _stops(
+    models: list[mujoco.MjModel], states: list[np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The settled designs' joint angles [deg] (n, 17), which stop each joint lies on (-1 ventral,
+    +1 dorsal, 0 free) and the torque it carries [Nm], and whether the tendon's rope limit holds."""
+    n = len(models)
     angle = np.zeros((n, N_JOINTS))
     stop = np.zeros((n, N_JOINTS), dtype=np.int8)
     torque = np.zeros((n, N_JOINTS))
@@ -164,4 +212,4 @@ def rest_posture(
                 torque[i, k] = abs(float(data.efc_force[r]))
             elif kind == mujoco.mjtConstraint.mjCNSTR_LIMIT_TENDON and obj == rope:
                 taut[i] = True
-    return RestPosture(angle, stop, torque, taut, spools, settle, speed, speed < speed_tol_rad_per_s)
+    return angle, stop, torque, taut

@@ -664,30 +664,18 @@ def _run_periods(
     diag_parts: list[dict[str, np.ndarray]] = []
     dt = model.opt.timestep
     chunk_steps = periods_per_chunk * steps_per_period
-    state_buf = np.empty((nbatch, chunk_steps, nstate))
-    sens_buf = np.empty((nbatch, chunk_steps, model.nsensordata))
+    buffers = (np.empty((nbatch, chunk_steps, nstate)), np.empty((nbatch, chunk_steps, model.nsensordata)))
     steps_idx = np.arange(chunk_steps)
     n_states = morph.acquisition.n_initial_states
-    noise = morph.noise
-    knots = None
-    if noise.enabled:
-        knots = noise_model.motor_knots(noise, classes.tolist(), states.tolist(), n_periods)
+    disturbances = _Disturbances.draw(morph, model, classes, states, n_periods)
     # The kinds whose sensors filter at the physics steps (the force sensor), their state and
     # where they are in sensordata and among the recorded channels.
     step_sensors = noise_model.step_sensors(morph) if sensed else {}
     step_states = {name: sensor.start(nbatch) for name, sensor in step_sensors.items()}
     in_record = kind_slices(morph.sensors.channels)
-    control_spec = mujoco.mjtState.mjSTATE_CTRL
-    if noise.moves_plate:
-        # The plate is a mocap body: its position is part of the control vector [u, x, y, z].
-        control_spec |= mujoco.mjtState.mjSTATE_MOCAP_POS
-        plate_pos = model.body("plate").pos.copy()
-        heights = noise_model.plate_offsets_m(noise, classes.tolist(), states.tolist(), n_periods)
     adaptive = washout_tolerance > 0 and n_washout > MIN_ADAPTIVE_WASHOUT
     washout = n_washout  # the periods of washout; an adaptive one is settled when `settled`
     settled = not adaptive
-    qpos_index = 1 + built.joint_qpos_adr
-    qvel_index = 1 + model.nq + np.array([model.jnt_dofadr[model.joint(j).id] for j in JOINT_NAMES])
     with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
         period = 0
         state = init
@@ -698,78 +686,192 @@ def _run_periods(
             most = min(periods_per_chunk, washout + n_keep - period)
             if not settled:
                 most = min(most, max(1, MIN_ADAPTIVE_WASHOUT - period))
-            n_p = 1
-            while n_p < most and models_at(period + n_p) == models:
-                n_p += 1
+            n_p = _periods_alike(models_at, models, period, most)
             n_steps = n_p * steps_per_period
             step0 = period * steps_per_period
             t_steps = (step0 + steps_idx[:n_steps]) * dt
-            if command is None:
-                u = noise_model.control_sequence(morph, knots, t_steps)
-            else:
-                u = command(knots, t_steps)
-            control = u.reshape(u.shape[0], n_steps, 1)
-            if noise.moves_plate:
-                pos = np.broadcast_to(plate_pos, (nbatch, n_p, 3)).copy()
-                pos[..., 2] += heights[:, period : period + n_p]
-                pos = np.repeat(pos, steps_per_period, axis=1)  # (nbatch, n_steps, 3)
-                control = np.concatenate([np.broadcast_to(control, (nbatch, n_steps, 1)), pos], axis=2)
-            st, sd = state_buf[:, :n_steps], sens_buf[:, :n_steps]
-            if n_steps != chunk_steps:  # a sliced buffer is not contiguous: rollout needs whole arrays
-                st, sd = np.empty_like(st), np.empty_like(sd)
-            runner.rollout(
-                models,
-                datas,
-                state,
-                np.ascontiguousarray(control),
-                control_spec=int(control_spec),
-                state=st,
-                sensordata=sd,
-                nstep=n_steps,
-            )
+            control = disturbances.control(morph, command, t_steps, period, n_p, steps_per_period)
+            st, sd = _roll(runner, models, datas, state, control, disturbances.control_spec, buffers, n_steps)
             _check(built, st, step0 * dt, step0, n_states, datas)
             start, state = state, st[:, -1].copy()
             # Sample k of a period is the sensor reading at physics step k * substeps.
             samples = sd[:, ::sub].reshape(nbatch, n_p, spp, -1)
             first = max(0, washout - period)
-            sensed_steps = {}
-            for name, sensor in step_sensors.items():
-                # The kind's rows as a strided view: the sensor's clip makes the one copy.
-                sensed_steps[name], step_states[name] = noise_model.sense_force(
-                    sensor, sd[:, :, channel_rows(name)], step0, step_states[name]
-                )
+            sensed_steps = _sense_steps(step_sensors, step_states, sd, step0)
             if first < n_p:
-                dst = period + first - washout
-                kept = out[:, dst : dst + n_p - first]
-                kept[:] = raw_channels(morph, samples[:, first:])
-                for name, sensed_rows in sensed_steps.items():
-                    kept[..., in_record[name]] = sensed_rows.reshape(nbatch, n_p, spp, -1)[:, first:]
-                diag = _diagnostics(built, samples[:, first:])
-                diag["force_vertical_peak_N"] = _period_peaks(sd, n_p)[:, first:]
-                diag_parts.append(diag)
+                kept = out[:, period + first - washout : period + n_p - washout]
+                diag_parts.append(
+                    _keep_periods(built, morph, kept, samples, sd, sensed_steps, in_record, first)
+                )
             period += n_p
             if not settled and period >= MIN_ADAPTIVE_WASHOUT:
-                last = st[:, -steps_per_period:]
-                if period >= n_washout or washout_converged(
-                    start if n_p == 1 else st[:, -steps_per_period - 1],
-                    last,
-                    qpos_index,
-                    qvel_index,
-                    washout_tolerance,
+                # The strobe that starts the chunk's last period.
+                strobe = start if n_p == 1 else st[:, -steps_per_period - 1]
+                if period >= n_washout or _converged(
+                    built, strobe, st[:, -steps_per_period:], washout_tolerance
                 ):
                     settled, washout = True, period
-                    # The kept periods take the keys of periods n_washout, n_washout + 1, ...
-                    if knots is not None:
-                        knots = noise_model.MotorKnots(
-                            *(
-                                np.concatenate([k[:, : washout + 1], k[:, n_washout + 1 :]], axis=1)
-                                for k in knots
-                            )
-                        )
-                    if noise.moves_plate:
-                        heights = np.concatenate([heights[:, :washout], heights[:, n_washout:]], axis=1)
+                    disturbances = disturbances.keyed_as_full_washout(washout, n_washout)
     diag = {k: np.concatenate([d[k] for d in diag_parts], axis=1) for k in diag_parts[0]}
     return out, diag, washout
+
+
+def _roll(
+    runner: mj_rollout.Rollout,
+    models: list[mujoco.MjModel],
+    datas: list[mujoco.MjData],
+    state: np.ndarray,
+    control: np.ndarray,
+    control_spec: int,
+    buffers: tuple[np.ndarray, np.ndarray],
+    n_steps: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Roll ``state`` (nbatch, nstate) ``n_steps`` physics steps under ``control``; returns the
+    states and sensordata after each step, (nbatch, n_steps, nstate) and (nbatch, n_steps,
+    nsensordata), in ``buffers`` (a whole chunk's) where the chunk is whole."""
+    st, sd = buffers[0][:, :n_steps], buffers[1][:, :n_steps]
+    if n_steps != buffers[0].shape[1]:  # a sliced buffer is not contiguous: rollout needs whole arrays
+        st, sd = np.empty_like(st), np.empty_like(sd)
+    runner.rollout(
+        models,
+        datas,
+        state,
+        control,
+        control_spec=control_spec,
+        state=st,
+        sensordata=sd,
+        nstep=n_steps,
+    )
+    return st, sd
+
+
+def _sense_steps(
+    step_sensors: dict[str, noise_model.ForceSensor],
+    step_states: dict[str, noise_model.ForceSensorState],
+    sensordata: np.ndarray,
+    step0: int,
+) -> dict[str, np.ndarray]:
+    """Each step sensor's readings at f_s over a chunk whose physics steps start at ``step0``,
+    from its kind's rows of ``sensordata`` (nbatch, n_step, nsensordata); carries each one's
+    state on in ``step_states``."""
+    sensed = {}
+    for name, sensor in step_sensors.items():
+        # The kind's rows as a strided view: the sensor's clip makes the one copy.
+        sensed[name], step_states[name] = noise_model.sense_force(
+            sensor, sensordata[:, :, channel_rows(name)], step0, step_states[name]
+        )
+    return sensed
+
+
+def _converged(built: BuiltModel, start: np.ndarray, period: np.ndarray, tolerance: float) -> bool:
+    """:func:`washout_converged` on the joints of ``built``'s models."""
+    model = built.models[0]
+    qpos_index = 1 + built.joint_qpos_adr
+    qvel_index = 1 + model.nq + np.array([model.jnt_dofadr[model.joint(j).id] for j in JOINT_NAMES])
+    return washout_converged(start, period, qpos_index, qvel_index, tolerance)
+
+
+def _periods_alike(
+    models_at: Callable[[int], list[mujoco.MjModel]], models: list[mujoco.MjModel], period: int, most: int
+) -> int:
+    """How many periods from ``period`` on (at least 1, at most ``most``) run on ``models``."""
+    n_p = 1
+    while n_p < most and models_at(period + n_p) == models:
+        n_p += 1
+    return n_p
+
+
+def _keep_periods(
+    built: BuiltModel,
+    morph: Morphology,
+    kept: np.ndarray,
+    samples: np.ndarray,
+    sensordata: np.ndarray,
+    sensed_steps: dict[str, np.ndarray],
+    in_record: dict[str, slice],
+    first: int,
+) -> dict[str, np.ndarray]:
+    """Write a chunk's periods from ``first`` on into ``kept`` (nbatch, n_kept, T f_s, n_channel):
+    the raw channels of ``samples`` (nbatch, n_p, T f_s, nsensordata), with each step sensor's
+    kind (``sensed_steps``, its readings at f_s over the chunk) in its ``in_record`` columns; and
+    return their diagnostics, with the vertical force's peak per period from ``sensordata``
+    (nbatch, n_step, nsensordata) at every physics step."""
+    nbatch, n_p, spp = samples.shape[:3]
+    kept[:] = raw_channels(morph, samples[:, first:])
+    for name, sensed_rows in sensed_steps.items():
+        kept[..., in_record[name]] = sensed_rows.reshape(nbatch, n_p, spp, -1)[:, first:]
+    diag = _diagnostics(built, samples[:, first:])
+    diag["force_vertical_peak_N"] = _period_peaks(sensordata, n_p)[:, first:]
+    return diag
+
+
+@dataclass(frozen=True)
+class _Disturbances:
+    """What a run is driven with besides the models: the motor's jitter at each period boundary
+    (``knots``, None with noise off), and with a moving plate its height offset per period
+    (``heights_m`` (nbatch, n_period) [m], added to the plate's rest position ``plate_pos_m``);
+    ``control_spec`` the rollout's control vector, [u] or [u, x, y, z] with the plate's position."""
+
+    knots: noise_model.MotorKnots | None
+    heights_m: np.ndarray | None
+    plate_pos_m: np.ndarray | None
+    control_spec: int
+
+    @classmethod
+    def draw(
+        cls, morph: Morphology, model: mujoco.MjModel, classes: np.ndarray, states: np.ndarray, n_periods: int
+    ) -> _Disturbances:
+        """The disturbances of trajectories keyed ``classes`` x ``states`` (nbatch,) over ``n_periods``."""
+        noise = morph.noise
+        knots = None
+        if noise.enabled:
+            knots = noise_model.motor_knots(noise, classes.tolist(), states.tolist(), n_periods)
+        control_spec = mujoco.mjtState.mjSTATE_CTRL
+        if not noise.moves_plate:
+            return cls(knots, None, None, int(control_spec))
+        # The plate is a mocap body: its position is part of the control vector [u, x, y, z].
+        control_spec |= mujoco.mjtState.mjSTATE_MOCAP_POS
+        plate_pos = model.body("plate").pos.copy()
+        heights = noise_model.plate_offsets_m(noise, classes.tolist(), states.tolist(), n_periods)
+        return cls(knots, heights, plate_pos, int(control_spec))
+
+    def control(
+        self,
+        morph: Morphology,
+        command: Callable[[noise_model.MotorKnots | None, np.ndarray], np.ndarray] | None,
+        t_steps: np.ndarray,
+        period: int,
+        n_p: int,
+        steps_per_period: int,
+    ) -> np.ndarray:
+        """The control sequence (nbatch or 1, n_step, 1 or 4) of the ``n_p`` periods from ``period``
+        at the physics steps' times ``t_steps`` [s]: the motor command (eq. ``input``, or
+        ``command``), with a moving plate followed by the plate's position [m]."""
+        if command is None:
+            u = noise_model.control_sequence(morph, self.knots, t_steps)
+        else:
+            u = command(self.knots, t_steps)
+        n_steps = len(t_steps)
+        control = u.reshape(u.shape[0], n_steps, 1)
+        if self.heights_m is not None and self.plate_pos_m is not None:
+            nbatch = self.heights_m.shape[0]
+            pos = np.broadcast_to(self.plate_pos_m, (nbatch, n_p, 3)).copy()
+            pos[..., 2] += self.heights_m[:, period : period + n_p]
+            pos = np.repeat(pos, steps_per_period, axis=1)  # (nbatch, n_steps, 3)
+            control = np.concatenate([np.broadcast_to(control, (nbatch, n_steps, 1)), pos], axis=2)
+        return np.ascontiguousarray(control)
+
+    def keyed_as_full_washout(self, washout: int, n_washout: int) -> _Disturbances:
+        """After a washout of ``washout`` periods: the kept periods take the keys of periods
+        ``n_washout``, ``n_washout + 1``, ... (the motor's knots from the washout's last one on)."""
+        knots, heights = self.knots, self.heights_m
+        if knots is not None:
+            knots = noise_model.MotorKnots(
+                *(np.concatenate([k[:, : washout + 1], k[:, n_washout + 1 :]], axis=1) for k in knots)
+            )
+        if heights is not None:
+            heights = np.concatenate([heights[:, :washout], heights[:, n_washout:]], axis=1)
+        return replace(self, knots=knots, heights_m=heights)
 
 
 @dataclass(frozen=True)
