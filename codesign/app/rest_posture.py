@@ -116,12 +116,6 @@ def _joints(stop: np.ndarray) -> str:
 
 def markdown(t: RestTable, command: str) -> str:
     """The page: how it was made, the stops per S level and case, and the angles per joint."""
-    header = "| S [Nm/rad] | " + " | ".join(c.label for c in t.cases) + " |"
-    rule = "|---" * (len(t.cases) + 1) + "|"
-    rows = []
-    for i, s in enumerate(t.levels):
-        cells = [f"{_joints(t.stop[c, i])}; C18 {t.angle_deg[c, i, -1]:.1f}" for c in range(len(t.cases))]
-        rows.append(f"| {s:.3g} | " + " | ".join(cells) + " |")
     stops = {c.label: int((t.stop[k] != 0).any(axis=1).sum()) for k, c in enumerate(t.cases)}
     masses = "; ".join(
         f"{c.label}: vertebra {1e3 * m:.1f} g, head {1e3 * h:.0f} g, gravity torque at C18 {g:.2f} Nm"
@@ -151,9 +145,7 @@ def markdown(t: RestTable, command: str) -> str:
         "Each cell: the joints on a stop ((-) ventral, the head down; (+) dorsal) and C18's angle "
         "[deg]; the limiters are at +-25 deg.",
         "",
-        header,
-        rule,
-        *rows,
+        *_stop_table(t),
         "",
         "Designs with a joint on a stop: "
         + ", ".join(f"{k}: {v} of {len(t.levels)}" for k, v in stops.items())
@@ -165,20 +157,33 @@ def markdown(t: RestTable, command: str) -> str:
         "and the joints above take part of the flexion.",
     ]
     for k, c in enumerate(t.cases):
-        if "as built" not in c.label:
-            continue
-        lines += [
-            "",
-            f"## Joint angles at rest [deg]: {c.label}",
-            "",
-            "| S [Nm/rad] | " + " | ".join(JOINT_NAMES) + " |",
-            "|---" * (len(JOINT_NAMES) + 1) + "|",
-            *(
-                f"| {s:.3g} | " + " | ".join(f"{a:.1f}" for a in t.angle_deg[k, i]) + " |"
-                for i, s in enumerate(t.levels)
-            ),
-        ]
+        if "as built" in c.label:
+            lines += ["", f"## Joint angles at rest [deg]: {c.label}", "", *_angle_table(t, k)]
     return "\n".join(lines) + "\n"
+
+
+def _stop_table(t: RestTable) -> list[str]:
+    """The table of the joints on a stop and C18's angle [deg]: a row per S level, a column per case."""
+    rows = [
+        "| S [Nm/rad] | " + " | ".join(c.label for c in t.cases) + " |",
+        "|---" * (len(t.cases) + 1) + "|",
+    ]
+    for i, s in enumerate(t.levels):
+        cells = [f"{_joints(t.stop[c, i])}; C18 {t.angle_deg[c, i, -1]:.1f}" for c in range(len(t.cases))]
+        rows.append(f"| {s:.3g} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def _angle_table(t: RestTable, case: int) -> list[str]:
+    """The table of case ``case``'s joint angles at rest [deg]: a row per S level, a column per joint."""
+    return [
+        "| S [Nm/rad] | " + " | ".join(JOINT_NAMES) + " |",
+        "|---" * (len(JOINT_NAMES) + 1) + "|",
+        *(
+            f"| {s:.3g} | " + " | ".join(f"{a:.1f}" for a in t.angle_deg[case, i]) + " |"
+            for i, s in enumerate(t.levels)
+        ),
+    ]
 
 
 def main(argv: list[str] | None = None) -> int:
