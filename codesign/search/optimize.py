@@ -513,35 +513,9 @@ def run_worker(
         if used_up(trials):
             s.stop()
 
-    # Trials RUNNING when the budget looks used up may belong to a dead worker (kill -9): wait
-    # until they finish or their heartbeat lapses (then they are failed, retried and run here).
-    # Trials of live workers keep their heartbeat; after one grace period they are left to them.
-    # A trial whose worker on this machine has ended is retried at once (retry_orphans).
-    heartbeat, grace = heartbeat_s(), grace_s()
-    deadline = None
     with _quiet_failures() as quiet:
         try:
-            while True:
-                retry_orphans(ostudy)
-                trials = ostudy.get_trials(deepcopy=False)
-                if not used_up(trials):
-                    with signals.held():  # let through only inside a trial: it is queued again
-                        ostudy.optimize(
-                            objective,
-                            callbacks=[stop_at_budget, *callbacks],
-                            catch=(CodesignError,),
-                            gc_after_trial=False,
-                        )
-                    deadline = None
-                    continue
-                if not any(t.state == TrialState.RUNNING for t in trials):
-                    break
-                if deadline is None:
-                    deadline = time.monotonic() + grace + heartbeat
-                if time.monotonic() > deadline:
-                    break
-                time.sleep(1.0)
-                optuna.storages.fail_stale_trials(ostudy)
+            _optimize_to_budget(ostudy, objective, used_up, [stop_at_budget, *callbacks], signals)
         except KeyboardInterrupt:
             # A trial this process left open (a second signal cut its retry short, or outside
             # the main thread nothing is held) is queued again too.
@@ -549,6 +523,40 @@ def run_worker(
                 retry_orphans(ostudy, ended={os.getpid()})
             raise
     return done_here
+
+
+def _optimize_to_budget(
+    ostudy: optuna.Study,
+    objective: Callable[[optuna.Trial], list[float] | float],
+    used_up: Callable[[list[FrozenTrial]], bool],
+    callbacks: list[Callable[[optuna.Study, FrozenTrial], None]],
+    signals: _SignalsInTrials,
+) -> None:
+    """Run Optuna's loop on ``objective`` (with ``callbacks``) until ``used_up`` says the budget
+    is, then until no trial is RUNNING or a heartbeat and a grace period have passed.
+
+    Trials RUNNING when the budget looks used up may belong to a dead worker (kill -9): wait
+    until they finish or their heartbeat lapses (then they are failed, retried and run here).
+    Trials of live workers keep their heartbeat; after one grace period they are left to them.
+    A trial whose worker on this machine has ended is retried at once (retry_orphans)."""
+    heartbeat, grace = heartbeat_s(), grace_s()
+    deadline = None
+    while True:
+        retry_orphans(ostudy)
+        trials = ostudy.get_trials(deepcopy=False)
+        if not used_up(trials):
+            with signals.held():  # let through only inside a trial: it is queued again
+                ostudy.optimize(objective, callbacks=callbacks, catch=(CodesignError,), gc_after_trial=False)
+            deadline = None
+            continue
+        if not any(t.state == TrialState.RUNNING for t in trials):
+            break
+        if deadline is None:
+            deadline = time.monotonic() + grace + heartbeat
+        if time.monotonic() > deadline:
+            break
+        time.sleep(1.0)
+        optuna.storages.fail_stale_trials(ostudy)
 
 
 @contextmanager

@@ -338,19 +338,7 @@ def _parameter(
         if key not in allowed:
             raise _fail(source, f"{where}.{key}", table[key], f"unknown key; allowed: {', '.join(allowed)}")
     if "presets" in table:
-        presets = table["presets"]
-        if not isinstance(presets, Mapping) or not presets:
-            raise _fail(source, f"{where}.presets", presets, "expected a table of named spec tables")
-        for key in table:
-            if key not in ("name", "presets"):
-                raise _fail(source, f"{where}.{key}", table[key], "not allowed with presets; allowed: name")
-        for pname, ptable in presets.items():
-            if not isinstance(ptable, Mapping):
-                raise _fail(source, f"{where}.presets.{pname}", ptable, "expected a table of spec fields")
-        name = table.get("name")
-        if not isinstance(name, str) or not name:
-            raise _fail(source, f"{where}.name", name, "a preset parameter needs a name")
-        return Parameter(name, "", "categorical", choices=tuple(presets), presets=dict(presets))
+        return _preset_parameter(source, where, table)
     path = table.get("path")
     if space == "parts" and (not isinstance(path, str) or not path):
         raise _fail(
@@ -380,6 +368,32 @@ def _parameter(
         if not isinstance(choices, list) or not choices:
             raise _fail(source, f"{where}.choices", choices, "expected a non-empty list")
         return Parameter(name, path, kind, choices=tuple(choices), values=tuple(values))
+    low, high = _numeric_range(source, where, table, values, log)
+    return Parameter(name, path, kind, low, high, log, levels=levels, values=tuple(values))
+
+
+def _preset_parameter(source: str, where: str, table: Mapping[str, Any]) -> Parameter:
+    """A categorical parameter whose choices are named tables of spec fields (``presets``)."""
+    presets = table["presets"]
+    if not isinstance(presets, Mapping) or not presets:
+        raise _fail(source, f"{where}.presets", presets, "expected a table of named spec tables")
+    for key in table:
+        if key not in ("name", "presets"):
+            raise _fail(source, f"{where}.{key}", table[key], "not allowed with presets; allowed: name")
+    for pname, ptable in presets.items():
+        if not isinstance(ptable, Mapping):
+            raise _fail(source, f"{where}.presets.{pname}", ptable, "expected a table of spec fields")
+    name = table.get("name")
+    if not isinstance(name, str) or not name:
+        raise _fail(source, f"{where}.name", name, "a preset parameter needs a name")
+    return Parameter(name, "", "categorical", choices=tuple(presets), presets=dict(presets))
+
+
+def _numeric_range(
+    source: str, where: str, table: Mapping[str, Any], values: list[Any], log: bool
+) -> tuple[float, float]:
+    """A float or int parameter's ``low`` and ``high``; a grid of numeric ``values`` without
+    them spans the values' own range."""
     low, high = table.get("low"), table.get("high")
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
     if values and numeric and low is None and high is None:
@@ -393,7 +407,7 @@ def _parameter(
         raise _fail(source, f"{where}.low", low, f"expected low < high = {high}")
     if log and low <= 0:
         raise _fail(source, f"{where}.low", low, "expected low > 0 on a log scale")
-    return Parameter(name, path, kind, low, high, log, levels=levels, values=tuple(values))
+    return low, high
 
 
 def _table_list(source: str, data: Mapping[str, Any], key: str) -> list[Any]:
