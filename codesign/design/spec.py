@@ -899,19 +899,7 @@ def _joints(r: _Reader) -> Viscoelasticity:
     layout = r.string("layout", layouts)
     friction = r.per_joint("friction_Nm", nonnegative=True, high=MAX_JOINT_FRICTION_NM, unit="Nm")
     if layout in ("uniform", "per_joint"):
-        if "regions" in r.table:
-            raise r.fail("regions", r.table["regions"], f"not allowed with layout {layout!r}")
-        stiff = r.per_joint(
-            "stiffness_Nm_per_rad", positive=True, high=MAX_JOINT_STIFFNESS_NM_PER_RAD, unit="Nm/rad"
-        )
-        damp = r.per_joint(
-            "damping_Nms_per_rad", positive=True, high=MAX_JOINT_DAMPING_NMS_PER_RAD, unit="Nms/rad"
-        )
-        if layout == "uniform" and (len(set(stiff)) > 1 or len(set(damp)) > 1):
-            raise r.fail("layout", layout, 'per-joint lists need layout = "per_joint"')
-        regions = REGION_LAYOUTS["uniform"] if layout == "uniform" else {n: (n,) for n in JOINT_NAMES}
-        return Viscoelasticity(stiff, damp, layout, regions, friction)
-
+        return _joints_without_regions(r, layout, friction)
     for key in ("stiffness_Nm_per_rad", "damping_Nms_per_rad"):
         # Defaults sit at the top level; with regions the values belong to the regions.
         if key in r.given:
@@ -920,22 +908,52 @@ def _joints(r: _Reader) -> Viscoelasticity:
         raise r.fail("regions", None, f"layout {layout!r} needs [joints.regions.<name>] tables")
     regions_r = _Reader(r.source, f"{r.path}.regions", r.table["regions"])
     if layout in REGION_LAYOUTS:
-        expected = REGION_LAYOUTS[layout]
-        for name in regions_r.table:
-            if name not in expected:
-                raise regions_r.fail(
-                    name,
-                    regions_r.table[name],
-                    f"unknown region for layout {layout!r}; allowed: {', '.join(expected)}",
-                )
-        for name in expected:
-            if name not in regions_r.table:
-                raise regions_r.fail(name, None, f"layout {layout!r} needs region {name!r}")
+        _check_region_names(regions_r, layout)
+    region_joints, readers = _region_readers(regions_r, layout)
+    owner = _region_of_each_joint(regions_r, region_joints, readers)
+    values = _region_values(readers)
+    stiff = tuple(values["stiffness"][owner[j]] for j in JOINT_NAMES)
+    damp = tuple(values["damping"][owner[j]] for j in JOINT_NAMES)
+    return Viscoelasticity(stiff, damp, layout, dict(region_joints), friction)
 
+
+def _joints_without_regions(r: _Reader, layout: str, friction: tuple[float, ...]) -> Viscoelasticity:
+    """The joints of layout ``uniform`` (one value each) or ``per_joint`` (one per joint or a list)."""
+    if "regions" in r.table:
+        raise r.fail("regions", r.table["regions"], f"not allowed with layout {layout!r}")
+    stiff = r.per_joint(
+        "stiffness_Nm_per_rad", positive=True, high=MAX_JOINT_STIFFNESS_NM_PER_RAD, unit="Nm/rad"
+    )
+    damp = r.per_joint(
+        "damping_Nms_per_rad", positive=True, high=MAX_JOINT_DAMPING_NMS_PER_RAD, unit="Nms/rad"
+    )
+    if layout == "uniform" and (len(set(stiff)) > 1 or len(set(damp)) > 1):
+        raise r.fail("layout", layout, 'per-joint lists need layout = "per_joint"')
+    regions = REGION_LAYOUTS["uniform"] if layout == "uniform" else {n: (n,) for n in JOINT_NAMES}
+    return Viscoelasticity(stiff, damp, layout, regions, friction)
+
+
+def _check_region_names(regions_r: _Reader, layout: str) -> None:
+    """A named layout's regions (``REGION_LAYOUTS``): each of them given, no other."""
+    expected = REGION_LAYOUTS[layout]
+    for name in regions_r.table:
+        if name not in expected:
+            raise regions_r.fail(
+                name,
+                regions_r.table[name],
+                f"unknown region for layout {layout!r}; allowed: {', '.join(expected)}",
+            )
+    for name in expected:
+        if name not in regions_r.table:
+            raise regions_r.fail(name, None, f"layout {layout!r} needs region {name!r}")
+
+
+def _region_readers(regions_r: _Reader, layout: str) -> tuple[dict[str, tuple[str, ...]], dict[str, _Reader]]:
+    """Each region's joints (given, or the named layout's) and a reader of its table."""
     region_joints: dict[str, tuple[str, ...]] = {}
     readers: dict[str, _Reader] = {}
     for name, table in regions_r.table.items():
-        rr = _Reader(r.source, f"{regions_r.path}.{name}", table)
+        rr = _Reader(regions_r.source, f"{regions_r.path}.{name}", table)
         rr.check_keys(
             [
                 "joints",
@@ -953,8 +971,13 @@ def _joints(r: _Reader) -> Viscoelasticity:
         else:
             raise rr.fail("joints", None, 'a custom region needs its joints, e.g. "C2-C5"')
         readers[name] = rr
+    return region_joints, readers
 
-    # The regions must partition the 17 joints.
+
+def _region_of_each_joint(
+    regions_r: _Reader, region_joints: dict[str, tuple[str, ...]], readers: dict[str, _Reader]
+) -> dict[str, str]:
+    """The region of each joint; the regions must partition the 17 joints."""
     owner: dict[str, str] = {}
     for name, joints in region_joints.items():
         for j in joints:
@@ -968,13 +991,17 @@ def _joints(r: _Reader) -> Viscoelasticity:
     missing = [j for j in JOINT_NAMES if j not in owner]
     if missing:
         raise SpecError(
-            r.source,
+            regions_r.source,
             regions_r.path,
             sorted(region_joints),
             f"regions must partition C2 ... C18; no region holds {', '.join(missing)}",
         )
+    return owner
 
-    # Each quantity: absolute, or a ratio of another region's absolute value.
+
+def _region_values(readers: dict[str, _Reader]) -> dict[str, dict[str, float]]:
+    """Each quantity's value per region (``values[q][region]``, in the unit of ``_JOINT_BOUNDS``):
+    absolute, or a ratio of another region's absolute value (ratios do not chain)."""
     values: dict[str, dict[str, float]] = {q: {} for q, _ in _QUANTITIES}
     ratios: dict[str, dict[str, tuple[float, str]]] = {q: {} for q, _ in _QUANTITIES}
     for name, rr in readers.items():
@@ -1011,9 +1038,7 @@ def _joints(r: _Reader) -> Viscoelasticity:
                 raise readers[name].fail(
                     f"{q}_ratio", ratio, f"expected {q}_ratio x region {base!r}'s {key} <= {high:g} [{unit}]"
                 )
-    stiff = tuple(values["stiffness"][owner[j]] for j in JOINT_NAMES)
-    damp = tuple(values["damping"][owner[j]] for j in JOINT_NAMES)
-    return Viscoelasticity(stiff, damp, layout, dict(region_joints), friction)
+    return values
 
 
 def _ligaments(r: _Reader) -> Ligaments:
