@@ -420,9 +420,7 @@ def fit_node_sets(
     intercepts = np.empty((n_model, n_class)) if return_coef else None
     n_iter = np.zeros(n_model, dtype=np.int64)
 
-    kernel: FloatArray | None = None  # x x^T over the nodes in `current` (kernel route)
-    kernel_test: FloatArray | None = None  # x_test x^T over the same nodes
-    current: set[int] = set()
+    bases = _NodeSetBases(xs, xs_test)
     prev_scores: FloatArray | None = None  # training scores without intercept, (n_train, K)
     prev_b: FloatArray | None = None
     for i, nodes in enumerate(node_sets):
@@ -430,33 +428,9 @@ def fit_node_sets(
         # The features of this node set, copied out of the bank only where they are used: the
         # primal route, the first kernel and the coefficients (the kernel updates do without).
         x: FloatArray | None = None
-        if d <= n_train or kernel is None or return_coef:
+        if d <= n_train or bases.kernel is None or return_coef:
             x = xs[:, nodes, :].reshape(n_train, d)
-        if d <= n_train:
-            assert x is not None
-            x_test = None if xs_test is None else xs_test[:, nodes, :].reshape(-1, d)
-            z, lam, v, q_scaled = orthogonal_basis(x)
-            assert v is not None  # the primal route
-            z_test = None if x_test is None else x_test @ v
-            kernel = kernel_test = None
-        else:
-            wanted = {int(k) for k in nodes}
-            if kernel is None:
-                assert x is not None
-                kernel = x @ x.T
-                kernel_test = None if xs_test is None else xs_test[:, nodes, :].reshape(-1, d) @ x.T
-            else:  # low-rank updates by the nodes that enter and leave
-                for moved, sign in ((sorted(wanted - current), 1.0), (sorted(current - wanted), -1.0)):
-                    if not moved:
-                        continue
-                    block = _node_block(xs, moved)
-                    kernel += sign * (block @ block.T)
-                    if kernel_test is not None and xs_test is not None:
-                        kernel_test += sign * (_node_block(xs_test, moved) @ block.T)
-            current = wanted
-            z, lam, v, q_scaled = kernel_basis(kernel)
-            assert q_scaled is not None  # the kernel route
-            z_test = None if kernel_test is None else kernel_test @ q_scaled
+        z, lam, v, q_scaled, z_test = bases.basis(nodes, x)
         # Warm start: the coefficients whose training scores are closest (least squares) to
         # the previous model's; exact when the node set only grew.
         w0 = None if prev_scores is None else (z.T @ prev_scores) / lam[:, None]
@@ -494,6 +468,58 @@ def fit_node_sets(
         scale,
         n_iter,
     )
+
+
+class _NodeSetBases:
+    """The orthogonal basis of each node set of :func:`fit_node_sets` in turn, with the test
+    trials' coordinates in it, from the standardized banks ``xs`` ``(n_train, n_node,
+    n_channel)`` and ``xs_test`` ``(n_test, n_node, n_channel)`` (or None).
+
+    A node set of at most ``n_train`` features takes the primal route (:func:`orthogonal_basis`);
+    a wider one the kernel route (:func:`kernel_basis`), whose kernel ``x x^T`` (and test kernel
+    ``x_test x^T``) over the nodes in ``current`` carries over to the next wide node set and is
+    updated by the nodes that enter and leave."""
+
+    def __init__(self, xs: FloatArray, xs_test: FloatArray | None) -> None:
+        self.xs, self.xs_test = xs, xs_test
+        self.kernel: FloatArray | None = None
+        self.kernel_test: FloatArray | None = None
+        self.current: set[int] = set()
+
+    def basis(
+        self, nodes: IntArray, x: FloatArray | None
+    ) -> tuple[FloatArray, FloatArray, FloatArray | None, FloatArray | None, FloatArray | None]:
+        """``(z, lam, v, q_scaled, z_test)`` of :func:`orthogonal_basis` for ``nodes``, and the
+        test coordinates (None without test trials); ``x`` the node set's features ``(n_train,
+        d)``, needed on the primal route and for a first kernel (else None)."""
+        xs, xs_test = self.xs, self.xs_test
+        n_train, _, n_channel = xs.shape
+        d = nodes.size * n_channel
+        if d <= n_train:
+            assert x is not None
+            x_test = None if xs_test is None else xs_test[:, nodes, :].reshape(-1, d)
+            z, lam, v, q_scaled = orthogonal_basis(x)
+            assert v is not None  # the primal route
+            self.kernel = self.kernel_test = None
+            return z, lam, v, q_scaled, None if x_test is None else x_test @ v
+        wanted = {int(k) for k in nodes}
+        if self.kernel is None:
+            assert x is not None
+            self.kernel = x @ x.T
+            self.kernel_test = None if xs_test is None else xs_test[:, nodes, :].reshape(-1, d) @ x.T
+        else:  # low-rank updates by the nodes that enter and leave
+            for moved, sign in ((sorted(wanted - self.current), 1.0), (sorted(self.current - wanted), -1.0)):
+                if not moved:
+                    continue
+                block = _node_block(xs, moved)
+                self.kernel += sign * (block @ block.T)
+                if self.kernel_test is not None and xs_test is not None:
+                    self.kernel_test += sign * (_node_block(xs_test, moved) @ block.T)
+        self.current = wanted
+        z, lam, v, q_scaled = kernel_basis(self.kernel)
+        assert q_scaled is not None  # the kernel route
+        z_test = None if self.kernel_test is None else self.kernel_test @ q_scaled
+        return z, lam, v, q_scaled, z_test
 
 
 def _node_block(xs: FloatArray, nodes: list[int]) -> FloatArray:
