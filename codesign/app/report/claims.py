@@ -477,15 +477,7 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
         return _missing(5, ["bodies (flex and rigid at the rapid input)"])
     chance = _a(flex, CHANCE)
     hm_f, hm_r = _a(flex, HM), _a(rigid, HM)
-    grid_flex = grid_rigid = float("nan")
-    if grid is not None:
-        rows = grid.where(period=MAIN_PERIOD_S, amplitude=MAIN_AMPLITUDE_DEG)
-        f = [_a(r, HM) for r in rows if r.params["stiffness"] < RIGID_STIFFNESS]
-        g = [_a(r, HM) for r in rows if r.params["stiffness"] >= RIGID_STIFFNESS]
-        grid_flex, grid_rigid = (
-            float(np.mean(f)) if f else float("nan"),
-            float(np.mean(g)) if g else float("nan"),
-        )
+    grid_flex, grid_rigid = _grid_mean_hm(grid) if grid is not None else (float("nan"), float("nan"))
     dur_c = dur_k = float("nan")
     if flex.series:
         d = _mean_silhouette(flex)
@@ -504,7 +496,46 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
         f"cranial per-joint HM flex {head_f:.3f} vs rigid {head_r:.3f}": dur_c - dur_k >= MARGIN
         and head_f > head_r,
     }
-    bodies_table = [
+    fig: dict[str, Any] = {"joints": list(JOINT_NAMES), "flex_per_joint_hm": pj_f, "rigid_per_joint_hm": pj_r}
+    if grid is not None:
+        fig["hm_map"] = _cell_map(grid, HM, MAIN_PERIOD_S, MAIN_AMPLITUDE_DEG)
+    fig["curves"] = _accuracy_curves(bodies)
+    fig["chance"] = chance
+    if flex.series and rigid.series:
+        fig["flex_silhouette_joints"] = flex.series["silhouette_joints"].tolist()
+        fig["rigid_silhouette_joints"] = rigid.series["silhouette_joints"].tolist()
+        fig["time_s"] = flex.series["sample_time_s"].tolist()
+    return _made(
+        5,
+        checks,
+        {
+            "chance": _r(chance),
+            "bodies": _bodies_table(bodies),
+            "grid_mean_hm_flexible": _r(grid_flex),
+            "grid_mean_hm_rigid": _r(grid_rigid),
+            "flex_cranial_mean_silhouette": _r(dur_c),
+            "flex_caudal_mean_silhouette": _r(dur_k),
+            "cranial_per_joint_hm_flex": _r(head_f),
+            "cranial_per_joint_hm_rigid": _r(head_r),
+        },
+        fig,
+        tuple(s.name for s in (bodies, grid) if s is not None),
+    )
+
+
+def _grid_mean_hm(grid: StudyResults) -> tuple[float, float]:
+    """The input grid's mean HM at A = 90 deg, T = 1 s of the flexible designs (S < 2.77 Nm/rad)
+    and of the rigid ones (S >= 2.77); NaN where there is none."""
+    rows = grid.where(period=MAIN_PERIOD_S, amplitude=MAIN_AMPLITUDE_DEG)
+    f = [_a(r, HM) for r in rows if r.params["stiffness"] < RIGID_STIFFNESS]
+    g = [_a(r, HM) for r in rows if r.params["stiffness"] >= RIGID_STIFFNESS]
+    return float(np.mean(f)) if f else float("nan"), float(np.mean(g)) if g else float("nan")
+
+
+def _bodies_table(bodies: StudyResults) -> list[dict[str, Any]]:
+    """Each body and input of the bodies study: HM (also before contact), LP, the collision time
+    [s] and the share of the memory window in contact."""
+    return [
         {
             "body": r.params.get("body"),
             "input": r.params.get("input"),
@@ -516,16 +547,17 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
         }
         for r in bodies.rows
     ]
-    fig: dict[str, Any] = {"joints": list(JOINT_NAMES), "flex_per_joint_hm": pj_f, "rigid_per_joint_hm": pj_r}
-    if grid is not None:
-        fig["hm_map"] = _cell_map(grid, HM, MAIN_PERIOD_S, MAIN_AMPLITUDE_DEG)
-    # Accuracy curves (the paper's figure 5(a)): flex and rigid at the rapid and the slow input.
-    fig["curves"] = []
+
+
+def _accuracy_curves(bodies: StudyResults) -> list[dict[str, Any]]:
+    """The accuracy curves (the paper's figure 5(a)) of the flex and the rigid body at each input,
+    over the phase of the period, with the collision's phase."""
+    curves = []
     for r in bodies.rows:
         if r.series and r.params.get("body") in ("flex", "rigid"):
             t = r.series["sample_time_s"].astype(float)
             period = float(t[-1] + t[1])  # n_sample / f_s [s]
-            fig["curves"].append(
+            curves.append(
                 {
                     "label": f"{r.params.get('body')}, {r.params.get('input')}",
                     "phase": (r.series["time_s"] / period).tolist(),
@@ -533,27 +565,7 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
                     "collision_phase": _a(r, COLLISION_TIME) / period,
                 }
             )
-    fig["chance"] = chance
-    if flex.series and rigid.series:
-        fig["flex_silhouette_joints"] = flex.series["silhouette_joints"].tolist()
-        fig["rigid_silhouette_joints"] = rigid.series["silhouette_joints"].tolist()
-        fig["time_s"] = flex.series["sample_time_s"].tolist()
-    return _made(
-        5,
-        checks,
-        {
-            "chance": _r(chance),
-            "bodies": bodies_table,
-            "grid_mean_hm_flexible": _r(grid_flex),
-            "grid_mean_hm_rigid": _r(grid_rigid),
-            "flex_cranial_mean_silhouette": _r(dur_c),
-            "flex_caudal_mean_silhouette": _r(dur_k),
-            "cranial_per_joint_hm_flex": _r(head_f),
-            "cranial_per_joint_hm_rigid": _r(head_r),
-        },
-        fig,
-        tuple(s.name for s in (bodies, grid) if s is not None),
-    )
+    return curves
 
 
 # --------------------------------------------------------------------------- claim 6: heterogeneity
@@ -579,57 +591,7 @@ def claim_6(two: StudyResults | None, three: StudyResults | None) -> Claim:
     evidence: dict[str, Any] = {}
     fig: dict[str, Any] = {}
     if two is not None:
-        rows = two.rows
-        best = max(rows, key=lambda r: _a(r, HM))
-        uni = [r for r in rows if _uniform_ratios(r)]
-        best_u = max(uni, key=lambda r: _a(r, HM)) if uni else None
-        hm_b = _a(best, HM)
-        hm_u = _a(best_u, HM) if best_u else float("nan")
-        d_b = best.params["caudal_damping"]
-        d_u = best_u.params["caudal_damping"] if best_u else float("nan")
-        sr = best.params["cranial_stiffness_ratio"]
-        checks[f"best HM {hm_b:.3f} at cranial stiffness ratio {sr} (< 1)"] = sr < 1
-        checks[f"best heterogeneous HM {hm_b:.3f} above best uniform {hm_u:.3f}"] = hm_b - hm_u >= _margin(
-            best, best_u, HM
-        )
-        checks[f"at caudal damping {d_b} >= uniform best's {d_u} Nms/rad"] = d_b >= d_u
-        per_d = []
-        for d in two.values("caudal_damping"):
-            rr = two.where(caudal_damping=d)
-            u = [r for r in rr if _uniform_ratios(r)]
-            top = max(rr, key=lambda r: _a(r, HM))
-            per_d.append(
-                {
-                    "caudal_damping_Nms_per_rad": d,
-                    "best_hm": _r(_a(top, HM)),
-                    "best_stiffness_ratio": top.params["cranial_stiffness_ratio"],
-                    "best_damping_ratio": top.params["cranial_damping_ratio"],
-                    "uniform_hm": _r(_a(u[0], HM)) if u else None,
-                }
-            )
-        evidence["two_region"] = {
-            "best": {**best.params, "hm": _r(hm_b), "lp": _r(_a(best, LP))},
-            "best_uniform": {**best_u.params, "hm": _r(hm_u)} if best_u else None,
-            "by_caudal_damping": per_d,
-        }
-        sr_v, dr_v = two.values("cranial_stiffness_ratio"), two.values("cranial_damping_ratio")
-        z = np.full((len(sr_v), len(dr_v)), np.nan)
-        shown_d = (
-            PAPER_DAMPING if two.where(caudal_damping=PAPER_DAMPING) else two.values("caudal_damping")[0]
-        )
-        for r in two.where(caudal_damping=shown_d):
-            z[
-                sr_v.index(r.params["cranial_stiffness_ratio"]), dr_v.index(r.params["cranial_damping_ratio"])
-            ] = _a(r, HM)
-        caudal = (two.base or {}).get("joints", {}).get("regions", {}).get("caudal", {})
-        fig["two_region"] = {
-            "caudal_damping": shown_d,
-            "caudal_stiffness": caudal.get("stiffness_Nm_per_rad"),
-            "stiffness_ratio": sr_v,
-            "damping_ratio": dr_v,
-            "hm": z.tolist(),
-            "by_caudal_damping": per_d,
-        }
+        checks, evidence["two_region"], fig["two_region"] = _two_region(two)
     if three is not None:
         by: dict[str, dict[str, float]] = {}
         for r in three.rows:
@@ -652,6 +614,69 @@ def claim_6(two: StudyResults | None, three: StudyResults | None) -> Claim:
         fig,
         tuple(s.name for s in (two, three) if s is not None),
     )
+
+
+def _two_region(two: StudyResults) -> tuple[dict[str, bool], dict[str, Any], dict[str, Any]]:
+    """Claim 6's checks (a) to (c) on the two-region study, their evidence and the figure's data
+    (HM over the cranial ratios at the paper's caudal damping, else the first)."""
+    rows = two.rows
+    best = max(rows, key=lambda r: _a(r, HM))
+    uni = [r for r in rows if _uniform_ratios(r)]
+    best_u = max(uni, key=lambda r: _a(r, HM)) if uni else None
+    hm_b = _a(best, HM)
+    hm_u = _a(best_u, HM) if best_u else float("nan")
+    d_b = best.params["caudal_damping"]
+    d_u = best_u.params["caudal_damping"] if best_u else float("nan")
+    sr = best.params["cranial_stiffness_ratio"]
+    checks = {
+        f"best HM {hm_b:.3f} at cranial stiffness ratio {sr} (< 1)": sr < 1,
+        f"best heterogeneous HM {hm_b:.3f} above best uniform {hm_u:.3f}": hm_b - hm_u
+        >= _margin(best, best_u, HM),
+        f"at caudal damping {d_b} >= uniform best's {d_u} Nms/rad": d_b >= d_u,
+    }
+    per_d = _best_by_caudal_damping(two)
+    evidence = {
+        "best": {**best.params, "hm": _r(hm_b), "lp": _r(_a(best, LP))},
+        "best_uniform": {**best_u.params, "hm": _r(hm_u)} if best_u else None,
+        "by_caudal_damping": per_d,
+    }
+    sr_v, dr_v = two.values("cranial_stiffness_ratio"), two.values("cranial_damping_ratio")
+    z = np.full((len(sr_v), len(dr_v)), np.nan)
+    shown_d = PAPER_DAMPING if two.where(caudal_damping=PAPER_DAMPING) else two.values("caudal_damping")[0]
+    for r in two.where(caudal_damping=shown_d):
+        z[sr_v.index(r.params["cranial_stiffness_ratio"]), dr_v.index(r.params["cranial_damping_ratio"])] = (
+            _a(r, HM)
+        )
+    caudal = (two.base or {}).get("joints", {}).get("regions", {}).get("caudal", {})
+    fig = {
+        "caudal_damping": shown_d,
+        "caudal_stiffness": caudal.get("stiffness_Nm_per_rad"),
+        "stiffness_ratio": sr_v,
+        "damping_ratio": dr_v,
+        "hm": z.tolist(),
+        "by_caudal_damping": per_d,
+    }
+    return checks, evidence, fig
+
+
+def _best_by_caudal_damping(two: StudyResults) -> list[dict[str, Any]]:
+    """At each caudal damping of the two-region study: the best HM, its cranial ratios, and the
+    uniform body's HM there."""
+    per_d = []
+    for d in two.values("caudal_damping"):
+        rr = two.where(caudal_damping=d)
+        u = [r for r in rr if _uniform_ratios(r)]
+        top = max(rr, key=lambda r: _a(r, HM))
+        per_d.append(
+            {
+                "caudal_damping_Nms_per_rad": d,
+                "best_hm": _r(_a(top, HM)),
+                "best_stiffness_ratio": top.params["cranial_stiffness_ratio"],
+                "best_damping_ratio": top.params["cranial_damping_ratio"],
+                "uniform_hm": _r(_a(u[0], HM)) if u else None,
+            }
+        )
+    return per_d
 
 
 # --------------------------------------------------------------------------- claim 7: ligaments

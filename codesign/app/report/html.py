@@ -158,9 +158,36 @@ def _html(
     notes: list[dict[str, Any]],
     command: str,
 ) -> str:
+    """The report page: how the claims are measured, the verdicts, the studies, each claim in
+    each setting with its figure (``images``: base64 PNG by setting and claim) and evidence, and
+    the ``notes`` where the model disagrees."""
     e = html.escape
     settings = list(by_setting)
-    heads = "".join(f"<th>{e(SETTING_TITLES[s])}</th>" for s in settings)
+    claim = {(s, c.number): c for s, cs in by_setting.items() for c in cs}
+    numbers = sorted({n for _, n in claim})
+    parts = [
+        *_introduction(settings, results),
+        *_summary(settings, numbers, claim),
+        *_studies(settings, results),
+    ]
+    if command:
+        parts.append(f"<p>Regenerate with: <code>{e(command)}</code></p>")
+    for n in numbers:
+        parts += _claim_section(settings, n, claim, images)
+    parts.append("<h2>The model, where it disagrees</h2>")
+    for note in notes:
+        parts += _note(note)
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def _headings(settings: Sequence[str]) -> str:
+    return "".join(f"<th>{html.escape(SETTING_TITLES[s])}</th>" for s in settings)
+
+
+def _introduction(settings: Sequence[str], results: Sequence[StudyResults]) -> list[str]:
+    """The page's head, how the claims are measured and what each setting is."""
+    e = html.escape
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'><title>codesign: the paper's claims</title>",
         f"<style>{_CSS}</style></head><body>",
@@ -172,16 +199,28 @@ def _html(
     ]
     for s in settings:
         parts.append(f"<li><b>{e(SETTING_TITLES[s])}</b>: {e(describe_setting(s, results))}</li>")
-    parts.append(f"</ul><h2>Summary</h2><table><tr><th>#</th><th>claim</th>{heads}</tr>")
-    numbers = sorted({c.number for cs in by_setting.values() for c in cs})
-    claim = {(s, c.number): c for s, cs in by_setting.items() for c in cs}
+    return parts
+
+
+def _summary(
+    settings: Sequence[str], numbers: Sequence[int], claim: Mapping[tuple[str, int], Claim]
+) -> list[str]:
+    """The table of every claim's verdict in each setting."""
+    parts = [f"</ul><h2>Summary</h2><table><tr><th>#</th><th>claim</th>{_headings(settings)}</tr>"]
     for n in numbers:
         cells = "".join(_verdict_cell(claim[s, n]) for s in settings)
-        parts.append(f"<tr><td>{n}</td><td>{e(claim[settings[0], n].title)}</td>{cells}</tr>")
-    parts.append(
+        parts.append(f"<tr><td>{n}</td><td>{html.escape(claim[settings[0], n].title)}</td>{cells}</tr>")
+    return parts
+
+
+def _studies(settings: Sequence[str], results: Sequence[StudyResults]) -> list[str]:
+    """The table of the studies, their compute, and warnings of studies in neither setting and
+    of stale trials."""
+    e = html.escape
+    parts = [
         "</table><h2>Studies</h2><table><tr><th>study</th><th>role</th><th>setting</th><th>fidelity</th>"
         "<th>complete trials</th><th>failed</th><th>stale</th><th>compute [s]</th></tr>"
-    )
+    ]
     total = 0.0
     for r in results:
         total += r.seconds
@@ -209,37 +248,49 @@ def _html(
             "before trials recorded their evaluation key. Their numbers are shown as stored; run the "
             "study on a new storage (<code>--storage</code>) to evaluate them again.</p>"
         )
-    if command:
-        parts.append(f"<p>Regenerate with: <code>{e(command)}</code></p>")
-    for n in numbers:
-        first = claim[settings[0], n]
-        parts.append(f"<h2>Claim {n}: {e(first.title)}</h2><p><i>{e(first.text)}</i></p>")
-        parts.append(f"<table class='sides'><tr>{heads}</tr><tr>")
-        for s in settings:
-            c = claim[s, n]
-            cls = c.verdict.replace(" ", "-")
-            parts.append(f"<td><p class='{cls}'><b>{e(c.verdict)}</b>: {e(c.reason)}</p>")
-            if (s, n) in images:
-                parts.append(
-                    f"<img alt='claim {n}, {e(SETTING_TITLES[s])}' "
-                    f"src='data:image/png;base64,{images[s, n]}'>"
-                )
+    return parts
+
+
+def _claim_section(
+    settings: Sequence[str],
+    n: int,
+    claim: Mapping[tuple[str, int], Claim],
+    images: Mapping[tuple[str, int], str],
+) -> list[str]:
+    """Claim ``n``: its text, and side by side per setting its verdict, figure and evidence."""
+    e = html.escape
+    first = claim[settings[0], n]
+    parts = [
+        f"<h2>Claim {n}: {e(first.title)}</h2><p><i>{e(first.text)}</i></p>",
+        f"<table class='sides'><tr>{_headings(settings)}</tr><tr>",
+    ]
+    for s in settings:
+        c = claim[s, n]
+        cls = c.verdict.replace(" ", "-")
+        parts.append(f"<td><p class='{cls}'><b>{e(c.verdict)}</b>: {e(c.reason)}</p>")
+        if (s, n) in images:
             parts.append(
-                "<details><summary>evidence</summary>"
-                f"<pre>{e(json.dumps(c.evidence, indent=1))}</pre></details></td>"
+                f"<img alt='claim {n}, {e(SETTING_TITLES[s])}' src='data:image/png;base64,{images[s, n]}'>"
             )
-        parts.append("</tr></table>")
-    parts.append("<h2>The model, where it disagrees</h2>")
-    for note in notes:
-        parts.append(f"<h3>{e(note['title'])}</h3><p>{e(note['text'])}</p>")
-        if note.get("table"):
-            rows = note["table"]
-            keys = list(rows[0])
-            # A header may break after each "_" (<wbr>): many columns still fit the page.
-            ths = "".join(f"<th>{e(k).replace('_', '_<wbr>')}</th>" for k in keys)
-            parts.append(f"<table><tr>{ths}</tr>")
-            for row in rows:
-                parts.append("<tr>" + "".join(f"<td>{e(str(row.get(k)))}</td>" for k in keys) + "</tr>")
-            parts.append("</table>")
-    parts.append("</body></html>")
-    return "\n".join(parts)
+        parts.append(
+            "<details><summary>evidence</summary>"
+            f"<pre>{e(json.dumps(c.evidence, indent=1))}</pre></details></td>"
+        )
+    parts.append("</tr></table>")
+    return parts
+
+
+def _note(note: Mapping[str, Any]) -> list[str]:
+    """A finding where the model disagrees: its title, text and table (if any)."""
+    e = html.escape
+    parts = [f"<h3>{e(note['title'])}</h3><p>{e(note['text'])}</p>"]
+    if note.get("table"):
+        rows = note["table"]
+        keys = list(rows[0])
+        # A header may break after each "_" (<wbr>): many columns still fit the page.
+        ths = "".join(f"<th>{e(k).replace('_', '_<wbr>')}</th>" for k in keys)
+        parts.append(f"<table><tr>{ths}</tr>")
+        for row in rows:
+            parts.append("<tr>" + "".join(f"<td>{e(str(row.get(k)))}</td>" for k in keys) + "</tr>")
+        parts.append("</table>")
+    return parts
