@@ -690,18 +690,10 @@ def identify(
     """
     import time
 
-    from scipy.optimize import least_squares
-
     from codesign.sim.cpus import usable_cpus
 
     t0 = time.perf_counter()
-    unknown = [k for k in fit if k not in KINDS]
-    if unknown:
-        raise SpecError("--fit", "fit", unknown[0], f"expected some of {', '.join(KINDS)}")
-    if resolution not in ("auto", "region"):
-        raise SpecError("--resolution", "resolution", resolution, "expected auto or region")
-    if not 0 < max_se <= 1:
-        raise SpecError("--max-se", "max_se", max_se, "expected a share > 0 and <= 1")
+    _check_options(fit, resolution, max_se)
     files = tuple(f for log in logs for f in log.files)
     where = ", ".join(sorted({log.meta.source for log in logs}))
     runs = prepare_runs(logs, design)
@@ -710,128 +702,37 @@ def identify(
     params = _initial_parameters(problem.design, base, {r.plate for r in runs}, fit)
     regions = _regions(problem.design)
     if resolution == "region":  # one factor per region from the start: a smaller, faster fit
-        by_region: dict[tuple[str, str], list[Parameter]] = {}
-        others = []
-        for p in params:
-            if p.kind in _JOINT_KINDS:
-                by_region.setdefault((p.kind, _region_of(regions, p.members[0])), []).append(p)
-            else:
-                others.append(p)
-        params = [
-            _group(ms, f"{region} ({', '.join(m.label for m in ms)})")
-            for (_, region), ms in by_region.items()
-        ] + others
-    if problem.n_residuals <= len(params):
-        raise FitError(
-            f"{where}: {problem.n_residuals} logged values for {len(params)} parameters: too little data"
-        )
+        params = _by_region(params, regions)
+    n = problem.n_residuals
+    if n <= len(params):
+        raise FitError(f"{where}: {n} logged values for {len(params)} parameters: too little data")
     x0 = _x0(params, base)
-    LOGGER.info(
-        "identify: %d runs, %d residuals, %d candidate parameters",
-        len(runs),
-        problem.n_residuals,
-        len(params),
+    LOGGER.info("identify: %d runs, %d residuals, %d candidate parameters", len(runs), n, len(params))
+    fitted, dropped = _determined(
+        problem, params, x0, regions, resolution, max_se, fit_start, allow_undetermined, where
     )
-    jac0, start0 = problem.jacobian(params, x0)
-    nuisance0 = start0 if fit_start else None
-    chi2_start = float(np.sum(problem.residuals(params, [x0])[0] ** 2))
-    if resolution == "region":
-        fitted, dropped = _resolve_final(params, jac0, x0, list(params), [], max_se, nuisance0)
-    else:
-        fitted, dropped = _resolve(params, jac0, x0, regions, max_se, nuisance0)
-    missing = [g for g in dropped if g.kind in REQUIRED]
-    if missing and not allow_undetermined:
-        g = missing[0]
-        _, (unit, path) = g.kind, _field(problem.design, g.kind)
-        raise FitError(
-            f"{where}: {path}[{_range_label(g.members)}]: not determined by these logs (relative "
-            f"standard error above {100 * max_se:g} % even for the region): too little data; record the "
-            "whole commissioning protocol (codesign build-sheet), or pass --allow-undetermined to keep "
-            "the design's value"
-        )
-    n_fit = len(fitted)
-    n_start = problem.n_start if fit_start else 0
-    # The fitted vector: the body's coordinates, then (fit_start) each run's start offset in
-    # joint noise levels, run by run, C2 first; the offsets start at 0 (the first logged row).
-    z0 = np.concatenate([[_group_x0(params, x0, g) for g in fitted], np.zeros(n_start)])
-
-    def split(z: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        return z[:n_fit], (z[n_fit:].reshape(len(runs), -1) if fit_start else None)
-
-    def fun(z: np.ndarray) -> np.ndarray:
-        x, dq = split(z)
-        return problem.residuals(fitted, [x], None if dq is None else [dq])[0]
-
-    def jac(z: np.ndarray) -> np.ndarray:
-        body, start = problem.jacobian(fitted, *split(z))
-        return np.hstack([body, start]) if fit_start else body
-
-    lower = np.concatenate([[0.0 if g.absolute else -np.inf for g in fitted], np.full(n_start, -np.inf)])
-    result = least_squares(
-        fun, z0, jac=jac, method="trf", bounds=(lower, np.full(z0.size, np.inf)),
-        x_scale=1.0, xtol=1e-4, ftol=1e-5, gtol=1e-8, max_nfev=max_evaluations,
-    )  # fmt: skip
-    if result.status <= 0:
-        raise FitError(
-            f"{where}: the fit did not converge within {max_evaluations} evaluations "
-            f"({result.message}); "
-            f"chi^2 went from {chi2_start:.4g} to {2 * result.cost:.4g}: raise --max-evaluations or check "
-            "the design"
-        )
-    x, dq = split(result.x)
-    n, n_par = problem.n_residuals, n_fit + n_start
+    chi2_start = float(np.sum(problem.residuals(params, [x0])[0] ** 2))  # replayed by the Jacobian
+    z0 = np.concatenate(
+        [[_group_x0(params, x0, g) for g in fitted], np.zeros(problem.n_start if fit_start else 0)]
+    )
+    result = _least_squares(problem, fitted, z0, fit_start, max_evaluations, where, chi2_start)
+    x, dq = _split(result.x, len(fitted), len(runs), fit_start)
     chi2 = float(2 * result.cost)
-    final_jac, final_start = problem.jacobian(fitted, x, dq)
-    nuisance = final_start if fit_start else None
-    cov, se = _standard_errors(final_jac, chi2 / max(1, n - n_par), nuisance)
-    full = final_jac if nuisance is None else np.hstack([final_jac, nuisance])
-    sv = np.linalg.svd(full / np.maximum(np.linalg.norm(full, axis=0), 1e-300), compute_uv=False)
-    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
-    measured_name = name or f"{design.name}_measured"
+    cov, se, condition = _uncertainty(problem, fitted, x, dq, chi2)
     values = _values(base, fitted, x)
-    estimates: list[Estimate] = []
-    regions = _regions(problem.design)
-    resolved: dict[tuple[str, Any], tuple[float, str]] = {}
-    for i, g in enumerate(fitted):
-        if g.kind in _JOINT_KINDS:
-            res = "joint" if len(g.members) == 1 else f"region {_region_of(regions, g.members[0])}"
-        else:
-            res = "plate" if g.kind == "plate_damping" else "scalar"
-        for m in g.members:
-            resolved[(g.kind, m)] = (se[i], res)
-    for kind in fit:
-        unit, path = _field(problem.design, kind)
-        members: list[Any] = list(JOINT_NAMES) if kind in _JOINT_KINDS else (
-            sorted({r.plate for r in runs}) if kind == "plate_damping" else [None]
-        )  # fmt: skip
-        for m in members:
-            idx = _index(kind, m)
-            value, d = float(values[kind][idx]), float(base[kind][idx])
-            if (kind, m) in resolved:
-                s, res = resolved[(kind, m)]
-                g = next(g for g in fitted if g.kind == kind and m in g.members)
-                err = s * _FRICTION_SCALE_NM if g.absolute else s * value
-            else:
-                err, res = math.nan, "not determined"
-            label = (
-                f"{path}[{m}]"
-                if kind in _JOINT_KINDS
-                else (f"{path}[{m}]" if kind == "plate_damping" else path)
-            )
-            estimates.append(Estimate(label, kind, value, float(err), unit, res, d))
     not_determined = tuple(
         f"{_field(problem.design, g.kind)[1]}[{_range_label([str(m) for m in g.members])}]" for g in dropped
     )
     source = f"{design.name} identified from {where}"
     measured = with_changes(
         design,
-        {**_changes(problem.design, values), "name": measured_name,
+        {**_changes(problem.design, values), "name": name or f"{design.name}_measured",
          "description": f"Identified by codesign logs identify from {where}"},
         source,
     )  # fmt: skip
     return Identification(
         measured=measured,
-        estimates=tuple(estimates),
+        estimates=tuple(_estimates(problem, fit, fitted, se, values, regions)),
         parameters=tuple(fitted),
         chi2=chi2,
         chi2_start=chi2_start,
@@ -846,6 +747,170 @@ def identify(
         start_offset_rad=(np.zeros((len(runs), 0)) if dq is None else dq * problem.sigma_joint),
         residual_autocorrelation=_autocorrelation(result.fun, [t.shape for t in problem.targets]),
     )
+
+
+def _determined(
+    problem: _Problem,
+    params: list[Parameter],
+    x0: np.ndarray,
+    regions: dict[str, tuple[str, ...]],
+    resolution: str,
+    max_se: float,
+    fit_start: bool,
+    allow_undetermined: bool,
+    where: str,
+) -> tuple[list[Parameter], list[Parameter]]:
+    """The coordinates the logs determine at the start ``x0`` (relative standard error at most
+    ``max_se``, the start offsets' uncertainty included with ``fit_start``; resolution ``auto``
+    ties weak joints into regions first) and those they do not; a FitError naming ``where`` for
+    an undetermined stiffness or damping unless ``allow_undetermined``."""
+    jac0, start0 = problem.jacobian(params, x0)
+    nuisance0 = start0 if fit_start else None
+    if resolution == "region":
+        fitted, dropped = _resolve_final(params, jac0, x0, list(params), [], max_se, nuisance0)
+    else:
+        fitted, dropped = _resolve(params, jac0, x0, regions, max_se, nuisance0)
+    missing = [g for g in dropped if g.kind in REQUIRED]
+    if missing and not allow_undetermined:
+        path = _field(problem.design, missing[0].kind)[1]
+        raise FitError(
+            f"{where}: {path}[{_range_label(missing[0].members)}]: not determined by these logs (relative "
+            f"standard error above {100 * max_se:g} % even for the region): too little data; record the "
+            "whole commissioning protocol (codesign build-sheet), or pass --allow-undetermined to keep "
+            "the design's value"
+        )
+    return fitted, dropped
+
+
+def _check_options(fit: Sequence[str], resolution: str, max_se: float) -> None:
+    """:func:`identify`'s options: the kinds known, the resolution auto or region, max_se a share."""
+    unknown = [k for k in fit if k not in KINDS]
+    if unknown:
+        raise SpecError("--fit", "fit", unknown[0], f"expected some of {', '.join(KINDS)}")
+    if resolution not in ("auto", "region"):
+        raise SpecError("--resolution", "resolution", resolution, "expected auto or region")
+    if not 0 < max_se <= 1:
+        raise SpecError("--max-se", "max_se", max_se, "expected a share > 0 and <= 1")
+
+
+def _by_region(params: list[Parameter], regions: dict[str, tuple[str, ...]]) -> list[Parameter]:
+    """The joint parameters tied into one per region and kind (labelled with their members),
+    then the others as they are."""
+    by_region: dict[tuple[str, str], list[Parameter]] = {}
+    others = []
+    for p in params:
+        if p.kind in _JOINT_KINDS:
+            by_region.setdefault((p.kind, _region_of(regions, p.members[0])), []).append(p)
+        else:
+            others.append(p)
+    return [
+        _group(ms, f"{region} ({', '.join(m.label for m in ms)})") for (_, region), ms in by_region.items()
+    ] + others
+
+
+def _split(z: np.ndarray, n_fit: int, n_run: int, fit_start: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """The fitted vector ``z`` as the body's ``n_fit`` coordinates and (``fit_start``) each run's
+    start offset in joint noise levels (n_run, 17), run by run, C2 first; else None."""
+    return z[:n_fit], (z[n_fit:].reshape(n_run, -1) if fit_start else None)
+
+
+def _least_squares(
+    problem: _Problem,
+    fitted: list[Parameter],
+    z0: np.ndarray,
+    fit_start: bool,
+    max_evaluations: int,
+    where: str,
+    chi2_start: float,
+) -> Any:
+    """SciPy's trust-region fit of the coordinates ``fitted`` (and, ``fit_start``, the runs' start
+    offsets, which start at 0: the first logged row) from ``z0``; a FitError naming ``where``
+    when it does not converge within ``max_evaluations``. Returns SciPy's ``OptimizeResult``."""
+    from scipy.optimize import least_squares
+
+    n_fit, n_run = len(fitted), len(problem.runs)
+    n_start = z0.size - n_fit
+
+    def fun(z: np.ndarray) -> np.ndarray:
+        x, dq = _split(z, n_fit, n_run, fit_start)
+        return problem.residuals(fitted, [x], None if dq is None else [dq])[0]
+
+    def jac(z: np.ndarray) -> np.ndarray:
+        body, start = problem.jacobian(fitted, *_split(z, n_fit, n_run, fit_start))
+        return np.hstack([body, start]) if fit_start else body
+
+    lower = np.concatenate([[0.0 if g.absolute else -np.inf for g in fitted], np.full(n_start, -np.inf)])
+    result = least_squares(
+        fun, z0, jac=jac, method="trf", bounds=(lower, np.full(z0.size, np.inf)),
+        x_scale=1.0, xtol=1e-4, ftol=1e-5, gtol=1e-8, max_nfev=max_evaluations,
+    )  # fmt: skip
+    if result.status <= 0:
+        raise FitError(
+            f"{where}: the fit did not converge within {max_evaluations} evaluations "
+            f"({result.message}); "
+            f"chi^2 went from {chi2_start:.4g} to {2 * result.cost:.4g}: raise --max-evaluations or check "
+            "the design"
+        )
+    return result
+
+
+def _uncertainty(
+    problem: _Problem, fitted: list[Parameter], x: np.ndarray, dq: np.ndarray | None, chi2: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """At the optimum (``x``, start offsets ``dq`` or None): the covariance of the coordinates
+    ``fitted`` and their standard errors, scaled by the reduced ``chi2`` (the start offsets'
+    uncertainty included), and the condition number of the column-normalised Jacobian."""
+    n_par = len(fitted) + (0 if dq is None else dq.size)
+    final_jac, final_start = problem.jacobian(fitted, x, dq)
+    nuisance = None if dq is None else final_start
+    cov, se = _standard_errors(final_jac, chi2 / max(1, problem.n_residuals - n_par), nuisance)
+    full = final_jac if nuisance is None else np.hstack([final_jac, nuisance])
+    sv = np.linalg.svd(full / np.maximum(np.linalg.norm(full, axis=0), 1e-300), compute_uv=False)
+    condition = float(sv[0] / sv[-1]) if sv[-1] > 0 else math.inf
+    return cov, se, condition
+
+
+def _estimates(
+    problem: _Problem,
+    fit: Sequence[str],
+    fitted: list[Parameter],
+    se: np.ndarray,
+    values: dict[str, np.ndarray],
+    regions: dict[str, tuple[str, ...]],
+) -> list[Estimate]:
+    """One :class:`Estimate` per joint, plate or scalar of each kind in ``fit``: its fitted value
+    with its standard error and resolution (joint, region, plate or scalar), or the design's
+    value, not determined."""
+    resolved: dict[tuple[str, Any], tuple[float, str]] = {}
+    for i, g in enumerate(fitted):
+        if g.kind in _JOINT_KINDS:
+            res = "joint" if len(g.members) == 1 else f"region {_region_of(regions, g.members[0])}"
+        else:
+            res = "plate" if g.kind == "plate_damping" else "scalar"
+        for m in g.members:
+            resolved[(g.kind, m)] = (se[i], res)
+    estimates: list[Estimate] = []
+    for kind in fit:
+        unit, path = _field(problem.design, kind)
+        members: list[Any] = list(JOINT_NAMES) if kind in _JOINT_KINDS else (
+            sorted({r.plate for r in problem.runs}) if kind == "plate_damping" else [None]
+        )  # fmt: skip
+        for m in members:
+            idx = _index(kind, m)
+            value, d = float(values[kind][idx]), float(problem.base[kind][idx])
+            if (kind, m) in resolved:
+                s, res = resolved[(kind, m)]
+                g = next(g for g in fitted if g.kind == kind and m in g.members)
+                err = s * _FRICTION_SCALE_NM if g.absolute else s * value
+            else:
+                err, res = math.nan, "not determined"
+            label = (
+                f"{path}[{m}]"
+                if kind in _JOINT_KINDS
+                else (f"{path}[{m}]" if kind == "plate_damping" else path)
+            )
+            estimates.append(Estimate(label, kind, value, float(err), unit, res, d))
+    return estimates
 
 
 def measured_toml(ident: Identification, design: Morphology) -> str:

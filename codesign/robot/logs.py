@@ -703,6 +703,42 @@ def to_recording(
     """
     base = _design(log, design)
     washout = log.meta.washout_periods if washout_periods is None else washout_periods
+    period, source, n_sample = _input_period(log, base, rate_Hz)
+    cut: list[tuple[Run, FloatArray, FloatArray]] = []  # run, its periods (P, S, C), their starts
+    phases = []
+    for run in log.runs:
+        if log.meta.period_start_s is not None:
+            phase = log.meta.period_start_s % period
+        else:
+            phase = motor_fit(run, period).phase_start_s
+        phases.append(phase)
+        cut.append((run, *_cut_periods(log, run, rate_Hz, period, n_sample, source, phase, washout)))
+    n_class = len(log.plates)
+    by_plate = [[c for c in cut if c[0].plate == k] for k in range(n_class)]
+    n_runs = min(len(b) for b in by_plate)
+    n_periods = min(c[1].shape[0] for c in cut)
+    dropped = _dropped(log, cut, by_plate, n_runs, n_periods)
+    data = np.stack([np.stack([c[1][:n_periods] for c in b[:n_runs]]) for b in by_plate])
+    starts_s = np.stack([np.stack([c[2][:n_periods] for c in b[:n_runs]]) for b in by_plate])
+    morph = log_design(base, log, rate_Hz, period, n_runs, n_periods, washout)
+    rec = Recording(
+        morphology=morph,
+        data=data,
+        time_s=np.arange(n_sample) / rate_Hz,
+        channels=log.channels,
+        initial_qpos_rad=np.full((n_runs, len(JOINT_NAMES)), np.nan),  # a robot's initial state is not logged
+        diagnostics={},
+        seconds=0.0,
+        washout_periods=washout,
+    )
+    runs = tuple(tuple(c[0] for c in b[:n_runs]) for b in by_plate)
+    return LoggedRecording(rec, log, runs, period, source, starts_s, washout, tuple(dropped), tuple(phases))
+
+
+def _input_period(log: RobotLog, base: Morphology, rate_Hz: float) -> tuple[float, str, int]:
+    """The input's period T [s] (:func:`to_recording`), where it came from, and the samples per
+    period at ``rate_Hz``; a SpecError where the motor signal disagrees with it by more than
+    :data:`PERIOD_TOLERANCE` or it is not a whole number of samples."""
     longest = max(log.runs, key=lambda r: r.time_s.size)
     measured = motor_period_s(longest, log.sampling_rate_Hz)
     if log.meta.period_s is not None:
@@ -724,50 +760,64 @@ def to_recording(
         raise SpecError(
             "--rate", "rate_Hz", rate_Hz, f"expected a whole number of samples per period of {period:g} s"
         )
-    n_sample = int(round(n_sample))
+    return period, source, int(round(n_sample))
+
+
+def _cut_periods(
+    log: RobotLog,
+    run: Run,
+    rate_Hz: float,
+    period: float,
+    n_sample: int,
+    source: str,
+    phase: float,
+    washout: int,
+) -> tuple[FloatArray, FloatArray]:
+    """The whole periods of ``run`` after the first ``washout``, ``n_sample`` samples at ``rate_Hz``
+    each, (P, S, C), and their start times [s] (P,); a period starts at ``phase`` + k ``period``
+    [s] (``source``: where the period came from, for the error of a run with too few periods)."""
     same_rate = abs(log.sampling_rate_Hz / rate_Hz - 1) < 1e-9
-    cut: list[tuple[Run, FloatArray, FloatArray]] = []  # run, its periods (P, S, C), their starts
-    phases = []
-    for run in log.runs:
-        if log.meta.period_start_s is not None:
-            phase = log.meta.period_start_s % period
-        else:
-            phase = motor_fit(run, period).phase_start_s
-        phases.append(phase)
-        dt = 1.0 / log.sampling_rate_Hz
-        t0 = run.time_s[0]
-        # The first start at or after the run's first sample (half a sample early is on time).
-        k0 = math.ceil((t0 - phase) / period - 0.5 * dt / period)
-        first = phase + k0 * period
-        # A period's last sample is one step before the next start (half a step short is whole).
-        n_whole = int(math.floor((run.time_s[-1] - first + 1.5 * dt) / period + 1e-9))
-        if same_rate:
-            n_whole = min(n_whole, (run.time_s.size - int(round((first - t0) * rate_Hz))) // n_sample)
-        if n_whole <= washout:
-            raise SpecError(
-                run.source,
-                f"line {run.first_line}, plate {log.plates[run.plate]}",
-                f"{max(n_whole, 0)} whole periods",
-                f"expected more than the {washout} washout periods (period {period:g} s from {source})",
-            )
-        starts = first + period * np.arange(washout, n_whole)
-        if same_rate:
-            i0 = int(round((first - t0) * rate_Hz)) + washout * n_sample
-            block = run.channels[i0 : i0 + (n_whole - washout) * n_sample]
-            periods = block.reshape(n_whole - washout, n_sample, -1)
-            starts = run.time_s[i0 + n_sample * np.arange(n_whole - washout)]
-        else:
-            times = starts[:, None] + np.arange(n_sample)[None, :] / rate_Hz
-            times = np.minimum(times, run.time_s[-1])  # the last sample may be half a step short
-            periods = np.stack(
-                [np.interp(times, run.time_s, run.channels[:, c]) for c in range(run.channels.shape[1])],
-                axis=-1,
-            )
-        cut.append((run, periods, starts))
-    n_class = len(log.plates)
-    by_plate = [[c for c in cut if c[0].plate == k] for k in range(n_class)]
-    n_runs = min(len(b) for b in by_plate)
-    n_periods = min(c[1].shape[0] for c in cut)
+    dt = 1.0 / log.sampling_rate_Hz
+    t0 = run.time_s[0]
+    # The first start at or after the run's first sample (half a sample early is on time).
+    k0 = math.ceil((t0 - phase) / period - 0.5 * dt / period)
+    first = phase + k0 * period
+    # A period's last sample is one step before the next start (half a step short is whole).
+    n_whole = int(math.floor((run.time_s[-1] - first + 1.5 * dt) / period + 1e-9))
+    if same_rate:
+        n_whole = min(n_whole, (run.time_s.size - int(round((first - t0) * rate_Hz))) // n_sample)
+    if n_whole <= washout:
+        raise SpecError(
+            run.source,
+            f"line {run.first_line}, plate {log.plates[run.plate]}",
+            f"{max(n_whole, 0)} whole periods",
+            f"expected more than the {washout} washout periods (period {period:g} s from {source})",
+        )
+    starts = first + period * np.arange(washout, n_whole)
+    if same_rate:
+        i0 = int(round((first - t0) * rate_Hz)) + washout * n_sample
+        block = run.channels[i0 : i0 + (n_whole - washout) * n_sample]
+        periods = block.reshape(n_whole - washout, n_sample, -1)
+        starts = run.time_s[i0 + n_sample * np.arange(n_whole - washout)]
+    else:
+        times = starts[:, None] + np.arange(n_sample)[None, :] / rate_Hz
+        times = np.minimum(times, run.time_s[-1])  # the last sample may be half a step short
+        periods = np.stack(
+            [np.interp(times, run.time_s, run.channels[:, c]) for c in range(run.channels.shape[1])],
+            axis=-1,
+        )
+    return periods, starts
+
+
+def _dropped(
+    log: RobotLog,
+    cut: list[tuple[Run, FloatArray, FloatArray]],
+    by_plate: list[list[tuple[Run, FloatArray, FloatArray]]],
+    n_runs: int,
+    n_periods: int,
+) -> list[str]:
+    """What :func:`to_recording` leaves out: the runs of a plate beyond the ``n_runs`` of the
+    plate with the fewest, and the periods of a run beyond the ``n_periods`` of the shortest."""
     dropped = []
     for k, b in enumerate(by_plate):
         for run, _, _ in b[n_runs:]:
@@ -781,18 +831,4 @@ def to_recording(
                 f"{run.source} (line {run.first_line}): its last {periods.shape[0] - n_periods} periods "
                 f"(the shortest run has {n_periods})"
             )
-    data = np.stack([np.stack([c[1][:n_periods] for c in b[:n_runs]]) for b in by_plate])
-    starts_s = np.stack([np.stack([c[2][:n_periods] for c in b[:n_runs]]) for b in by_plate])
-    morph = log_design(base, log, rate_Hz, period, n_runs, n_periods, washout)
-    rec = Recording(
-        morphology=morph,
-        data=data,
-        time_s=np.arange(n_sample) / rate_Hz,
-        channels=log.channels,
-        initial_qpos_rad=np.full((n_runs, len(JOINT_NAMES)), np.nan),  # a robot's initial state is not logged
-        diagnostics={},
-        seconds=0.0,
-        washout_periods=washout,
-    )
-    runs = tuple(tuple(c[0] for c in b[:n_runs]) for b in by_plate)
-    return LoggedRecording(rec, log, runs, period, source, starts_s, washout, tuple(dropped), tuple(phases))
+    return dropped
