@@ -247,7 +247,7 @@ def test_buildable_study_records_the_hardware_constraint_and_builds_its_best(tmp
 
 
 def test_a_rounded_negative_zero_reads_as_zero_on_the_sheet():
-    from codesign.app.hardware.build_sheet import _fmt
+    from codesign.parts.kind import cell as _fmt
 
     assert _fmt(-0.0) == "0" and _fmt(-0.04) == "-0.04" and _fmt(float("nan")) == "n/a"
 

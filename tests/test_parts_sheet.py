@@ -16,7 +16,6 @@ import pytest
 from codesign.app.cli import main
 from codesign.app.hardware.build_sheet import (
     bill_of_materials,
-    casting_plan,
     csv_columns,
     joint_rows,
     mass_table,
@@ -37,6 +36,7 @@ from codesign.parts.mapping import (
     part_masses,
 )
 from codesign.parts.materials import load_materials
+from codesign.parts.pad_kind import casting_plan
 from codesign.parts.pads import load_pad_catalog
 from codesign.parts.springs import (
     design_custom_spring,

@@ -9,6 +9,10 @@ from __future__ import (
     annotations,
 )
 
+from codesign.parts.brake_kind import (
+    DEFAULT_BRAKE,
+    BrakeSetting,
+)
 from codesign.parts.brakes import (
     load_brakes,
 )
@@ -16,10 +20,14 @@ from codesign.parts.electronics import (
     load_fixed_parts,
 )
 from codesign.parts.kind import (
+    SHEET_STAGES,
     Contribution,
+    KindSheet,
     MappingJob,
     PartChoice,
     PartKind,
+    SheetTable,
+    cell,
     total,
 )
 from codesign.parts.kinds import (
@@ -55,10 +63,16 @@ from codesign.parts.materials import (
     sample_moduli_Pa,
     sample_tan_delta,
 )
+from codesign.parts.pad_kind import (
+    PadPart,
+)
 from codesign.parts.pads import (
     hysteretic_damping_Nms_per_rad,
     joint_pad_stiffness_Nm_per_rad,
     load_pad_catalog,
+)
+from codesign.parts.spring_kind import (
+    SpringPart,
 )
 from codesign.parts.springs import (
     Spring,
@@ -79,6 +93,14 @@ __all__ = [
     "PartChoice",
     "PartKind",
     "total",
+    "KindSheet",
+    "SheetTable",
+    "SHEET_STAGES",
+    "cell",
+    "DEFAULT_BRAKE",
+    "BrakeSetting",
+    "PadPart",
+    "SpringPart",
     "JointMotion",
     "JointParts",
     "MonteCarlo",

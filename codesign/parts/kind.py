@@ -21,10 +21,11 @@ from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
-from codesign.design.spec import JOINT_NAMES, Morphology
+from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology, read_number
+from codesign.exceptions import SpecError
 
 if TYPE_CHECKING:
-    from codesign.parts.mapping import Build, JointParts
+    from codesign.parts.mapping import Build
 
 __all__ = [
     "JointMotion",
@@ -33,8 +34,39 @@ __all__ = [
     "MappingJob",
     "PartKind",
     "Sampler",
+    "SheetTable",
+    "KindSheet",
+    "SHEET_STAGES",
+    "AS_BUILT_FLAG",
+    "cell",
+    "joint_zeros",
+    "choice_fields",
+    "range_fields",
     "total",
 ]
+
+#: Where a kind's own table goes in the build sheet: ``make`` among what to order, make and
+#: cast (after the parts list), ``set`` among how to set and check each joint once assembled.
+SHEET_STAGES = ("make", "set")
+#: What marks a flag of :meth:`PartKind.check_as_built` (a re-check replaces the joint's old ones).
+AS_BUILT_FLAG = "as built >"
+
+
+def joint_zeros(m: int) -> np.ndarray:
+    """(m, 17) zeros: a Monte Carlo chunk of a quantity a kind does not give."""
+    return np.zeros((m, N_JOINTS))
+
+
+def cell(v: Any) -> str:
+    """One cell of a sheet table: a string as it is, a float to 4 significant digits (n/a where
+    not finite), None as n/a, anything else as ``str``."""
+    if v is None:
+        return "n/a"
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "n/a"
+        return f"{v + 0.0:.4g}"  # + 0.0: a rounded -0.0 reads as 0
+    return str(v)
 
 
 @dataclass(frozen=True)
@@ -111,11 +143,79 @@ class MappingJob:
     stiffness: np.ndarray
     damping: np.ndarray
     region: Mapping[str, str]
-    make_up: Callable[[str, np.ndarray], np.ndarray] = field(repr=False, compare=False, default=None)  # type: ignore[assignment]
+    make_up: Callable[[str, np.ndarray], np.ndarray] = field(repr=False, compare=False)
 
     @property
     def joints(self) -> tuple[str, ...]:
         return tuple(JOINT_NAMES)
+
+
+@dataclass(frozen=True)
+class SheetTable:
+    """One table of the build sheet, as data: its ``title``, its ``columns`` (units in the
+    headers: ``torque [Nm]``) and its ``rows`` (a value a column, shown by :func:`cell`);
+    ``stage`` (one of :data:`SHEET_STAGES`) is where the sheet puts it."""
+
+    title: str
+    columns: tuple[str, ...]
+    rows: tuple[tuple[Any, ...], ...]
+    stage: str = "make"
+
+
+@dataclass(frozen=True)
+class KindSheet:
+    """What one kind gives the build sheet of a build (:meth:`PartKind.sheet`): per joint its
+    columns of the joints table (``joint_columns``: header with unit -> value, in order), its
+    entries of the bill of materials (JSON), its rows of the parts to order or make (``kind``,
+    ``part``, ``maker``, ``quantity``, ``dimensions``, ``mass_g`` [g] of one, ``source``), its
+    own tables, its notes and its entries of the sheet's JSON summary."""
+
+    joint_columns: tuple[Mapping[str, Any], ...] = ()
+    bill_of_materials: Mapping[str, Any] = field(default_factory=dict)
+    parts: tuple[Mapping[str, Any], ...] = ()
+    tables: tuple[SheetTable, ...] = ()
+    notes: tuple[str, ...] = ()
+    summary: Mapping[str, Any] = field(default_factory=dict)
+
+
+def choice_fields(
+    source: str, where: str, table: Mapping[str, Any], default: Callable[[], list[Any]],
+    check: Callable[[str, Any], None],
+) -> dict[str, Any]:  # fmt: skip
+    """The ``choices`` of a categorical part-space parameter (``table``: its study table;
+    ``default()`` where it gives none), each passed through ``check(field, choice)``.
+
+    Raises:
+      SpecError: not a non-empty list of distinct choices, or what ``check`` refuses.
+    """
+    choices = table.get("choices")
+    if choices is None:
+        choices = default()
+    if not isinstance(choices, list) or not choices:
+        raise SpecError(source, f"{where}.choices", choices, "expected a non-empty list")
+    for c in choices:
+        check(f"{where}.choices", c)
+    if len(set(choices)) != len(choices):
+        raise SpecError(source, f"{where}.choices", choices, "expected distinct choices")
+    return {"choices": tuple(choices)}
+
+
+def range_fields(source: str, where: str, part: str, table: Mapping[str, Any]) -> dict[str, Any]:
+    """``low`` < ``high`` (both > 0) and ``log`` of a float part-space parameter, no ``step``.
+
+    Raises:
+      SpecError: one line naming the field and what is allowed.
+    """
+    low = read_number(source, f"{where}.low", table.get("low"), positive=True)
+    high = read_number(source, f"{where}.high", table.get("high"), positive=True)
+    if low >= high:
+        raise SpecError(source, f"{where}.low", low, f"expected low < high = {high}")
+    log = table.get("log", False)
+    if not isinstance(log, bool):
+        raise SpecError(source, f"{where}.log", log, "expected true or false")
+    if "step" in table:
+        raise SpecError(source, f"{where}.step", table["step"], f"no step for part = {part!r}")
+    return {"low": low, "high": high, "log": log}
 
 
 #: A Monte Carlo draw of one kind: the number of uniform doubles it takes from the shared stream
@@ -129,14 +229,17 @@ class PartKind(Protocol):
     column of the mass table (``pads`` gives ``pads_g`` and :attr:`PartMasses.pads_kg`);
     ``csv_names`` gives each of its row keys that lacks its unit the CSV column with it;
     ``parameters`` are the part-space study parameters it answers (``"silicone":
-    "categorical"``) and ``parameter_groups`` which of them give a joint one of its parts (a
-    joint takes each group from exactly one parameter)."""
+    "categorical"``), ``parameter_groups`` which of them give a joint one of its parts (a
+    joint takes each group from exactly one parameter) and ``region_group`` the group whose
+    parameter's scope names a part-space joint's region (the pads' silicone: one casting batch
+    a region; None: not this kind's)."""
 
     name: str
     mass_name: str
     csv_names: Mapping[str, str]
     parameters: Mapping[str, str]
     parameter_groups: Mapping[str, tuple[str, ...]]
+    region_group: str | None
 
     def needed(self, morph: Morphology) -> bool:
         """Whether every joint of ``morph`` needs this kind's part (a spring: only with ligaments)."""
@@ -159,13 +262,14 @@ class PartKind(Protocol):
         """Where the mass of this kind's parts comes from (the sheet's note on masses)."""
         ...
 
-    def nominal(self, job: MappingJob, part: JointParts, k: int) -> Contribution:
-        """What the part given at joint ``k`` (a part-space trial's) gives, before any check."""
+    def nominal(self, job: MappingJob, part: Any, k: int) -> Contribution:
+        """What this kind's ``part`` given at joint ``k`` (a part-space trial's,
+        :attr:`JointParts.parts`) gives, before any check."""
         ...
 
-    def given(self, job: MappingJob, parts: Sequence[JointParts]) -> tuple[PartChoice, ...]:
-        """The record of parts given directly (17 :class:`JointParts`), checked against the
-        joint's limits; the job's target is what the parts give."""
+    def given(self, job: MappingJob, parts: Sequence[Any]) -> tuple[PartChoice, ...]:
+        """The record of this kind's parts given directly (one a joint, 17), checked against
+        the joint's limits; the job's target is what the parts give."""
         ...
 
     def sampler(self, build: Build, n: int, stream: Callable[[int], np.random.Generator]) -> Sampler:
@@ -175,4 +279,33 @@ class PartKind(Protocol):
 
     def draw_one(self, choice: PartChoice, build: Build, rng: np.random.Generator) -> Contribution:
         """One as-built value of ``choice`` drawn from ``rng`` (the commissioning's true body)."""
+        ...
+
+    def check_as_built(self, choice: PartChoice, peak_angle_rad: float) -> tuple[PartChoice, tuple[str, ...]]:
+        """``choice`` re-checked at the as-built neck's peak angle [rad] of its joint, and the
+        limits it misses there (each flag holding :data:`AS_BUILT_FLAG`)."""
+        ...
+
+    def sheet(self, build: Build, rows: Sequence[Mapping[str, Any]]) -> KindSheet:
+        """What this kind gives the build sheet of ``build`` (``rows``: the joints' rows,
+        :meth:`JointBuild.row`, with the Monte Carlo's bands)."""
+        ...
+
+    def parameter(
+        self, source: str, where: str, part: str, table: Mapping[str, Any], base: Morphology,
+        joints: Sequence[str],
+    ) -> dict[str, Any]:  # fmt: skip
+        """The validated ``choices`` (categorical) or ``low``, ``high``, ``log`` (and ``step``)
+        of the part-space parameter ``part`` (a key of :attr:`parameters`) of a study file
+        (``table`` at ``where``) covering ``joints`` of ``base`` (SpecError: one line)."""
+        ...
+
+    def parts_for(self, base: Morphology, values: Sequence[Mapping[str, Any]]) -> tuple[Any, ...]:
+        """This kind's part of each joint (17) of a part-space trial on ``base``, from the values
+        of its parameters each joint got (``{"brake_Nm": 0.1}``; empty: none of them)."""
+        ...
+
+    def recorded(self, choice: PartChoice) -> dict[str, Any]:
+        """What a part-space trial records of ``choice`` (JSON), by parameter: the inverse of
+        :meth:`parts_for`."""
         ...

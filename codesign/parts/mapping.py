@@ -46,6 +46,7 @@ import numpy as np
 from codesign.design.changes import changed_spec, with_changes
 from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology
 from codesign.exceptions import SpecError
+from codesign.parts.brake_kind import DEFAULT_BRAKE
 from codesign.parts.brakes import (
     Brake,
     energy_equivalent_amplitude_rad,
@@ -53,10 +54,11 @@ from codesign.parts.brakes import (
     load_brakes,
 )
 from codesign.parts.electronics import load_fixed_parts, load_structure
-from codesign.parts.kind import Contribution, JointMotion, MappingJob, PartChoice, total
-from codesign.parts.kinds import KINDS, grid_labels, ligament_pretension_N, mould_label
-from codesign.parts.pads import fits_joint, load_pad_catalog, mould_grid, pad_strain
+from codesign.parts.kind import AS_BUILT_FLAG, Contribution, JointMotion, MappingJob, PartChoice, total
+from codesign.parts.kinds import KINDS
+from codesign.parts.pad_kind import mould_label, mould_labels, parse_mould_label
 from codesign.parts.quantiles import percentile_working_bytes, streamed_percentiles
+from codesign.parts.spring_kind import ligament_pretension_N
 from codesign.parts.springs import Spring, load_springs
 from codesign.serialize import json_ready
 from codesign.sim.simulate import check_memory
@@ -90,12 +92,10 @@ __all__ = [
     "mould_label",
     "parse_mould_label",
     "mould_labels",
-    "pad_strains",
     "check_strain_as_built",
 ]
 
 DEFAULT_TOLERANCE_PCT = 10.0
-_AS_BUILT_FLAG = "as built >"  # what marks check_strain_as_built's flag
 
 
 def _omega(morph: Morphology) -> float:
@@ -289,9 +289,9 @@ class Build:
 
     @property
     def strained_as_built(self) -> list[str]:
-        """The joints whose pads strain past the catalogue's limit at the as-built motion."""
-        catalog = load_pad_catalog()
-        return [j.joint for j in self.joints if catalog.past_strain_limit(j.as_built_pad_strain)]
+        """The joints a part of which misses its limits at the as-built motion (a pad strained
+        past the catalogue's limit: :func:`check_strain_as_built`)."""
+        return [j.joint for j in self.joints if any(AS_BUILT_FLAG in f for f in j.flags)]
 
 
 def _job(
@@ -337,7 +337,7 @@ def map_design(
     tolerance_pct: float = DEFAULT_TOLERANCE_PCT,
     materials: Sequence[str] | None = None,
     springs: Sequence[Spring] | None = None,
-    brake: str = "mk08",
+    brake: str = DEFAULT_BRAKE,
     mould_policy: str = "shared",
     pads: Sequence[str] | None = None,
 ) -> Build:
@@ -376,32 +376,20 @@ def map_design(
     for name, kind in KINDS.items():
         chosen[name] = kind.choose(job, dict(chosen))
     regions = [job.region[j] for j in JOINT_NAMES]
-    region_material = {name: chosen[next(iter(KINDS))][JOINT_NAMES.index(js[0])].fields.get("material", "")
-                       for name, js in morph.joints.regions.items()}  # fmt: skip
-    return _build(job, chosen, regions, True, region_material)
-
-
-def pad_strains(build: Build, motion: JointMotion) -> np.ndarray:
-    """Each joint's pad strain r theta_peak / t (:func:`codesign.parts.pads.pad_strain`) at the
-    peak angles of ``motion`` (17,) [1], cranial first; NaN where a joint has no pad."""
-    return np.array(
-        [
-            float(pad_strain(j.pad_offset_m, j.pad_thickness_m, float(p)))
-            for j, p in zip(build.joints, motion.peak_angle_rad, strict=True)
-        ]
-    )
+    return _build(job, chosen, regions, True, _region_material(chosen, morph.joints.regions))
 
 
 def check_strain_as_built(build: Build, motion: JointMotion | None = None) -> Build:
-    """``build`` with its pads' strain checked at the motion of the neck as built.
+    """``build`` with every part re-checked at the motion of the neck as built
+    (:meth:`PartKind.check_as_built` of each kind: the pads' strain).
 
-    The pads are chosen (and :attr:`JointBuild.pad_strain` checked) at the motion the build was
+    The pads are chosen (and their ``pad_strain`` checked) at the motion the build was
     mapped at: for :func:`map_design`, the target's, whose joints are viscously damped. What is
     built (:func:`as_built_morphology`: the brakes as Coulomb friction, the parts' masses on the
     vertebrae, each joint's stiffness from its pad) moves more. ``motion`` is that neck's motion
     (default: :func:`measure_motion` of :func:`as_built_morphology`, a short simulation); each
-    joint records its peak angle and pad strain there (``as_built_peak_angle_rad``,
-    ``as_built_pad_strain``), and a joint past the catalogue's ``max_strain`` is flagged
+    joint records its peak angle there (``as_built_peak_angle_rad``) and its pads their strain
+    (``as_built_pad_strain``), and a joint past the catalogue's ``max_strain`` is flagged
     (``pad strain 41.0 % as built > 30 %``), so it counts as missing its tolerance
     (:attr:`Build.unreachable`). The pad choice is left as it was.
 
@@ -409,16 +397,14 @@ def check_strain_as_built(build: Build, motion: JointMotion | None = None) -> Bu
       SimulationDiverged: the as-built design blew up while measuring.
     """
     motion = measure_motion(as_built_morphology(build)) if motion is None else motion
-    catalog = load_pad_catalog()
-    strain = pad_strains(build, motion)
     joints = []
-    for j, peak, x in zip(build.joints, motion.peak_angle_rad, strain, strict=True):
-        flags = tuple(f for f in j.flags if _AS_BUILT_FLAG not in f)  # a re-check replaces it
-        if catalog.past_strain_limit(float(x)):
-            limit_pct = 100.0 * catalog.max_strain
-            flags = (*flags, f"pad strain {100.0 * x:.1f} % {_AS_BUILT_FLAG} {limit_pct:g} %")
-        checked = replace_part(j, "pad", as_built_pad_strain=float(x))
-        joints.append(replace(checked, as_built_peak_angle_rad=float(peak), flags=flags))
+    for j, peak in zip(build.joints, motion.peak_angle_rad, strict=True):
+        flags = [f for f in j.flags if AS_BUILT_FLAG not in f]  # a re-check replaces them
+        parts = {}
+        for name, kind in KINDS.items():
+            parts[name], missed = kind.check_as_built(j.parts[name], float(peak))
+            flags += missed
+        joints.append(replace(j, parts=parts, as_built_peak_angle_rad=float(peak), flags=tuple(flags)))
     return replace(build, joints=tuple(joints), as_built_motion=motion)
 
 
@@ -581,12 +567,6 @@ def monte_carlo_bands(
     return MonteCarloBands(seed, n_samples, bands)
 
 
-#: The mass table's columns and the mass sources in the order the sheets have always had (a
-#: further kind's after them).
-_MASS_ORDER = ("brake", "electronics", "pads", "springs")
-_SOURCE_ORDER = ("structure", "brake", "electronics", "head", "pads", "springs")
-
-
 @dataclass(frozen=True)
 class PartMasses:
     """What the parts of each joint weigh (17,) [kg], cranial first: ``kinds_kg`` each kind's
@@ -598,7 +578,7 @@ class PartMasses:
     the head's (``data/structure.toml``; the beak's mass is not in it: the model carries the
     beak in its own geoms). Each joint's parts sit on its own vertebra (uniformly along the
     link: the model has one capsule per vertebra). ``sources`` names where each kind of mass
-    comes from."""
+    comes from (the structure's first, then alphabetical)."""
 
     kinds_kg: Mapping[str, np.ndarray]
     electronics_kg: np.ndarray
@@ -615,11 +595,10 @@ class PartMasses:
 
     @property
     def columns(self) -> dict[str, np.ndarray]:
-        """Each mass on a joint (17,) [kg] by name, in the mass table's order (the sheets' own:
-        brake, electronics, pads, springs; a further kind's after)."""
+        """Each mass on a joint (17,) [kg] by name, in the mass table's order: alphabetical
+        (brake, electronics, pads, springs; a further kind's by its name)."""
         named = {"electronics": self.electronics_kg, **self.kinds_kg}
-        rank = {k: i for i, k in enumerate(_MASS_ORDER)}
-        return {k: named[k] for k in sorted(named, key=lambda k: rank.get(k, len(rank)))}
+        return {k: named[k] for k in sorted(named)}
 
     @property
     def joint_kg(self) -> np.ndarray:
@@ -656,7 +635,6 @@ def part_masses(build: Build) -> PartMasses:
         "head": status([p for p in fixed if p.per == "head"]),
         **{kind.mass_name: kind.mass_source(build) for kind in KINDS.values()},
     }
-    rank = {k: i for i, k in enumerate(_SOURCE_ORDER)}
     return PartMasses(
         kinds_kg={
             kind.mass_name: np.array([j.parts[name].mass_kg for j in build.joints])
@@ -666,7 +644,7 @@ def part_masses(build: Build) -> PartMasses:
         head_kg=float(head),
         structure_kg=np.full(N_JOINTS, float(vertebra)),
         head_structure_kg=float(skull),
-        sources={k: sources[k] for k in sorted(sources, key=lambda k: rank.get(k, len(rank)))},
+        sources={"structure": sources.pop("structure"), **{k: sources[k] for k in sorted(sources)}},
     )
 
 
@@ -759,55 +737,15 @@ def buildability(
     return out
 
 
-def parse_mould_label(label: str) -> tuple[float, float, float] | None:
-    """(diameter, thickness, offset) [m] of a :func:`mould_label`, or None if it is not one."""
-    parts = label.split("_") if isinstance(label, str) else []
-    if len(parts) != 3 or [p[:1] for p in parts] != ["d", "t", "r"]:
-        return None
-    try:
-        d, t, r = (1e-3 * float(p[1:]) for p in parts)
-    except ValueError:
-        return None
-    return d, t, r
-
-
-def mould_labels(morph: Morphology, joints: Sequence[str] = JOINT_NAMES) -> list[str]:
-    """Every pad geometry of the catalogue (``data/pads.toml``) that fits the envelope of every
-    joint named (end plate, axle clearance, thickness share of the link; the strain limit needs
-    the joint's motion and is checked when the build is mapped with it, :func:`build_from_parts`),
-    as :func:`mould_label` names, in the catalogue's order."""
-    catalog = load_pad_catalog()
-    grid = mould_grid(catalog)
-    g = morph.geometry
-    ok = np.ones(len(grid), dtype=bool)
-    for j in joints:
-        k = JOINT_NAMES.index(j)
-        ok &= fits_joint(
-            catalog,
-            grid.diameter_m,
-            grid.thickness_m,
-            grid.offset_m,
-            g.link_radius_m,
-            g.link_length_m[k],
-            0.0,
-        )
-    return [label for label, fit in zip(grid_labels(grid), ok, strict=True) if fit]
-
-
 @dataclass(frozen=True)
 class JointParts:
-    """The parts chosen for one joint (a trial of a study in part space): the silicone (a key of
-    the library), the pad geometry [m], the brake's set torque [Nm] (0: no brake), the spring
-    and how many side by side (None, 0 without ligaments), and the ``region`` label the sheet
+    """The parts chosen for one joint (a trial of a study in part space): each kind's own part
+    by kind (``parts``: a :class:`~codesign.parts.pad_kind.PadPart`, a
+    :class:`~codesign.parts.brake_kind.BrakeSetting`, a
+    :class:`~codesign.parts.spring_kind.SpringPart`, ...), and the ``region`` label the sheet
     groups the joint under (one casting batch)."""
 
-    material: str
-    diameter_m: float
-    thickness_m: float
-    offset_m: float
-    brake_torque_Nm: float
-    spring: Spring | None = None
-    spring_count: int = 0
+    parts: Mapping[str, Any]
     region: str = "neck"
 
 
@@ -816,7 +754,7 @@ def build_from_parts(
     parts: Sequence[JointParts],
     motion: JointMotion,
     *,
-    brake: str = "mk08",
+    brake: str = DEFAULT_BRAKE,
     tolerance_pct: float = DEFAULT_TOLERANCE_PCT,
 ) -> Build:
     """The :class:`Build` of parts chosen directly (17 :class:`JointParts`, cranial first), not
@@ -840,7 +778,10 @@ def build_from_parts(
     for kind in KINDS.values():
         kind.check_options(options)
     job = _job(morph, motion, tolerance_pct, options)
-    c = [total([kind.nominal(job, p, k) for kind in KINDS.values()]) for k, p in enumerate(parts)]
+    c = [
+        total([kind.nominal(job, p.parts[name], k) for name, kind in KINDS.items()])
+        for k, p in enumerate(parts)
+    ]
     changes: dict[str, Any] = {
         "name": morph.name,
         "joints": {
@@ -855,8 +796,20 @@ def build_from_parts(
         changes["ligaments.stiffness_N_per_m"] = [float(x.ligament_N_per_m) for x in c]
     target = with_changes(morph, changes, f"{morph.name} (from its parts)")
     job = _job(target, motion, tolerance_pct, options)
-    chosen = {name: kind.given(job, parts) for name, kind in KINDS.items()}
-    region_material = {p.region: p.material for p in parts}
-    build = _build(job, chosen, [p.region for p in parts], False, region_material)
-    springs = tuple(dict.fromkeys(p.spring for p in parts if p.spring is not None))
+    chosen = {name: kind.given(job, [p.parts[name] for p in parts]) for name, kind in KINDS.items()}
+    regions = [p.region for p in parts]
+    grouped: dict[str, list[str]] = {}
+    for j, region in zip(JOINT_NAMES, regions, strict=True):
+        grouped.setdefault(region, []).append(j)
+    build = _build(job, chosen, regions, False, _region_material(chosen, grouped))
+    springs = tuple(dict.fromkeys(c.part for k in chosen.values() for c in k if isinstance(c.part, Spring)))
     return replace(build, springs=springs)
+
+
+def _region_material(
+    chosen: Mapping[str, tuple[PartChoice, ...]], regions: Mapping[str, Sequence[str]]
+) -> dict[str, str]:
+    """The material of each region (``regions``: its joints) by the first kind, the pads'
+    silicone (the same at every joint of a region: one casting batch)."""
+    first = chosen[next(iter(KINDS))]
+    return {name: first[JOINT_NAMES.index(js[0])].fields.get("material", "") for name, js in regions.items()}

@@ -52,7 +52,8 @@ import numpy as np
 
 from codesign.design.spec import JOINT_NAMES, Morphology
 from codesign.exceptions import SpecError
-from codesign.parts.brakes import load_brakes
+from codesign.parts.brake_kind import DEFAULT_BRAKE
+from codesign.parts.kind import PartKind
 from codesign.parts.kinds import KINDS
 from codesign.parts.mapping import (
     Build,
@@ -60,13 +61,8 @@ from codesign.parts.mapping import (
     JointParts,
     build_from_parts,
     given_motion,
-    ligament_pretension_N,
-    mould_labels,
-    parse_mould_label,
+    part_masses,
 )
-from codesign.parts.materials import load_materials
-from codesign.parts.springs import Spring, design_custom_spring, ligament_length_m, load_springs
-from codesign.sim.model import ligament_spans
 
 if TYPE_CHECKING:
     from codesign.search.study import Parameter
@@ -88,10 +84,17 @@ __all__ = [
 
 #: What a study searches: spec fields (``path``) or real parts (``part``).
 SPACES = ("spec", "parts")
-#: The parts a parameter can choose, with the parameter kind each is.
-PART_KINDS = {part: kind for k in KINDS.values() for part, kind in k.parameters.items()}
+
+
+def _part_kinds() -> dict[str, str]:
+    """The parts a parameter can choose, with the parameter kind each is, as the registry is now."""
+    return {part: kind for k in KINDS.values() for part, kind in k.parameters.items()}
+
+
+#: The parts a parameter can choose, with the parameter kind each is (the registry's at import).
+PART_KINDS = _part_kinds()
 #: The brake of every joint (data/brakes.toml), the robot's.
-BRAKE = "mk08"
+BRAKE = DEFAULT_BRAKE
 #: The joint amplitude [rad] at which a trial's build states each brake's equivalent viscous
 #: damping (the simulation uses the friction itself; the build sheet measures the motion).
 REFERENCE_AMPLITUDE_RAD = 0.1
@@ -100,7 +103,6 @@ REFERENCE_AMPLITUDE_RAD = 0.1
 #: the trial's own evaluation (``[[constraints]] metric = "pad_strain_pct"``, ``max = 30.0``:
 #: ``max_strain`` of data/pads.toml).
 PAD_STRAIN_METRIC = "pad_strain_pct"
-_MAX_SIDE_BY_SIDE = 4
 
 
 def _fail(source: str, field: str, value: Any, allowed: str) -> SpecError:
@@ -129,27 +131,6 @@ def _scope(
     return "neck", tuple(JOINT_NAMES)
 
 
-def _spring_choice_label(source: str, field: str, label: Any, stock: Mapping[str, Spring]) -> None:
-    part, count = _split_spring(label)
-    if part not in stock or not 1 <= count <= _MAX_SIDE_BY_SIDE:
-        shown = ", ".join(list(stock)[:6])
-        raise _fail(
-            source, field, label,
-            f'expected a stock spring of springs.csv, "PART" or "PART x2" ... '
-            f'x{_MAX_SIDE_BY_SIDE} ({shown}, ...)',
-        )  # fmt: skip
-
-
-def _split_spring(label: Any) -> tuple[str, int]:
-    """("PART", n) of a spring choice ``"PART"`` or ``"PART xN"``."""
-    if not isinstance(label, str):
-        return "", 0
-    head, sep, tail = label.rpartition(" x")
-    if sep and tail.isdigit():
-        return head, int(tail)
-    return label, 1
-
-
 def part_fields(source: str, where: str, table: Mapping[str, Any], base: Morphology) -> dict[str, Any]:
     """The fields of a :class:`codesign.search.study.Parameter` for a part parameter (``table``
     has ``part``), validated: name, kind, range or choices, step, scope (``joints``).
@@ -163,18 +144,15 @@ def part_fields(source: str, where: str, table: Mapping[str, Any], base: Morphol
             raise _fail(
                 source, f"{where}.{key}", table[key], f"unknown key for a part; allowed: {', '.join(allowed)}"
             )
-    part = table["part"]
-    if part not in PART_KINDS:
-        raise _fail(source, f"{where}.part", part, f"expected one of: {', '.join(PART_KINDS)}")
+    part, part_kinds = table["part"], _part_kinds()
+    if part not in part_kinds:
+        raise _fail(source, f"{where}.part", part, f"expected one of: {', '.join(part_kinds)}")
     label, joints = _scope(source, where, table, base)
     name = table.get("name", f"{label}_{part}")
     if not isinstance(name, str) or not name:
         raise _fail(source, f"{where}.name", name, "expected a string")
-    kind = PART_KINDS[part]
-    if not next(k for k in KINDS.values() if part in k.parameters).needed(base):
-        raise _fail(
-            source, f"{where}.part", part, "the base morphology has no ligaments ([ligaments] enabled = true)"
-        )
+    kind = part_kinds[part]
+    owner = _owner(part)
     out: dict[str, Any] = {
         "name": name,
         "path": "",
@@ -187,112 +165,16 @@ def part_fields(source: str, where: str, table: Mapping[str, Any], base: Morphol
         for key in ("low", "high", "log", "step", "levels"):
             if key in table:
                 raise _fail(source, f"{where}.{key}", table[key], f"not for part = {part!r}; give choices")
-        choices = table.get("choices")
-        if choices is None:
-            choices = _default_choices(part, base, joints)
-        if not isinstance(choices, list) or not choices:
-            raise _fail(source, f"{where}.choices", choices, "expected a non-empty list")
-        for c in choices:
-            _check_choice(source, f"{where}.choices", part, c, base, joints)
-        if len(set(choices)) != len(choices):
-            raise _fail(source, f"{where}.choices", choices, "expected distinct choices")
-        out["choices"] = tuple(choices)
-        return out
-    if "choices" in table:
+    elif "choices" in table:
         raise _fail(
             source, f"{where}.choices", table["choices"], f"not for part = {part!r}; give low and high"
         )
-    if part == "brake_Nm":
-        return {**out, **_brake_range(source, where, table)}
-    low = _number(source, f"{where}.low", table.get("low"), positive=True)
-    high = _number(source, f"{where}.high", table.get("high"), positive=True)
-    if low >= high:
-        raise _fail(source, f"{where}.low", low, f"expected low < high = {high}")
-    log = table.get("log", False)
-    if not isinstance(log, bool):
-        raise _fail(source, f"{where}.log", log, "expected true or false")
-    if "step" in table:
-        raise _fail(source, f"{where}.step", table["step"], "only for part = 'brake_Nm'")
-    return {**out, "low": low, "high": high, "log": log}
+    return {**out, **owner.parameter(source, where, part, table, base, joints)}
 
 
-def _number(source: str, field: str, value: Any, positive: bool = False) -> float:
-    from codesign.design.spec import read_number
-
-    return read_number(source, field, value, positive=positive)
-
-
-def _brake_range(source: str, where: str, table: Mapping[str, Any]) -> dict[str, Any]:
-    """low, high and step of a brake setting: inside the brake's range, on its resolution."""
-    brake = load_brakes()[BRAKE]
-    lo_b, hi_b, res = brake.torque_min_Nm, brake.torque_max_Nm, brake.torque_resolution_Nm
-    rng = f"the {brake.name}'s range {lo_b:g}-{hi_b:g} Nm (data/brakes.toml, an assumption)"
-    low = _number(source, f"{where}.low", table.get("low", lo_b))
-    high = _number(source, f"{where}.high", table.get("high", hi_b))
-    if not lo_b <= low <= hi_b:
-        raise _fail(source, f"{where}.low", low, f"expected a torque within {rng}")
-    if not lo_b <= high <= hi_b:
-        raise _fail(source, f"{where}.high", high, f"expected a torque within {rng}")
-    if low >= high:
-        raise _fail(source, f"{where}.low", low, f"expected low < high = {high}")
-    if table.get("log", False) is not False:
-        raise _fail(
-            source, f"{where}.log", table["log"], "a brake setting is on its resolution's grid: no log"
-        )
-    step = table.get("step", res if res > 0 else None)
-    if step is not None:
-        step = _number(source, f"{where}.step", step, positive=True)
-        if res > 0 and not _multiple(step, res):
-            raise _fail(
-                source, f"{where}.step", step, f"expected a multiple of the brake's resolution {res:g} Nm"
-            )
-        if not _multiple(high - low, step):
-            raise _fail(
-                source, f"{where}.high", high, f"expected high - low a multiple of the step {step:g} Nm"
-            )
-        if res > 0 and not _multiple(low, res):
-            raise _fail(
-                source, f"{where}.low", low, f"expected a multiple of the brake's resolution {res:g} Nm"
-            )
-    return {"low": low, "high": high, "step": step}
-
-
-def _multiple(x: float, step: float) -> bool:
-    q = x / step
-    return abs(q - round(q)) < 1e-6
-
-
-def _default_choices(part: str, base: Morphology, joints: Sequence[str]) -> list[str]:
-    if part == "silicone":
-        return [k for k, m in load_materials().items() if m.castable]
-    if part == "mould":
-        return mould_labels(base, joints)
-    return [s.part for s in load_springs()]
-
-
-def _check_choice(
-    source: str, field: str, part: str, choice: Any, base: Morphology, joints: Sequence[str]
-) -> None:
-    if part == "silicone":
-        library = load_materials()
-        castable = [k for k, m in library.items() if m.castable]
-        if choice not in castable:
-            raise _fail(
-                source, field, choice,
-                f"expected a castable silicone of the library: {', '.join(castable)}",
-            )  # fmt: skip
-    elif part == "mould":
-        if parse_mould_label(choice) is None:
-            raise _fail(source, field, choice, 'expected a pad geometry "dD_tT_rR" in mm, e.g. "d8_t4_r7"')
-        fitting = mould_labels(base, joints)
-        if choice not in fitting:
-            raise _fail(
-                source, field, choice,
-                f"not a catalogue pad (data/pads.toml) that fits {', '.join(joints[:1])}...{joints[-1]}: "
-                f"{len(fitting)} fit, e.g. {', '.join(fitting[:4])}",
-            )  # fmt: skip
-    else:
-        _spring_choice_label(source, field, choice, {s.part: s for s in load_springs()})
+def _owner(part: str) -> PartKind:
+    """The kind whose part-space parameter ``part`` is."""
+    return next(k for k in KINDS.values() if part in k.parameters)
 
 
 def check_part_space(source: str, parameters: Sequence[Parameter], base: Morphology) -> None:
@@ -325,9 +207,7 @@ def check_part_space(source: str, parameters: Sequence[Parameter], base: Morphol
     for group in needed:
         missing = [j for j in JOINT_NAMES if (group, j) not in owner]
         if missing:
-            what = {"brake": 'part = "brake_Nm"', "spring": 'part = "spring" or "custom_spring_N_per_m"'}.get(
-                group, f'part = "{group}"'
-            )
+            what = "part = " + " or ".join(f'"{p}"' for p in groups[group])
             raise _fail(
                 source, "parameters", f"{group} for {', '.join(missing)}",
                 f"every joint needs a {group}: add a [[parameters]] with {what} and a region or joint "
@@ -338,81 +218,35 @@ def check_part_space(source: str, parameters: Sequence[Parameter], base: Morphol
 def joint_parts(
     base: Morphology, parameters: Sequence[Parameter], values: Mapping[str, Any]
 ) -> list[JointParts]:
-    """The 17 :class:`~codesign.parts.mapping.JointParts` a trial's ``values`` choose (the
-    region label of each joint is its silicone parameter's scope: one casting batch). A custom
-    spring is designed per joint for the chosen rate (the ligament's pretension, its stretch to
-    the joint's stop, the vertebra's width and the span as limits).
+    """The 17 :class:`~codesign.parts.mapping.JointParts` a trial's ``values`` choose: each
+    kind's part of each joint from the values of its parameters there
+    (:meth:`PartKind.parts_for`; a custom spring is designed per joint for the chosen rate).
+    The region label of each joint is the scope of its parameter of a kind's
+    :attr:`PartKind.region_group` (the silicone's: one casting batch).
 
     Raises:
-      SpecError: no made-to-order spring of that rate fits a joint (the trial is unbuildable).
+      SpecError: a kind refuses the values (no made-to-order spring of that rate fits a joint:
+        the trial is unbuildable).
     """
     per_joint: dict[str, dict[str, Any]] = {j: {} for j in JOINT_NAMES}
+    region = dict.fromkeys(JOINT_NAMES, "neck")
+    grouping = {p for k in KINDS.values() if k.region_group for p in k.parameter_groups[k.region_group]}
     for p in parameters:
         if not p.part:
             continue
         for j in p.joints:
             per_joint[j][p.part] = values[p.name]
-            if p.part == "silicone":
-                per_joint[j]["region"] = p.scope
-    stock = {s.part: s for s in load_springs()}
-    custom_needed = any("custom_spring_N_per_m" in c for c in per_joint.values())
-    limits = _custom_limits(base) if custom_needed else None
-    out = []
-    for k, j in enumerate(JOINT_NAMES):
-        c = per_joint[j]
-        geometry = parse_mould_label(c["mould"])
-        assert geometry is not None  # validated at load
-        spring: Spring | None = None
-        count = 0
-        if "spring" in c:
-            part, count = _split_spring(c["spring"])
-            spring = stock[part]
-        elif "custom_spring_N_per_m" in c:
-            assert limits is not None
-            spring, count = _custom(j, k, float(c["custom_spring_N_per_m"]), limits)
-        out.append(
-            JointParts(
-                material=c["silicone"],
-                diameter_m=geometry[0],
-                thickness_m=geometry[1],
-                offset_m=geometry[2],
-                brake_torque_Nm=float(c["brake_Nm"]),
-                spring=spring,
-                spring_count=count,
-                region=c["region"],
-            )  # fmt: skip
+            if p.part in grouping:
+                region[j] = p.scope
+    parts = {
+        name: kind.parts_for(
+            base, [{k: v for k, v in per_joint[j].items() if k in kind.parameters} for j in JOINT_NAMES]
         )
-    return out
-
-
-def _custom_limits(base: Morphology) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-    """Per joint: the ligament's pretension [N], its stretch to the joint's stop [m], the
-    vertebra's width [m] and the span between the anchors [m]."""
-    g = base.geometry
-    spans = ligament_spans(base)
-    pre = ligament_pretension_N(base)
-    stretch = np.array([s.height_m for s in spans]) * np.radians(
-        -np.array([lo for lo, _ in g.joint_range_deg])
-    )
-    span = np.array([float(ligament_length_m(0.0, s.before_m, s.after_m, s.height_m)) for s in spans])
-    return pre, stretch, 2.0 * g.link_radius_m, span
-
-
-def _custom(
-    joint: str, k: int, rate: float, limits: tuple[np.ndarray, np.ndarray, float, np.ndarray]
-) -> tuple[Spring, int]:
-    pre, stretch, width, span = limits
-    for n in range(1, _MAX_SIDE_BY_SIDE + 1):
-        s = design_custom_spring(
-            rate / n, float(pre[k]) / n, float(stretch[k]), width / n, float(span[k]), name=f"custom {joint}"
-        )
-        if s is not None:
-            return s, n
-    raise _fail(
-        f"custom spring {joint}", "custom_spring_N_per_m", rate,
-        "no made-to-order spring of this rate fits the joint (index, stress, initial tension, span): "
-        "unbuildable",
-    )  # fmt: skip
+        for name, kind in KINDS.items()
+    }
+    return [
+        JointParts({name: parts[name][k] for name in KINDS}, region[j]) for k, j in enumerate(JOINT_NAMES)
+    ]
 
 
 def parts_build(
@@ -429,25 +263,23 @@ def parts_build(
 
 
 def parts_record(build: Build) -> dict[str, Any]:
-    """What a trial in part space records of its parts (JSON): per joint, cranial first, the
-    silicone, the pad geometry (:func:`codesign.parts.mapping.mould_label`), the brake's set
-    torque [Nm] and the springs; the brake's key, the parts' mass per joint on top of the
-    vertebra's structure [kg], and the peak angle [rad] and pad strain [%] at the build's motion
-    (the trial's recorded one)."""
-    from codesign.parts.mapping import mould_label, part_masses
-
+    """What a trial in part space records of its parts (JSON): per joint, cranial first, each
+    kind's parameters as :meth:`PartKind.recorded` gives them (the silicone, the pad geometry
+    as a :func:`codesign.parts.mapping.mould_label`, the brake's set torque [Nm], the springs);
+    the brake's key, the parts' mass per joint on top of the vertebra's structure [kg], and the
+    peak angle [rad] and pad strain [%] at the build's motion (the trial's recorded one)."""
     j = build.joints
-    return {
-        "joints": list(JOINT_NAMES),
-        "silicone": [x.material for x in j],
-        "mould": [mould_label(x.pad_diameter_m, x.pad_thickness_m, x.pad_offset_m) for x in j],
-        "brake_Nm": [round(x.brake_torque_Nm, 9) for x in j],
-        "spring": [f"{x.spring_part} x{x.spring_count}" if x.ligament else "" for x in j],
-        "brake": build.brake.key,
-        "added_mass_kg": [round(float(m), 9) for m in part_masses(build).joint_kg],
-        "peak_angle_rad": [round(x.peak_angle_rad, 9) for x in j],
-        "pad_strain_pct": [round(100.0 * x.pad_strain, 6) for x in j],
-    }
+    out: dict[str, Any] = {"joints": list(JOINT_NAMES)}
+    for name, kind in KINDS.items():
+        per = [kind.recorded(x.parts[name]) for x in j]
+        out.update({key: [r[key] for r in per] for key in per[0]})
+    out.update(
+        brake=build.brake.key,
+        added_mass_kg=[round(float(m), 9) for m in part_masses(build).joint_kg],
+        peak_angle_rad=[round(x.peak_angle_rad, 9) for x in j],
+        pad_strain_pct=[round(100.0 * x.parts["pad"].fields["pad_strain"], 6) for x in j],
+    )
+    return out
 
 
 def recorded_motion(morph: Morphology, peak_angle_rad: Sequence[float] | np.ndarray) -> JointMotion:
@@ -479,4 +311,4 @@ def pad_strain_pct(build: Build) -> float:
     """The worst pad strain [%] of any joint of ``build`` at its motion's peak angle
     (r theta_peak / t, :func:`codesign.parts.pads.pad_strain`): what :data:`PAD_STRAIN_METRIC`
     bounds."""
-    return 100.0 * max(float(j.pad_strain) for j in build.joints)
+    return 100.0 * max(float(j.parts["pad"].fields["pad_strain"]) for j in build.joints)

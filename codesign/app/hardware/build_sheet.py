@@ -14,7 +14,7 @@ import html
 import io
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +23,7 @@ import numpy as np
 from codesign.app.staging import staged
 from codesign.design.spec import JOINT_NAMES, morphology_from_dict
 from codesign.parts.electronics import load_fixed_parts
+from codesign.parts.kind import SHEET_STAGES, KindSheet, SheetTable, cell
 from codesign.parts.kinds import KINDS
 from codesign.parts.mapping import (
     BANDED,
@@ -34,8 +35,6 @@ from codesign.parts.mapping import (
     part_masses,
 )
 from codesign.parts.materials import load_materials
-from codesign.parts.pads import load_pad_catalog
-from codesign.parts.springs import Spring, load_custom_limits, load_wire
 from codesign.robot.protocol import (
     COMMISSIONING,
     RECORD,
@@ -46,14 +45,13 @@ from codesign.robot.protocol import (
 from codesign.serialize import dump_toml
 
 __all__ = [
-    "joint_rows", "bill_of_materials", "casting_plan", "parts_list", "mass_table", "brake_settings",
-    "strain_table", "csv_columns", "dump_toml", "write_build_sheet", "FILES",
+    "joint_rows", "bill_of_materials", "parts_list", "mass_table", "csv_columns", "dump_toml",
+    "write_build_sheet", "FILES",
 ]  # fmt: skip
 
 #: What the sheet's bands come from: the samples, or their bands drawn in bounded memory.
 Bands = MonteCarlo | MonteCarloBands
 FILES = ("build_sheet.csv", "build_sheet.md", "build_sheet.html", "as_built.toml")
-SILICONE_DENSITY_KG_PER_M3_PER_SG = 1000.0
 
 
 def joint_rows(build: Build, mc: Bands | None = None) -> list[dict[str, Any]]:
@@ -74,150 +72,28 @@ def joint_rows(build: Build, mc: Bands | None = None) -> list[dict[str, Any]]:
     return rows
 
 
-def _spring_spec(s: Spring) -> dict[str, Any]:
-    """What a technician needs to order or check one spring (lengths in mm, forces in N)."""
-    return {
-        "wire_diameter_mm": round(1e3 * s.wire_m, 4),
-        "outside_diameter_mm": round(1e3 * s.outside_diameter_m, 4),
-        "mean_coil_diameter_mm": round(1e3 * s.mean_coil_m, 4),
-        "spring_index": round(s.index, 3),
-        "body_coils": s.body_coils,
-        "active_coils": None if s.body_coils is None else s.body_coils + _active_extra(),
-        "free_length_mm": None if s.free_length_m is None else round(1e3 * s.free_length_m, 3),
-        "max_extended_length_mm": None
-        if s.max_extended_length_m is None
-        else round(1e3 * s.max_extended_length_m, 3),
-        "initial_tension_N": round(s.initial_tension_N, 4),
-        "rate_N_per_mm": round(1e-3 * s.rate_N_per_m, 5),
-        "max_load_N": round(s.max_load_N, 3),
-        "material": s.material,
-        "mass_g": None if s.mass_kg is None else round(1e3 * s.mass_kg, 4),
-    }
+def _kind_sheets(build: Build, rows: Sequence[Mapping[str, Any]] | None = None) -> list[KindSheet]:
+    """What every kind gives the sheet (:meth:`PartKind.sheet`), in the registry's order;
+    ``rows`` default: the joint rows without bands."""
+    rows = joint_rows(build) if rows is None else rows
+    return [kind.sheet(build, rows) for kind in KINDS.values()]
 
 
-def _active_extra() -> float:
-    _, tol = load_wire()
-    return float(tol["active_coils_extra"].value)
+def bill_of_materials(build: Build, sheets: Sequence[KindSheet] | None = None) -> dict[str, Any]:
+    """Every kind's entries of the bill of materials, in the registry's order: pads per mould
+    size and silicone mass per material [g] (in the pads, and to mix with the stated waste
+    allowance), the brakes, the springs per part with their full specification."""
+    sheets = _kind_sheets(build) if sheets is None else sheets
+    return {k: v for sheet in sheets for k, v in sheet.bill_of_materials.items()}
 
 
-def _spring_source(s: Spring, build: Build) -> str:
-    if s.custom:
-        lim = load_custom_limits()
-        stress = lim.provenance["initial_stress_MPa_a"]
-        return (
-            "designed here (codesign.parts.springs.design_custom_spring): k = G d^4 / (8 D^3 N_a), "
-            f"N_a = body coils + {_active_extra():g}; index {lim.index_min:g}-{lim.index_max:g} "
-            f"({lim.provenance['index_min'].source}); Wahl-corrected stress below the allowable share "
-            "of S_ut (wire.toml); initial tension in the preferred range for the index "
-            f"({stress.source}, {stress.status})"
-        )
-    return f"catalogue {s.source} ({s.rate_status} rate, {s.max_load_status} max load): see data/springs.csv"
-
-
-def bill_of_materials(build: Build) -> dict[str, Any]:
-    """Pads per mould size, silicone mass per material [g] (in the pads, and to mix with the
-    stated waste allowance), springs per part with their full specification, brakes."""
-    cat = load_pad_catalog()
-    lib = load_materials()
-    pads: dict[tuple[str, float, float], int] = {}
-    mass: dict[str, float | None] = {}
-    for j in build.joints:
-        if not math.isfinite(j.pad_diameter_m):
-            continue
-        key = (j.material, round(1e3 * j.pad_diameter_m, 3), round(1e3 * j.pad_thickness_m, 3))
-        pads[key] = pads.get(key, 0) + cat.pads_per_joint
-        sg = lib[j.material].get("specific_gravity")
-        vol = cat.pads_per_joint * math.pi * j.pad_diameter_m**2 / 4 * j.pad_thickness_m
-        grams = None if sg is None else 1e3 * vol * float(sg) * SILICONE_DENSITY_KG_PER_M3_PER_SG
-        prev = mass.get(j.material, 0.0)
-        mass[j.material] = None if grams is None or prev is None else prev + grams
-    springs: dict[str, dict[str, Any]] = {}
-    for j in build.joints:
-        if j.ligament and j.spring is not None:
-            s = j.spring
-            row = springs.setdefault(
-                j.spring_part,
-                {
-                    "part": j.spring_part,
-                    "maker": s.maker or ("made to order" if s.custom else s.source),
-                    "custom": s.custom,
-                    "quantity": 0,
-                    "joints": [],
-                    **_spring_spec(s),
-                    "source": _spring_source(s, build),
-                },
-            )
-            row["quantity"] += j.spring_count
-            row["joints"].append(j.joint)
-    n_brakes = sum(1 for j in build.joints if j.brake_torque_Nm > 0)
-    waste = cat.provenance["waste_factor"] if "waste_factor" in cat.provenance else None
-    return {
-        "pads": [
-            {"material": lib[m].name, "diameter_mm": d, "thickness_mm": t, "quantity": q}
-            for (m, d, t), q in sorted(pads.items())
-        ],
-        # None where the material's specific gravity is not in the library.
-        "silicone_g": {lib[m].name: None if g is None else round(g, 3) for m, g in mass.items()},
-        "silicone_to_mix_g": {
-            lib[m].name: None if g is None else round(g * cat.waste_factor, 3) for m, g in mass.items()
-        },
-        "waste_factor": cat.waste_factor,
-        "waste_factor_source": "" if waste is None else f"{waste.status}: {waste.note or waste.source}",
-        "springs": [springs[p] for p in sorted(springs)],
-        "brakes": {
-            "model": build.brake.name,
-            "maker": build.brake.maker,
-            "part_number": build.brake.part_number,
-            "quantity": n_brakes,
-        },
-    }
-
-
-_CASTING_FIELDS = ("mix_ratio", "pot_life_min", "cure_time_h", "demould_time_h")
-
-
-def casting_plan(build: Build) -> list[dict[str, Any]]:
-    """Per material used: mix ratio, pot life [min], cure time [h], demould time [h], each with
-    its status and source, in pouring order (the shortest pot life first)."""
-    lib = load_materials()
-    out = []
-    for key in sorted({j.material for j in build.joints}):
-        m = lib[key]
-        row: dict[str, Any] = {
-            "material": m.name,
-            "joints": [j.joint for j in build.joints if j.material == key],
-        }
-        for field in ("mix_ratio", "pot_life_min", "cure_time_h", "demould_time_h", "specific_gravity"):
-            entry = m.datasheet.get(field)
-            row[field] = "NOT SOURCED: read the technical bulletin" if entry is None else entry.value
-            row[f"{field}_status"] = "missing" if entry is None else entry.status
-            row[f"{field}_source"] = "" if entry is None else entry.source
-        out.append(row)
-    out.sort(key=lambda r: r["pot_life_min"] if isinstance(r["pot_life_min"], float) else math.inf)
-    return out
-
-
-def parts_list(build: Build) -> list[dict[str, Any]]:
+def parts_list(build: Build, sheets: Sequence[KindSheet] | None = None) -> list[dict[str, Any]]:
     """Every part to order or make, one row per part: kind, part (number, or ``custom ...``
     with its specification), maker, quantity, the dimensions that matter for fitting it, the
-    mass of one [g] and the source of its values."""
-    bom = bill_of_materials(build)
-    rows: list[dict[str, Any]] = []
-    b = build.brake
-    if bom["brakes"]["quantity"]:
-        rows.append(
-            {
-                "kind": "brake",
-                "part": b.part_number or b.name,
-                "maker": b.maker,
-                "quantity": bom["brakes"]["quantity"],
-                "dimensions": "on the joint axle; " + (b.setting or "set by its knob"),
-                "mass_g": round(1e3 * b.mass_kg, 3),
-                "source": "; ".join(
-                    f"{k}: {v.status} ({v.source})" for k, v in b.provenance.items() if k != "used_on_robot"
-                ),
-            }
-        )
+    mass of one [g] and the source of its values; each kind's parts in the registry's order,
+    then the fixed parts of every build (``data/electronics.toml``)."""
+    sheets = _kind_sheets(build) if sheets is None else sheets
+    rows: list[dict[str, Any]] = [dict(r) for sheet in sheets for r in sheet.parts]
     for p in load_fixed_parts():
         n = p.quantity * (len(build.joints) if p.per == "joint" else 1)
         rows.append(
@@ -231,125 +107,40 @@ def parts_list(build: Build) -> list[dict[str, Any]]:
                 "source": f"mass: {p.mass.status} ({p.mass.source})",
             }
         )
-    for s in bom["springs"]:
-        spec = (
-            f"wire {_fmt(s['wire_diameter_mm'])} mm {s['material']}, OD {_fmt(s['outside_diameter_mm'])} mm "
-            f"(mean {_fmt(s['mean_coil_diameter_mm'])} mm, index {_fmt(s['spring_index'])}), "
-            f"{_fmt(s['body_coils'])} body coils ({_fmt(s['active_coils'])} active), free length "
-            f"{_fmt(s['free_length_mm'])} mm, max extended {_fmt(s['max_extended_length_mm'])} mm, initial "
-            f"tension {_fmt(s['initial_tension_N'])} N, rate {_fmt(s['rate_N_per_mm'])} N/mm, max load "
-            f"{_fmt(s['max_load_N'])} N, full loops"
-        )
-        rows.append(
-            {
-                "kind": "spring (custom)" if s["custom"] else "spring",
-                "part": s["part"] + (" (made to order)" if s["custom"] else ""),
-                "maker": s["maker"],
-                "quantity": s["quantity"],
-                "dimensions": spec + f"; on {', '.join(s['joints'])}",
-                "mass_g": s["mass_g"],
-                "source": s["source"],
-            }
-        )
-    for p in bom["pads"]:
-        rows.append(
-            {
-                "kind": "pad (cast)",
-                "part": f"silicone disc {_fmt(p['diameter_mm'])} x {_fmt(p['thickness_mm'])} mm",
-                "maker": f"cast here in {p['material']}",
-                "quantity": p["quantity"],
-                "dimensions": f"diameter {_fmt(p['diameter_mm'])} mm, thickness {_fmt(p['thickness_mm'])} mm",
-                "mass_g": None,
-                "source": "mould sizes: pads.toml (project choice); material: materials.toml",
-            }
-        )
     return rows
+
+
+#: The mass table's header of each mass that is not a kind's own (a kind's: its mass name).
+_MASS_HEADERS = {"electronics": "encoder + magnet"}
 
 
 def mass_table(build: Build) -> list[dict[str, Any]]:
     """Per joint: the target model's vertebra [g], the vertebra's own structure and each kind of
-    part on it [g], and the as-built total (structure + parts, which replaces the model's)."""
+    part on it [g] (:attr:`PartMasses.columns`), and the as-built total (structure + parts,
+    which replaces the model's)."""
     pm = part_masses(build)
     g = build.morphology.geometry
     rows = []
     for k, j in enumerate(build.joints):
-        rows.append(
-            {
-                "joint": j.joint,
-                "model_vertebra_g": round(1e3 * g.link_mass_kg[k], 4),
-                "structure_g": round(1e3 * float(pm.structure_kg[k]), 4),
-                "brake_g": round(1e3 * float(pm.brake_kg[k]), 4),
-                "electronics_g": round(1e3 * float(pm.electronics_kg[k]), 4),
-                "pads_g": round(1e3 * float(pm.pads_kg[k]), 4),
-                "springs_g": round(1e3 * float(pm.springs_kg[k]), 4),
-                "as_built_vertebra_g": round(1e3 * float(pm.vertebra_kg[k]), 4),
-            }
-        )
+        row: dict[str, Any] = {
+            "joint": j.joint,
+            "model_vertebra_g": round(1e3 * g.link_mass_kg[k], 4),
+            "structure_g": round(1e3 * float(pm.structure_kg[k]), 4),
+        }
+        row.update({f"{name}_g": round(1e3 * float(kg[k]), 4) for name, kg in pm.columns.items()})
+        row["as_built_vertebra_g"] = round(1e3 * float(pm.vertebra_kg[k]), 4)
+        rows.append(row)
     return rows
-
-
-def strain_table(build: Build) -> list[dict[str, Any]]:
-    """Per joint: the pads' r / t [1], the peak angle [rad] and pad strain [%] at the motion the
-    pads were chosen at (the target's) and at the as-built neck's motion (None: not checked),
-    and the catalogue's limit [%]."""
-    limit = 100.0 * load_pad_catalog().max_strain
-    return [
-        {
-            "joint": j.joint,
-            "offset_over_thickness": j.pad_offset_m / j.pad_thickness_m,
-            "peak_angle_rad": j.peak_angle_rad,
-            "pad_strain_pct": 100.0 * j.pad_strain,
-            "as_built_peak_angle_rad": _finite(j.as_built_peak_angle_rad),
-            "as_built_pad_strain_pct": _finite(100.0 * j.as_built_pad_strain),
-            "limit_pct": limit,
-        }
-        for j in build.joints
-    ]
-
-
-def _finite(x: float) -> float | None:
-    return x if math.isfinite(x) else None
-
-
-def brake_settings(build: Build) -> list[dict[str, Any]]:
-    """Per joint: the brake torque [Nm] and how to set it in the brake's own terms."""
-    b = build.brake
-    return [
-        {
-            "joint": j.joint,
-            "torque_Nm": j.brake_torque_Nm,
-            "setting": "brake off (released)"
-            if j.brake_torque_Nm <= 0
-            else f"{_fmt(j.brake_torque_Nm)} Nm: {b.setting or 'set by its knob'}",
-            "amplitude_rad": j.amplitude_rad,
-            "harmonic_amplitude_rad": float(build.motion.harmonic_amplitude_rad[k]),
-        }
-        for k, j in enumerate(build.joints)
-    ]
-
-
-# --------------------------------------------------------------------------- TOML
 
 
 # --------------------------------------------------------------------------- documents
 
+#: A section of the Markdown and HTML sheets: title, column headers (units in them), cells.
+Section = tuple[str, list[str], list[list[str]]]
 
-def _fmt(v: Any) -> str:
-    if v is None:
-        return "n/a"
-    if isinstance(v, float):
-        if not math.isfinite(v):
-            return "n/a"
-        return f"{v + 0.0:.4g}"  # + 0.0: a rounded -0.0 reads as 0
-    return str(v)
-
-
-_TABLE_COLUMNS = (
+#: The joints table's columns before and after the kinds' own (:attr:`KindSheet.joint_columns`).
+_SUMMARY_COLUMNS = (
     ("joint", "joint"),
-    ("material", "material"),
-    ("pad_diameter_mm", "pad D [mm]"),
-    ("pad_thickness_mm", "pad t [mm]"),
-    ("pad_offset_mm", "pad r [mm]"),
     ("target_stiffness", "S target"),
     ("predicted_stiffness", "S built"),
     ("stiffness_error", "S err %"),
@@ -358,218 +149,64 @@ _TABLE_COLUMNS = (
     ("predicted_damping", "D built"),
     ("damping_error", "D err %"),
     ("damping_band", "D 5-95 %"),
-    ("brake_torque_Nm", "brake [Nm]"),
-    ("spring", "spring"),
-    ("ligament_error", "lig err %"),
-    ("pad_strain_pct", "strain %"),
-    ("as_built_pad_strain_pct", "strain as built %"),
-    ("flags", "flags"),
 )
 
 
-def _display_rows(rows: list[dict[str, Any]]) -> list[list[str]]:
-    out = []
-    for r in rows:
+def _joints_section(rows: Sequence[Mapping[str, Any]], sheets: Sequence[KindSheet]) -> Section:
+    """The joints table: each joint's S and D (target, built, error, band), every kind's
+    columns in the registry's order, then the flags."""
+    header = (
+        [h for _, h in _SUMMARY_COLUMNS] + [h for sheet in sheets for h in sheet.joint_columns[0]] + ["flags"]
+    )
+    body = []
+    for k, r in enumerate(rows):
         d = dict(r)
-        for q in ("diameter", "thickness", "offset"):
-            d[f"pad_{q}_mm"] = 1e3 * r[f"pad_{q}_m"] if math.isfinite(r[f"pad_{q}_m"]) else math.nan
         for q in ("stiffness", "damping"):
             d[f"{q}_band"] = f"{r[f'{q}_p5']:.3g}-{r[f'{q}_p95']:.3g}" if f"{q}_p5" in r else ""
-        d["spring"] = f"{r['spring_count']} x {r['spring_part']}" if r["ligament"] else "-"
-        for q in ("pad_strain", "as_built_pad_strain"):
-            x = r[q]
-            d[f"{q}_pct"] = 100.0 * x if x is not None and math.isfinite(x) else math.nan
-        d["material"] = load_materials()[r["material"]].name
-        if r["ligament"] and r.get("spring_custom"):
-            d["spring"] += " (custom)"
-        if not r["ligament"]:
-            d["ligament_error"] = "-"
-        out.append([_fmt(d[k]) for k, _ in _TABLE_COLUMNS])
+        own = [v for sheet in sheets for v in sheet.joint_columns[k].values()]
+        body.append(
+            [cell(d[key]) for key, _ in _SUMMARY_COLUMNS] + [cell(v) for v in own] + [cell(r["flags"])]
+        )
+    return "Joints", header, body
+
+
+def _table(t: SheetTable) -> Section:
+    return t.title, list(t.columns), [[cell(v) for v in row] for row in t.rows]
+
+
+def _mass_section(build: Build) -> Section:
+    names = list(part_masses(build).columns)
+    return (
+        "Masses: the model's vertebra, and the structure and parts of the one built",
+        ["joint", "model [g]", "structure [g]", *(f"{_MASS_HEADERS.get(n, n)} [g]" for n in names),
+         "as built [g]"],
+        [
+            [r["joint"], cell(r["model_vertebra_g"]), cell(r["structure_g"]),
+             *(cell(r[f"{n}_g"]) for n in names), cell(r["as_built_vertebra_g"])]
+            for r in mass_table(build)
+        ],
+    )  # fmt: skip
+
+
+def _sections(build: Build, rows: Sequence[Mapping[str, Any]], sheets: Sequence[KindSheet]) -> list[Section]:
+    """The joints table, the parts to order or make, every kind's own tables (those to make,
+    then those to set, each in the registry's order: :data:`SHEET_STAGES`), the masses."""
+    parts = [
+        [r["kind"], r["part"], r["maker"], r["quantity"], r["dimensions"], r["mass_g"], r["source"]]
+        for r in parts_list(build, sheets)
+    ]
+    out = [
+        _joints_section(rows, sheets),
+        ("Parts to order or make",
+         ["kind", "part", "maker", "quantity", "fitting dimensions", "mass each [g]", "source"],
+         [[cell(v) for v in r] for r in parts]),
+    ]  # fmt: skip
+    out += [_table(t) for stage in SHEET_STAGES for sheet in sheets for t in sheet.tables if t.stage == stage]
+    out.append(_mass_section(build))
     return out
 
 
-def _sections(
-    build: Build, rows: list[dict[str, Any]], mc: Bands | None
-) -> list[tuple[str, list[str], list[list[str]]]]:
-    bom = bill_of_materials(build)
-    secs = [("Joints", [h for _, h in _TABLE_COLUMNS], _display_rows(rows))]
-    secs.append(
-        (
-            "Parts to order or make",
-            ["kind", "part", "maker", "quantity", "fitting dimensions", "mass each [g]", "source"],
-            [
-                [
-                    r["kind"],
-                    r["part"],
-                    r["maker"],
-                    str(r["quantity"]),
-                    r["dimensions"],
-                    _fmt(r["mass_g"]),
-                    r["source"],
-                ]
-                for r in parts_list(build)
-            ],
-        )
-    )
-    secs.append(
-        (
-            "Bill of materials: pads",
-            ["material", "diameter [mm]", "thickness [mm]", "quantity"],
-            [
-                [p["material"], _fmt(p["diameter_mm"]), _fmt(p["thickness_mm"]), str(p["quantity"])]
-                for p in bom["pads"]
-            ],
-        )
-    )
-    secs.append(
-        (
-            f"Bill of materials: silicone (to mix = in the pads x {_fmt(bom['waste_factor'])}, "
-            f"waste allowance, {bom['waste_factor_source']})",
-            ["material", "in the pads [g]", "to mix [g]"],
-            [[m, _fmt(g), _fmt(bom["silicone_to_mix_g"][m])] for m, g in bom["silicone_g"].items()],
-        )
-    )
-    secs.append(
-        (
-            "Casting plan (shortest pot life first)",
-            [
-                "material",
-                "joints",
-                "mix ratio",
-                "pot life [min]",
-                "cure time [h]",
-                "demould time [h]",
-                "sources",
-            ],
-            [
-                [
-                    c["material"],
-                    ", ".join(c["joints"]),
-                    f"{c['mix_ratio']} ({c['mix_ratio_status']})",
-                    f"{_fmt(c['pot_life_min'])} ({c['pot_life_min_status']})",
-                    f"{_fmt(c['cure_time_h'])} ({c['cure_time_h_status']})",
-                    f"{_fmt(c['demould_time_h'])} ({c['demould_time_h_status']})",
-                    "; ".join(sorted({c[f"{f}_source"] for f in _CASTING_FIELDS if c[f"{f}_source"]})),
-                ]
-                for c in casting_plan(build)
-            ],
-        )
-    )
-    secs.append(
-        (
-            "Springs",
-            [
-                "part",
-                "maker",
-                "quantity",
-                "joints",
-                "wire [mm]",
-                "OD [mm]",
-                "body coils",
-                "free length [mm]",
-                "initial tension [N]",
-                "rate [N/mm]",
-                "max load [N]",
-            ],
-            [
-                [
-                    s["part"],
-                    s["maker"],
-                    str(s["quantity"]),
-                    ", ".join(s["joints"]),
-                    _fmt(s["wire_diameter_mm"]),
-                    _fmt(s["outside_diameter_mm"]),
-                    _fmt(s["body_coils"]),
-                    _fmt(s["free_length_mm"]),
-                    _fmt(s["initial_tension_N"]),
-                    _fmt(s["rate_N_per_mm"]),
-                    _fmt(s["max_load_N"]),
-                ]
-                for s in bom["springs"]
-            ],
-        )
-    )
-    secs.append(
-        (
-            "Pad strain (r theta_peak / t) at the target's motion and as built",
-            [
-                "joint",
-                "r / t",
-                "peak, target [rad]",
-                "strain, target [%]",
-                "peak, as built [rad]",
-                "strain, as built [%]",
-                "limit [%]",
-            ],
-            [
-                [
-                    r["joint"],
-                    _fmt(r["offset_over_thickness"]),
-                    _fmt(r["peak_angle_rad"]),
-                    _fmt(r["pad_strain_pct"]),
-                    _fmt(r["as_built_peak_angle_rad"]),
-                    _fmt(r["as_built_pad_strain_pct"]),
-                    _fmt(r["limit_pct"]),
-                ]
-                for r in strain_table(build)
-            ],
-        )
-    )
-    secs.append(
-        (
-            "Brake settings",
-            [
-                "joint",
-                "torque [Nm]",
-                "setting",
-                "energy-equivalent amplitude [rad]",
-                "harmonic amplitude [rad]",
-            ],
-            [
-                [
-                    r["joint"],
-                    _fmt(r["torque_Nm"]),
-                    r["setting"],
-                    _fmt(r["amplitude_rad"]),
-                    _fmt(r["harmonic_amplitude_rad"]),
-                ]
-                for r in brake_settings(build)
-            ],
-        )
-    )
-    secs.append(
-        (
-            "Masses: the model's vertebra, and the structure and parts of the one built",
-            [
-                "joint",
-                "model [g]",
-                "structure [g]",
-                "brake [g]",
-                "encoder + magnet [g]",
-                "pads [g]",
-                "springs [g]",
-                "as built [g]",
-            ],
-            [
-                [
-                    r["joint"],
-                    _fmt(r["model_vertebra_g"]),
-                    _fmt(r["structure_g"]),
-                    _fmt(r["brake_g"]),
-                    _fmt(r["electronics_g"]),
-                    _fmt(r["pads_g"]),
-                    _fmt(r["springs_g"]),
-                    _fmt(r["as_built_vertebra_g"]),
-                ]
-                for r in mass_table(build)
-            ],
-        )
-    )
-    return secs
-
-
-def _notes(build: Build, mc: Bands | None) -> list[str]:
-    b = build.brake
+def _notes(build: Build, mc: Bands | None, sheets: Sequence[KindSheet]) -> list[str]:
     notes = [
         f"Design: {build.morphology.name} ({build.morphology.source}); pecking period "
         f"{build.morphology.input.period_s:g} s (w = {build.motion.omega_rad_per_s:.4g} rad/s); "
@@ -577,21 +214,11 @@ def _notes(build: Build, mc: Bands | None) -> list[str]:
         "Units: S [Nm/rad], D [Nms/rad], brake torque [Nm], ligament rates [N/m]; errors in % of the target.",
         "Material per region: " + ", ".join(f"{r}: {m}" for r, m in build.region_material.items()) + ".",
         f"Tolerance {build.tolerance_pct:g} %; joints outside it: {', '.join(build.unreachable) or 'none'}.",
-        f"Brake {b.name}: torque range {b.torque_min_Nm:g}-{b.torque_max_Nm:g} Nm"
-        + (
-            ""
-            if b.verified
-            else " -- UNSOURCED ASSUMPTION: the MK08's torque range, setting resolution and mass are not "
-            "sourced; confirm them against Tsubakimoto's MK08 torque curve before setting the brakes"
-        )
-        + ".",
+        *(n for sheet in sheets for n in sheet.notes),
         "Masses: each vertebra in as_built.toml (geometry.link_mass_kg) is its structure plus its joint's "
         "parts, the head its structure plus the beak's force sensor (they replace the model's masses); "
         + "; ".join(f"{k}: {v}" for k, v in part_masses(build).sources.items())
         + ".",
-        "Pad damping is the silicone's hysteresis as viscous damping at the pecking frequency; tan(delta) of "
-        "Dragon Skin and of most other silicones is not published (assumed).",
-        _strain_note(build),
     ]  # fmt: skip
     if mc is not None:
         notes.append(
@@ -599,33 +226,6 @@ def _notes(build: Build, mc: Bands | None) -> list[str]:
             f"seed {mc.seed}."
         )
     return notes
-
-
-def _strain_note(build: Build) -> str:
-    """What the two strain columns are, and which joints the as-built strain flags."""
-    cat = load_pad_catalog()
-    limit = cat.provenance["max_strain"]
-    head = (
-        f"Pad strain r theta_peak / t, limit {100 * cat.max_strain:g} % (pads.toml max_strain: {limit.note}; "
-        f"{limit.status}): 'strain %' at the peak angles of the motion the pads were chosen at "
-        f"({build.motion.how}); 'strain as built %' at the peak angles of the neck as built "
-    )
-    m = build.as_built_motion
-    if m is None:
-        return head + "-- not checked for this sheet."
-    worst = max(j.as_built_pad_strain for j in build.joints)
-    over = build.strained_as_built
-    if m.how.startswith("given"):
-        how = f"(not simulated: the motion given by hand stands for it, {m.how})"
-    else:
-        how = (
-            "(as_built.toml: the brakes as Coulomb friction, the parts' masses, the pads' own stiffness; "
-            f"{m.how}), a different neck from the target that can move more"
-        )
-    return (
-        f"{head}{how}. Worst as built {100 * worst:.1f} %; past the limit as built (flagged, outside the "
-        f"tolerance): {', '.join(over) or 'none'}. The pads are chosen at the first motion."
-    )
 
 
 def _protocol_sections(build: Build) -> list[tuple[str, list[str], list[list[str]]]]:
@@ -660,16 +260,16 @@ def _protocol_sections(build: Build) -> list[tuple[str, list[str], list[list[str
     ]  # fmt: skip
 
 
-def _markdown(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
+def _markdown(build: Build, notes: Sequence[str], sections: Sequence[Section]) -> str:
     out = [f"# Build sheet: {build.morphology.name}", ""]
-    out += [f"- {n}" for n in _notes(build, mc)]
-    for title, header, body in [*_sections(build, rows, mc), *_protocol_sections(build)]:
+    out += [f"- {n}" for n in notes]
+    for title, header, body in sections:
         out += ["", f"## {title}", "", "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         out += ["| " + " | ".join(c.replace("|", "/") for c in r) + " |" for r in body]
     return "\n".join(out) + "\n"
 
 
-def _html(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
+def _html(build: Build, notes: Sequence[str], sections: Sequence[Section]) -> str:
     e = html.escape
     parts = [
         "<!DOCTYPE html><html><head><meta charset='utf-8'>",
@@ -681,10 +281,10 @@ def _html(build: Build, rows: list[dict[str, Any]], mc: Bands | None) -> str:
         "tr.flag td{background:#fde}",
         "</style></head><body>",
         f"<h1>Build sheet: {e(build.morphology.name)}</h1><ul>",
-        *[f"<li>{e(n)}</li>" for n in _notes(build, mc)],
+        *[f"<li>{e(n)}</li>" for n in notes],
         "</ul>",
     ]
-    for title, header, body in [*_sections(build, rows, mc), *_protocol_sections(build)]:
+    for title, header, body in sections:
         parts.append(
             f"<h2>{e(title)}</h2><table><tr>" + "".join(f"<th>{e(h)}</th>" for h in header) + "</tr>"
         )
@@ -752,10 +352,12 @@ def write_build_sheet(build: Build, out: str | Path, mc: Bands | None = None) ->
     """Write :data:`FILES` into ``out``; returns their paths. Everything is rendered and the
     as-built spec validated before the first file lands."""
     rows = joint_rows(build, mc)
+    sheets = _kind_sheets(build, rows)
+    notes, sections = _notes(build, mc, sheets), [*_sections(build, rows, sheets), *_protocol_sections(build)]
     texts = {
         "build_sheet.csv": _csv(rows),
-        "build_sheet.md": _markdown(build, rows, mc),
-        "build_sheet.html": _html(build, rows, mc),
+        "build_sheet.md": _markdown(build, notes, sections),
+        "build_sheet.html": _html(build, notes, sections),
         "as_built.toml": as_built_toml(build),
     }
     return write_files(out, texts)
@@ -775,33 +377,29 @@ def write_files(out: str | Path, texts: Mapping[str, str | bytes]) -> list[Path]
 
 
 def summary(build: Build, mc: Bands | None = None) -> dict[str, Any]:
-    """A JSON-ready summary: region materials, unreachable joints, the rows, BOM and plan."""
-    return {
+    """A JSON-ready summary: region materials, unreachable joints, the rows, the bill of
+    materials, the parts, the masses, then every kind's own entries (:attr:`KindSheet.summary`:
+    the casting plan, the pads' strain, the brake and its settings)."""
+    rows = joint_rows(build, mc)
+    sheets = _kind_sheets(build, rows)
+    out = {
         "design": build.morphology.name,
         "region_material": dict(build.region_material),
         "tolerance_pct": build.tolerance_pct,
         "unreachable": build.unreachable,
         "max_error_pct": round(build.max_error_pct, 3),
         "motion": build.motion.how,
-        "brake": {"model": build.brake.name, "verified": build.brake.verified},
         "joints": [
             {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in r.items()}
-            for r in joint_rows(build, mc)
+            for r in rows
         ],
-        "bill_of_materials": bill_of_materials(build),
-        "casting_plan": casting_plan(build),
-        "parts": parts_list(build),
+        "bill_of_materials": bill_of_materials(build, sheets),
+        "parts": parts_list(build, sheets),
         "masses": mass_table(build),
-        "brake_settings": brake_settings(build),
-        "pad_strain": {
-            "limit_pct": 100.0 * load_pad_catalog().max_strain,
-            "worst_pct": round(100.0 * max(j.pad_strain for j in build.joints), 3),
-            "as_built_motion": None if build.as_built_motion is None else build.as_built_motion.how,
-            "worst_as_built_pct": _finite(round(100.0 * max(j.as_built_pad_strain for j in build.joints), 3)),
-            "over_limit_as_built": build.strained_as_built,
-            "joints": strain_table(build),
-        },
     }
+    for sheet in sheets:
+        out.update(sheet.summary)
+    return out
 
 
 def map_and_write(
