@@ -337,7 +337,7 @@ def test_pads_past_the_strain_limit_at_the_as_built_motion_are_flagged_and_on_th
     assert [float(r["pad_strain_1"]) for r in table] == pytest.approx([j.pad_strain for j in b.joints])
     assert [r["joint"] for r in table if r["reachable"] == "False"] == over
     md = (tmp_path / "build_sheet.md").read_text()
-    assert "| strain % | strain as built % | flags |" in md
+    assert "| strain % | strain as built % | brake [Nm] |" in md  # the pads' columns, then the brake's
     assert "past the limit as built (flagged, outside the tolerance): C5, C6." in md
     assert "## Pad strain (r theta_peak / t) at the target's motion and as built" in md
     html = (tmp_path / "build_sheet.html").read_text()

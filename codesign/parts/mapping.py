@@ -136,8 +136,11 @@ def given_motion(morph: Morphology, amplitude_rad: float) -> JointMotion:
     return JointMotion(_omega(morph), a, a, a, f"given: {amplitude_rad:g} rad at every joint")
 
 
-#: The joint row's columns in the order the sheets have always had (a kind's columns not named
-#: here follow, in the registry's order, before ``flags`` and ``reachable``).
+#: The joint row's columns in the order the sheets have always had: the CSV's and the JSON's
+#: column order, a file format that readers of stored sheets rely on, so it stays pinned rather
+#: than derived (the summary's and the kinds' columns interleave in it). A new kind never edits
+#: it: its columns not named here follow, in the registry's order, before ``flags`` and
+#: ``reachable``.
 _ROW_ORDER = (
     "joint", "region", "material", "pad_diameter_m", "pad_thickness_m", "pad_offset_m", "pad_strain",
     "target_stiffness", "predicted_stiffness", "stiffness_error", "target_damping", "pad_damping",
@@ -159,9 +162,10 @@ class JointBuild:
     the brakes' equivalent at ``amplitude_rad``), their errors in per cent of the target, the
     motion's equivalent amplitude and peak angle [rad], ``flags`` naming every limit missed, and
     the peak angle of the as-built neck's own motion (``as_built_peak_angle_rad``; NaN until
-    :func:`check_strain_as_built`). A part's columns read as attributes (``j.material``,
-    ``j.brake_torque_Nm``, ``j.spring_part``), and a kind's name gives its part object
-    (``j.spring``: the :class:`~codesign.parts.springs.Spring`, None without one)."""
+    :func:`check_strain_as_built`). The package reads a part's columns explicitly
+    (``j.parts["brake"].fields["brake_torque_Nm"]``); for a reader (the tests, a notebook) they
+    also read as attributes (``j.material``, ``j.brake_torque_Nm``), and a kind's name gives its
+    part object (``j.spring``: the :class:`~codesign.parts.springs.Spring`, None without one)."""
 
     joint: str
     region: str
@@ -218,13 +222,6 @@ class JointBuild:
         ordered["reachable"] = self.reachable
         row: dict[str, Any] = json_ready(ordered)
         return row
-
-
-def replace_part(joint: JointBuild, kind: str, **fields: Any) -> JointBuild:
-    """``joint`` with some of ``kind``'s columns changed (a re-check of its part)."""
-    choice = joint.parts[kind]
-    changed = replace(choice, fields={**choice.fields, **fields})
-    return replace(joint, parts={**joint.parts, kind: changed})
 
 
 def _pct(pred: float, target: float) -> float:
@@ -733,7 +730,9 @@ def buildability(
     }
     if as_built:
         checked = check_strain_as_built(b)
-        out["hardware_pad_strain_pct"] = 100.0 * max(j.as_built_pad_strain for j in checked.joints)
+        out["hardware_pad_strain_pct"] = 100.0 * max(
+            j.parts["pad"].fields["as_built_pad_strain"] for j in checked.joints
+        )
     return out
 
 

@@ -105,8 +105,8 @@ def _gap_row(gap: Any, build: Any) -> dict[str, Any]:
         "region_material": dict(build.region_material),
         "flagged": build.unreachable,
         "strain_flagged": [j.joint for j in build.joints if any("strain" in f for f in j.flags)],
-        "pad_strain_pct": 100.0 * max(j.pad_strain for j in build.joints),
-        "brake_Nm": sorted({round(j.brake_torque_Nm, 4) for j in build.joints}),
+        "pad_strain_pct": 100.0 * max(j.parts["pad"].fields["pad_strain"] for j in build.joints),
+        "brake_Nm": sorted({round(j.parts["brake"].fields["brake_torque_Nm"], 4) for j in build.joints}),
     }
 
 
@@ -116,7 +116,8 @@ def _strain_as_built(build: Any) -> dict[str, Any]:
     largest peak [rad], the worst strain and the joints past the catalogue's limit."""
     return {
         "as_built_peak_rad": max(j.as_built_peak_angle_rad for j in build.joints),
-        "as_built_pad_strain_pct": 100.0 * max(j.as_built_pad_strain for j in build.joints),
+        "as_built_pad_strain_pct": 100.0
+        * max(j.parts["pad"].fields["as_built_pad_strain"] for j in build.joints),
         "as_built_strained": build.strained_as_built,
     }
 
