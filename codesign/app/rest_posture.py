@@ -193,4 +193,3 @@ def _angle_table(t: RestTable, case: int) -> list[str]:
             for i, s in enumerate(t.levels)
         ),
     ]
-
