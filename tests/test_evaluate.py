@@ -345,7 +345,7 @@ def test_interval_samples_reaches_every_readout_of_an_evaluation(monkeypatch: py
     # The accuracy curve, the per-joint curves and the real-time windows all read out the
     # samples the fidelity names.
     from codesign.app.readout_bench import synthetic_recordings
-    from codesign.readout import accuracy, realtime
+    from codesign.readout import ReadoutSettings, accuracy, realtime
     from codesign.score.evaluate import evaluate_recording
     from codesign.score.fidelity import apply_fidelity
     from codesign.sim.simulate import Recording
@@ -362,7 +362,8 @@ def test_interval_samples_reaches_every_readout_of_an_evaluation(monkeypatch: py
         real = getattr(module, name)
 
         def spy(*args: object, _real=real, **kwargs: object) -> object:
-            seen.append(kwargs["interval_samples"])
+            settings = next(a for a in (*args, *kwargs.values()) if isinstance(a, ReadoutSettings))
+            seen.append(settings.interval_samples)
             return _real(*args, **kwargs)
 
         monkeypatch.setattr(module, name, spy)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from sklearn.metrics import silhouette_score
 
+from codesign.readout import ReadoutSettings
 from codesign.readout.accuracy import AccuracyCurve, accuracy_curve
 from codesign.score.metrics import (
     Scores,
@@ -42,7 +43,7 @@ def test_perfectly_separable_classes_give_learning_performance_one() -> None:
     rng = np.random.default_rng(0)
     level = np.arange(3)[:, None, None, None, None]
     rec = level + 0.05 * rng.normal(size=(3, 4, 3, 40, 5))
-    assert learning_performance(accuracy_curve(rec, delta_t=10).mean) == 1.0
+    assert learning_performance(accuracy_curve(rec, ReadoutSettings(delta_t=10)).mean) == 1.0
 
 
 def test_haptic_memory_intervals_are_exactly_the_first_quarter() -> None:
@@ -161,8 +162,10 @@ def test_score_curve_ranks_readouts_whose_accuracy_has_saturated() -> None:
     rng = np.random.default_rng(0)
     rec = np.arange(3)[:, None, None, None, None] + 0.05 * rng.normal(size=(3, 4, 3, 40, 5))
     window = {"period_s": 1.0, "delta_t": 10, "f_s": 40.0}
-    soft = score_curve(accuracy_curve(rec, delta_t=10, n_combinations=4), 3, **window)
-    sharp = score_curve(accuracy_curve(rec, delta_t=10, n_combinations=4, C=1e4), 3, **window)
+    soft = score_curve(accuracy_curve(rec, ReadoutSettings(delta_t=10, n_combinations=4)), 3, **window)
+    sharp = score_curve(
+        accuracy_curve(rec, ReadoutSettings(delta_t=10, n_combinations=4, C=1e4)), 3, **window
+    )
     assert soft.objective == sharp.objective == 1.0
     assert soft.learning_performance_se == 0.0
     assert soft.haptic_probability < sharp.haptic_probability - 0.01
@@ -316,10 +319,10 @@ def test_accuracy_by_joint_finds_the_informative_joint_and_leaves_out_the_force(
     rec = rng.normal(size=(3, 4, 3, 30, 19))
     rec[..., 2] += 3.0 * np.arange(3)[:, None, None, None]  # joint 2 carries the class
     rec[..., 17:] += 5.0 * np.arange(3)[:, None, None, None, None]  # so does the force
-    out = accuracy_by_joint(rec, delta_t=10, n_combinations=4)
+    out = accuracy_by_joint(rec, ReadoutSettings(delta_t=10, n_combinations=4))
     assert out.per_joint_mean.shape == (17, 3) and out.all_joints_mean.shape == (3,)
     assert out.per_joint_lp[2] == 1.0
     assert np.delete(out.per_joint_lp, 2).max() < 0.75
-    joints_only = accuracy_curve(rec[..., :17], delta_t=10, n_combinations=4)
+    joints_only = accuracy_curve(rec[..., :17], ReadoutSettings(delta_t=10, n_combinations=4))
     np.testing.assert_array_equal(out.all_joints_mean, joints_only.mean)
     assert out.all_joints_lp == learning_performance(joints_only.mean)

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import warnings
@@ -11,6 +12,8 @@ from sklearn.linear_model import LogisticRegression
 
 import codesign.readout.solver as solver_module
 from codesign.app.readout_bench import benchmark_readout, synthetic_recordings
+from codesign.exceptions import SpecError
+from codesign.readout import DEFAULT_READOUT_SETTINGS, ReadoutSettings
 from codesign.readout.accuracy import (
     AccuracyCurve,
     SoftmaxReadout,
@@ -19,6 +22,7 @@ from codesign.readout.accuracy import (
     multiplex_features,
     node_indices,
     reference_accuracy_curve,
+    samples_per_interval,
 )
 from codesign.readout.solver import true_class_scores
 
@@ -115,18 +119,18 @@ def test_multiplex_features_concatenates_the_boundary_samples_node_major() -> No
     ch = np.arange(3)[None, :]
     x = (100 * t + ch).astype(float)  # value = 100 * sample + channel
     np.testing.assert_array_equal(node_indices(35, 10), [0, 10, 20, 30])
-    np.testing.assert_array_equal(multiplex_features(x, 0, 10), [0, 1, 2])
+    np.testing.assert_array_equal(multiplex_features(x, 0, ReadoutSettings(10)), [0, 1, 2])
     np.testing.assert_array_equal(
-        multiplex_features(x, 2, 10),
+        multiplex_features(x, 2, ReadoutSettings(10)),
         [0, 1, 2, 1000, 1001, 1002, 2000, 2001, 2002],
     )
     np.testing.assert_array_equal(
-        multiplex_features(x, 3, 10, max_nodes=2), [2000, 2001, 2002, 3000, 3001, 3002]
+        multiplex_features(x, 3, ReadoutSettings(10, max_nodes=2)), [2000, 2001, 2002, 3000, 3001, 3002]
     )
     batch = np.stack([x, x + 1])
-    assert multiplex_features(batch, 3, 10).shape == (2, 12)
+    assert multiplex_features(batch, 3, ReadoutSettings(10)).shape == (2, 12)
     with pytest.raises(ValueError, match=r"i = 4: must be in \[0, 3\] for 35 samples"):
-        multiplex_features(x, 4, 10)
+        multiplex_features(x, 4, ReadoutSettings(10))
 
 
 def test_held_out_combinations_are_distinct_seeded_and_complete_when_asked() -> None:
@@ -149,7 +153,7 @@ def _separable(n_class: int = 3, n_state: int = 4, n_period: int = 3, seed: int 
 
 
 def test_perfectly_separable_classes_are_always_recognised() -> None:
-    curve = accuracy_curve(_separable(), delta_t=10, n_combinations=10)
+    curve = accuracy_curve(_separable(), ReadoutSettings(delta_t=10, n_combinations=10))
     np.testing.assert_array_equal(curve.mean, 1.0)
     np.testing.assert_array_equal(curve.std, 0.0)
     assert curve.per_combination.shape == (4, 4)  # all comb(4, 1) held-out states, L = 4
@@ -160,20 +164,20 @@ def test_identical_classes_give_exactly_chance() -> None:
     # Every class has the same trials: any classifier is right for exactly 1 of the n copies.
     one = np.random.default_rng(0).normal(size=(1, 4, 3, 30, 4))
     rec = np.repeat(one, 3, axis=0)
-    curve = accuracy_curve(rec, delta_t=10, n_combinations=4)
+    curve = accuracy_curve(rec, ReadoutSettings(delta_t=10, n_combinations=4))
     np.testing.assert_allclose(curve.mean, 1 / 3)
 
 
 def test_class_independent_noise_gives_accuracy_near_chance() -> None:
     rec = np.random.default_rng(1).normal(size=(4, 6, 5, 40, 3))
-    curve = accuracy_curve(rec, delta_t=10, n_combinations=15)
+    curve = accuracy_curve(rec, ReadoutSettings(delta_t=10, n_combinations=15))
     assert abs(curve.mean.mean() - 0.25) < 0.06
 
 
 def test_same_seed_same_curve_and_parallel_equals_serial() -> None:
     rec = synthetic_recordings(3, 4, 3, 60, 6, f_s=60.0, seed=2)
-    a = accuracy_curve(rec, n_combinations=3, seed=5)
-    b = accuracy_curve(rec, n_combinations=3, seed=5, n_jobs=2)
+    a = accuracy_curve(rec, ReadoutSettings(n_combinations=3, seed=5))
+    b = accuracy_curve(rec, ReadoutSettings(n_combinations=3, seed=5, n_jobs=2))
     np.testing.assert_array_equal(a.per_combination, b.per_combination)
     np.testing.assert_array_equal(a.held_out, b.held_out)
 
@@ -183,7 +187,7 @@ def test_same_seed_same_curve_and_parallel_equals_serial() -> None:
 
 
 def test_curve_fields_and_their_summaries() -> None:
-    curve = accuracy_curve(_separable(), delta_t=10, n_combinations=4)
+    curve = accuracy_curve(_separable(), ReadoutSettings(delta_t=10, n_combinations=4))
     assert AccuracyCurve._fields[-2:] == (
         "probability_per_combination",
         "cross_entropy_bits_per_combination",
@@ -201,12 +205,12 @@ def test_curve_fields_and_their_summaries() -> None:
 
 def test_separable_classes_large_c_give_full_information_and_certainty() -> None:
     rec = _separable()
-    sharp = accuracy_curve(rec, delta_t=10, n_combinations=4, C=1e4)
+    sharp = accuracy_curve(rec, ReadoutSettings(delta_t=10, n_combinations=4, C=1e4))
     np.testing.assert_array_equal(sharp.mean, 1.0)
     assert sharp.probability.min() > 0.999
     np.testing.assert_allclose(sharp.information_bits(3), math.log2(3), atol=2e-3)
     # At C = 1 the accuracy is saturated too, the continuous scores are not.
-    soft = accuracy_curve(rec, delta_t=10, n_combinations=4, C=1.0)
+    soft = accuracy_curve(rec, ReadoutSettings(delta_t=10, n_combinations=4, C=1.0))
     np.testing.assert_array_equal(soft.mean, 1.0)
     assert soft.probability.max() < 0.98
     assert np.all(soft.information_bits(3) < sharp.information_bits(3) - 0.03)
@@ -216,7 +220,7 @@ def test_identical_classes_give_probability_exactly_one_over_k_and_no_informatio
     # The K copies of a trial get the same K probabilities, one per true class: their mean
     # is 1 / K, and the mean of -log2 is >= log2 K (Jensen).
     one = np.random.default_rng(0).normal(size=(1, 4, 3, 30, 4))
-    curve = accuracy_curve(np.repeat(one, 3, axis=0), delta_t=10, n_combinations=4)
+    curve = accuracy_curve(np.repeat(one, 3, axis=0), ReadoutSettings(delta_t=10, n_combinations=4))
     np.testing.assert_allclose(curve.probability_per_combination, 1 / 3, atol=1e-12)
     assert np.all(curve.cross_entropy_bits_per_combination >= math.log2(3) - 1e-12)
     np.testing.assert_array_equal(curve.information_bits(3), 0.0)
@@ -224,7 +228,7 @@ def test_identical_classes_give_probability_exactly_one_over_k_and_no_informatio
 
 def test_class_independent_noise_gives_chance_probability_and_floored_information() -> None:
     rec = np.random.default_rng(1).normal(size=(4, 6, 5, 40, 3))
-    curve = accuracy_curve(rec, delta_t=10, n_combinations=15)
+    curve = accuracy_curve(rec, ReadoutSettings(delta_t=10, n_combinations=15))
     np.testing.assert_allclose(curve.probability, 0.25, atol=0.02)
     assert np.all(curve.cross_entropy_bits > 2.0)  # worse than the uniform guess ...
     np.testing.assert_array_equal(curve.information_bits(4), 0.0)  # ... floored, not negative
@@ -253,10 +257,10 @@ def test_fast_probability_and_cross_entropy_match_sklearn_reference(
 ) -> None:
     rec = synthetic_recordings(4, 4, 3, 60, 19, f_s=60.0, seed=7)  # d up to 114 > n = 36
     kw = {"delta_t": 10, "n_combinations": 4, "seed": 0, "tol": 1e-8, "max_iter": 20_000}
-    fast = accuracy_curve(rec, **kw)
+    fast = accuracy_curve(rec, ReadoutSettings(**kw))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        slow = reference_accuracy_curve(rec, **kw)
+        slow = reference_accuracy_curve(rec, ReadoutSettings(**kw))
     np.testing.assert_array_equal(fast.per_combination, slow.per_combination)
     assert np.ptp(slow.probability_per_combination) > 0.3  # far from constant: a real check
     # The fast curve's float32 inner products limit the agreement (~2e-4 here) ...
@@ -266,7 +270,7 @@ def test_fast_probability_and_cross_entropy_match_sklearn_reference(
     )
     # ... in float64 the two optima are the same.
     monkeypatch.setattr(solver_module, "CURVE_DTYPE", np.float64)
-    exact = accuracy_curve(rec, **kw)
+    exact = accuracy_curve(rec, ReadoutSettings(**kw))
     np.testing.assert_allclose(exact.probability_per_combination, slow.probability_per_combination, atol=1e-5)
     np.testing.assert_allclose(
         exact.cross_entropy_bits_per_combination,
@@ -278,17 +282,17 @@ def test_fast_probability_and_cross_entropy_match_sklearn_reference(
 def test_fast_curve_equals_sklearn_reference_when_both_converge() -> None:
     rec = synthetic_recordings(4, 4, 4, 60, 19, f_s=60.0, seed=3)  # d up to 114 > n = 48
     kw = {"delta_t": 10, "n_combinations": 4, "seed": 0, "tol": 1e-8, "max_iter": 20_000}
-    fast = accuracy_curve(rec, **kw)
+    fast = accuracy_curve(rec, ReadoutSettings(**kw))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", ConvergenceWarning)
-        slow = reference_accuracy_curve(rec, **kw)
+        slow = reference_accuracy_curve(rec, ReadoutSettings(**kw))
     np.testing.assert_array_equal(fast.per_combination, slow.per_combination)
 
 
 def test_fast_curve_within_0_01_of_sklearn_reference_at_default_settings() -> None:
     rec = synthetic_recordings(5, 5, 6, 100, 19, f_s=100.0, seed=0)
-    fast = accuracy_curve(rec, n_combinations=5)
-    slow = reference_accuracy_curve(rec, n_combinations=5)
+    fast = accuracy_curve(rec, ReadoutSettings(n_combinations=5))
+    slow = reference_accuracy_curve(rec, ReadoutSettings(n_combinations=5))
     assert np.max(np.abs(fast.mean - slow.mean)) <= 0.01
     assert fast.mean.max() > 0.8  # a meaningful comparison, far above chance (0.2)
 
@@ -296,14 +300,14 @@ def test_fast_curve_within_0_01_of_sklearn_reference_at_default_settings() -> No
 def test_max_nodes_limits_the_features_like_the_reference() -> None:
     rec = synthetic_recordings(3, 3, 3, 50, 4, f_s=50.0, seed=4)
     kw = {"delta_t": 10, "n_combinations": 3, "tol": 1e-9, "max_iter": 20_000, "max_nodes": 2}
-    fast = accuracy_curve(rec, **kw)
-    slow = reference_accuracy_curve(rec, **kw)
+    fast = accuracy_curve(rec, ReadoutSettings(**kw))
+    slow = reference_accuracy_curve(rec, ReadoutSettings(**kw))
     np.testing.assert_array_equal(fast.per_combination, slow.per_combination)
 
 
 def test_benchmark_reports_times_and_difference() -> None:
     rec = synthetic_recordings(3, 3, 2, 40, 4, f_s=40.0, seed=5)
-    out = benchmark_readout(rec, n_combinations=2, n_jobs=1)
+    out = benchmark_readout(rec, ReadoutSettings(n_combinations=2, n_jobs=1))
     assert set(out) >= {
         "seconds_readout",
         "seconds_readout_reference",
@@ -311,7 +315,7 @@ def test_benchmark_reports_times_and_difference() -> None:
     }
     assert out["seconds_readout"] > 0 and out["seconds_readout_reference"] > 0
     assert 0 <= out["accuracy_difference_vs_reference"] <= 1
-    quick = benchmark_readout(rec, n_combinations=2, n_jobs=1, reference=False)
+    quick = benchmark_readout(rec, ReadoutSettings(n_combinations=2, n_jobs=1), reference=False)
     assert math.isnan(quick["seconds_readout_reference"])
 
 
@@ -319,7 +323,7 @@ def test_accuracy_curve_refuses_bad_recordings() -> None:
     with pytest.raises(ValueError, match="expected \\(n_class, n_initial_state, n_period"):
         accuracy_curve(np.zeros((2, 3, 40, 5)))
     with pytest.raises(ValueError, match=r"n_train = 3: must be in \[1, 2\]"):
-        accuracy_curve(_separable(n_state=3), n_train=3)
+        accuracy_curve(_separable(n_state=3), ReadoutSettings(n_train=3))
     bad = _separable()
     bad[0, 0, 0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="recordings contain NaN or infinity"):
@@ -329,10 +333,10 @@ def test_accuracy_curve_refuses_bad_recordings() -> None:
 def test_fits_that_stop_at_max_iter_are_reported_once() -> None:
     rec = synthetic_recordings(3, 3, 2, 40, 4, f_s=40.0, seed=6)
     with pytest.warns(ConvergenceWarning, match=r"of 12 softmax fits stopped at max_iter = 1 "):
-        accuracy_curve(rec, n_combinations=3, max_iter=1)
+        accuracy_curve(rec, ReadoutSettings(n_combinations=3, max_iter=1))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        reference_accuracy_curve(rec, n_combinations=3, max_iter=1)
+        reference_accuracy_curve(rec, ReadoutSettings(n_combinations=3, max_iter=1))
     assert [str(w.message) for w in caught] == [
         "12 of 12 softmax fits stopped at max_iter = 1 before reaching tol; raise max_iter"
     ]
@@ -393,7 +397,7 @@ def test_fit_node_sets_same_numbers_with_and_without_coefficients() -> None:
 
 def test_benchmark_exact_reports_the_distance_to_the_optimum() -> None:
     rec = synthetic_recordings(3, 3, 2, 40, 4, f_s=40.0, seed=5)
-    out = benchmark_readout(rec, n_combinations=2, n_jobs=1, exact=True)
+    out = benchmark_readout(rec, ReadoutSettings(n_combinations=2, n_jobs=1), exact=True)
     assert out["seconds_readout_exact"] > 0
     for key in ("accuracy_difference_vs_exact", "reference_difference_vs_exact"):
         assert 0 <= out[key] <= 1
@@ -402,7 +406,7 @@ def test_benchmark_exact_reports_the_distance_to_the_optimum() -> None:
         out["accuracy_difference_vs_exact"] + out["reference_difference_vs_exact"] + 1e-12
     )
     assert "reference_difference_vs_exact" not in benchmark_readout(
-        rec, n_combinations=2, n_jobs=1, reference=False, exact=True
+        rec, ReadoutSettings(n_combinations=2, n_jobs=1), reference=False, exact=True
     )
 
 
@@ -421,15 +425,21 @@ def test_interval_samples_keep_the_samples_they_name() -> None:
     np.testing.assert_array_equal(sample_indices(35, 10, 3), [0, 4, 7, 10, 14, 17, 20, 24, 27, 30])
     t = np.arange(35)[:, None]
     x = (100 * t + np.arange(2)[None, :]).astype(float)  # value = 100 * sample + channel
-    np.testing.assert_array_equal(multiplex_features(x, 0, 10, interval_samples="all"), [0, 1])
-    all_2 = multiplex_features(x, 2, 10, interval_samples="all")  # x([0, 20]): 21 samples x 2 channels
+    np.testing.assert_array_equal(
+        multiplex_features(x, 0, ReadoutSettings(10, interval_samples="all")), [0, 1]
+    )
+    all_2 = multiplex_features(
+        x, 2, ReadoutSettings(10, interval_samples="all")
+    )  # x([0, 20]): 21 samples x 2 channels
     np.testing.assert_array_equal(all_2, (100 * np.arange(21)[:, None] + np.arange(2)).ravel())
     # The latest 2 intervals: samples 11 ... 30, a window of 2 Delta t.
     np.testing.assert_array_equal(
-        multiplex_features(x, 3, 10, max_nodes=2, interval_samples="all")[::2], 100 * np.arange(11, 31)
+        multiplex_features(x, 3, ReadoutSettings(10, max_nodes=2, interval_samples="all"))[::2],
+        100 * np.arange(11, 31),
     )
     np.testing.assert_array_equal(
-        multiplex_features(x, 3, 10, max_nodes=2, interval_samples=2)[::2], [1500, 2000, 2500, 3000]
+        multiplex_features(x, 3, ReadoutSettings(10, max_nodes=2, interval_samples=2))[::2],
+        [1500, 2000, 2500, 3000],
     )
 
 
@@ -454,7 +464,7 @@ def test_interval_samples_see_the_class_only_where_they_keep_its_samples() -> No
         ("all", [1 / 3, 1, 1, 1]),
         (2, [1 / 3, 1, 1, 1]),
     ):
-        curve = accuracy_curve(rec, delta_t=10, n_combinations=4, interval_samples=setting)
+        curve = accuracy_curve(rec, ReadoutSettings(delta_t=10, n_combinations=4, interval_samples=setting))
         np.testing.assert_allclose(curve.mean, expected, err_msg=str(setting))
 
 
@@ -468,12 +478,10 @@ def test_last_is_the_readout_on_the_boundary_samples_number_for_number() -> None
     before = accuracy_curve_from_bank(
         np.ascontiguousarray(rec[:, :, :, nodes, :]),
         [np.arange(i + 1) for i in range(nodes.size)],
-        None,
-        3,
-        5,
+        ReadoutSettings(n_combinations=3, seed=5),
     )
     for setting in ({}, {"interval_samples": "last"}, {"interval_samples": 1}):
-        now = accuracy_curve(rec, n_combinations=3, seed=5, **setting)
+        now = accuracy_curve(rec, ReadoutSettings(n_combinations=3, seed=5, **setting))
         for a, b in zip(before, now, strict=True):
             np.testing.assert_array_equal(a, b)
 
@@ -481,18 +489,21 @@ def test_last_is_the_readout_on_the_boundary_samples_number_for_number() -> None
 def test_all_samples_match_the_sklearn_reference_on_the_same_features() -> None:
     rec = synthetic_recordings(3, 3, 3, 30, 3, f_s=30.0, seed=4)
     kw = {"delta_t": 5, "n_combinations": 3, "tol": 1e-9, "max_iter": 20_000, "interval_samples": "all"}
-    fast = accuracy_curve(rec, **kw)
-    slow = reference_accuracy_curve(rec, **kw)
+    fast = accuracy_curve(rec, ReadoutSettings(**kw))
+    slow = reference_accuracy_curve(rec, ReadoutSettings(**kw))
     np.testing.assert_array_equal(fast.per_combination, slow.per_combination)
     np.testing.assert_allclose(fast.probability_per_combination, slow.probability_per_combination, atol=1e-4)
 
 
 def test_bad_interval_samples_are_refused_with_what_is_allowed() -> None:
-    allowed = "must be 'last', 'all' or an integer in [1, 10] (samples kept per interval of delta_t = 10)"
+    allowed = "'last', 'all' or an integer in [1, 10] (samples kept per interval of delta_t = 10)"
     for bad, shown in (("every", "'every'"), (0, "0"), (11, "11"), (True, "True"), (2.0, "2.0")):
         with pytest.raises(ValueError) as info:
-            accuracy_curve(_separable(), delta_t=10, interval_samples=bad)
-        assert str(info.value) == f"interval_samples = {shown}: {allowed}"
+            samples_per_interval(bad, 10)
+        assert str(info.value) == f"interval_samples = {shown}: must be {allowed}"
+        with pytest.raises(SpecError) as info:
+            ReadoutSettings(delta_t=10, interval_samples=bad)
+        assert str(info.value) == f"readout: interval_samples = {shown}: expected {allowed}"
 
 
 def test_the_readout_refuses_to_allocate_past_the_memory_limit(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -504,10 +515,102 @@ def test_the_readout_refuses_to_allocate_past_the_memory_limit(monkeypatch: pyte
     assert readout_memory_bytes(36, 27, 31, 5, 1) == bank + 3 * bank + 8 * (3 * 27 * 27 + 9 * 27)
     monkeypatch.setenv("CODESIGN_MEMORY_LIMIT_BYTES", "100000")
     rec = _separable()  # (3, 4, 3, 40, 5)
-    accuracy_curve(rec, delta_t=10, n_jobs=1)  # 4 nodes: 42 kB
+    accuracy_curve(rec, ReadoutSettings(delta_t=10, n_jobs=1))  # 4 nodes: 42 kB
     with pytest.raises(ResourceLimitError) as info:
-        accuracy_curve(rec, delta_t=10, n_jobs=1, interval_samples="all")
+        accuracy_curve(rec, ReadoutSettings(delta_t=10, n_jobs=1, interval_samples="all"))
     assert str(info.value) == (
         "the readout (interval_samples = 'all') needs about 198 kB of memory (36 trials (27 train) x "
         "31 virtual nodes x 5 channels, 1 jobs); the limit is 100 kB (CODESIGN_MEMORY_LIMIT_BYTES)"
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The readout's settings, one object
+
+
+def test_readout_settings_defaults_are_the_readouts_own() -> None:
+    from codesign.readout import (
+        DEFAULT_C,
+        DEFAULT_DELTA_T,
+        DEFAULT_INTERVAL_SAMPLES,
+        DEFAULT_MAX_ITER,
+        DEFAULT_N_COMBINATIONS,
+        DEFAULT_TOL,
+        REFERENCE_MAX_ITER,
+        REFERENCE_TOL,
+    )
+
+    assert DEFAULT_READOUT_SETTINGS == ReadoutSettings(
+        delta_t=DEFAULT_DELTA_T,
+        n_train=None,
+        n_combinations=DEFAULT_N_COMBINATIONS,
+        seed=0,
+        C=DEFAULT_C,
+        tol=DEFAULT_TOL,
+        max_iter=DEFAULT_MAX_ITER,
+        max_nodes=None,
+        n_jobs=1,
+        interval_samples=DEFAULT_INTERVAL_SAMPLES,
+    )
+    # The reference's tolerance is the default one: the default settings read out the reference
+    # as it read out before it took settings.
+    assert (DEFAULT_TOL, DEFAULT_MAX_ITER) == (REFERENCE_TOL, REFERENCE_MAX_ITER)
+    with pytest.raises(AttributeError):
+        DEFAULT_READOUT_SETTINGS.C = 2.0  # type: ignore[misc]  # frozen: replace() makes another
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"delta_t": 0}, "readout: delta_t = 0: expected an integer >= 1 [samples]"),
+        ({"delta_t": 2.5}, "readout: delta_t = 2.5: expected an integer >= 1 [samples]"),
+        ({"delta_t": True}, "readout: delta_t = True: expected an integer >= 1 [samples]"),
+        (
+            {"n_train": 0},
+            "readout: n_train = 0: expected None (80 % of the initial states) or an integer >= 1",
+        ),
+        ({"n_combinations": 0}, "readout: n_combinations = 0: expected an integer >= 1"),
+        ({"seed": -1}, "readout: seed = -1: expected an integer >= 0"),
+        ({"C": 0.0}, "readout: C = 0.0: expected a finite number > 0"),
+        ({"C": float("inf")}, "readout: C = inf: expected a finite number > 0"),
+        ({"C": "1"}, "readout: C = '1': expected a finite number > 0"),
+        ({"tol": -1e-4}, "readout: tol = -0.0001: expected a finite number > 0"),
+        ({"max_iter": 0}, "readout: max_iter = 0: expected an integer >= 1"),
+        ({"max_nodes": 0}, "readout: max_nodes = 0: expected None (every interval) or an integer >= 1"),
+        ({"n_jobs": 0}, "readout: n_jobs = 0: expected None (1), -1 (every CPU) or an integer >= 1"),
+        ({"n_jobs": -2}, "readout: n_jobs = -2: expected None (1), -1 (every CPU) or an integer >= 1"),
+        ({"n_jobs": -1.0}, "readout: n_jobs = -1.0: expected None (1), -1 (every CPU) or an integer >= 1"),
+        (
+            {"delta_t": 5, "interval_samples": 6},
+            "readout: interval_samples = 6: expected 'last', 'all' or an integer in [1, 5] "
+            "(samples kept per interval of delta_t = 5)",
+        ),
+    ],
+)
+def test_readout_settings_refuse_a_bad_field_naming_it_and_what_is_allowed(
+    changes: dict, message: str
+) -> None:
+    with pytest.raises(SpecError) as info:
+        ReadoutSettings(**changes)
+    assert str(info.value) == message
+    assert info.value.source == "readout"
+    with pytest.raises(SpecError, match=re.escape(message)):  # replace() checks alike
+        dataclasses.replace(DEFAULT_READOUT_SETTINGS, **changes)
+
+
+def test_readout_settings_accept_numpy_numbers_and_the_optional_fields() -> None:
+    ok = ReadoutSettings(delta_t=np.int64(5), n_train=None, C=np.float64(0.5), n_jobs=None, max_nodes=3)
+    assert ok.delta_t == 5 and ok.max_nodes == 3
+    assert ReadoutSettings(n_jobs=-1, interval_samples="all").n_jobs == -1
+
+
+def test_one_changed_setting_changes_the_curve_as_the_loose_setting_did() -> None:
+    # replace() is how a caller changes one setting: the same numbers as settings built whole.
+    rec = synthetic_recordings(3, 4, 3, 60, 6, f_s=60.0, seed=2)
+    base = ReadoutSettings(n_combinations=3, seed=5)
+    a = accuracy_curve(rec, dataclasses.replace(base, C=1e3))
+    b = accuracy_curve(rec, ReadoutSettings(n_combinations=3, seed=5, C=1e3))
+    np.testing.assert_array_equal(a.cross_entropy_bits_per_combination, b.cross_entropy_bits_per_combination)
+    assert not np.array_equal(
+        a.cross_entropy_bits_per_combination, accuracy_curve(rec, base).cross_entropy_bits_per_combination
     )

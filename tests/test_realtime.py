@@ -5,6 +5,7 @@ import pytest
 from sklearn.exceptions import NotFittedError
 
 from codesign.app.readout_bench import synthetic_recordings
+from codesign.readout import ReadoutSettings
 from codesign.readout.realtime import (
     RealtimeReadout,
     _window_bank,
@@ -30,17 +31,17 @@ def test_window_nodes_and_the_window_reaching_into_the_previous_period() -> None
 
 def test_realtime_curve_with_a_full_period_window_sees_at_least_the_period_so_far() -> None:
     rec = synthetic_recordings(4, 4, 4, 60, 6, f_s=60.0, seed=1)
-    curve = realtime_accuracy_curve(rec, window=60, n_combinations=4)
+    curve = realtime_accuracy_curve(rec, 60, ReadoutSettings(n_combinations=4))
     assert curve.mean.shape == (6,) and curve.per_combination.shape == (4, 6)
     assert curve.mean.min() > 0.25  # above chance at every phase
 
 
 def test_accuracy_vs_window_uses_the_same_trials_for_every_window() -> None:
     rec = synthetic_recordings(3, 4, 4, 50, 5, f_s=50.0, seed=2)
-    out = accuracy_vs_window(rec, [1, 20, 50], n_combinations=2)
+    out = accuracy_vs_window(rec, [1, 20, 50], ReadoutSettings(n_combinations=2))
     assert out.mean.shape == (3,) and out.per_combination.shape == (2, 3)
     np.testing.assert_array_equal(out.windows, [1, 20, 50])
-    alone = realtime_accuracy_curve(rec, 20, n_combinations=2, first_period=1)
+    alone = realtime_accuracy_curve(rec, 20, ReadoutSettings(n_combinations=2), first_period=1)
     assert out.per_combination[:, 1] == pytest.approx(alone.per_combination.mean(axis=1))
 
 
@@ -49,7 +50,7 @@ def test_plate_switching_with_a_level_code_is_inferred_exactly() -> None:
     rng = np.random.default_rng(3)
     n_sample = 40
     rec = np.arange(3)[:, None, None, None, None] + 0.05 * rng.normal(size=(3, 3, 3, n_sample, 2))
-    model = RealtimeReadout(window=1, delta_t=10).fit(rec)
+    model = RealtimeReadout(window=1, settings=ReadoutSettings(delta_t=10)).fit(rec)
     sequence = [0, 2, 1, 0]
     labels = switching_labels(sequence, k=2, n_sample=n_sample)
     stream = np.concatenate([c + 0.05 * rng.normal(size=(2 * n_sample, 2)) for c in sequence])
@@ -64,7 +65,7 @@ def test_plate_switching_with_a_level_code_is_inferred_exactly() -> None:
 
 def test_predict_stream_skips_steps_whose_window_starts_before_the_stream() -> None:
     rec = synthetic_recordings(3, 2, 3, 40, 4, f_s=40.0, seed=4)
-    model = RealtimeReadout(window=25, delta_t=10)
+    model = RealtimeReadout(window=25, settings=ReadoutSettings(delta_t=10))
     with pytest.raises(NotFittedError):
         model.predict_stream(np.zeros((80, 4)))
     model.fit(rec)
@@ -97,12 +98,12 @@ def test_realtime_readout_with_every_sample_sees_what_falls_between_the_boundari
     rng = np.random.default_rng(0)
     rec = np.repeat(rng.normal(size=(1, 4, 3, 40, 2)), 3, axis=0)
     rec[:, :, :, 5::10, :] = np.arange(3)[:, None, None, None, None]
-    last = realtime_accuracy_curve(rec, 10, n_combinations=4)
-    every = realtime_accuracy_curve(rec, 10, n_combinations=4, interval_samples="all")
+    last = realtime_accuracy_curve(rec, 10, ReadoutSettings(n_combinations=4))
+    every = realtime_accuracy_curve(rec, 10, ReadoutSettings(n_combinations=4, interval_samples="all"))
     np.testing.assert_allclose(last.mean, 1 / 3)
     np.testing.assert_array_equal(every.mean, 1.0)
     # The stream inference uses the same window: a plate-switching run is inferred exactly.
-    model = RealtimeReadout(window=10, delta_t=10, interval_samples="all").fit(rec)
+    model = RealtimeReadout(window=10, settings=ReadoutSettings(delta_t=10, interval_samples="all")).fit(rec)
     assert model.n_node_ == 10 and model.coef_.shape == (4, 10 * 2, 3)
     np.testing.assert_array_equal(model.offsets_, np.arange(-9, 1))
     sequence = [0, 2, 1]
@@ -113,3 +114,12 @@ def test_realtime_readout_with_every_sample_sees_what_falls_between_the_boundari
     assert result.sample_index[0] == 10  # 9 samples of look-back
     # Each step's window ends at its boundary and holds the sample 5 before it, of the same plate.
     np.testing.assert_array_equal(result.inferred, labels[result.sample_index - 5])
+
+
+def test_the_real_time_readout_refuses_max_nodes_its_window_replaces() -> None:
+    rec = synthetic_recordings(3, 3, 3, 40, 4, f_s=40.0, seed=4)
+    message = "max_nodes = 2: the real-time readout's window sets its nodes; expected None"
+    with pytest.raises(ValueError, match=message):
+        realtime_accuracy_curve(rec, 20, ReadoutSettings(max_nodes=2))
+    with pytest.raises(ValueError, match=message):
+        RealtimeReadout(window=20, settings=ReadoutSettings(max_nodes=2)).fit(rec)

@@ -154,28 +154,17 @@ def bench_readout(
     rec = acquire(m)
     seconds_simulation = time.perf_counter() - t
     t = time.perf_counter()
-    readout.accuracy_curve(  # timed only: the full evaluation readout
-        rec.data,
-        **fid.readout_settings,  # as evaluate reads out
-    )
+    readout.accuracy_curve(rec.data, fid.readout)  # timed only: the full evaluation readout
     seconds_readout = time.perf_counter() - t
     k = min(n_reference_combinations, fid.n_combinations)
+    # Same k combinations for both (the seeded draw depends on the count, so draw k for both).
+    settings_k = replace(fid.readout, n_combinations=k)
     t = time.perf_counter()
     ref = readout.reference_accuracy_curve(
-        rec.data, fid.delta_t, fid.n_train, k, fid.seed, C=fid.C, interval_samples=fid.interval_samples
+        rec.data, replace(settings_k, tol=readout.REFERENCE_TOL, max_iter=readout.REFERENCE_MAX_ITER)
     )
     seconds_reference = (time.perf_counter() - t) * fid.n_combinations / k
-    # Same k combinations for both (the seeded draw depends on the count, so draw k for both).
-    fast_k = readout.accuracy_curve(
-        rec.data,
-        fid.delta_t,
-        fid.n_train,
-        k,
-        fid.seed,
-        C=fid.C,
-        n_jobs=fid.n_jobs,
-        interval_samples=fid.interval_samples,
-    )
+    fast_k = readout.accuracy_curve(rec.data, settings_k)
     gap = np.abs(fast_k.mean - ref.mean)
     diff = float(gap.max())
     return {
@@ -218,10 +207,7 @@ def readout_strength(
         rec = acquire(body)
         rows[name] = []
         for c in strengths:
-            curve = readout.accuracy_curve(
-                rec.data,
-                **{**fid.readout_settings, "C": c},
-            )
+            curve = readout.accuracy_curve(rec.data, replace(fid.readout, C=c))
             sc = metrics.score_curve(
                 curve, rec.data.shape[0], body.input.period_s, fid.delta_t, body.sensors.sampling_rate_Hz
             )

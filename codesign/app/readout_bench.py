@@ -11,22 +11,21 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from codesign.design.channels import SENSOR_CHANNELS, channel_kind, channel_names
-from codesign.readout.accuracy import (
-    DEFAULT_C,
-    DEFAULT_DELTA_T,
-    DEFAULT_N_COMBINATIONS,
+from codesign.readout import (
     REFERENCE_MAX_ITER,
     REFERENCE_TOL,
+    ReadoutSettings,
     accuracy_curve,
     reference_accuracy_curve_counted,
 )
 
-__all__ = ["EXACT_MAX_ITER", "EXACT_TOL", "benchmark_readout", "synthetic_recordings"]
+__all__ = ["BENCHMARK_SETTINGS", "EXACT_MAX_ITER", "EXACT_TOL", "benchmark_readout", "synthetic_recordings"]
 
 # The channels of a recording of every kind: the joint angles first, then the beak force's.
 N_JOINT = len(channel_kind("joint_angles").channels)
@@ -102,21 +101,23 @@ def synthetic_recordings(
     return np.round(out / step) * step
 
 
+#: The benchmark's readout: the readout's defaults on every CPU.
+BENCHMARK_SETTINGS = ReadoutSettings(n_jobs=-1)
+
+
 def benchmark_readout(
     recordings: ArrayLike,
-    delta_t: int = DEFAULT_DELTA_T,
-    n_train: int | None = None,
-    n_combinations: int = DEFAULT_N_COMBINATIONS,
-    seed: int = 0,
+    settings: ReadoutSettings = BENCHMARK_SETTINGS,
     *,
-    n_jobs: int | None = -1,
     reference: bool = True,
     exact: bool = False,
 ) -> dict[str, float]:
     """Time :func:`~codesign.readout.accuracy.accuracy_curve` against the scikit-learn reference.
 
     ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``. Both curves
-    use the same trials, combinations and features. Returns ``seconds_readout``,
+    use the same trials, combinations and features (``settings``; the reference at its own
+    tolerance, :data:`~codesign.readout.accuracy.REFERENCE_TOL` and
+    :data:`~codesign.readout.accuracy.REFERENCE_MAX_ITER`). Returns ``seconds_readout``,
     ``seconds_readout_reference`` [s] (NaN when ``reference`` is False),
     ``accuracy_difference_vs_reference`` (largest absolute difference of the mean curves over
     the intervals; NaN without reference), ``learning_performance`` and
@@ -132,7 +133,7 @@ def benchmark_readout(
     the floor under ``accuracy_difference_vs_reference``.
     """
     start = time.perf_counter()
-    fast = accuracy_curve(recordings, delta_t, n_train, n_combinations, seed, n_jobs=n_jobs)
+    fast = accuracy_curve(recordings, settings)
     out = {
         "seconds_readout": time.perf_counter() - start,
         "seconds_readout_reference": math.nan,
@@ -145,15 +146,7 @@ def benchmark_readout(
     if reference:
         start = time.perf_counter()
         slow, n_stopped = reference_accuracy_curve_counted(
-            recordings,
-            delta_t,
-            n_train,
-            n_combinations,
-            seed,
-            C=DEFAULT_C,
-            tol=REFERENCE_TOL,
-            max_iter=REFERENCE_MAX_ITER,
-            max_nodes=None,
+            recordings, replace(settings, tol=REFERENCE_TOL, max_iter=REFERENCE_MAX_ITER)
         )
         out["seconds_readout_reference"] = time.perf_counter() - start
         out["reference_fits_not_converged"] = float(n_stopped)
@@ -162,17 +155,7 @@ def benchmark_readout(
         out["learning_performance_reference"] = float(slow.mean.max())
     if exact:
         start = time.perf_counter()
-        best = accuracy_curve(
-            recordings,
-            delta_t,
-            n_train,
-            n_combinations,
-            seed,
-            C=DEFAULT_C,
-            tol=EXACT_TOL,
-            max_iter=EXACT_MAX_ITER,
-            n_jobs=n_jobs,
-        )
+        best = accuracy_curve(recordings, replace(settings, tol=EXACT_TOL, max_iter=EXACT_MAX_ITER))
         out["seconds_readout_exact"] = time.perf_counter() - start
         out["accuracy_difference_vs_exact"] = float(np.max(np.abs(fast.mean - best.mean)))
         if reference:

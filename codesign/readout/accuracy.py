@@ -70,13 +70,25 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.exceptions import ConvergenceWarning
 from threadpoolctl import threadpool_limits
 
+from codesign.readout.settings import (
+    DEFAULT_DELTA_T,
+    DEFAULT_INTERVAL_SAMPLES,
+    DEFAULT_N_COMBINATIONS,
+    DEFAULT_READOUT_SETTINGS,
+    INTERVAL_SAMPLES_WORDS,
+    IntervalSamples,
+    ReadoutSettings,
+    check_delta_t,
+    check_samples,
+    interval_samples_allowed,
+    samples_per_interval,
+)
 from codesign.readout.solver import (
     DEFAULT_C,
     DEFAULT_MAX_ITER,
     DEFAULT_TOL,
     SoftmaxReadout,
     check_recordings,
-    check_settings,
     fit_node_sets,
 )
 
@@ -113,17 +125,8 @@ __all__ = [
     "samples_per_interval",
 ]
 
-DEFAULT_DELTA_T = 10  # samples per interval, the paper's Delta t (simulation and robot)
-DEFAULT_N_COMBINATIONS = 5
 REFERENCE_TOL = 1e-4  # scikit-learn's default
 REFERENCE_MAX_ITER = 1000  # scikit-learn's 100 stops far from the optimum on this problem
-#: The words ``interval_samples`` takes besides a count: ``"last"`` (1 sample per interval, its
-#: boundary) and ``"all"`` (every sample, ``Delta t`` per interval).
-INTERVAL_SAMPLES_WORDS = ("last", "all")
-#: One sample per interval: the readout as it was before the setting existed (same numbers).
-DEFAULT_INTERVAL_SAMPLES = "last"
-#: ``"last"``, ``"all"`` or a count of samples per interval in ``[1, Delta t]``.
-IntervalSamples = int | str
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -131,43 +134,6 @@ IntArray = NDArray[np.int64]
 
 # ---------------------------------------------------------------------------------------------
 # Time multiplexing
-
-
-def check_samples(name: str, value: object) -> None:
-    """Refuse a count of samples that is not an integer >= 1 (``ValueError`` naming ``name``)."""
-    if not (isinstance(value, int | np.integer) and value >= 1):
-        raise ValueError(f"{name} = {value!r}: must be an integer >= 1 (samples)")
-
-
-def check_delta_t(delta_t: object) -> None:
-    """Refuse an interval Delta t [samples] that is not an integer >= 1: the one check of every
-    function that takes ``delta_t`` (the readout, the real-time readout, the metrics)."""
-    check_samples("delta_t", delta_t)
-
-
-def interval_samples_allowed(delta_t: int) -> str:
-    """What ``interval_samples`` may be for an interval of ``delta_t`` samples, in words (the
-    one wording of the readout's and the fidelity's messages)."""
-    return f"'last', 'all' or an integer in [1, {delta_t}] (samples kept per interval of delta_t = {delta_t})"
-
-
-def samples_per_interval(interval_samples: object, delta_t: int = DEFAULT_DELTA_T) -> int:
-    """The samples ``k`` the readout keeps of each interval of ``delta_t`` samples.
-
-    ``"last"``: 1 (the interval's boundary); ``"all"``: ``delta_t``; an integer in
-    ``[1, delta_t]``: itself. Anything else is a ``ValueError`` naming ``interval_samples`` and
-    what is allowed (:func:`interval_samples_allowed`).
-    """
-    check_delta_t(delta_t)
-    if isinstance(interval_samples, str) and interval_samples in INTERVAL_SAMPLES_WORDS:
-        return 1 if interval_samples == "last" else int(delta_t)
-    if (
-        isinstance(interval_samples, int | np.integer)
-        and not isinstance(interval_samples, bool)
-        and 1 <= interval_samples <= delta_t
-    ):
-        return int(interval_samples)
-    raise ValueError(f"interval_samples = {interval_samples!r}: must be {interval_samples_allowed(delta_t)}")
 
 
 def interval_offsets(
@@ -228,34 +194,31 @@ def node_indices(n_sample: int, delta_t: int = DEFAULT_DELTA_T) -> IntArray:
 
 
 def multiplex_features(
-    x: ArrayLike,
-    i: int,
-    delta_t: int = DEFAULT_DELTA_T,
-    max_nodes: int | None = None,
-    interval_samples: IntervalSamples = DEFAULT_INTERVAL_SAMPLES,
+    x: ArrayLike, i: int, settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS
 ) -> FloatArray:
     """Feature vector of ``x([0, i Delta t])`` by time multiplexing (eq. ``from_zero_to_it``).
 
     ``x`` is ``(..., n_sample, n_channel)`` (one period per trial). Returns
-    ``(..., n_node * n_channel)``: the sensor vectors of the kept samples (``interval_samples``,
-    :func:`sample_indices`) up to sample ``i Delta t``, concatenated in time order
-    (``n_node = i k + 1``); with ``max_nodes`` only those of the latest ``max_nodes``
-    intervals, samples ``(i - max_nodes) Delta t < s <= i Delta t``. Not standardized.
+    ``(..., n_node * n_channel)``: the sensor vectors of the kept samples
+    (``settings.interval_samples``, :func:`sample_indices`) up to sample ``i Delta t``,
+    concatenated in time order (``n_node = i k + 1``); with ``settings.max_nodes`` only those of
+    the latest ``max_nodes`` intervals, samples ``(i - max_nodes) Delta t < s <= i Delta t``.
+    Not standardized. Of ``settings`` only ``delta_t``, ``interval_samples`` and ``max_nodes``
+    matter.
     """
     arr = np.asarray(x, dtype=float)
-    nodes = node_indices(arr.shape[-2], delta_t)
+    nodes = node_indices(arr.shape[-2], settings.delta_t)
     if not 0 <= i < nodes.size:
         raise ValueError(f"i = {i}: must be in [0, {nodes.size - 1}] for {arr.shape[-2]} samples")
-    samples = sample_indices(arr.shape[-2], delta_t, interval_samples)
-    picked = arr[..., samples[_node_sets(samples, delta_t, nodes.size, max_nodes)[i]], :]
+    samples = sample_indices(arr.shape[-2], settings.delta_t, settings.interval_samples)
+    picked = arr[..., samples[_node_sets(samples, nodes.size, settings)[i]], :]
     return picked.reshape(*arr.shape[:-2], -1)
 
 
-def _node_sets(samples: IntArray, delta_t: int, n_interval: int, max_nodes: int | None) -> list[IntArray]:
+def _node_sets(samples: IntArray, n_interval: int, settings: ReadoutSettings) -> list[IntArray]:
     """Virtual nodes used by each interval's model: those of ``[0, i Delta t]``, or of the
-    latest ``max_nodes`` intervals (:func:`node_sets_in_windows` with ``max_nodes Delta t``)."""
-    if max_nodes is not None and max_nodes < 1:
-        raise ValueError(f"max_nodes = {max_nodes}: must be >= 1 or None")
+    latest ``settings.max_nodes`` intervals (:func:`node_sets_in_windows` with ``max_nodes Delta t``)."""
+    delta_t, max_nodes = settings.delta_t, settings.max_nodes
     window = None if max_nodes is None else max_nodes * int(delta_t)
     return node_sets_in_windows(samples, delta_t, n_interval, window)
 
@@ -295,17 +258,15 @@ def check_readout_memory(
     trials: tuple[int, int, int],
     n_node: int,
     n_channel: int,
-    n_train: int | None,
-    n_combinations: int,
-    n_jobs: int | None,
+    settings: ReadoutSettings,
     what: str,
 ) -> None:
     """Refuse a readout whose :func:`readout_memory_bytes` is above the memory limit
     (:func:`codesign.sim.simulate.check_memory`), before its bank is allocated.
 
     ``trials``: ``(n_class, n_initial_state, n_period)`` of the bank; ``n_node`` virtual nodes
-    of ``n_channel`` channels per trial; ``n_train``, ``n_combinations``, ``n_jobs`` as in
-    :func:`accuracy_curve`; ``what`` names the readout in the message.
+    of ``n_channel`` channels per trial; of ``settings`` its ``n_train``, ``n_combinations`` and
+    ``n_jobs`` matter; ``what`` names the readout in the message.
 
     Raises:
       ResourceLimitError: one line with the estimate, the trials, nodes, channels and jobs.
@@ -315,8 +276,9 @@ def check_readout_memory(
 
     n_class, n_state, n_period = trials
     n_trial = n_class * n_state * n_period
-    n_train_trial = n_class * _default_n_train(n_state, n_train) * n_period
-    jobs = min(usable_cpus() if n_jobs is None or n_jobs < 1 else n_jobs, n_combinations)
+    n_train_trial = n_class * _default_n_train(n_state, settings.n_train) * n_period
+    n_jobs = settings.n_jobs
+    jobs = min(usable_cpus() if n_jobs is None or n_jobs < 1 else n_jobs, settings.n_combinations)
     check_memory(
         readout_memory_bytes(n_trial, n_train_trial, n_node, n_channel, jobs),
         what,
@@ -454,9 +416,7 @@ def _curve_one(
     bank: FloatArray,
     held_out: IntArray,
     node_sets: Sequence[IntArray],
-    c: float,
-    tol: float,
-    max_iter: int,
+    settings: ReadoutSettings,
 ) -> tuple[FloatArray, FloatArray, FloatArray, int]:
     """On one held-out combination, per node set's model: the accuracy, the mean true-class
     probability and the mean cross-entropy [bit]; and how many fits stopped at ``max_iter``."""
@@ -470,15 +430,15 @@ def _curve_one(
             bank.shape[0],
             node_sets,
             x_test,
-            c,
-            tol,
-            max_iter,
+            settings.C,
+            settings.tol,
+            settings.max_iter,
             y_test=y_test,
         )
     hits = (np.asarray(fit.predictions) == y_test[None, :]).mean(axis=1)
     probability = np.asarray(fit.true_probability, dtype=float)
     cross_entropy = np.asarray(fit.cross_entropy_bits, dtype=float)
-    return hits, probability, cross_entropy, int(np.sum(fit.n_iter >= max_iter))
+    return hits, probability, cross_entropy, int(np.sum(fit.n_iter >= settings.max_iter))
 
 
 def _warn_not_converged(n_stopped: int, n_fit: int, max_iter: int) -> None:
@@ -494,14 +454,7 @@ def _warn_not_converged(n_stopped: int, n_fit: int, max_iter: int) -> None:
 def accuracy_curve_from_bank(
     bank: FloatArray,
     node_sets: Sequence[IntArray],
-    n_train: int | None = None,
-    n_combinations: int = DEFAULT_N_COMBINATIONS,
-    seed: int = 0,
-    *,
-    C: float = DEFAULT_C,
-    tol: float = DEFAULT_TOL,
-    max_iter: int = DEFAULT_MAX_ITER,
-    n_jobs: int | None = 1,
+    settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS,
 ) -> AccuracyCurve:
     """Accuracy curve of per-node-set models over held-out initial states, from a node bank.
 
@@ -509,133 +462,85 @@ def accuracy_curve_from_bank(
     trial; model ``i`` uses the nodes ``node_sets[i]`` (successive sets should overlap: growing
     as in :func:`accuracy_curve`, sliding as in
     :func:`codesign.readout.realtime.realtime_accuracy_curve`). Trials, combinations and the
-    other arguments as in :func:`accuracy_curve`; entry ``i`` of the curve is model ``i``'s.
+    other settings as in :func:`accuracy_curve` (the bank and the node sets already hold
+    ``settings.delta_t``, ``interval_samples`` and ``max_nodes``); entry ``i`` of the curve is
+    model ``i``'s.
     """
-    check_settings(C, tol, max_iter)
     n_state = bank.shape[1]
-    n_train = _default_n_train(n_state, n_train)
-    held = held_out_combinations(n_state, n_state - n_train, n_combinations, seed)
-    if n_jobs == 1 or held.shape[0] == 1:
-        rows = [_curve_one(bank, h, node_sets, C, tol, max_iter) for h in held]
+    n_train = _default_n_train(n_state, settings.n_train)
+    held = held_out_combinations(n_state, n_state - n_train, settings.n_combinations, settings.seed)
+    if settings.n_jobs == 1 or held.shape[0] == 1:
+        rows = [_curve_one(bank, h, node_sets, settings) for h in held]
     else:
-        rows = Parallel(n_jobs=n_jobs)(
-            delayed(_curve_one)(bank, h, node_sets, C, tol, max_iter) for h in held
+        rows = Parallel(n_jobs=settings.n_jobs)(
+            delayed(_curve_one)(bank, h, node_sets, settings) for h in held
         )
     per = np.asarray([row[0] for row in rows], dtype=float)
     probability = np.asarray([row[1] for row in rows], dtype=float)
     cross_entropy = np.asarray([row[2] for row in rows], dtype=float)
-    _warn_not_converged(sum(row[3] for row in rows), per.size, max_iter)
+    _warn_not_converged(sum(row[3] for row in rows), per.size, settings.max_iter)
     return _make_curve(per, held, probability, cross_entropy)
 
 
 def accuracy_curve(
-    recordings: ArrayLike,
-    delta_t: int = DEFAULT_DELTA_T,
-    n_train: int | None = None,
-    n_combinations: int = DEFAULT_N_COMBINATIONS,
-    seed: int = 0,
-    *,
-    C: float = DEFAULT_C,
-    tol: float = DEFAULT_TOL,
-    max_iter: int = DEFAULT_MAX_ITER,
-    max_nodes: int | None = None,
-    n_jobs: int | None = 1,
-    interval_samples: IntervalSamples = DEFAULT_INTERVAL_SAMPLES,
+    recordings: ArrayLike, settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS
 ) -> AccuracyCurve:
     """Accuracy curve p(i) (eq. ``from_zero_to_it`` and eq. ``accuracy``), mean and std over held-out
     initial states.
 
     ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``. For each of
-    ``n_combinations`` seeded combinations, the softmax models ``sigma_i`` (``i = 0 .. L-1``,
-    features as in :func:`multiplex_features`: the samples ``interval_samples`` keeps of each
-    interval, see the module's docstring) are trained on every period of ``n_train`` initial
-    states (default: 80 %, at least one held out) and ``p(i)`` is the hit rate over every period
-    of the others. ``max_nodes`` keeps only the latest ``max_nodes`` intervals (None: all, the
-    paper's accumulation). ``n_jobs`` runs combinations in parallel (joblib; -1: all cores).
-    Returns an :class:`AccuracyCurve` with ``L = ceil(n_sample / delta_t)`` entries.
+    ``settings.n_combinations`` seeded combinations, the softmax models ``sigma_i`` (``i = 0 ..
+    L-1``, features as in :func:`multiplex_features`: the samples ``interval_samples`` keeps of
+    each interval, see the module's docstring) are trained on every period of ``n_train``
+    initial states (None: 80 %, at least one held out) and ``p(i)`` is the hit rate over every
+    period of the others. ``max_nodes`` keeps only the latest ``max_nodes`` intervals (None:
+    all, the paper's accumulation). ``n_jobs`` runs combinations in parallel (joblib; -1: all
+    cores). Every setting is :class:`ReadoutSettings`'. Returns an :class:`AccuracyCurve` with
+    ``L = ceil(n_sample / delta_t)`` entries.
 
     Raises:
-      ValueError: bad recordings or settings. ResourceLimitError: the readout's memory
-        (:func:`readout_memory_bytes`) is above the limit, checked before the bank is built.
+      ValueError: bad recordings, or ``n_train`` not below the initial states.
+      ResourceLimitError: the readout's memory (:func:`readout_memory_bytes`) is above the
+        limit, checked before the bank is built.
     """
     arr = check_recordings(recordings)
-    nodes = node_indices(arr.shape[3], delta_t)
-    samples = sample_indices(arr.shape[3], delta_t, interval_samples)
+    nodes = node_indices(arr.shape[3], settings.delta_t)
+    samples = sample_indices(arr.shape[3], settings.delta_t, settings.interval_samples)
     check_readout_memory(
         arr.shape[:3],
         samples.size,
         arr.shape[4],
-        n_train,
-        n_combinations,
-        n_jobs,
-        f"the readout (interval_samples = {interval_samples!r})",
+        settings,
+        f"the readout (interval_samples = {settings.interval_samples!r})",
     )
     bank = np.ascontiguousarray(arr[:, :, :, samples, :])
-    return accuracy_curve_from_bank(
-        bank,
-        _node_sets(samples, delta_t, nodes.size, max_nodes),
-        n_train,
-        n_combinations,
-        seed,
-        C=C,
-        tol=tol,
-        max_iter=max_iter,
-        n_jobs=n_jobs,
-    )
+    return accuracy_curve_from_bank(bank, _node_sets(samples, nodes.size, settings), settings)
 
 
 def reference_accuracy_curve(
-    recordings: ArrayLike,
-    delta_t: int = DEFAULT_DELTA_T,
-    n_train: int | None = None,
-    n_combinations: int = DEFAULT_N_COMBINATIONS,
-    seed: int = 0,
-    *,
-    C: float = DEFAULT_C,
-    tol: float = REFERENCE_TOL,
-    max_iter: int = REFERENCE_MAX_ITER,
-    max_nodes: int | None = None,
-    interval_samples: IntervalSamples = DEFAULT_INTERVAL_SAMPLES,
+    recordings: ArrayLike, settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS
 ) -> AccuracyCurve:
     """The slow, obvious accuracy curve: a plain scikit-learn pipeline per interval.
 
     Same trials, combinations and features as :func:`accuracy_curve`; for each interval
     ``StandardScaler`` then ``LogisticRegression(C=C, tol=tol, max_iter=max_iter)`` (lbfgs,
-    multinomial) fitted from scratch. ``max_iter`` is raised from scikit-learn's 100 so that
-    the reference is closer to the optimum; fits that still stop at ``max_iter`` are counted
-    in one ``ConvergenceWarning`` instead of one each. The true-class probability and the
-    cross-entropy come from ``predict_proba`` and ``predict_log_proba``. For 2 classes
-    scikit-learn fits one binary model (another optimum than the symmetric softmax of
-    :func:`accuracy_curve`); compare the two for 3 classes or more.
+    multinomial) fitted from scratch, serially (``settings.n_jobs`` is not used). The default
+    settings' ``tol`` and ``max_iter`` (1e-4, 1000) are also :data:`REFERENCE_TOL`
+    (scikit-learn's) and :data:`REFERENCE_MAX_ITER` (raised from scikit-learn's 100 so that the
+    reference is closer to the optimum), which a caller that changed them sets again with
+    ``dataclasses.replace``; fits that still stop at ``max_iter`` are counted in one
+    ``ConvergenceWarning`` instead of one each. The true-class probability and the cross-entropy come from
+    ``predict_proba`` and ``predict_log_proba``. For 2 classes scikit-learn fits one binary model
+    (another optimum than the symmetric softmax of :func:`accuracy_curve`); compare the two for
+    3 classes or more.
     """
-    curve, n_stopped = reference_accuracy_curve_counted(
-        recordings,
-        delta_t,
-        n_train,
-        n_combinations,
-        seed,
-        C=C,
-        tol=tol,
-        max_iter=max_iter,
-        max_nodes=max_nodes,
-        interval_samples=interval_samples,
-    )
-    _warn_not_converged(n_stopped, curve.per_combination.size, max_iter)
+    curve, n_stopped = reference_accuracy_curve_counted(recordings, settings)
+    _warn_not_converged(n_stopped, curve.per_combination.size, settings.max_iter)
     return curve
 
 
 def reference_accuracy_curve_counted(
-    recordings: ArrayLike,
-    delta_t: int = DEFAULT_DELTA_T,
-    n_train: int | None = None,
-    n_combinations: int = DEFAULT_N_COMBINATIONS,
-    seed: int = 0,
-    *,
-    C: float = DEFAULT_C,
-    tol: float = REFERENCE_TOL,
-    max_iter: int = REFERENCE_MAX_ITER,
-    max_nodes: int | None = None,
-    interval_samples: IntervalSamples = DEFAULT_INTERVAL_SAMPLES,
+    recordings: ArrayLike, settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS
 ) -> tuple[AccuracyCurve, int]:
     """:func:`reference_accuracy_curve` without the warning: the curve and the number of its
     scikit-learn fits that stopped at ``max_iter`` (out of ``curve.per_combination.size``)."""
@@ -645,9 +550,9 @@ def reference_accuracy_curve_counted(
 
     arr = check_recordings(recordings)
     n_state = arr.shape[1]
-    n_train = _default_n_train(n_state, n_train)
-    held = held_out_combinations(n_state, n_state - n_train, n_combinations, seed)
-    n_node = node_indices(arr.shape[3], delta_t).size
+    n_train = _default_n_train(n_state, settings.n_train)
+    held = held_out_combinations(n_state, n_state - n_train, settings.n_combinations, settings.seed)
+    n_node = node_indices(arr.shape[3], settings.delta_t).size
     per = np.empty((held.shape[0], n_node))
     probability = np.empty_like(per)
     cross_entropy = np.empty_like(per)
@@ -657,13 +562,13 @@ def reference_accuracy_curve_counted(
         for i in range(n_node):
             model = make_pipeline(
                 StandardScaler(),
-                LogisticRegression(C=C, tol=tol, max_iter=max_iter),
+                LogisticRegression(C=settings.C, tol=settings.tol, max_iter=settings.max_iter),
             )
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", ConvergenceWarning)
-                model.fit(multiplex_features(x_train, i, delta_t, max_nodes, interval_samples), y_train)
-            n_stopped += int(model[-1].n_iter_.max() >= max_iter)
-            features = multiplex_features(x_test, i, delta_t, max_nodes, interval_samples)
+                model.fit(multiplex_features(x_train, i, settings), y_train)
+            n_stopped += int(model[-1].n_iter_.max() >= settings.max_iter)
+            features = multiplex_features(x_test, i, settings)
             guess = model.predict(features)
             per[row, i] = np.mean(guess == y_test)
             # classes_ are 0 .. K - 1 (every class is in the training trials): column = label

@@ -36,27 +36,23 @@ from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import threadpool_limits
 
 from codesign.readout.accuracy import (
-    DEFAULT_DELTA_T,
-    DEFAULT_INTERVAL_SAMPLES,
-    DEFAULT_N_COMBINATIONS,
     AccuracyCurve,
-    IntervalSamples,
     accuracy_curve_from_bank,
-    check_delta_t,
     check_readout_memory,
-    check_samples,
     kept_samples,
     node_indices,
     node_sets_in_windows,
 )
-from codesign.readout.solver import (
-    DEFAULT_C,
-    DEFAULT_MAX_ITER,
-    DEFAULT_TOL,
-    check_recordings,
-    check_settings,
-    fit_node_sets,
+from codesign.readout.settings import (
+    DEFAULT_DELTA_T,
+    DEFAULT_INTERVAL_SAMPLES,
+    DEFAULT_READOUT_SETTINGS,
+    IntervalSamples,
+    ReadoutSettings,
+    check_delta_t,
+    check_samples,
 )
+from codesign.readout.solver import check_recordings, fit_node_sets
 
 __all__ = [
     "RealtimeReadout",
@@ -133,35 +129,38 @@ def _window_bank(
     return np.ascontiguousarray(bank), node_sets
 
 
+def _no_max_nodes(settings: ReadoutSettings) -> None:
+    """Refuse ``settings.max_nodes``: the window Delta t' sets the real-time models' nodes."""
+    if settings.max_nodes is not None:
+        raise ValueError(
+            f"max_nodes = {settings.max_nodes!r}: the real-time readout's window sets its nodes; "
+            "expected None"
+        )
+
+
 def realtime_accuracy_curve(
     recordings: ArrayLike,
     window: int,
-    delta_t: int = DEFAULT_DELTA_T,
-    n_train: int | None = None,
-    n_combinations: int = DEFAULT_N_COMBINATIONS,
-    seed: int = 0,
+    settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS,
     *,
-    C: float = DEFAULT_C,
-    tol: float = DEFAULT_TOL,
-    max_iter: int = DEFAULT_MAX_ITER,
     first_period: int | None = None,
-    n_jobs: int | None = 1,
-    interval_samples: IntervalSamples = DEFAULT_INTERVAL_SAMPLES,
 ) -> AccuracyCurve:
     """Accuracy p(i) of the windowed models at each phase (eq. ``realtime_estimation``).
 
     ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``, periods
     consecutive. ``window`` is Delta t' [samples], of which the models see the samples
-    ``interval_samples`` keeps (:func:`window_offsets`). Trials are the periods from
+    ``settings.interval_samples`` keeps (:func:`window_offsets`). Trials are the periods from
     ``first_period`` on (default: the first whose windows fit); otherwise as
-    :func:`codesign.readout.accuracy.accuracy_curve`.
+    :func:`codesign.readout.accuracy.accuracy_curve` (``settings.max_nodes`` must be None).
 
     Raises:
       ValueError: bad recordings or settings. ResourceLimitError: the readout's memory is above
         the limit, checked before the bank is built.
     """
+    _no_max_nodes(settings)
+    delta_t, interval_samples = settings.delta_t, settings.interval_samples
     arr = check_recordings(recordings)
-    window_nodes(window, delta_t, interval_samples)  # the checks of window, delta_t, interval_samples
+    window_nodes(window, delta_t, interval_samples)  # the check of window
     earliest = _first_period(window, delta_t, arr.shape[3], interval_samples)
     first = earliest if first_period is None else first_period
     if first < earliest:
@@ -173,23 +172,11 @@ def realtime_accuracy_curve(
         (arr.shape[0], arr.shape[1], max(0, arr.shape[2] - first)),
         kept_samples(1 - window, last_phase, delta_t, interval_samples).size,
         arr.shape[4],
-        n_train,
-        n_combinations,
-        n_jobs,
+        settings,
         f"the real-time readout (window = {window}, interval_samples = {interval_samples!r})",
     )
     bank, node_sets = _window_bank(arr, window, delta_t, first, interval_samples)
-    return accuracy_curve_from_bank(
-        bank,
-        node_sets,
-        n_train,
-        n_combinations,
-        seed,
-        C=C,
-        tol=tol,
-        max_iter=max_iter,
-        n_jobs=n_jobs,
-    )
+    return accuracy_curve_from_bank(bank, node_sets, settings)
 
 
 class WindowAccuracy(NamedTuple):
@@ -208,45 +195,23 @@ class WindowAccuracy(NamedTuple):
 
 
 def accuracy_vs_window(
-    recordings: ArrayLike,
-    windows: Sequence[int],
-    delta_t: int = DEFAULT_DELTA_T,
-    n_train: int | None = None,
-    n_combinations: int = DEFAULT_N_COMBINATIONS,
-    seed: int = 0,
-    *,
-    C: float = DEFAULT_C,
-    tol: float = DEFAULT_TOL,
-    max_iter: int = DEFAULT_MAX_ITER,
-    n_jobs: int | None = 1,
-    interval_samples: IntervalSamples = DEFAULT_INTERVAL_SAMPLES,
+    recordings: ArrayLike, windows: Sequence[int], settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS
 ) -> WindowAccuracy:
     """Accuracy of real-time inference against Delta t' (the paper's figure 8(c)).
 
     Every window uses the same trials (from the first period where the longest window fits)
-    and the same held-out combinations; ``interval_samples`` as in
-    :func:`realtime_accuracy_curve`. Returns a :class:`WindowAccuracy`.
+    and the same held-out combinations; ``settings`` as in :func:`realtime_accuracy_curve`.
+    Returns a :class:`WindowAccuracy`.
     """
     arr = check_recordings(recordings)
     if not windows:
         raise ValueError("windows is empty: give at least one Delta t'")
-    first = max(_first_period(int(w), delta_t, arr.shape[3], interval_samples) for w in windows)
+    first = max(
+        _first_period(int(w), settings.delta_t, arr.shape[3], settings.interval_samples) for w in windows
+    )
     per = []
     for w in windows:
-        curve = realtime_accuracy_curve(
-            arr,
-            int(w),
-            delta_t,
-            n_train,
-            n_combinations,
-            seed,
-            C=C,
-            tol=tol,
-            max_iter=max_iter,
-            first_period=first,
-            n_jobs=n_jobs,
-            interval_samples=interval_samples,
-        )
+        curve = realtime_accuracy_curve(arr, int(w), settings, first_period=first)
         per.append(curve.per_combination.mean(axis=1))
     table = np.stack(per, axis=1)
     return WindowAccuracy(
@@ -282,9 +247,9 @@ class RealtimeReadout(BaseEstimator):
     phase boundary of a continuous ``(n_time, n_channel)`` recording whose sample 0 is the start
     of a period (the input's phase), e.g. one where the plate changes every k periods.
 
-    Parameters: ``window`` Delta t' [samples], ``delta_t`` [samples], ``interval_samples``
-    (which samples of the window the models see, :func:`window_offsets`), ``C``, ``tol``,
-    ``max_iter`` as :class:`codesign.readout.solver.SoftmaxReadout`.
+    Parameters: ``window`` Delta t' [samples] and ``settings``, of which ``delta_t`` [samples],
+    ``interval_samples`` (which samples of the window the models see, :func:`window_offsets`),
+    ``C``, ``tol`` and ``max_iter`` matter (every trial trains: no held-out combinations).
 
     Attributes after ``fit``: ``classes_ (n_class,)``, ``n_sample_``, ``n_channel_``,
     ``n_node_`` (nodes per window), ``offsets_ (n_node_,)`` the window's samples relative to
@@ -293,42 +258,31 @@ class RealtimeReadout(BaseEstimator):
     folded in.
     """
 
-    def __init__(
-        self,
-        window: int = 50,
-        delta_t: int = DEFAULT_DELTA_T,
-        C: float = DEFAULT_C,
-        tol: float = DEFAULT_TOL,
-        max_iter: int = DEFAULT_MAX_ITER,
-        interval_samples: IntervalSamples = DEFAULT_INTERVAL_SAMPLES,
-    ) -> None:
+    def __init__(self, window: int = 50, settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS) -> None:
         self.window = window
-        self.delta_t = delta_t
-        self.C = C
-        self.tol = tol
-        self.max_iter = max_iter
-        self.interval_samples = interval_samples
+        self.settings = settings
 
     def fit(self, recordings: ArrayLike) -> RealtimeReadout:
         """Train the phase models on all trials of ``recordings``; return self."""
-        check_settings(self.C, self.tol, self.max_iter)
+        s = self.settings
+        if not isinstance(s, ReadoutSettings):
+            raise TypeError(f"settings = {s!r}: expected a ReadoutSettings")
+        _no_max_nodes(s)
         arr = check_recordings(recordings)
         n_class, _, _, n_sample, n_channel = arr.shape
-        offsets = window_offsets(self.window, self.delta_t, self.interval_samples)
+        offsets = window_offsets(self.window, s.delta_t, s.interval_samples)
         m = offsets.size
         bank, node_sets = _window_bank(
             arr,
             self.window,
-            self.delta_t,
-            _first_period(self.window, self.delta_t, n_sample, self.interval_samples),
-            self.interval_samples,
+            s.delta_t,
+            _first_period(self.window, s.delta_t, n_sample, s.interval_samples),
+            s.interval_samples,
         )
         x = bank.reshape(-1, *bank.shape[3:])
         y = np.repeat(np.arange(n_class), x.shape[0] // n_class)
         with threadpool_limits(limits=1):
-            fit = fit_node_sets(
-                x, y, n_class, node_sets, None, self.C, self.tol, self.max_iter, return_coef=True
-            )
+            fit = fit_node_sets(x, y, n_class, node_sets, None, s.C, s.tol, s.max_iter, return_coef=True)
         if fit.coefs is None or fit.intercepts is None:  # return_coef=True always gives them
             raise RuntimeError("the phase models returned no coefficients")
         coef = np.empty((len(node_sets), m * n_channel, n_class))
@@ -359,9 +313,10 @@ class RealtimeReadout(BaseEstimator):
         lookback = -int(self.offsets_[0])
         sample = np.arange(0, data.shape[0], dtype=np.int64)
         phase_pos = sample % self.n_sample_
-        step = (phase_pos % self.delta_t == 0) & (sample >= lookback)
+        delta_t = self.settings.delta_t
+        step = (phase_pos % delta_t == 0) & (sample >= lookback)
         sample = sample[step]
-        phase = phase_pos[step] // self.delta_t
+        phase = phase_pos[step] // delta_t
         windows = data[sample[:, None] + self.offsets_[None, :]].reshape(sample.size, -1)
         scores = np.einsum("sf,sfk->sk", windows, self.coef_[phase]) + self.intercept_[phase]
         return StreamInference(sample, phase, self.classes_[np.argmax(scores, axis=1)])

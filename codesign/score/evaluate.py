@@ -242,11 +242,7 @@ def _realtime(
 
     n_sample = data.shape[3]
     windows = sorted({min(w, n_sample) for w in REALTIME_WINDOWS})
-    wa = realtime.accuracy_vs_window(
-        data,
-        windows,
-        **fid.readout_settings,
-    )
+    wa = realtime.accuracy_vs_window(data, windows, fid.readout)
     if built is None:  # a robot's recording: no switching run to simulate
         return {"realtime": {"windows": wa.windows, "accuracy_mean": wa.mean, "accuracy_std": wa.std}}
     n_class = data.shape[0]
@@ -254,12 +250,7 @@ def _realtime(
     order = [c for pair in zip(range(n_class), range(n_class - 1, -1, -1), strict=True) for c in pair]
     sequence = list(dict.fromkeys(order))
     run = acquire_switching(morph, sequence, SWITCHING_PERIODS_PER_CLASS, built=built)
-    model = realtime.RealtimeReadout(
-        window=min(SWITCHING_WINDOW, n_sample),
-        delta_t=fid.delta_t,
-        C=fid.C,
-        interval_samples=fid.interval_samples,
-    )
+    model = realtime.RealtimeReadout(window=min(SWITCHING_WINDOW, n_sample), settings=fid.readout)
     model.fit(data[:, : fid.n_train])
     labels = run.labels
     prev = np.concatenate([[labels[0]], labels[:-1]])
@@ -608,11 +599,10 @@ def _read_out(
     period = morph.input.period_s
     n_class = rec.data.shape[0]
 
+    settings = fid.readout
+
     def scored(d: np.ndarray) -> tuple[readout.AccuracyCurve, metrics.Scores]:
-        c = readout.accuracy_curve(
-            d,
-            **fid.readout_settings,
-        )
+        c = readout.accuracy_curve(d, settings)
         return c, metrics.score_curve(c, n_class, period, fid.delta_t, f_s)
 
     curve, scores = scored(rec.data)
@@ -679,11 +669,7 @@ def _per_joint(morph: Morphology, rec: Recording, joints: list[int], fid: Fideli
     """LP and HM of each joint's series alone and of all joint angles together."""
     f_s = morph.sensors.sampling_rate_Hz
     period = morph.input.period_s
-    ja = metrics.accuracy_by_joint(
-        rec.data,
-        joint_channels=joints,
-        **fid.readout_settings,
-    )
+    ja = metrics.accuracy_by_joint(rec.data, fid.readout, joint_channels=joints)
     return {
         "joints": [rec.channels[j] for j in joints],
         "learning_performance": ja.per_joint_lp,

@@ -26,7 +26,7 @@ from codesign.design.spec import (
     read_number,
 )
 from codesign.exceptions import SpecError
-from codesign.readout.accuracy import interval_samples_allowed, samples_per_interval
+from codesign.readout import ReadoutSettings
 from codesign.sim.cpus import usable_cpus
 
 __all__ = [
@@ -55,11 +55,14 @@ class Fidelity:
     """How much to simulate and how to read it out.
 
     ``class_set`` picks the plate classes (see :data:`codesign.design.spec.CLASS_SETS`), the
-    acquisition fields override the design's, ``delta_t`` [samples] is the interval of time
-    multiplexing and ``interval_samples`` the samples of each interval the readout keeps,
-    ``n_train`` initial states train (the rest are held out) over ``n_combinations`` seeded
-    combinations; ``joint_noise_rad`` / ``force_noise_N`` is the Gaussian noise added for the
-    silhouette coefficient."""
+    acquisition fields override the design's; ``delta_t`` [samples], ``n_train``,
+    ``n_combinations``, ``seed``, ``n_jobs``, ``C`` and ``interval_samples`` are the preset's
+    readout settings, passed whole as :attr:`readout` (their meaning and ranges:
+    :class:`codesign.readout.ReadoutSettings`; ``seed`` also seeds the silhouette's noise);
+    ``joint_noise_rad`` / ``force_noise_N`` is the Gaussian noise added for the silhouette
+    coefficient. They are fields of their own, not a nested ``ReadoutSettings``, because they are
+    the names a study's ``fidelity_overrides`` and ``--set`` give, the ``fidelity`` of an
+    evaluation's JSON and part of its stored evaluation key."""
 
     name: str
     class_set: str
@@ -102,20 +105,23 @@ class Fidelity:
     interval_samples: int | str = "all"
 
     @property
-    def readout_settings(self) -> dict[str, Any]:
-        """The keywords every readout call of an evaluation takes from the fidelity:
-        :func:`codesign.readout.accuracy.accuracy_curve`,
-        :func:`codesign.readout.realtime.accuracy_vs_window` and
-        :func:`codesign.score.metrics.accuracy_by_joint` name them alike."""
-        return {
-            "delta_t": self.delta_t,
-            "n_train": self.n_train,
-            "n_combinations": self.n_combinations,
-            "seed": self.seed,
-            "C": self.C,
-            "n_jobs": self.n_jobs,
-            "interval_samples": self.interval_samples,
-        }
+    def readout(self) -> ReadoutSettings:
+        """The readout settings of every readout call of an evaluation: the fields of
+        :class:`codesign.readout.ReadoutSettings` this fidelity has (:data:`READOUT_FIELDS`), the
+        readout's defaults for the others (``tol``, ``max_iter``, ``max_nodes``).
+
+        Raises:
+          SpecError: ``readout: FIELD = VALUE: ...`` for a field out of range
+            (:func:`check_fidelity` names the fidelity instead)."""
+        return ReadoutSettings(**{name: getattr(self, name) for name in READOUT_FIELDS})
+
+
+#: The fields of a :class:`Fidelity` that are readout settings (:attr:`Fidelity.readout`).
+READOUT_FIELDS = tuple(
+    f.name
+    for f in dataclasses.fields(ReadoutSettings)
+    if f.name in {g.name for g in dataclasses.fields(Fidelity)}
+)
 
 
 #: For tests and the quickstart: 3 plate classes (the robot's set), 3 kept periods.
@@ -234,15 +240,6 @@ def check_fidelity(fid: Fidelity) -> None:
             fid.n_train,
             f"expected 1 <= n_train < n_initial_states = {fid.n_initial_states}",
         )
-    if fid.delta_t < 1 or fid.n_combinations < 1:
-        raise SpecError(src, "delta_t", fid.delta_t, "expected delta_t >= 1 and n_combinations >= 1")
-    try:
-        samples_per_interval(fid.interval_samples, fid.delta_t)
-    except ValueError:
-        raise SpecError(
-            src, "interval_samples", fid.interval_samples, f"expected {interval_samples_allowed(fid.delta_t)}"
-        ) from None
-    read_integer(src, "seed", fid.seed, low=0)
     read_number(src, "joint_noise_rad", fid.joint_noise_rad, nonnegative=True)
     read_number(src, "force_noise_N", fid.force_noise_N, nonnegative=True)
     cores = max_jobs()
@@ -254,8 +251,10 @@ def check_fidelity(fid: Fidelity) -> None:
         raise SpecError(
             src, "n_jobs", fid.n_jobs, f"expected -1 (every CPU) or 1 ... {cores}, the CPUs of this machine"
         )
-    if not (math.isfinite(fid.C) and fid.C > 0):
-        raise SpecError(src, "C", fid.C, "expected a finite number > 0")
+    try:  # delta_t, n_combinations, seed, C, interval_samples: the readout's own rules
+        _ = fid.readout
+    except SpecError as error:
+        raise SpecError(src, error.field, error.value, error.allowed) from None
     if not 1 <= fid.n_noise_draws <= 64:
         raise SpecError(src, "n_noise_draws", fid.n_noise_draws, "expected an integer in [1, 64]")
     read_number(src, "washout_tolerance", fid.washout_tolerance, low=0.0, high=MAX_WASHOUT_TOLERANCE)

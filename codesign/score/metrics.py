@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from codesign.design.channels import SENSOR_CHANNELS, channel_groups, channel_names
+from codesign.readout import DEFAULT_READOUT_SETTINGS, ReadoutSettings
 from codesign.readout import accuracy as readout
 from codesign.readout.accuracy import check_delta_t, information_bits
 
@@ -584,43 +585,21 @@ class JointAccuracy(NamedTuple):
 
 def accuracy_by_joint(
     recordings: ArrayLike,
-    delta_t: int = readout.DEFAULT_DELTA_T,
-    n_train: int | None = None,
-    n_combinations: int = readout.DEFAULT_N_COMBINATIONS,
-    seed: int = 0,
+    settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS,
     joint_channels: Sequence[int] = JOINT_CHANNELS,
-    *,
-    C: float = readout.DEFAULT_C,
-    tol: float = readout.DEFAULT_TOL,
-    max_iter: int = readout.DEFAULT_MAX_ITER,
-    max_nodes: int | None = None,
-    n_jobs: int | None = 1,
-    interval_samples: readout.IntervalSamples = readout.DEFAULT_INTERVAL_SAMPLES,
 ) -> JointAccuracy:
     """Accuracy distribution over the body (section "Haptic Memory").
 
-    The readout of :func:`codesign.readout.accuracy.accuracy_curve` trained on ``x_cj([0, i Delta t])``
-    of each joint alone, and on ``(x_c2, ..., x_c18)`` together (the joint angles only, no
-    force), with the same held-out combinations. ``recordings``: ``(n_class, n_initial_state,
-    n_period, n_sample, n_channel)``; the other arguments are those of ``accuracy_curve``.
+    The readout of :func:`codesign.readout.accuracy.accuracy_curve` at ``settings``, trained on
+    ``x_cj([0, i Delta t])`` of each joint alone, and on ``(x_c2, ..., x_c18)`` together (the
+    joint angles ``joint_channels`` only, no force), with the same held-out combinations.
+    ``recordings``: ``(n_class, n_initial_state, n_period, n_sample, n_channel)``.
     """
     arr = np.asarray(recordings, dtype=float)
     joints = list(joint_channels)
 
     def curve(channels: list[int]) -> readout.AccuracyCurve:
-        return readout.accuracy_curve(
-            arr[..., channels],
-            delta_t,
-            n_train,
-            n_combinations,
-            seed,
-            C=C,
-            tol=tol,
-            max_iter=max_iter,
-            max_nodes=max_nodes,
-            n_jobs=n_jobs,
-            interval_samples=interval_samples,
-        )
+        return readout.accuracy_curve(arr[..., channels], settings)
 
     curves = [curve([j]) for j in joints]
     together = curve(joints)

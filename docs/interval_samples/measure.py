@@ -60,10 +60,7 @@ def main(argv: list[str]) -> dict[str, Any]:
             seconds = []
             for _ in range(2):
                 t = time.perf_counter()
-                readout.accuracy_curve(
-                    rec.data,
-                    **fid.readout_settings,
-                )
+                readout.accuracy_curve(rec.data, fid.readout)
                 seconds.append(time.perf_counter() - t)
             ev = evaluate_recording(rec, fid, built=built)
             nodes = readout.sample_indices(rec.data.shape[3], fid.delta_t, fid.interval_samples).size
