@@ -7,7 +7,9 @@ itself (the supporting information's section "Softmax Classifier") is
 Recordings are float arrays of shape ``(n_class, n_initial_state, n_period, n_sample,
 n_channel)``: ``n_sample = T f_s`` samples per pecking period, channels are the 17 joint angles
 [rad] and then the 2 beak force components [N]; washout periods are already discarded. The
-label of a trial is its class index.
+label of a trial is its class index. Every readout call takes its settings whole, one
+:class:`codesign.readout.settings.ReadoutSettings` (``delta_t``, ``interval_samples``,
+``n_train``, ``C``, ...).
 
 Time multiplexing (the feature vector of ``x([0, i Delta t])``)
 -----------------------------------------------------------------
