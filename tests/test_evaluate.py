@@ -207,6 +207,9 @@ def test_noise_off_gives_the_idealized_evaluation() -> None:
     ("overrides", "message"),
     [
         ({"C": 0.0}, "fidelity: C = 0.0: expected a finite number > 0"),
+        # The readout's own rules (ReadoutSettings), named for the fidelity.
+        ({"delta_t": 0}, "fidelity: delta_t = 0: expected an integer >= 1 [samples]"),
+        ({"n_combinations": 0}, "fidelity: n_combinations = 0: expected an integer >= 1"),
         ({"n_noise_draws": 0}, "fidelity: n_noise_draws = 0: expected an integer in [1, 64]"),
         ({"washout_tolerance": -0.1}, "fidelity: washout_tolerance = -0.1: expected a number in [0.0, 1.0]"),
         ({"washout_tolerance": 2.0}, "fidelity: washout_tolerance = 2.0: expected a number in [0.0, 1.0]"),
@@ -216,6 +219,16 @@ def test_bad_readout_and_draw_settings(overrides: dict, message: str) -> None:
     with pytest.raises(SpecError) as info:
         resolve_fidelity("quick", overrides)
     assert str(info.value) == message
+
+
+def test_a_fidelity_gives_its_readout_settings_whole() -> None:
+    from codesign.readout import ReadoutSettings
+
+    fid = resolve_fidelity("paper", {"C": 0.3, "interval_samples": "last", "seed": 2})
+    assert fid.readout == ReadoutSettings(
+        delta_t=10, n_train=8, n_combinations=5, seed=2, C=0.3, n_jobs=-1, interval_samples="last"
+    )
+    assert (fid.readout.tol, fid.readout.max_iter, fid.readout.max_nodes) == (1e-4, 1000, None)
 
 
 @pytest.mark.parametrize(

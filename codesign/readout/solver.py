@@ -11,9 +11,11 @@ Public interface
   n_channel)``, standardized with training statistics (:func:`standardization`), each
   warm-started from the previous one; returns a :class:`NodeSetFit` (test predictions, the
   true-class probability and cross-entropy on test labels, optionally the coefficients).
-- :func:`check_settings` (``C``, ``tol``, ``max_iter``) and :func:`check_recordings` (the
-  ``(n_class, n_initial_state, n_period, n_sample, n_channel)`` array): the checks every entry
-  point runs, with the messages the user sees.
+- :func:`check_settings` (``C``, ``tol``, ``max_iter`` of :class:`SoftmaxReadout`, checked at
+  ``fit`` as scikit-learn does; the readout calls take a
+  :class:`codesign.readout.settings.ReadoutSettings`, checked when it is made) and
+  :func:`check_recordings` (the ``(n_class, n_initial_state, n_period, n_sample, n_channel)``
+  array, checked by every entry point), with the messages the user sees.
 - The building blocks: :func:`softmax`, :func:`orthogonal_basis` (:func:`kernel_basis` its kernel route),
   :func:`solve_whitened`,
   :func:`true_class_scores`; the defaults :data:`DEFAULT_C`, :data:`DEFAULT_TOL`,

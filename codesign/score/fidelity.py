@@ -33,6 +33,7 @@ __all__ = [
     "Fidelity",
     "FIDELITIES",
     "ADAPTIVE_WASHOUT_TOLERANCE",
+    "READOUT_FIELDS",
     "apply_fidelity",
     "check_jobs",
     "max_jobs",
