@@ -1,8 +1,6 @@
 """Where a design is described: the morphology spec (read, validated, changed).
 
 ``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
-
-``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (

@@ -1,8 +1,6 @@
 """Real parts: silicone pads, friction brakes, ligament springs and the mapping of a design onto them.
 
 ``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
-
-``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (

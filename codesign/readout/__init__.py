@@ -1,8 +1,6 @@
 """Where a design is read out: the softmax readout on time-multiplexed sensor data (offline, real time).
 
 ``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
-
-``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (

@@ -2,8 +2,6 @@
 and the calibration of the simulator's noise model from logs.
 
 ``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
-
-``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (

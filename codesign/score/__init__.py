@@ -1,8 +1,6 @@
 """Where a design is scored: LP, HM, their companions, ESP and separability, and the evaluator.
 
 ``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
-
-``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (

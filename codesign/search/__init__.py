@@ -1,8 +1,6 @@
 """Co-design searches: study files, Optuna samplers and pycma's CMA-ES on one storage.
 
 ``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
-
-``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (

@@ -1,8 +1,6 @@
 """Where trials live: the storage (URL, heartbeat, artifact store) and what a trial records.
 
 ``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
-
-``__all__`` is the package's API (ARCHITECTURE.md, "Using another package").
 """
 
 from __future__ import (
