@@ -261,3 +261,21 @@ def test_transfer_gap_scores_the_measured_body_beside_target_and_as_built():
     assert list(js["as_measured"]) == list(SCORES)
     assert js["as_measured"] == pytest.approx(js["target"], abs=1e-12)
     assert all(v == pytest.approx(0.0, abs=1e-12) for v in js["measured_gap"].values())
+
+
+def test_a_trial_s_design_keeps_its_name_through_a_later_change(monkeypatch):
+    # build-sheet / transfer-gap --study name the design <study>_trial<N>; a fidelity applied
+    # afterwards parses the spec again, so the name must be in the spec, not only on the object.
+    from codesign.app.hardware import source
+    from codesign.score.fidelity import apply_fidelity, resolve_fidelity
+
+    class _Study:
+        name = "grid"
+
+        def morphology(self, params):
+            return morphology_from_dict({"name": "uniform"})
+
+    monkeypatch.setattr(source, "_chosen_trial", lambda study, storage, trial, best: (_Study(), {}, 3))
+    morph = source.load_design(study="grid")
+    assert morph.name == "grid_trial3"
+    assert apply_fidelity(morph, resolve_fidelity("quick")).name == "grid_trial3"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from codesign.design.changes import with_changes
 from codesign.design.spec import Morphology, load_morphology
 from codesign.exceptions import SpecError
 
@@ -37,7 +38,9 @@ def load_design(
     assert study is not None  # exactly one of spec and study is given
     s, params, trial = _chosen_trial(study, storage, trial, best)
     morph: Morphology = s.morphology(params)
-    return dataclasses.replace(morph, name=f"{s.name}_trial{trial}")
+    # Renamed through with_changes, so that the name lives in the spec too: a later change (a
+    # fidelity applied) parses the spec again and would bring the base's name back.
+    return with_changes(morph, {"name": f"{s.name}_trial{trial}"})
 
 
 def load_part_build(
@@ -63,7 +66,7 @@ def load_part_build(
 
     build = s.build(params, measure_motion(s.morphology(params)))
     return dataclasses.replace(
-        build, morphology=dataclasses.replace(build.morphology, name=f"{s.name}_trial{number}")
+        build, morphology=with_changes(build.morphology, {"name": f"{s.name}_trial{number}"})
     )
 
 
