@@ -14,7 +14,7 @@ from codesign.exceptions import SpecError
 from codesign.search.study import load_study
 from tests.conftest import TINY
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 REGIONS = (ROOT / "morphologies/cranial_caudal.toml").as_posix()
 LIGAMENTS = (ROOT / "morphologies/paper_best.toml").as_posix()
 

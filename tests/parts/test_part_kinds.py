@@ -223,7 +223,7 @@ def test_the_toy_kind_is_a_part_space_parameter(with_torsion, tmp_path):
     root = tmp_path / "a" / "b"
     root.mkdir(parents=True)
     (root / "p.toml").write_text(
-        STUDY.replace("../../morphologies", str(Path(__file__).parents[1] / "morphologies"))
+        STUDY.replace("../../morphologies", str(Path(__file__).parents[2] / "morphologies"))
     )
     study = load_study(root / "p.toml")
     p = next(p for p in study.parameters if p.part == "torsion_Nm_per_rad")
@@ -240,7 +240,7 @@ def test_the_toy_kind_is_a_part_space_parameter(with_torsion, tmp_path):
     assert built.joints.stiffness_Nm_per_rad[k] == pytest.approx(pad + 0.02)
     assert parts_record(build)["torsion_Nm_per_rad"][k] == 0.02
     bad = STUDY.replace("low = 0.005", "low = 0.5").replace(
-        "../../morphologies", str(Path(__file__).parents[1] / "morphologies")
+        "../../morphologies", str(Path(__file__).parents[2] / "morphologies")
     )
     (root / "p.toml").write_text(bad)
     with pytest.raises(Exception, match="low"):

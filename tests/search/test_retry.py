@@ -1,7 +1,7 @@
 """Trials run again (``codesign.search.retry``) and the place a retry takes in the sequence
 (``codesign.search.adapter.sequence_index``): after any interruption, one worker proposes what
 an uninterrupted run of the same seed proposes. In process, with a cheap objective in place of
-an evaluation; ``tests/test_reliability.py`` shows the same on real processes and signals.
+an evaluation; ``tests/search/test_reliability.py`` shows the same on real processes and signals.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from codesign.search.optimize import make_sampler, search_space, suggest
 from codesign.search.retry import WORKER, orphans, retry_later, retry_orphans, tag, this_process
 from codesign.search.study import Study, load_study
 from tests.conftest import S_AND_D, TINY
-from tests.test_search import write_study
+from tests.search.test_search import write_study
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 

@@ -20,7 +20,7 @@ from codesign.sim import noise as noise_model
 from codesign.sim.model import build
 from codesign.sim.simulate import MEMORY_LIMIT_ENV, acquire_driven, initial_states
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 UNIFORM = ROOT / "morphologies/uniform.toml"
 
 

@@ -162,7 +162,7 @@ def test_foam_plate_carries_a_resting_weight_in_newtons_whatever_the_body() -> N
 
 
 def test_joint_viscoelasticity_reaches_the_model() -> None:
-    built = build(load_morphology(Path(__file__).parents[1] / "morphologies/cranial_caudal.toml"))
+    built = build(load_morphology(Path(__file__).parents[2] / "morphologies/cranial_caudal.toml"))
     m = built.models[0]
     stiff = [m.jnt_stiffness[m.joint(j).id] for j in JOINT_NAMES]
     assert stiff[:4] == pytest.approx([0.3165] * 4) and stiff[4:] == pytest.approx([0.633] * 13)
@@ -228,7 +228,7 @@ def test_exported_scene_is_unchanged_byte_for_byte(tmp_path: Path, name: str) ->
     files written before build_spec was split into neck, tendons, plate and sensors. A change
     that is meant (a new geom, another MuJoCo writer) regenerates them with
     ``export_mjcf(load_morphology("morphologies/NAME.toml"), DIR, plate_class=1)``."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     export_mjcf(load_morphology(root / "morphologies" / f"{name}.toml"), tmp_path, plate_class=1)
-    expected = (root / "tests" / "data" / "mjcf" / f"{name}_scene.xml").read_text()
+    expected = (root / "tests" / "sim" / "data" / "mjcf" / f"{name}_scene.xml").read_text()
     assert (tmp_path / "scene.xml").read_text() == expected

@@ -22,7 +22,7 @@ from codesign.search.optimize import trial_counts
 from codesign.sim.simulate import acquire
 from codesign.store.record import TrialRecord, pruned_at_rung
 from tests.conftest import ROOT, TINY
-from tests.test_search import write_study
+from tests.search.test_search import write_study
 
 optuna.logging.set_verbosity(optuna.logging.WARNING)
 

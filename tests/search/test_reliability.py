@@ -29,7 +29,7 @@ import sqlalchemy.exc
 from optuna.trial import FrozenTrial, TrialState
 
 from tests.conftest import ROOT
-from tests.test_search import S_AND_D, TINY, write_study
+from tests.search.test_search import S_AND_D, TINY, write_study
 
 HEARTBEAT = {"CODESIGN_HEARTBEAT_S": "1", "CODESIGN_GRACE_S": "3"}
 GRID_3X3 = S_AND_D.replace("levels = 2", "levels = 3")

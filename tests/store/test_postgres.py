@@ -21,7 +21,7 @@ import pytest
 from optuna.trial import TrialState
 
 from codesign.app.postgres import postgres_bin, temporary_postgres
-from tests.test_search import S_AND_D, TINY, write_study
+from tests.search.test_search import S_AND_D, TINY, write_study
 
 
 @pytest.fixture
