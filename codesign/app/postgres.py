@@ -5,7 +5,7 @@
 survive a crash), and stops and removes it afterwards. The binaries (``initdb``, ``pg_ctl``,
 ``createdb``) come from ``PATH`` or the newest Debian install (``/usr/lib/postgresql/<v>/bin``).
 PostgreSQL refuses to run as root, so as root the server runs as the ``postgres`` system user
-that Debian's package creates. The fixture of ``tests/test_postgres.py`` uses it too.
+that Debian's package creates. The fixture of ``tests/store/test_postgres.py`` uses it too.
 """
 
 from __future__ import annotations

@@ -223,7 +223,7 @@ DEFAULTS: dict[str, dict[str, Any]] = {
     # the beak's tip) but no dimension or mass, and the RobOstrich's own papers were not found
     # beyond their abstracts (codesign/parts/data/structure.toml). So every length and angle
     # here is an assumption ("assumed"); the masses are the vertebra and the head that the
-    # hardware module builds (codesign/parts/data/; tests/test_hardware.py keeps them equal).
+    # hardware module builds (codesign/parts/data/; tests/parts/test_hardware.py keeps them equal).
     "geometry": {
         # Assumed: 17 x 50 mm = 0.85 m, an ostrich's neck (about a metre) on a light robot.
         "link_length_m": 0.05,  # per vertebra, scalar or 17 values (cranial first)

@@ -2,7 +2,7 @@
 
 Everything here either uses Optuna's public API in a way the rest of the package should not
 repeat (:class:`SeededPerTrial`), or reaches into what Optuna keeps private because no public
-call does the job (:func:`set_trial_user_attr`, :func:`grid_point`). ``tests/test_adapter.py``
+call does the job (:func:`set_trial_user_attr`, :func:`grid_point`). ``tests/search/test_adapter.py``
 fails loudly when an Optuna release changes what these rely on; no other module reads a private
 attribute of an Optuna object (``tests/test_architecture.py``).
 """

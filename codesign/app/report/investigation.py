@@ -11,7 +11,7 @@ out.
 Every number a statement gives is formatted from the data it describes (the trials, their
 series, the study files' base designs and presets) or from a named, sourced constant (the
 MMS101's rating and capacity); no sentence carries a typed-in number
-(``tests/test_report.py`` scans these templates).
+(``tests/app/test_report.py`` scans these templates).
 """
 
 from __future__ import annotations
