@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +14,7 @@ from codesign.exceptions import SpecError
 from codesign.score import metrics
 from codesign.score.evaluate import evaluate
 from codesign.score.fidelity import FIDELITIES, resolve_fidelity
+from codesign.score.registry import SCORES, stored_keys
 from tests.conftest import ROOT
 
 TINY = {"n_initial_states": 3, "n_periods": 3, "n_washout": 1, "n_train": 2, "n_combinations": 2}
@@ -43,6 +45,20 @@ def test_same_seed_same_scores(tiny_eval) -> None:
     again = evaluate(default_morphology(), "quick", TINY)
     np.testing.assert_array_equal(again.accuracy_mean, tiny_eval.accuracy_mean)
     assert again.esp_index == tiny_eval.esp_index and again.silhouette_max == tiny_eval.silhouette_max
+
+
+def test_every_score_of_the_registry_is_an_attribute_and_the_json_has_every_evaluations(tiny_eval) -> None:
+    out = tiny_eval.to_json()
+    for s in SCORES:
+        for k in stored_keys(s):
+            value = getattr(tiny_eval, k)
+            if s.analysis is None:
+                assert value == tiny_eval.scores[k] and (out[k] is None or out[k] == value), k
+            else:  # an analysis this evaluation did not run
+                assert math.isnan(value) and k not in out, k
+    assert tiny_eval.objective == pytest.approx(tiny_eval.learning_performance * tiny_eval.haptic_memory)
+    with pytest.raises(AttributeError, match="no_such_score"):
+        _ = tiny_eval.no_such_score
 
 
 def test_esp_index_matches_the_metric_on_recorded_joints() -> None:

@@ -2,34 +2,41 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 from codesign.score import metrics
-from codesign.score.evaluate import ANALYSES, SCORE_KEYS, Evaluation
-from codesign.score.registry import OBJECTIVES, SCORES, objective_analyses, objective_keys, score
+from codesign.score.evaluate import ANALYSES, SCORE_KEYS
+from codesign.score.registry import (
+    OBJECTIVES,
+    SCORE_ANALYSES,
+    SCORES,
+    is_score_key,
+    objective_analyses,
+    objective_keys,
+    score,
+    stored_keys,
+)
 from codesign.search.analysis import SCORE_LABELS
 from codesign.search.optimize import SUMMARY_SCORES, summary_scores
 from codesign.search.study import IPC_OBJECTIVES, OBJECTIVE_KEYS, SCORE_NAMES
 from codesign.store.record import EVALUATION_KEYS, TrialRecord
 
 
-def _names(cls: type) -> set[str]:
-    if dataclasses.is_dataclass(cls):
-        return {f.name for f in dataclasses.fields(cls)}
-    return set(cls._fields)  # type: ignore[attr-defined]  # a NamedTuple
-
-
 def test_every_score_is_stored_where_its_stored_name_says() -> None:
-    record, evaluation, scores = _names(TrialRecord), _names(Evaluation), _names(metrics.Scores)
+    # A score is one entry of the registry: the evaluation, the trial record and the JSON derive
+    # its fields from it; only a score of the accuracy curve is a field of metrics.Scores.
+    curve_fields = set(metrics.Scores._fields)
     for s in SCORES:
-        keys = {s.key, f"{s.key}_se"} if s.has_se else {s.key}
-        assert keys <= record, s  # a trial attribute, with its SE
-        if s.analysis is None:  # every evaluation computes it: a field of the evaluation and the scores
-            assert keys <= evaluation and keys <= scores, s
-        else:  # an analysis's: read from its extras by a property, NaN without the analysis
-            assert s.analysis in ANALYSES and isinstance(getattr(Evaluation, s.key), property), s
+        keys = set(stored_keys(s))
+        record = TrialRecord.from_attrs(dict.fromkeys(keys, 0.5))
+        assert record.other == {} and all(getattr(record, k) == record.get(k) == 0.5 for k in keys), s
+        assert set(record.attrs()) == keys and all(is_score_key(k) for k in keys), s
+        if s.analysis is None:  # every evaluation computes it
+            assert keys <= set(SCORE_KEYS) <= set(EVALUATION_KEYS), s
+            assert s.compute is not None or keys <= curve_fields, s
+        else:  # an analysis's, NaN in the evaluation without the analysis
+            assert s.analysis in ANALYSES and not keys & set(SCORE_KEYS), s
+            assert (s.analysis in SCORE_ANALYSES) == (s.compute is not None), s
     assert len({s.key for s in SCORES}) == len({s.short for s in SCORES}) == len(SCORES)
-    assert set(SCORE_KEYS) <= set(EVALUATION_KEYS)
+    assert not is_score_key("esp_index") and not is_score_key("ipc")
 
 
 def test_score_keys_keep_the_stored_order() -> None:

@@ -26,11 +26,11 @@ def _study(name: str, ipc: np.ndarray, lp_x_hm: np.ndarray, storage: str | None 
             "all": {"total": c, "memory_capacity": c / 2, "by_degree": [c / 2, c / 3, c / 6], "rank": 19},
             "joints": {"total": c * 0.9, "memory_capacity": c / 2, "by_degree": [c / 2, c / 3, c / 6], "rank": 17},
         }  # fmt: skip
-        attrs = TrialRecord(
-            objective=float(v), learning_performance=1.0, haptic_memory=float(v),
-            information_objective=float(v) / 2, ipc={"groups": groups}, ipc_total=float(c),
-            memory_capacity=float(c) / 2,
-        ).attrs()  # fmt: skip
+        attrs = TrialRecord.from_attrs({
+            "objective": float(v), "learning_performance": 1.0, "haptic_memory": float(v),
+            "information_objective": float(v) / 2, "ipc": {"groups": groups}, "ipc_total": float(c),
+            "memory_capacity": float(c) / 2,
+        }).attrs()  # fmt: skip
         study.add_trial(
             optuna.trial.create_trial(
                 params={"x": float(k)},
@@ -63,7 +63,7 @@ def test_spearman_per_study_and_the_seed_spread_match_scipy() -> None:
 
 
 def test_a_trial_without_the_ipc_is_left_out_and_none_at_all_is_an_error() -> None:
-    assert trial_capacities(TrialRecord(objective=0.5)) == {}
+    assert trial_capacities(TrialRecord.from_attrs({"objective": 0.5})) == {}
     plain = optuna.create_study(study_name="plain", directions=["maximize"])
     plain.add_trial(
         optuna.trial.create_trial(params={}, distributions={}, values=[0.5], user_attrs={"objective": 0.5})

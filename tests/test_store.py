@@ -11,6 +11,7 @@ import pytest
 
 from codesign.exceptions import CodesignError
 from codesign.score.evaluate import ANALYSES, SCORE_KEYS
+from codesign.score.registry import SCORE_ANALYSES, SCORES, stored_keys
 from codesign.search.study import CONSTRAINT_METRICS, HARDWARE_METRICS, OBJECTIVE_KEYS
 from codesign.store.record import EVALUATION_KEYS, TrialRecord, fail_reason
 from codesign.store.storage import artifact_store, default_url, grace_s, heartbeat_s, open_storage
@@ -29,12 +30,17 @@ STORED_NAMES = (
 
 
 def test_record_fields_are_the_stored_names() -> None:
-    names = tuple(f.name for f in dataclasses.fields(TrialRecord) if f.name != "other")
-    assert names == STORED_NAMES
-    assert set(EVALUATION_KEYS) <= set(names)
-    assert set(HARDWARE_METRICS) | set(CONSTRAINT_METRICS) <= set(names)
-    assert {k for keys in OBJECTIVE_KEYS.values() for k in keys} <= set(names)  # what a study maximizes
-    assert set(ANALYSES) - {"series"} <= set(names)  # the series is an artifact, not an attribute
+    # Every stored name is read into the record (none left in ``other``) and written back as it
+    # was, in the stored order: the fields' own and the registry's scores (their ``_se``).
+    record = TrialRecord.from_attrs(dict.fromkeys(STORED_NAMES, [1]))
+    assert record.other == {} and tuple(record.attrs()) == STORED_NAMES
+    names = set(STORED_NAMES)
+    assert {k for s in SCORES for k in stored_keys(s)} <= names
+    assert set(EVALUATION_KEYS) <= names
+    assert set(HARDWARE_METRICS) | set(CONSTRAINT_METRICS) <= names
+    assert {k for keys in OBJECTIVE_KEYS.values() for k in keys} <= names  # what a study maximizes
+    # The series is an artifact, not an attribute; a score's own analysis stores its scores.
+    assert set(ANALYSES) - {"series", *SCORE_ANALYSES} <= names
 
 
 def _summary() -> dict:
@@ -82,6 +88,17 @@ def test_unknown_attributes_are_kept_as_other() -> None:
     record = TrialRecord.from_attrs({"cma": [0, 1, 2], "objective": 0.25})
     assert record.objective == 0.25 and record.other == {"cma": [0, 1, 2]}
     assert record.get("cma") == [0, 1, 2] and record.attrs() == {"objective": 0.25, "cma": [0, 1, 2]}
+
+
+def test_a_score_is_an_attribute_of_its_stored_name_and_nothing_else_is() -> None:
+    record = TrialRecord.from_attrs({"memory_capacity": 4.5, "ipc_total": 2.0, "objective_se": 0.1})
+    assert record.memory_capacity == 4.5 and record.get("ipc_total") == 2.0 and record.objective_se == 0.1
+    assert record.haptic_memory is None and record.get("objective", -1.0) == -1.0
+    assert record.scores == {"objective_se": 0.1}
+    assert record.analysis_scores == {"memory_capacity": 4.5, "ipc_total": 2.0}
+    assert list(record.attrs()) == ["objective_se", "ipc_total", "memory_capacity"]  # the registry's order
+    with pytest.raises(AttributeError, match="no_such_score"):
+        _ = record.no_such_score
 
 
 def test_default_url(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -43,9 +43,11 @@ from codesign.score.metrics import (
 from codesign.score.registry import (
     OBJECTIVES,
     SCORES,
+    is_score_key,
     objective_analyses,
     objective_keys,
     score,
+    stored_keys,
 )
 
 __all__ = [
@@ -69,6 +71,7 @@ __all__ = [
     "ipc_settings",
     "ipc_settings_from_table",
     "ipc_summary",
+    "is_score_key",
     "max_jobs",
     "max_rungs",
     "measure_ipc",
@@ -80,4 +83,5 @@ __all__ = [
     "score",
     "score_curve",
     "spearman",
+    "stored_keys",
 ]

@@ -29,7 +29,14 @@ from codesign.readout import accuracy as readout
 from codesign.score import metrics
 from codesign.score.capacity import IPCSettings, ipc_summary, measure_ipc
 from codesign.score.fidelity import Fidelity, apply_fidelity, max_jobs, resolve_fidelity
-from codesign.score.registry import SCORE_KEYS
+from codesign.score.registry import (
+    SCORE_ANALYSES,
+    SCORE_KEYS,
+    SCORES,
+    ScoreContext,
+    is_score_key,
+    stored_keys,
+)
 from codesign.serialize import json_ready
 from codesign.sim.model import BuiltModel, build
 from codesign.sim.simulate import Recording, acquire, acquisition_memory_bytes, check_memory, free_modes
@@ -72,9 +79,6 @@ class Evaluation:
     fidelity: Fidelity
     n_classes: int
     channels: tuple[str, ...]
-    learning_performance: float
-    haptic_memory: float
-    objective: float
     esp_index: float
     silhouette_max: float
     silhouette_max_time_s: float
@@ -95,19 +99,9 @@ class Evaluation:
     mean_trace: np.ndarray
     haptic_memory_precontact: float = float("nan")
     memory_window_contact_fraction: float = float("nan")
-    learning_performance_se: float = float("nan")
-    haptic_memory_se: float = float("nan")
-    objective_se: float = float("nan")
-    learning_probability: float = float("nan")
-    learning_probability_se: float = float("nan")
-    haptic_probability: float = float("nan")
-    haptic_probability_se: float = float("nan")
-    learning_information_bits: float = float("nan")
-    learning_information_bits_se: float = float("nan")
-    haptic_information_bits: float = float("nan")
-    haptic_information_bits_se: float = float("nan")
-    information_objective: float = float("nan")
-    information_objective_se: float = float("nan")
+    #: Every score of :data:`SCORE_KEYS` (LP, HM, LP x HM, their companions, each ``_se``) by its
+    #: stored name, as :mod:`codesign.score.registry` declares them; read as attributes too.
+    scores: Mapping[str, float] = dataclasses.field(default_factory=dict)
     probability_curve: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     information_curve_bits: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     noise_enabled: bool = False
@@ -127,16 +121,17 @@ class Evaluation:
     contact_trace: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
     extras: Mapping[str, Any] = dataclasses.field(default_factory=dict)
 
-    @property
-    def ipc_total(self) -> float:
-        """The total IPC of all channels (the ``"ipc"`` analysis); NaN without it."""
-        return float(self.extras.get("ipc_total", math.nan))
-
-    @property
-    def memory_capacity(self) -> float:
-        """The linear memory capacity (IPC of degree 1) of all channels (the ``"ipc"``
-        analysis); NaN without it."""
-        return float(self.extras.get("memory_capacity", math.nan))
+    def __getattr__(self, name: str) -> float:
+        """A score of :data:`codesign.score.registry.SCORES` by its stored name (``ev.objective``,
+        ``ev.learning_performance_se``): from :attr:`scores`, else an analysis's from
+        :attr:`extras` (``ev.ipc_total``), NaN where that analysis did not run. Any other
+        missing name raises AttributeError."""
+        if name.startswith("__") or not is_score_key(name):
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        own = self.__dict__  # not self.scores: no recursion before the fields are set
+        if name in own.get("scores", {}):
+            return float(own["scores"][name])
+        return float(own.get("extras", {}).get(name, math.nan))
 
     def series(self) -> dict[str, np.ndarray]:
         """The time series a report redraws without simulating, as float32 arrays: the
@@ -169,7 +164,7 @@ class Evaluation:
             "fidelity": dataclasses.asdict(self.fidelity),
             "n_classes": self.n_classes,
             "noise_enabled": self.noise_enabled,
-            **{k: getattr(self, k) for k in SCORE_KEYS},
+            **{k: self.scores.get(k, math.nan) for k in SCORE_KEYS},
             "esp_index": self.esp_index,
             "esp_index_se": self.esp_index_se,
             "silhouette_max": self.silhouette_max,
@@ -197,7 +192,8 @@ class Evaluation:
 
 
 #: What :func:`evaluate` can add to ``Evaluation.extras`` besides the scores.
-ANALYSES = ("series", "per_joint", "realtime", "modes", "ipc")
+#: Besides its own, the analyses that compute a score of the registry (``"rank"``).
+ANALYSES = ("series", "per_joint", "realtime", "modes", "ipc", *SCORE_ANALYSES)
 
 #: The real-time windows Delta t' [samples] of the "realtime" analysis (clipped to a period).
 REALTIME_WINDOWS = (10, 20, 50, 100, 200, 350, 700)
@@ -437,7 +433,8 @@ def evaluate(
     one more simulation): ``extras["ipc"]`` its :func:`codesign.score.capacity.ipc_summary`,
     ``extras["ipc_total"]`` and ``extras["memory_capacity"]`` the total and the degree-1
     capacity of all channels (the readout's); ``"series"`` needs nothing extra (see
-    :meth:`Evaluation.series`).
+    :meth:`Evaluation.series`). Each analysis of :data:`codesign.score.registry.SCORE_ANALYSES`
+    adds the scores of the registry that name it under their stored names.
 
     ``progress``, when given, is called with the name of each stage as it starts: ``"simulate"``,
     ``"read out"``, ``"ESP and separability"``, then ``"analyses"`` if any were asked for.
@@ -543,6 +540,8 @@ def evaluate_recording(
     if analyses:
         stage("analyses")
     extras = _analyses(analyses, morph, built, rec, joints, fid, collision, ipc)
+    every, asked = _registry_scores(ScoreContext(rec, curve, fid.readout), scores, analyses)
+    extras.update(asked)
     seconds_readout = time.perf_counter() - t0 - seconds_more_draws
     nodes = readout.node_indices(n_sample, fid.delta_t)
     return Evaluation(
@@ -572,7 +571,7 @@ def evaluate_recording(
         mean_trace=data.mean(axis=(1, 2)),
         haptic_memory_precontact=precontact,
         memory_window_contact_fraction=contact_share,
-        **{k: float(getattr(scores, k)) for k in SCORE_KEYS},
+        scores=every,
         probability_curve=np.asarray(scores.probability_curve),
         information_curve_bits=np.asarray(scores.information_curve_bits),
         noise_enabled=morph.noise.enabled,
@@ -583,6 +582,26 @@ def evaluate_recording(
         peak_joint_angle_rad=np.abs(data[..., joints]).max(axis=(0, 1, 2, 3)) if len(joints) else np.zeros(0),
         extras=extras,
     )
+
+
+def _registry_scores(
+    ctx: ScoreContext, curve_scores: metrics.Scores, analyses: tuple[str, ...]
+) -> tuple[dict[str, float], dict[str, float]]:
+    """The scores of :data:`codesign.score.registry.SCORES` this evaluation computes, by stored
+    name: those of every evaluation (the curve's ``curve_scores`` or a ``compute``), and those
+    of the asked ``analyses`` a ``compute`` gives (for ``extras``; an analysis of its own, the
+    IPC's, writes its scores there itself)."""
+    every: dict[str, float] = {}
+    asked: dict[str, float] = {}
+    for s in SCORES:
+        if s.compute is None:
+            if s.analysis is None:
+                every.update({k: float(getattr(curve_scores, k)) for k in stored_keys(s)})
+        elif s.analysis is None or s.analysis in analyses:
+            value = s.compute(ctx)
+            stored = every if s.analysis is None else asked
+            stored.update(dict(zip(stored_keys(s), (float(value.value), float(value.se)), strict=False)))
+    return every, asked
 
 
 def _read_out(

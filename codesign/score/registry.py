@@ -1,5 +1,5 @@
-"""The scores a design gets, declared once: what each is called where, its unit and whether it has
-a standard error; and the study objectives made of them.
+"""The scores a design gets, declared once: what each is called where, its unit, whether it has
+a standard error and what computes it; and the study objectives made of them.
 
 Every layer above reads its names from here: the evaluation's scalar keys (:data:`SCORE_KEYS`,
 the ``evaluate --json`` and trial-record order), the study objectives and the trial attribute of
@@ -7,24 +7,54 @@ each term (:mod:`codesign.search.study`), axis labels (:mod:`codesign.search.ana
 summary's and the transfer gap's names. A score is computed where its physics or statistics live
 (:mod:`codesign.score.metrics` for the readout's, :mod:`codesign.score.capacity` for the IPC's)
 and stored as the :class:`codesign.score.evaluate.Evaluation` attribute and trial attribute
-``key``; tests check that every entry here has those attributes (and ``key_se`` where
-``has_se``), so adding a score is: compute it, declare its fields, add it here.
+``key`` (and ``key_se`` where ``has_se``), which both derive from this registry: adding a score
+is a pure function where its statistics live and an entry here whose ``compute`` calls it on
+the evaluation's :class:`ScoreContext` (ARCHITECTURE.md, "Where to add / A score").
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
+
+from codesign.readout import AccuracyCurve, ReadoutSettings
+from codesign.sim import Recording
 
 __all__ = [
     "OBJECTIVES",
     "SCORES",
+    "SCORE_ANALYSES",
     "SCORE_KEYS",
+    "ScoreContext",
     "ScoreKind",
+    "ScoreValue",
+    "analysis_score_keys",
+    "is_score_key",
     "objective_analyses",
     "objective_keys",
     "score",
+    "stored_keys",
 ]
+
+
+class ScoreValue(NamedTuple):
+    """A score and its standard error (same unit; NaN where none is defined)."""
+
+    value: float
+    se: float = math.nan
+
+
+class ScoreContext(NamedTuple):
+    """What an evaluation has when it computes its scores, for a :attr:`ScoreKind.compute`:
+    ``recording`` (its ``data`` (n_class, n_initial_state, n_period, n_sample, n_channel), the
+    first noise draw's), ``curve`` the accuracy curve read out of it (the mean over the noise
+    draws where there are several) and ``settings`` the readout's settings it was read with."""
+
+    recording: Recording
+    curve: AccuracyCurve
+    settings: ReadoutSettings
 
 
 @dataclass(frozen=True)
@@ -36,7 +66,13 @@ class ScoreKind:
     an axis label with its unit. ``unit``: ``""`` (dimensionless) or ``"bit"``. ``has_se``: a
     standard error ``<key>_se`` is recorded beside it. ``objective``: a study may maximize it.
     ``analysis``: None where every evaluation computes it, else the analysis that does
-    (:data:`codesign.score.evaluate.ANALYSES`), which a study maximizing it runs."""
+    (:data:`codesign.score.evaluate.ANALYSES`), which a study maximizing it runs. ``compute``:
+    the function that computes it from the evaluation's :class:`ScoreContext`; None for a
+    score of the accuracy curve (a field ``key`` of :class:`codesign.score.metrics.Scores`,
+    :func:`codesign.score.metrics.score_curve`'s) or of an analysis that writes it into
+    ``Evaluation.extras`` itself (the IPC's). A score with ``compute`` and an ``analysis``
+    names a new analysis (:data:`SCORE_ANALYSES`): evaluations that do not ask for it keep
+    their numbers and their evaluation key."""
 
     key: str
     short: str
@@ -46,6 +82,7 @@ class ScoreKind:
     has_se: bool = True
     objective: bool = True
     analysis: str | None = None
+    compute: Callable[[ScoreContext], ScoreValue] | None = None
 
 
 #: Every score, in the order outputs list them.
@@ -94,6 +131,19 @@ SCORES: tuple[ScoreKind, ...] = (
 _BY_SHORT: Mapping[str, ScoreKind] = {s.short: s for s in SCORES}
 
 
+def stored_keys(s: ScoreKind) -> tuple[str, ...]:
+    """The names ``s`` is stored under: ``(key, key_se)``, or ``(key,)`` without a standard error."""
+    return (s.key, f"{s.key}_se") if s.has_se else (s.key,)
+
+
+_STORED: Mapping[str, ScoreKind] = {k: s for s in SCORES for k in stored_keys(s)}
+
+
+def is_score_key(name: str) -> bool:
+    """Whether ``name`` is a stored name of a score of :data:`SCORES` (its key or ``_se``)."""
+    return name in _STORED
+
+
 def score(short: str) -> ScoreKind:
     """The score of short name ``short`` (KeyError for an unknown one)."""
     return _BY_SHORT[short]
@@ -101,8 +151,19 @@ def score(short: str) -> ScoreKind:
 
 #: Every scalar score every evaluation computes, each followed by its standard error, in the
 #: order ``evaluate --json`` and a trial record list them (the scores of an analysis are its own).
-SCORE_KEYS: tuple[str, ...] = tuple(
-    k for s in SCORES if s.analysis is None for k in ((s.key, f"{s.key}_se") if s.has_se else (s.key,))
+SCORE_KEYS: tuple[str, ...] = tuple(k for s in SCORES if s.analysis is None for k in stored_keys(s))
+
+
+def analysis_score_keys(analysis: str) -> tuple[str, ...]:
+    """The stored names of the scores the analysis ``analysis`` computes (empty for one that
+    computes none)."""
+    return tuple(k for s in SCORES if s.analysis == analysis for k in stored_keys(s))
+
+
+#: The analyses that exist only to compute a score of :data:`SCORES` through its ``compute``
+#: (``"rank"``); :data:`codesign.score.evaluate.ANALYSES` lists them after its own.
+SCORE_ANALYSES: tuple[str, ...] = tuple(
+    dict.fromkeys(s.analysis for s in SCORES if s.analysis is not None and s.compute is not None)
 )
 
 #: Study objectives by name, each with its terms (Optuna's values, in order) by short names: the

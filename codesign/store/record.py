@@ -22,7 +22,7 @@ from typing import Any
 import optuna
 from optuna.trial import FrozenTrial
 
-from codesign.score.evaluate import SCORE_KEYS
+from codesign.score import SCORE_KEYS, SCORES, is_score_key, stored_keys
 
 __all__ = [
     "TrialRecord",
@@ -125,27 +125,17 @@ _LISTS = ("constraint_violations", "rung_scores")
 @dataclass(frozen=True)
 class TrialRecord:
     """The user attributes of one trial; None where the trial did not record a field (or
-    recorded NaN). ``other`` holds any attribute that is not a field (e.g. the CMA-ES tag).
+    recorded NaN). Every score of :data:`codesign.score.registry.SCORES` is read as an
+    attribute of its stored name (``record.learning_performance``, ``record.ipc_total``) from
+    :attr:`scores` or :attr:`analysis_scores`, which the registry fills: a new score needs no
+    field here. ``other`` holds any attribute that is neither (e.g. the CMA-ES tag).
 
     Scores are dimensionless (LP, HM, probabilities), in bits (``*_information_bits``) or as
     named; the ESP index [rad]; times [s]; the peak vertical force [N]."""
 
-    learning_performance: float | None = None
-    learning_performance_se: float | None = None
-    haptic_memory: float | None = None
-    haptic_memory_se: float | None = None
-    objective: float | None = None
-    objective_se: float | None = None
-    learning_probability: float | None = None
-    learning_probability_se: float | None = None
-    haptic_probability: float | None = None
-    haptic_probability_se: float | None = None
-    learning_information_bits: float | None = None
-    learning_information_bits_se: float | None = None
-    haptic_information_bits: float | None = None
-    haptic_information_bits_se: float | None = None
-    information_objective: float | None = None
-    information_objective_se: float | None = None
+    #: The scores of :data:`codesign.score.evaluate.SCORE_KEYS` (every evaluation's) by stored
+    #: name, each an attribute too (``record.objective``); None where not recorded.
+    scores: Mapping[str, float | None] = field(default_factory=dict)
     esp_index: float | None = None
     esp_index_se: float | None = None
     silhouette_max: float | None = None
@@ -166,8 +156,10 @@ class TrialRecord:
     #: The ``ipc`` analysis (:func:`codesign.score.capacity.ipc_summary`) and, of all channels,
     #: the total IPC and the memory capacity (degree 1), both dimensionless (at most the rank).
     ipc: Mapping[str, Any] | None = None
-    ipc_total: float | None = None
-    memory_capacity: float | None = None
+    #: The scores of :data:`codesign.score.registry.SCORES` an analysis computes, by stored name
+    #: (the IPC's ``ipc_total`` and ``memory_capacity``, dimensionless, at most the rank), each an
+    #: attribute too; where the study ran it.
+    analysis_scores: Mapping[str, float | None] = field(default_factory=dict)
     #: The :class:`codesign.score.fidelity.Fidelity` as a dict; set on every evaluated trial.
     fidelity: Mapping[str, Any] | None = None
     #: Worst per cent error of any joint's S, D or ligament, and the joints missing the tolerance;
@@ -209,17 +201,13 @@ class TrialRecord:
         """The record of an evaluated trial from its ``Evaluation.to_json()`` ``summary`` (plus
         the hardware metrics of :func:`codesign.parts.mapping.buildability` where ``hardware``):
         :data:`EVALUATION_KEYS`, the fidelity and the ``analyses`` the evaluation added."""
-        known = {f.name for f in dataclasses.fields(cls)}
-        values: dict[str, Any] = {k: summary[k] for k in EVALUATION_KEYS}
-        other: dict[str, Any] = {}
-        for name in analyses:
-            (values if name in known else other)[name] = summary[name]
+        values: dict[str, Any] = {k: summary[k] for k in (*EVALUATION_KEYS, *analyses)}
         values["fidelity"] = summary["fidelity"]
         if hardware:
             values.update({k: summary[k] for k in HARDWARE_KEYS})
         if constraint_violations is not None:
             values["constraint_violations"] = tuple(constraint_violations)
-        return cls(**values, other=other)
+        return cls(**_fields_of(values))
 
     def attrs(self) -> dict[str, Any]:
         """The user attributes this record stores, in the order they are written: on an
@@ -229,6 +217,17 @@ class TrialRecord:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             if f.name == "other":
+                continue
+            if f.name in _SCORE_FIELDS:  # the registry's names, in its order
+                held: Mapping[str, float | None] = getattr(self, f.name)
+                names = SCORE_KEYS if f.name == "scores" else _ANALYSIS_SCORE_KEYS
+                out.update(
+                    {
+                        k: held.get(k)
+                        for k in names
+                        if held.get(k) is not None or (evaluated and k in EVALUATION_KEYS)
+                    }
+                )
                 continue
             value = getattr(self, f.name)
             if value is not None or (evaluated and f.name in EVALUATION_KEYS):
@@ -245,12 +244,11 @@ class TrialRecord:
     @classmethod
     def from_attrs(cls, attrs: Mapping[str, Any]) -> TrialRecord:
         """The record of stored user attributes (a trial's ``user_attrs``, a report row's)."""
-        known = {f.name for f in dataclasses.fields(cls)} - {"other"}
-        values = {k: v for k, v in attrs.items() if k in known}
+        values = _fields_of(attrs)
         for name in _LISTS:
             if values.get(name) is not None:
                 values[name] = tuple(values[name])
-        return cls(**values, other={k: v for k, v in attrs.items() if k not in known})
+        return cls(**values)
 
     @classmethod
     def from_trial(cls, trial: FrozenTrial) -> TrialRecord:
@@ -259,16 +257,50 @@ class TrialRecord:
     def get(self, name: str, default: Any = None) -> Any:
         """The attribute stored as ``name`` (a field or one of ``other``); ``default`` where the
         trial recorded none (or None)."""
-        if name != "other" and name in self.__dataclass_fields__:
+        if is_score_key(name) or name in _PLAIN_FIELDS:
             value = getattr(self, name)
         else:
             value = self.other.get(name)
         return default if value is None else value
 
+    def __getattr__(self, name: str) -> float | None:
+        """A score of :data:`codesign.score.registry.SCORES` by its stored name, from
+        :attr:`scores` or :attr:`analysis_scores` (None where not recorded); any other missing
+        name raises AttributeError."""
+        if name.startswith("__") or not is_score_key(name):
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        own = self.__dict__  # not self.scores: no recursion before the fields are set
+        value: float | None = own.get("scores", {}).get(name, own.get("analysis_scores", {}).get(name))
+        return value
+
     @property
     def feasible(self) -> bool:
         """Every constraint violation <= 0 (True without constraints)."""
         return all(v <= 0 for v in self.constraint_violations or ())
+
+
+#: The fields that hold the registry's scores by stored name (:class:`TrialRecord`).
+_SCORE_FIELDS = ("scores", "analysis_scores")
+#: The stored names of the analyses' scores, in the registry's order.
+_ANALYSIS_SCORE_KEYS = tuple(k for s in SCORES if s.analysis is not None for k in stored_keys(s))
+#: The fields that are stored attributes of their own names.
+_PLAIN_FIELDS = frozenset(f.name for f in dataclasses.fields(TrialRecord)) - {"other", *_SCORE_FIELDS}
+
+
+def _fields_of(attrs: Mapping[str, Any]) -> dict[str, Any]:
+    """:class:`TrialRecord`'s fields from stored attributes ``attrs``: a score of the registry
+    into ``scores`` (every evaluation's) or ``analysis_scores``, a field by its name, the rest
+    into ``other``."""
+    scores: dict[str, Any] = {}
+    analysis_scores: dict[str, Any] = {}
+    values: dict[str, Any] = {}
+    other: dict[str, Any] = {}
+    for k, v in attrs.items():
+        if is_score_key(k):
+            (scores if k in SCORE_KEYS else analysis_scores)[k] = v
+        else:
+            (values if k in _PLAIN_FIELDS else other)[k] = v
+    return {**values, "scores": scores, "analysis_scores": analysis_scores, "other": other}
 
 
 def fail_reason(trial: FrozenTrial) -> str | None:
