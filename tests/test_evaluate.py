@@ -12,12 +12,14 @@ import pytest
 from codesign.design.spec import default_morphology
 from codesign.exceptions import SpecError
 from codesign.score import metrics
-from codesign.score.evaluate import evaluate
-from codesign.score.fidelity import FIDELITIES, resolve_fidelity
+from codesign.score.evaluate import evaluate, evaluate_recording, evaluation_key
+from codesign.score.fidelity import FIDELITIES, apply_fidelity, resolve_fidelity
 from codesign.score.registry import SCORES, stored_keys
+from codesign.sim.simulate import acquire
 from tests.conftest import ROOT
 
 TINY = {"n_initial_states": 3, "n_periods": 3, "n_washout": 1, "n_train": 2, "n_combinations": 2}
+TIMINGS = ("seconds_simulation", "seconds_readout")
 
 
 @pytest.fixture(scope="module")
@@ -59,6 +61,25 @@ def test_every_score_of_the_registry_is_an_attribute_and_the_json_has_every_eval
     assert tiny_eval.objective == pytest.approx(tiny_eval.learning_performance * tiny_eval.haptic_memory)
     with pytest.raises(AttributeError, match="no_such_score"):
         _ = tiny_eval.no_such_score
+
+
+def test_the_rank_analysis_records_the_effective_rank_and_only_its_key_changes() -> None:
+    fid = resolve_fidelity("quick", TINY)
+    morph = apply_fidelity(default_morphology(), fid)
+    rec = acquire(morph)
+    plain = evaluate_recording(rec, fid)
+    ranked = evaluate_recording(rec, fid, ("rank",))
+    expected = metrics.readout_effective_rank(rec.data, fid.readout)
+    assert ranked.effective_rank == expected and ranked.extras == {"effective_rank": expected}
+    n_trials, n_features = 3 * 3 * 2, 70 * len(rec.channels)
+    assert 1 < expected <= min(n_trials, n_features)
+    out, before = ranked.to_json(), plain.to_json()
+    assert out["effective_rank"] == expected and "effective_rank" not in before
+    assert {k: v for k, v in out.items() if k not in TIMINGS} == {
+        k: v for k, v in before.items() if k not in TIMINGS
+    } | {"effective_rank": expected}
+    key = evaluation_key(morph, fid)
+    assert evaluation_key(morph, fid, ("rank",)) != key == evaluation_key(morph, fid, ())
 
 
 def test_esp_index_matches_the_metric_on_recorded_joints() -> None:

@@ -14,6 +14,7 @@ from codesign.score.metrics import (
     accuracy_by_joint,
     chance_level,
     combine_draws,
+    effective_rank,
     esp_by_class,
     esp_index,
     esp_sigma,
@@ -23,6 +24,7 @@ from codesign.score.metrics import (
     information_bits,
     learning_performance,
     objective,
+    readout_effective_rank,
     score_curve,
     silhouette_by_channel,
     silhouette_series,
@@ -326,3 +328,87 @@ def test_accuracy_by_joint_finds_the_informative_joint_and_leaves_out_the_force(
     joints_only = accuracy_curve(rec[..., :17], ReadoutSettings(delta_t=10, n_combinations=4))
     np.testing.assert_array_equal(out.all_joints_mean, joints_only.mean)
     assert out.all_joints_lp == learning_performance(joints_only.mean)
+
+
+# ---------------------------------------------------------------------------------------------
+# Effective rank (Roy & Vetterli 2007)
+
+
+def _orthogonal(n: int, rng: np.random.Generator) -> np.ndarray:
+    q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+    return q
+
+
+def test_effective_rank_of_known_singular_values_is_the_analytic_value() -> None:
+    # Singular values 3, 2, 1, 0: p = (1/2, 1/3, 1/6), erank = exp(-sum p ln p) = 2.7495...
+    p = np.array([1 / 2, 1 / 3, 1 / 6])
+    analytic = math.exp(-sum(q * math.log(q) for q in p))
+    assert analytic == pytest.approx(2.749459, abs=1e-6)
+    assert effective_rank(np.diag([3.0, 2.0, 1.0, 0.0])) == pytest.approx(analytic, rel=1e-12)
+    # The same singular values behind two rotations (the value depends on them alone).
+    rng = np.random.default_rng(0)
+    sigma = np.zeros((6, 4))
+    sigma[:3, :3] = np.diag([3.0, 2.0, 1.0])
+    rotated = _orthogonal(6, rng) @ sigma @ _orthogonal(4, rng).T
+    assert effective_rank(rotated) == pytest.approx(analytic, rel=1e-10)
+    assert effective_rank(np.eye(5)) == pytest.approx(5.0)  # r equal singular values: r
+    assert effective_rank(7 * np.eye(3)) == pytest.approx(3.0)
+
+
+def test_effective_rank_of_a_rank_deficient_matrix_is_at_most_its_rank() -> None:
+    rng = np.random.default_rng(1)
+    rank_two = rng.normal(size=(10, 2)) @ rng.normal(size=(2, 6))
+    assert 1 < effective_rank(rank_two) <= 2 + 1e-9
+    assert effective_rank(np.outer(rng.normal(size=8), rng.normal(size=5))) == pytest.approx(1.0)
+    full = rng.normal(size=(10, 6))
+    assert 2 < effective_rank(full) <= 6
+
+
+@pytest.mark.parametrize(
+    ("x", "message"),
+    [
+        (np.zeros((3, 3)), "x is zero"),
+        (np.ones(4), r"x of shape \(4,\): expected a finite, non-empty \(n_row, n_col\) matrix"),
+        (np.array([[1.0, np.nan]]), r"x of shape \(1, 2\): expected a finite"),
+    ],
+)
+def test_effective_rank_refuses_what_has_none(x: np.ndarray, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        effective_rank(x)
+
+
+def _slow_readout_effective_rank(data: np.ndarray, delta_t: int) -> float:
+    """The reference: the last model's features trial by trial (every delta_t-th sample of the
+    period, all channels, sample-major), each column standardised, and exp of the entropy of
+    the normalised singular values."""
+    c, n, p, n_sample, _ = data.shape
+    rows = [data[i, j, k, ::delta_t, :].ravel() for i in range(c) for j in range(n) for k in range(p)]
+    x = np.array(rows)
+    std = x.std(axis=0)
+    x = (x - x.mean(axis=0)) / np.where(std == 0, 1.0, std)
+    s = np.linalg.svd(x, compute_uv=False)
+    q = s[s > 1e-12 * s.max()] / s.sum()
+    return float(np.exp(-np.sum(q * np.log(q))))
+
+
+def test_readout_effective_rank_matches_the_slow_reference_and_ignores_units() -> None:
+    rng = np.random.default_rng(2)
+    data = rng.normal(size=(3, 4, 2, 50, 3))
+    data[..., 2] = 0.0  # a constant channel adds nothing
+    settings = ReadoutSettings(delta_t=10)
+    value = readout_effective_rank(data, settings)
+    assert value == pytest.approx(_slow_readout_effective_rank(data, 10), rel=1e-9)
+    assert 1 <= value <= min(3 * 4 * 2, 5 * 3)
+    scaled = data * np.array([1.0, 1000.0, 1.0])  # a channel in mN instead of N: same rank
+    assert readout_effective_rank(scaled, settings) == pytest.approx(value, rel=1e-9)
+
+
+def test_readout_effective_rank_of_trials_along_one_direction_is_one() -> None:
+    rng = np.random.default_rng(3)
+    pattern = rng.normal(size=(50, 2))
+    data = rng.normal(size=(2, 3, 2, 1, 1)) * pattern  # every trial a multiple of one pattern
+    assert readout_effective_rank(data, ReadoutSettings(delta_t=10)) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="x is zero"):
+        readout_effective_rank(np.ones((2, 3, 2, 50, 2)), ReadoutSettings(delta_t=10))
+    with pytest.raises(ValueError, match=r"recordings of shape \(3, 50\): expected"):
+        readout_effective_rank(np.ones((3, 50)))

@@ -57,6 +57,7 @@ def test_objectives_and_their_readers_follow_the_registry() -> None:
         assert set(summary_scores(objective).values()) >= set(objective_keys(objective))
     assert set(IPC_OBJECTIVES) == {"ipc", "memory_capacity", "ipc_pareto"}
     assert objective_analyses("ipc_pareto") == ("ipc",) and objective_analyses("pareto") == ()
+    assert objective_analyses("effective_rank") == ("rank",) and SCORE_ANALYSES == ("rank",)
     assert set(SCORE_LABELS) == {s.short for s in SCORES}
     assert SUMMARY_SCORES == {
         "learning_performance": "learning_performance", "haptic_memory": "haptic_memory",

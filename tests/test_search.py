@@ -441,6 +441,22 @@ def test_sample_efficiency_median_counts_a_miss_as_the_largest(reached, median) 
     assert _median(reached) == median
 
 
+def test_the_effective_rank_objective_runs_its_analysis_and_stores_the_value(tmp_path: Path) -> None:
+    path = write_study(
+        tmp_path,
+        'objective = "effective_rank"\nn_trials = 2\n' + TINY + '[sampler]\nname = "random"\n' + S_AND_D,
+    )
+    study = load_study(path)
+    assert study.analyses == ("rank",) and study.directions == ["maximize"]
+    summary = optimize(study)
+    trials = complete(study)
+    assert len(trials) == 2
+    for t in trials:  # the objective's value is the stored attribute, every digit
+        assert t.values[0] == t.user_attrs["effective_rank"] and 1 < t.values[0] <= 3 * 3 * 2
+        assert "rank" not in t.user_attrs  # the analysis stores its score, nothing under its own name
+    assert summary["best"]["values"] == {"effective_rank": max(t.values[0] for t in trials)}
+
+
 def test_information_objectives_are_study_objectives(tmp_path: Path) -> None:
     two = TINY.replace("n_combinations = 1", "n_combinations = 2")  # two combinations: an SE
     single = write_study(

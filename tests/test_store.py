@@ -22,7 +22,7 @@ STORED_NAMES = (
     "esp_index", "esp_index_se", "silhouette_max", "noise_enabled", "peak_force_vertical_N", "chance",
     "collision_time_s", "haptic_memory_precontact", "memory_window_contact_fraction",
     "seconds_simulation", "seconds_readout", "washout_periods", "per_joint", "realtime", "modes", "ipc", "ipc_total",
-    "memory_capacity", "fidelity",
+    "memory_capacity", "effective_rank", "fidelity",
     "hardware_error_pct", "hardware_unreachable", "hardware_pad_strain_pct", "parts", "pad_strain_pct", "constraint_violations", "fail_reason",
     "seconds_trial",
     "evaluation_key", "reused_trial", "rung_scores", "pruned_at_rung",
@@ -91,12 +91,12 @@ def test_unknown_attributes_are_kept_as_other() -> None:
 
 
 def test_a_score_is_an_attribute_of_its_stored_name_and_nothing_else_is() -> None:
-    record = TrialRecord.from_attrs({"memory_capacity": 4.5, "ipc_total": 2.0, "objective_se": 0.1})
-    assert record.memory_capacity == 4.5 and record.get("ipc_total") == 2.0 and record.objective_se == 0.1
-    assert record.haptic_memory is None and record.get("objective", -1.0) == -1.0
+    record = TrialRecord.from_attrs({"effective_rank": 4.5, "ipc_total": 2.0, "objective_se": 0.1})
+    assert record.effective_rank == 4.5 and record.get("ipc_total") == 2.0 and record.objective_se == 0.1
+    assert record.haptic_memory is None and record.get("memory_capacity", -1.0) == -1.0
     assert record.scores == {"objective_se": 0.1}
-    assert record.analysis_scores == {"memory_capacity": 4.5, "ipc_total": 2.0}
-    assert list(record.attrs()) == ["objective_se", "ipc_total", "memory_capacity"]  # the registry's order
+    assert record.analysis_scores == {"effective_rank": 4.5, "ipc_total": 2.0}
+    assert list(record.attrs()) == ["objective_se", "ipc_total", "effective_rank"]  # the registry's order
     with pytest.raises(AttributeError, match="no_such_score"):
         _ = record.no_such_score
 

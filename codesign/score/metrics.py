@@ -37,6 +37,7 @@ __all__ = [
     "accuracy_by_joint",
     "chance_level",
     "combine_draws",
+    "effective_rank",
     "esp_by_class",
     "esp_standard_error",
     "esp_index",
@@ -46,6 +47,7 @@ __all__ = [
     "information_bits",
     "learning_performance",
     "objective",
+    "readout_effective_rank",
     "score_curve",
     "silhouette_by_channel",
     "silhouette_series",
@@ -612,6 +614,62 @@ def accuracy_by_joint(
         per_mean.max(axis=1),
         float(together.mean.max()),
     )
+
+
+# ---------------------------------------------------------------------------------------------
+# Effective rank of the readout's state
+
+
+def effective_rank(x: ArrayLike) -> float:
+    """Effective rank of a matrix ``x (n_row, n_col)`` (Roy & Vetterli, "The effective rank: a
+    measure of effective dimensionality", EUSIPCO 2007): ``exp(H(p))``, where ``p_k = s_k /
+    sum_k s_k`` are its singular values ``s`` normalised to sum 1 and ``H(p) = -sum_k p_k ln
+    p_k`` [nat] their Shannon entropy (``0 ln 0 = 0``). Dimensionless, in ``[1, min(n_row,
+    n_col)]``: 1 for a rank-one matrix, ``r`` for ``r`` equal singular values and the rest 0.
+
+    Raises:
+      ValueError: ``x`` not 2-D, empty, not finite, or zero (no singular value above 0).
+    """
+    # erank = exp(-sum_k p_k ln p_k),  p_k = s_k / ||s||_1
+    a = np.asarray(x, dtype=float)
+    if a.ndim != 2 or a.size == 0 or not np.all(np.isfinite(a)):
+        raise ValueError(f"x of shape {a.shape}: expected a finite, non-empty (n_row, n_col) matrix")
+    s = np.linalg.svd(a, compute_uv=False)
+    total = float(s.sum())
+    if not total > 0:
+        raise ValueError("x is zero: a matrix without a singular value above 0 has no effective rank")
+    p = s[s > 0] / total
+    return float(np.exp(-np.sum(p * np.log(p))))
+
+
+def readout_effective_rank(
+    recordings: ArrayLike, settings: ReadoutSettings = DEFAULT_READOUT_SETTINGS
+) -> float:
+    """Effective rank (:func:`effective_rank`) of the readout's state: the time-multiplexed
+    feature matrix of the accuracy curve's last model (interval ``L - 1``,
+    :func:`codesign.readout.accuracy.multiplex_features` with ``settings``' ``delta_t``,
+    ``interval_samples`` and ``max_nodes``), one row per trial of ``recordings`` (n_class,
+    n_initial_state, n_period, n_sample, n_channel): every class, initial state and kept period.
+    Each column is standardised over those rows, as the readout standardises its features (a
+    constant column stays zero, scale 1), so channels in rad and in N weigh alike. A
+    task-independent measure of how many directions the body's responses span, between 1 and
+    ``min(trials, features)``.
+
+    Raises:
+      ValueError: recordings not 5-D or not finite, or every feature constant.
+    """
+    arr = np.asarray(recordings, dtype=float)
+    if arr.ndim != 5:
+        raise ValueError(
+            f"recordings of shape {arr.shape}: expected "
+            "(n_class, n_initial_state, n_period, n_sample, n_channel)"
+        )
+    last = readout.node_indices(arr.shape[3], settings.delta_t).size - 1
+    features = readout.multiplex_features(arr, last, settings)
+    x = features.reshape(-1, features.shape[-1])
+    scale = x.std(axis=0)
+    scale[scale == 0] = 1.0
+    return effective_rank((x - x.mean(axis=0)) / scale)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from codesign.readout import AccuracyCurve, ReadoutSettings
+from codesign.score import metrics
 from codesign.sim import Recording
 
 __all__ = [
@@ -85,6 +86,11 @@ class ScoreKind:
     compute: Callable[[ScoreContext], ScoreValue] | None = None
 
 
+def _effective_rank(ctx: ScoreContext) -> ScoreValue:
+    """The effective rank of the readout's last feature matrix (one value: no standard error)."""
+    return ScoreValue(metrics.readout_effective_rank(ctx.recording.data, ctx.settings))
+
+
 #: Every score, in the order outputs list them.
 SCORES: tuple[ScoreKind, ...] = (
     ScoreKind("learning_performance", "lp", "learning_performance", "learning performance LP (accuracy)"),
@@ -126,6 +132,15 @@ SCORES: tuple[ScoreKind, ...] = (
         has_se=False,
         analysis="ipc",
     ),  # fmt: skip
+    ScoreKind(
+        "effective_rank",
+        "effective_rank",
+        "effective_rank",
+        "effective rank of the readout's features (of at most min(trials, features))",
+        has_se=False,
+        analysis="rank",
+        compute=_effective_rank,
+    ),
 )
 
 _BY_SHORT: Mapping[str, ScoreKind] = {s.short: s for s in SCORES}
@@ -169,7 +184,8 @@ SCORE_ANALYSES: tuple[str, ...] = tuple(
 #: Study objectives by name, each with its terms (Optuna's values, in order) by short names: the
 #: paper's accuracy scores (LP x HM, LP, HM, the Pareto pair LP and HM), their information
 #: companions (which do not saturate), and the body's task-independent capacity (the total IPC,
-#: the memory capacity, and the Pareto pair LP x HM and IPC).
+#: the memory capacity, the Pareto pair LP x HM and IPC, and the effective rank of the readout's
+#: features).
 OBJECTIVES: Mapping[str, tuple[str, ...]] = {
     "lp_x_hm": ("lp_x_hm",),
     "lp": ("lp",),
@@ -182,6 +198,7 @@ OBJECTIVES: Mapping[str, tuple[str, ...]] = {
     "ipc": ("ipc",),
     "memory_capacity": ("memory_capacity",),
     "ipc_pareto": ("lp_x_hm", "ipc"),
+    "effective_rank": ("effective_rank",),
 }
 
 
