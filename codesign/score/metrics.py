@@ -21,6 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from threadpoolctl import threadpool_limits
 
 from codesign.design.channels import SENSOR_CHANNELS, channel_groups, channel_names
 from codesign.readout import DEFAULT_READOUT_SETTINGS, ReadoutSettings
@@ -634,7 +635,10 @@ def effective_rank(x: ArrayLike) -> float:
     a = np.asarray(x, dtype=float)
     if a.ndim != 2 or a.size == 0 or not np.all(np.isfinite(a)):
         raise ValueError(f"x of shape {a.shape}: expected a finite, non-empty (n_row, n_col) matrix")
-    s = np.linalg.svd(a, compute_uv=False)
+    # One BLAS thread: at these sizes (tens of trials x ~1000 features) a multithreaded SVD is
+    # about a hundred times slower on a busy machine (1 s instead of 8 ms, 36 x 1330).
+    with threadpool_limits(limits=1):
+        s = np.linalg.svd(a, compute_uv=False)
     total = float(s.sum())
     if not total > 0:
         raise ValueError("x is zero: a matrix without a singular value above 0 has no effective rank")
