@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -455,6 +456,12 @@ def test_the_effective_rank_objective_runs_its_analysis_and_stores_the_value(tmp
         assert t.values[0] == t.user_attrs["effective_rank"] and 1 < t.values[0] <= 3 * 3 * 2
         assert "rank" not in t.user_attrs  # the analysis stores its score, nothing under its own name
     assert summary["best"]["values"] == {"effective_rank": max(t.values[0] for t in trials)}
+    pruned = write_study(tmp_path, 'objective = "effective_rank"\n[pruner]\nname = "median"\n' + S_AND_D, "p")
+    message = (
+        "pruner = 'median': objective 'effective_rank' is computed by the analysis 'rank', which the lower"
+    )
+    with pytest.raises(SpecError, match=re.escape(message)):
+        load_study(pruned)
 
 
 def test_information_objectives_are_study_objectives(tmp_path: Path) -> None:

@@ -770,6 +770,14 @@ def _pruner(
             name,
             f"objective {objective!r} is the body's IPC, which no readout fidelity changes: no cheaper rung",
         )
+    if objective_analyses(objective):  # the rungs evaluate without analyses: no value to prune on
+        raise _fail(
+            source,
+            "pruner",
+            name,
+            f"objective {objective!r} is computed by the analysis "
+            f"{', '.join(map(repr, objective_analyses(objective)))}, which the lower rungs do not run",
+        )
     if sampler == "cmaes":
         raise _fail(
             source,
