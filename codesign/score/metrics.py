@@ -651,7 +651,7 @@ def readout_effective_rank(
 ) -> float:
     """Effective rank (:func:`effective_rank`) of the readout's state: the time-multiplexed
     feature matrix of the accuracy curve's last model (interval ``L - 1``,
-    :func:`codesign.readout.accuracy.multiplex_features` with ``settings``' ``delta_t``,
+    :func:`codesign.readout.multiplex_features` with ``settings``' ``delta_t``,
     ``interval_samples`` and ``max_nodes``), one row per trial of ``recordings`` (n_class,
     n_initial_state, n_period, n_sample, n_channel): every class, initial state and kept period.
     Each column is standardised over those rows, as the readout standardises its features (a
