@@ -156,6 +156,7 @@ def test_sensor_layout_matches_the_channels() -> None:
 
 
 def test_plate_switching_run_continues_the_neck_across_plate_changes() -> None:
+    from codesign.readout import ReadoutSettings
     from codesign.readout.realtime import RealtimeReadout, plate_switching
     from codesign.sim.simulate import acquire_switching
 
@@ -175,7 +176,7 @@ def test_plate_switching_run_continues_the_neck_across_plate_changes() -> None:
     np.testing.assert_array_equal(run.stream[:, :1400], rec.data[0].reshape(2, 1400, 19))
     # ...and after the change it is not the class-0 trajectory any more.
     assert not np.array_equal(run.stream[:, 1400:2800], rec.data[0].reshape(2, 1400, 19))
-    readout = RealtimeReadout(window=50, delta_t=10).fit(rec.data)
+    readout = RealtimeReadout(window=50, settings=ReadoutSettings(delta_t=10)).fit(rec.data)
     result = plate_switching(readout, run.stream[0], run.labels)
     assert result.inferred.shape == result.actual.shape and 0.0 <= result.accuracy <= 1.0
 
