@@ -24,7 +24,6 @@ from codesign.parts.kind import (
     Sampler,
     SheetTable,
     cell,
-    joint_zeros,
 )
 
 if TYPE_CHECKING:
@@ -124,11 +123,8 @@ class BrakeKind:
         def draw(m: int) -> Contribution:
             tau = rng.uniform(1 - spread, 1 + spread, size=(m, N_JOINTS)) * torque
             return Contribution(
-                joint_zeros(m),
-                joint_zeros(m),
-                tau,
-                brake_equivalent_damping_Nms_per_rad(tau, w, amp),
-                joint_zeros(m),
+                friction_Nm=tau,
+                equivalent_damping_Nms_per_rad=brake_equivalent_damping_Nms_per_rad(tau, w, amp),
             )
 
         return N_JOINTS * n, draw

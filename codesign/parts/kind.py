@@ -102,10 +102,18 @@ class Contribution(NamedTuple):
 def total(contributions: Sequence[Contribution]) -> Contribution:
     """The joint's sum over its parts, field by field (0.0 where no part gives one; the sums
     start at 0.0 and go in the registry's order, so one part's value is carried exactly)."""
-    sums = [0.0] * len(Contribution._fields)
+    sums: list[Any] = [0.0] * len(Contribution._fields)
     for c in contributions:
-        sums = [s + x for s, x in zip(sums, c, strict=True)]
+        # A field a part does not give is the scalar 0.0: nothing is added and no array of zeros
+        # is made (a Monte Carlo chunk's arrays are ~9 MB each); the first part that gives a
+        # field is carried as it is.
+        sums = [x if _is_zero(s) else s if _is_zero(x) else s + x for s, x in zip(sums, c, strict=True)]
     return Contribution(*sums)
+
+
+def _is_zero(x: Any) -> bool:
+    """Whether ``x`` is the scalar 0.0 of a field no part gave (never an array)."""
+    return isinstance(x, float) and x == 0.0
 
 
 @dataclass(frozen=True)

@@ -466,7 +466,12 @@ def monte_carlo_chunks(
         offset += used
     for start in range(0, n_samples, chunk_rows):
         m = min(chunk_rows, n_samples - start)
-        c = total([draw(m) for draw in draws])
+        c = Contribution(
+            *(
+                x if isinstance(x, np.ndarray) else np.full((m, N_JOINTS), x)
+                for x in total([draw(m) for draw in draws])
+            )
+        )
         damping = c.damping_Nms_per_rad + c.equivalent_damping_Nms_per_rad
         yield MonteCarlo(
             seed, c.stiffness_Nm_per_rad, c.damping_Nms_per_rad, c.friction_Nm, damping, c.ligament_N_per_m

@@ -395,7 +395,7 @@ class PadKind:
                     modulus[f["material"]], f["pad_diameter_m"], f["pad_thickness_m"], f["pad_offset_m"]
                 )
                 pad_c[:, k] = hysteretic_damping_Nms_per_rad(stiff[:, k], loss[f["material"]], w)
-            return Contribution(stiff, pad_c, joint_zeros(m), joint_zeros(m), joint_zeros(m))
+            return Contribution(stiff, pad_c)
 
         return 2 * len(used) * n, draw
 

@@ -24,7 +24,6 @@ from codesign.parts.kind import (
     SheetTable,
     cell,
     choice_fields,
-    joint_zeros,
     range_fields,
 )
 from codesign.parts.springs import (
@@ -276,7 +275,7 @@ class SpringKind:
 
         def draw(m: int) -> Contribution:
             factor = rng.uniform(1 - spread, 1 + spread, size=(m, N_JOINTS))
-            return Contribution(joint_zeros(m), joint_zeros(m), joint_zeros(m), joint_zeros(m), factor * rate)
+            return Contribution(ligament_N_per_m=factor * rate)
 
         return N_JOINTS * n, draw
 
