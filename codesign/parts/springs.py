@@ -192,6 +192,97 @@ def _required_num(where: str, field: str, text: str | None) -> float:
     return v
 
 
+def _row_wire(
+    where: str, field: str, row: dict[str, str], wires: dict[str, WireProperties]
+) -> WireProperties:
+    """The row's wire material; its columns checked first, so a short row fails on them."""
+    missing = [c for c in _COLUMNS if c not in row]
+    if missing:
+        raise SpecError(where, f"{field}.columns", sorted(row), f"missing columns: {', '.join(missing)}")
+    mat = row["material"]
+    if mat not in wires:
+        raise SpecError(where, f"{field}.material", mat, f"expected one of: {', '.join(wires)}")
+    return wires[mat]
+
+
+def _row_geometry_m(where: str, field: str, row: dict[str, str]) -> tuple[float, float]:
+    """The row's outside diameter and wire diameter [m]; the wire under half the OD."""
+    od = 1e-3 * _required_num(where, f"{field}.outside_diameter_mm", row["outside_diameter_mm"])
+    d = 1e-3 * _required_num(where, f"{field}.wire_diameter_mm", row["wire_diameter_mm"])
+    if d >= od / 2:
+        raise SpecError(
+            where, f"{field}.wire_diameter_mm", row["wire_diameter_mm"], "expected less than half the OD"
+        )
+    return od, d
+
+
+def _computed_rate_N_per_m(
+    where: str, field: str, wire: WireProperties, wire_m: float, mean_coil_m: float, body_coils: float | None,
+    active_coils_extra: float,
+) -> float:  # fmt: skip
+    """The rate [N/m] of a row whose rate cell is empty, from its geometry and body coils (plus the
+    tolerances' extra active coils)."""
+    if body_coils is None:
+        raise SpecError(where, f"{field}.rate_N_per_mm", "", "give the rate or body_coils to compute it")
+    return spring_rate_N_per_m(wire.shear_modulus_Pa, wire_m, mean_coil_m, body_coils + active_coils_extra)
+
+
+def _row_max_load_N(
+    where: str, field: str, row: dict[str, str], wire: WireProperties, wire_m: float, mean_coil_m: float
+) -> tuple[float, str]:
+    """The row's maximum load [N] and its status: listed, or the wire's allowable torsion stress
+    when the cell is empty (needs the material's tensile strength data)."""
+    load = _optional_num(where, f"{field}.max_load_N", row["max_load_N"])
+    if load is not None:
+        return load, row["max_load_status"]
+    if wire.tensile_A_MPa_mm_m is None or wire.tensile_m is None:
+        raise SpecError(
+            where, f"{field}.max_load_N", "", f"give it: no tensile strength data for {row['material']}"
+        )
+    s_ut = music_wire_tensile_strength_Pa(wire_m, wire.tensile_A_MPa_mm_m, wire.tensile_m)
+    return stress_limited_load_N(wire.allowable_torsion_share * s_ut, mean_coil_m, wire_m), "computed"
+
+
+def _parse_spring_row(
+    where: str, field: str, row: dict[str, str], wires: dict[str, WireProperties], active_coils_extra: float
+) -> Spring:
+    """One catalogue row (``field`` names it in errors) as a :class:`Spring`."""
+    wire = _row_wire(where, field, row, wires)
+    od, d = _row_geometry_m(where, field, row)
+    mean = od - d
+    rate_mm = _optional_num(where, f"{field}.rate_N_per_mm", row["rate_N_per_mm"])
+    coils = _optional_num(where, f"{field}.body_coils", row["body_coils"])
+    for key in ("rate_status", "max_load_status"):
+        if row[key] not in ("listed", "computed"):
+            raise SpecError(where, f"{field}.{key}", row[key], "expected listed or computed")
+    if rate_mm is None:
+        rate = _computed_rate_N_per_m(where, field, wire, d, mean, coils, active_coils_extra)
+        rate_status = "computed"
+    else:
+        rate, rate_status = 1e3 * rate_mm, row["rate_status"]
+    load, load_status = _row_max_load_N(where, field, row, wire, d, mean)
+    it = _required_num(where, f"{field}.initial_tension_N", row["initial_tension_N"])
+    fl = _optional_num(where, f"{field}.free_length_mm", row["free_length_mm"])
+    ml = _optional_num(where, f"{field}.max_extended_length_mm", row["max_extended_length_mm"])
+    return Spring(
+        part=row["part"],
+        source=row["source"],
+        material=row["material"],
+        outside_diameter_m=od,
+        wire_m=d,
+        initial_tension_N=it,
+        rate_N_per_m=rate,
+        rate_status=rate_status,
+        max_load_N=load,
+        max_load_status=load_status,
+        free_length_m=None if fl is None else 1e-3 * fl,
+        max_extended_length_m=None if ml is None else 1e-3 * ml,
+        maker=(row.get("maker") or "").strip(),
+        body_coils=coils,
+        mass_kg=None if coils is None else spring_mass_kg(d, mean, coils),
+    )  # fmt: skip
+
+
 def parse_springs(text: str, where: str) -> list[Spring]:
     """Springs of a catalogue CSV (columns of ``data/springs.csv``; ``#`` lines are comments).
 
@@ -204,72 +295,7 @@ def parse_springs(text: str, where: str) -> list[Spring]:
     rows = read_csv_rows(text)
     wires, tol = load_wire()
     extra = float(tol["active_coils_extra"].value)
-    out: list[Spring] = []
-    for i, row in enumerate(rows):
-        field = f"row {i + 1}"
-        missing = [c for c in _COLUMNS if c not in row]
-        if missing:
-            raise SpecError(where, f"{field}.columns", sorted(row), f"missing columns: {', '.join(missing)}")
-        mat = row["material"]
-        if mat not in wires:
-            raise SpecError(where, f"{field}.material", mat, f"expected one of: {', '.join(wires)}")
-        wire = wires[mat]
-        od = 1e-3 * _required_num(where, f"{field}.outside_diameter_mm", row["outside_diameter_mm"])
-        d = 1e-3 * _required_num(where, f"{field}.wire_diameter_mm", row["wire_diameter_mm"])
-        if d >= od / 2:
-            raise SpecError(
-                where, f"{field}.wire_diameter_mm", row["wire_diameter_mm"], "expected less than half the OD"
-            )
-        mean = od - d
-        rate_mm = _optional_num(where, f"{field}.rate_N_per_mm", row["rate_N_per_mm"])
-        coils = _optional_num(where, f"{field}.body_coils", row["body_coils"])
-        for key in ("rate_status", "max_load_status"):
-            if row[key] not in ("listed", "computed"):
-                raise SpecError(where, f"{field}.{key}", row[key], "expected listed or computed")
-        if rate_mm is None:
-            if coils is None:
-                raise SpecError(
-                    where, f"{field}.rate_N_per_mm", "", "give the rate or body_coils to compute it"
-                )
-            rate = spring_rate_N_per_m(wire.shear_modulus_Pa, d, mean, coils + extra)
-            rate_status = "computed"
-        else:
-            rate, rate_status = 1e3 * rate_mm, row["rate_status"]
-        load = _optional_num(where, f"{field}.max_load_N", row["max_load_N"])
-        if load is None:
-            if wire.tensile_A_MPa_mm_m is None or wire.tensile_m is None:
-                raise SpecError(
-                    where, f"{field}.max_load_N", "", f"give it: no tensile strength data for {mat}"
-                )
-            s_ut = music_wire_tensile_strength_Pa(d, wire.tensile_A_MPa_mm_m, wire.tensile_m)
-            load, load_status = (
-                stress_limited_load_N(wire.allowable_torsion_share * s_ut, mean, d),
-                "computed",
-            )
-        else:
-            load_status = row["max_load_status"]
-        it = _required_num(where, f"{field}.initial_tension_N", row["initial_tension_N"])
-        fl = _optional_num(where, f"{field}.free_length_mm", row["free_length_mm"])
-        ml = _optional_num(where, f"{field}.max_extended_length_mm", row["max_extended_length_mm"])
-        out.append(
-            Spring(
-                part=row["part"],
-                source=row["source"],
-                material=mat,
-                outside_diameter_m=od,
-                wire_m=d,
-                initial_tension_N=it,
-                rate_N_per_m=rate,
-                rate_status=rate_status,
-                max_load_N=load,
-                max_load_status=load_status,
-                free_length_m=None if fl is None else 1e-3 * fl,
-                max_extended_length_m=None if ml is None else 1e-3 * ml,
-                maker=(row.get("maker") or "").strip(),
-                body_coils=coils,
-                mass_kg=None if coils is None else spring_mass_kg(d, mean, coils),
-            )  # fmt: skip
-        )
+    out = [_parse_spring_row(where, f"row {i + 1}", row, wires, extra) for i, row in enumerate(rows)]
     if not out:
         raise SpecError(where, "rows", 0, "expected at least one spring")
     return out
