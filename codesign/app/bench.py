@@ -23,7 +23,7 @@ from mujoco import rollout as mj_rollout
 from codesign.app.convergence_bench import CONVERGENCE_SCORES
 from codesign.design.changes import with_changes
 from codesign.design.spec import Morphology, read_number
-from codesign.sim.model import build
+from codesign.sim.model import BuiltModel, build
 from codesign.sim.simulate import acquire, control_signal, initial_states
 
 if TYPE_CHECKING:
@@ -54,57 +54,76 @@ STRENGTH_BODIES: dict[str, tuple[float, float]] = {
 STRENGTH_C: tuple[float, ...] = (0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0)
 
 
-def bench_simulation(
-    morph: Morphology, *, n_classes: int = 3, n_periods: int = 4, repeat: int = 3
-) -> dict[str, float]:
-    """Steps per second of acquisition, Python loop and bare rollout (best of ``repeat``).
+#: What the acquisition rolls out, for its yardsticks: one model per class-state (nbatch,), the
+#: initial states (nbatch x nstate) and the control signal (1 x nstep x 1).
+_RolloutBatch = tuple[list[mujoco.MjModel], np.ndarray, np.ndarray]
 
-    The batch is ``n_classes`` x the spec's initial states, ``n_periods`` periods each."""
-    built = build(morph)
+
+def _best_seconds(fn: Callable[[], object], n: int) -> float:
+    """The shortest wall time [s] of ``n`` calls of ``fn``."""
+    times = []
+    for _ in range(n):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def _rollout_inputs(morph: Morphology, built: BuiltModel, n_classes: int, n_periods: int) -> _RolloutBatch:
+    """The :data:`_RolloutBatch` of ``n_classes`` x the spec's initial states, ``n_periods``
+    periods without washout."""
     n_states = morph.acquisition.n_initial_states
-    nbatch = n_classes * n_states
     steps = n_periods * morph.samples_per_period * morph.acquisition.substeps
-    total = nbatch * steps
-    nthread = os.cpu_count() or 1
-
-    def best(fn: Callable[[], object], n: int = repeat) -> float:
-        times = []
-        for _ in range(n):
-            t = time.perf_counter()
-            fn()
-            times.append(time.perf_counter() - t)
-        return min(times)
-
     states, _ = initial_states(built, replace(morph.acquisition, n_periods=n_periods, n_washout=0))
     init = np.tile(states, (n_classes, 1))
     models = [built.models[c] for c in range(n_classes) for _ in range(n_states)]
     control = control_signal(morph, np.arange(steps) * built.models[0].opt.timestep).reshape(1, steps, 1)
+    return models, init, control
+
+
+def _acquisition_and_rollout_seconds(
+    morph: Morphology, built: BuiltModel, n_classes: int, n_periods: int, repeat: int, nthread: int,
+    batch: _RolloutBatch,
+) -> tuple[float, float, float]:  # fmt: skip
+    """Best of ``repeat`` wall times [s] of the acquisition, of the same with the noise model off
+    (the paper's idealized sensors, exact input) and of one bare rollout of ``batch`` (its
+    :func:`_rollout_inputs`) on ``nthread`` threads."""
+    models, init, control = batch
+    nbatch, steps = len(models), control.shape[1]
     datas = [mujoco.MjData(built.models[0]) for _ in range(nthread)]
-    nstate = init.shape[1]
-    state = np.empty((nbatch, steps, nstate))
+    state = np.empty((nbatch, steps, init.shape[1]))
     sensordata = np.empty((nbatch, steps, built.models[0].nsensordata))
     acq_times, bare_times, quiet_times = [], [], []
-    # The same acquisition with the noise model off (the paper's idealized sensors, exact input).
     quiet = with_changes(morph, {"noise.enabled": False})
     quiet_built = replace(built, morphology=quiet)
     with mj_rollout.Rollout(nthread=nthread if nthread > 1 else 0) as runner:
         # Interleaved rounds, so that a slow spell of this shared machine hits both alike.
         for _ in range(repeat):
             acq_times.append(
-                best(lambda: acquire(morph, n_classes=n_classes, n_periods=n_periods, built=built), 1)
+                _best_seconds(
+                    lambda: acquire(morph, n_classes=n_classes, n_periods=n_periods, built=built), 1
+                )
             )
             quiet_times.append(
-                best(lambda: acquire(quiet, n_classes=n_classes, n_periods=n_periods, built=quiet_built), 1)
+                _best_seconds(
+                    lambda: acquire(quiet, n_classes=n_classes, n_periods=n_periods, built=quiet_built), 1
+                )
             )
             bare_times.append(
-                best(
+                _best_seconds(
                     lambda: runner.rollout(models, datas, init, control, state=state, sensordata=sensordata),
                     1,
                 )
             )
-    t_acq, t_bare, t_quiet = min(acq_times), min(bare_times), min(quiet_times)
+    return min(acq_times), min(quiet_times), min(bare_times)
 
-    # The Python loop runs one trajectory per class-state (serially, as a plain script would).
+
+def _python_loop_seconds(batch: _RolloutBatch, repeat: int) -> float:
+    """Best of ``repeat`` wall times [s] of a plain Python ``mj_step`` loop over ``batch`` (its
+    :func:`_rollout_inputs`), one trajectory per class-state serially (as a plain script would),
+    recording the sensors; timed on two trajectories at most and scaled to the batch."""
+    models, init, control = batch
+    nbatch, steps = len(models), control.shape[1]
     loop_batches = min(nbatch, 2)
 
     def python_loop() -> None:
@@ -119,7 +138,25 @@ def bench_simulation(
                 mujoco.mj_step(m, d)
                 out[k] = d.sensordata
 
-    t_loop = best(python_loop) * nbatch / loop_batches
+    return _best_seconds(python_loop, repeat) * nbatch / loop_batches
+
+
+def bench_simulation(
+    morph: Morphology, *, n_classes: int = 3, n_periods: int = 4, repeat: int = 3
+) -> dict[str, float]:
+    """Steps per second of acquisition, Python loop and bare rollout (best of ``repeat``).
+
+    The batch is ``n_classes`` x the spec's initial states, ``n_periods`` periods each."""
+    built = build(morph)
+    nbatch = n_classes * morph.acquisition.n_initial_states
+    steps = n_periods * morph.samples_per_period * morph.acquisition.substeps
+    total = nbatch * steps
+    nthread = os.cpu_count() or 1
+    batch = _rollout_inputs(morph, built, n_classes, n_periods)
+    t_acq, t_quiet, t_bare = _acquisition_and_rollout_seconds(
+        morph, built, n_classes, n_periods, repeat, nthread, batch
+    )
+    t_loop = _python_loop_seconds(batch, repeat)
     return {
         "steps_per_second_acquisition": total / t_acq,
         "steps_per_second_python_loop": total / t_loop,
