@@ -17,7 +17,7 @@ import sys
 import threading
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from codesign.design.changes import with_acquisition
 from codesign.design.spec import Morphology, default_morphology, load_morphology
@@ -1335,6 +1335,157 @@ def _logs_readout_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plots", type=Path, help="write PNG figures into this folder")
 
 
+#: What ``logs identify`` and ``logs check-identify`` fit unless told: every kind of
+#: :data:`codesign.robot.identify.KINDS`.
+_FIT_ALL_KINDS = "stiffness,damping,friction,servo_stiffness,servo_damping,plate_stiffness,plate_damping"
+
+
+def _logs_score_arguments(parser: argparse.ArgumentParser) -> None:
+    """``logs score``: the logs and the readout's settings."""
+    _logs_arguments(parser)
+    _logs_readout_arguments(parser)
+
+
+def _logs_compare_arguments(parser: argparse.ArgumentParser) -> None:
+    """``logs compare``: as ``logs score``, the design required."""
+    _logs_arguments(parser, design_required=True)
+    _logs_readout_arguments(parser)
+
+
+def _logs_calibrate_arguments(parser: argparse.ArgumentParser) -> None:
+    """``logs calibrate``: the logs and the fragment to write."""
+    _logs_arguments(parser)
+    parser.add_argument(
+        "--out", dest="out_file", type=Path, required=True, help="the [noise] TOML fragment to write"
+    )
+    parser.add_argument("--json", action="store_true", help="print the estimates as one JSON object")
+
+
+def _logs_identify_arguments(parser: argparse.ArgumentParser) -> None:
+    """``logs identify``: the protocol logs, the design, what to fit and how far."""
+    parser.add_argument(
+        "logs",
+        nargs="+",
+        metavar="LOGS",
+        help="folders (one per protocol step, with log.toml) or CSV files",
+    )
+    parser.add_argument("--design", required=True, help="the design the robot was built from (as_built.toml)")
+    parser.add_argument("--out", dest="out_file", type=Path, required=True, help="the measured spec to write")
+    parser.add_argument(
+        "--fit", default=_FIT_ALL_KINDS, help="comma-separated kinds to fit (default: all of them)"
+    )
+    parser.add_argument(
+        "--max-se", type=float, default=0.1,
+        help="largest relative standard error of a determined parameter (default 0.1: 10 %%)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--max-evaluations", type=_positive_int, default=30,
+        help="the optimizer's budget of evaluations (each Jacobian counts one; default 30)",
+    )  # fmt: skip
+    parser.add_argument("--no-force", action="store_true", help="fit the joint angles only")
+    parser.add_argument(
+        "--resolution", choices=("auto", "region"), default="auto",
+        help="auto: per joint where the logs determine it, else per region (default); region: per region",
+    )  # fmt: skip
+    parser.add_argument(
+        "--allow-undetermined", action="store_true",
+        help="keep the design's value of a stiffness or damping the logs do not determine (else refused)",
+    )  # fmt: skip
+    parser.add_argument("--json", action="store_true", help="print the estimates as one JSON object")
+
+
+def _logs_protocol_arguments(parser: argparse.ArgumentParser) -> None:
+    """``logs protocol``: the design and the folder of the step folders."""
+    parser.add_argument("design", metavar="SPEC", help="morphology TOML")
+    parser.add_argument("--out", dest="out_dir", type=Path, required=True, help="folder of the step folders")
+    parser.add_argument("--json", action="store_true", help="print the steps as one JSON object")
+
+
+def _logs_check_identify_arguments(parser: argparse.ArgumentParser) -> None:
+    """``logs check-identify``: the target design, the draw, the protocol and the fit."""
+    parser.add_argument("design", metavar="SPEC", help="the target design (mapped with --moulds joint)")
+    parser.add_argument(
+        "--out", dest="out_dir", type=Path, required=True, help="folder for logs, specs, JSON"
+    )
+    parser.add_argument("--seed", type=int, default=1, help="the as-built draw (default 1)")
+    parser.add_argument("--fidelity", default="quick", help="preset of the scores (default quick)")
+    parser.add_argument(
+        "--max-evaluations", type=_positive_int, default=30, help="the fit's budget (default 30)"
+    )
+    parser.add_argument(
+        "--protocol", choices=("full", "short"), default="full",
+        help="the build sheet's protocol (full, 13 s logged) or a short one (3 s: slow and fast sweep)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--fit", default=_FIT_ALL_KINDS, help="comma-separated kinds to fit (default: all of them)"
+    )
+    parser.add_argument("--json", action="store_true", help="print the validation as one JSON object")
+
+
+class _LogsSubcommand(NamedTuple):
+    """One ``codesign logs`` subcommand: its listing's help, its ``--help`` description and
+    example, and what adds its arguments."""
+
+    name: str
+    help: str
+    description: str
+    example: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+
+
+_LOGS_SUBCOMMANDS: tuple[_LogsSubcommand, ...] = (
+    _LogsSubcommand(
+        "score",
+        "LP, HM, their companions, the accuracy curve and the accuracy against Delta t' of logs",
+        "score robot logs exactly as evaluate scores a simulated recording",
+        "codesign logs score docs/logs/example --set n_train=2 --plots runs/logs_plots",
+        _logs_score_arguments,
+    ),
+    _LogsSubcommand(
+        "compare",
+        "the logs beside the simulated design at the same input: scores, curves, traces",
+        "simulate the design with the logs' plates, runs and periods; both side by side",
+        "codesign logs compare docs/logs/example --design docs/logs/example/design.toml "
+        "--set n_train=2 --plots runs/logs_compare",
+        _logs_compare_arguments,
+    ),
+    _LogsSubcommand(
+        "calibrate",
+        "estimate the [noise] section from logs; write it as a spec fragment",
+        "estimate sensor noise, bias drift and motor jitter from logs, each with its SE",
+        "codesign logs calibrate docs/logs/example --out runs/noise.toml",
+        _logs_calibrate_arguments,
+    ),
+    _LogsSubcommand(
+        "identify",
+        "fit the body (joints' stiffness, damping, friction; tendon servo; plates) to protocol logs",
+        "fit the simulator to logs of the commissioning protocol (build sheet): each "
+        "estimate with its standard error; joints the data cannot separate are fitted per region; "
+        "writes the measured design as a morphology spec",
+        "codesign logs identify runs/identify/logs/slow_sweep runs/identify/logs/pecking "
+        "runs/identify/logs/fast_sweep --design runs/identify/as_sheeted.toml "
+        "--out runs/identify/measured.toml",
+        _logs_identify_arguments,
+    ),
+    _LogsSubcommand(
+        "protocol",
+        "simulate the commissioning protocol of a design and write it as logs (one folder per step)",
+        "the build sheet's commissioning test, simulated with the design's noise model",
+        "codesign logs protocol runs/identify/truth.toml --out runs/identify/logs",
+        _logs_protocol_arguments,
+    ),
+    _LogsSubcommand(
+        "check-identify",
+        "validate identify without a robot: a drawn as-built body, its protocol logs, fit and truth",
+        "map SPEC onto parts, draw a per-joint as-built body from the parts' bands, "
+        "simulate its protocol with noise, fit the as-sheeted design to it and compare joint by joint "
+        "and by score",
+        "codesign logs check-identify docs/identify/design.toml --out runs/identify --seed 1",
+        _logs_check_identify_arguments,
+    ),
+)
+
+
 class Logs(Command):
     name = "logs"
     help = (
@@ -1345,118 +1496,15 @@ class Logs(Command):
 
     def add_arguments(self, parser: argparse.ArgumentParser) -> None:
         sub = parser.add_subparsers(dest="logs_command", required=True, metavar="SUBCOMMAND")
-        score = sub.add_parser(
-            "score",
-            help="LP, HM, their companions, the accuracy curve and the accuracy against Delta t' of logs",
-            description="score robot logs exactly as evaluate scores a simulated recording",
-            epilog="example: codesign logs score docs/logs/example --set n_train=2 --plots runs/logs_plots",
-        )
-        _logs_arguments(score)
-        _logs_readout_arguments(score)
-        compare = sub.add_parser(
-            "compare",
-            help="the logs beside the simulated design at the same input: scores, curves, traces",
-            description="simulate the design with the logs' plates, runs and periods; both side by side",
-            epilog="example: codesign logs compare docs/logs/example --design docs/logs/example/design.toml "
-            "--set n_train=2 --plots runs/logs_compare",
-        )
-        _logs_arguments(compare, design_required=True)
-        _logs_readout_arguments(compare)
-        calibrate = sub.add_parser(
-            "calibrate",
-            help="estimate the [noise] section from logs; write it as a spec fragment",
-            description="estimate sensor noise, bias drift and motor jitter from logs, each with its SE",
-            epilog="example: codesign logs calibrate docs/logs/example --out runs/noise.toml",
-        )
-        _logs_arguments(calibrate)
-        calibrate.add_argument(
-            "--out", dest="out_file", type=Path, required=True, help="the [noise] TOML fragment to write"
-        )
-        calibrate.add_argument("--json", action="store_true", help="print the estimates as one JSON object")
-        identify = sub.add_parser(
-            "identify",
-            help="fit the body (joints' stiffness, damping, friction; tendon servo; plates) to protocol logs",
-            description="fit the simulator to logs of the commissioning protocol (build sheet): each "
-            "estimate with its standard error; joints the data cannot separate are fitted per region; "
-            "writes the measured design as a morphology spec",
-            epilog="example: codesign logs identify runs/identify/logs/slow_sweep runs/identify/logs/pecking "
-            "runs/identify/logs/fast_sweep --design runs/identify/as_sheeted.toml "
-            "--out runs/identify/measured.toml",
-        )
-        identify.add_argument(
-            "logs",
-            nargs="+",
-            metavar="LOGS",
-            help="folders (one per protocol step, with log.toml) or CSV files",
-        )
-        identify.add_argument(
-            "--design", required=True, help="the design the robot was built from (as_built.toml)"
-        )
-        identify.add_argument(
-            "--out", dest="out_file", type=Path, required=True, help="the measured spec to write"
-        )
-        identify.add_argument(
-            "--fit",
-            default="stiffness,damping,friction,servo_stiffness,servo_damping,plate_stiffness,plate_damping",
-            help="comma-separated kinds to fit (default: all of them)",
-        )
-        identify.add_argument(
-            "--max-se", type=float, default=0.1,
-            help="largest relative standard error of a determined parameter (default 0.1: 10 %%)",
-        )  # fmt: skip
-        identify.add_argument(
-            "--max-evaluations", type=_positive_int, default=30,
-            help="the optimizer's budget of evaluations (each Jacobian counts one; default 30)",
-        )  # fmt: skip
-        identify.add_argument("--no-force", action="store_true", help="fit the joint angles only")
-        identify.add_argument(
-            "--resolution", choices=("auto", "region"), default="auto",
-            help="auto: per joint where the logs determine it, else per region (default); region: per region",
-        )  # fmt: skip
-        identify.add_argument(
-            "--allow-undetermined", action="store_true",
-            help="keep the design's value of a stiffness or damping the logs do not determine (else refused)",
-        )  # fmt: skip
-        identify.add_argument("--json", action="store_true", help="print the estimates as one JSON object")
-        protocol = sub.add_parser(
-            "protocol",
-            help="simulate the commissioning protocol of a design and write it as logs (one folder per step)",
-            description="the build sheet's commissioning test, simulated with the design's noise model",
-            epilog="example: codesign logs protocol runs/identify/truth.toml --out runs/identify/logs",
-        )
-        protocol.add_argument("design", metavar="SPEC", help="morphology TOML")
-        protocol.add_argument(
-            "--out", dest="out_dir", type=Path, required=True, help="folder of the step folders"
-        )
-        protocol.add_argument("--json", action="store_true", help="print the steps as one JSON object")
-        check = sub.add_parser(
-            "check-identify",
-            help="validate identify without a robot: a drawn as-built body, its protocol logs, fit and truth",
-            description="map SPEC onto parts, draw a per-joint as-built body from the parts' bands, "
-            "simulate its protocol with noise, fit the as-sheeted design to it and compare joint by joint "
-            "and by score",
-            epilog="example: codesign logs check-identify docs/identify/design.toml --out runs/identify "
-            "--seed 1",
-        )
-        check.add_argument("design", metavar="SPEC", help="the target design (mapped with --moulds joint)")
-        check.add_argument(
-            "--out", dest="out_dir", type=Path, required=True, help="folder for logs, specs, JSON"
-        )
-        check.add_argument("--seed", type=int, default=1, help="the as-built draw (default 1)")
-        check.add_argument("--fidelity", default="quick", help="preset of the scores (default quick)")
-        check.add_argument(
-            "--max-evaluations", type=_positive_int, default=30, help="the fit's budget (default 30)"
-        )
-        check.add_argument(
-            "--protocol", choices=("full", "short"), default="full",
-            help="the build sheet's protocol (full, 13 s logged) or a short one (3 s: slow and fast sweep)",
-        )  # fmt: skip
-        check.add_argument(
-            "--fit",
-            default="stiffness,damping,friction,servo_stiffness,servo_damping,plate_stiffness,plate_damping",
-            help="comma-separated kinds to fit (default: all of them)",
-        )  # fmt: skip
-        check.add_argument("--json", action="store_true", help="print the validation as one JSON object")
+        for command in _LOGS_SUBCOMMANDS:
+            command.add_arguments(
+                sub.add_parser(
+                    command.name,
+                    help=command.help,
+                    description=command.description,
+                    epilog=f"example: {command.example}",
+                )
+            )
 
     def run(self, args: argparse.Namespace) -> int:
         from codesign.robot.logs import read_logs
