@@ -14,7 +14,7 @@ import hashlib
 import json
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -447,9 +447,7 @@ def evaluate(
       ResourceLimitError: :func:`evaluation_memory_bytes` is above the memory limit
         (:func:`codesign.sim.simulate.memory_limit_bytes`), checked before simulating.
     """
-    unknown = [a for a in analyses if a not in ANALYSES]
-    if unknown:
-        raise SpecError("evaluate", "analyses", unknown, f"expected any of: {', '.join(ANALYSES)}")
+    _check_analyses(analyses)
     fid = resolve_fidelity(fidelity, overrides)
     morph = apply_fidelity(morph, fid)
     check_memory(
@@ -463,6 +461,83 @@ def evaluate(
     built = build(morph)
     rec = acquire(morph, built=built)
     return evaluate_recording(rec, fid, analyses, built=built, progress=progress, ipc=ipc)
+
+
+def _check_analyses(analyses: tuple[str, ...]) -> None:
+    """Refuse an analysis outside :data:`ANALYSES` (a one-line error naming them)."""
+    unknown = [a for a in analyses if a not in ANALYSES]
+    if unknown:
+        raise SpecError("evaluate", "analyses", unknown, f"expected any of: {', '.join(ANALYSES)}")
+
+
+def _check_recording(
+    rec: Recording, fid: Fidelity, analyses: tuple[str, ...], built: BuiltModel | None
+) -> None:
+    """Refuse what :func:`evaluate_recording` cannot score: ``"modes"`` or ``"ipc"`` without a
+    model, ``n_train`` not below the recording's runs, ``delta_t`` longer than a period."""
+    for name in ("modes", "ipc"):
+        if built is None and name in analyses:
+            raise SpecError(
+                "evaluate", "analyses", name, f"expected a simulated design ({name} needs its model)"
+            )
+    n_runs, n_sample = rec.data.shape[1], rec.data.shape[3]
+    if not 1 <= fid.n_train < n_runs:
+        raise SpecError(
+            "fidelity", "n_train", fid.n_train, f"expected 1 <= n_train < the {n_runs} runs (initial states)"
+        )
+    if fid.delta_t > n_sample:
+        raise SpecError(
+            "fidelity", "delta_t", fid.delta_t, f"expected at most the {n_sample} samples of a period"
+        )
+
+
+def _esp_and_silhouettes(
+    data: np.ndarray, fid: Fidelity, f_s: float, joints: Sequence[int], forces: Sequence[int]
+) -> tuple[float, np.ndarray, float, metrics.ChannelSilhouette]:
+    """The ESP index of the joint angles (eq. ``esp_index``), its per-class sigma and standard
+    error, and the silhouettes of the force and of each joint over a period, of ``data``
+    (n_class, n_run, n_period, n_sample, n_channel) sampled at ``f_s`` [Hz]."""
+    esp, sigma = metrics.esp_by_class(data, joints)
+    esp_se = metrics.esp_standard_error(data, joints)
+    sil = metrics.silhouette_by_channel(
+        data,
+        fid.joint_noise_rad,
+        fid.force_noise_N,
+        fid.seed,
+        f_s,
+        joint_channels=joints,
+        force_channels=forces,
+    )
+    return esp, sigma, esp_se, sil
+
+
+def _contact_timing(rec: Recording, curve_mean: np.ndarray, delta_t: int) -> tuple[float, float, float]:
+    """The mean time [s] of the first beak-plate contact, the haptic memory before any contact
+    and the contact share of 0 <= t <= T/4 (:func:`_precontact_memory`); all NaN without a
+    simulation's diagnostics."""
+    simulated = "contact" in rec.diagnostics
+    first = _first_contacts(rec) if simulated else np.zeros(0, dtype=np.int64)
+    collision = _collision_time(first, rec.morphology.sensors.sampling_rate_Hz)
+    precontact, contact_share = math.nan, math.nan
+    if simulated:
+        precontact, contact_share = _precontact_memory(
+            rec, first, curve_mean, delta_t, rec.morphology.input.period_s
+        )
+    return collision, precontact, contact_share
+
+
+def _beak_traces(rec: Recording) -> tuple[np.ndarray, np.ndarray, float]:
+    """The beak tip's (x, z) [m] (n_class, n_sample, 2) and the beak-plate contacts (count)
+    (n_class, n_sample) of initial state 0 in the first kept period, and the peak vertical
+    force [N]: empty (NaN) without a simulation's diagnostics."""
+    if "contact" not in rec.diagnostics:
+        n_class = rec.data.shape[0]
+        return np.zeros((n_class, 0, 2)), np.zeros((n_class, 0)), math.nan
+    return (
+        rec.diagnostics["beak_tip_m"][:, 0, 0],
+        rec.diagnostics["contact"][:, 0, 0],
+        float(rec.diagnostics["force_vertical_peak_N"].max()),
+    )
 
 
 def evaluate_recording(
@@ -492,24 +567,9 @@ def evaluate_recording(
       SpecError: unknown analyses, ``"modes"`` or ``"ipc"`` without a model, too few runs for ``n_train``,
         ``delta_t`` longer than a period.
     """
-    unknown = [a for a in analyses if a not in ANALYSES]
-    if unknown:
-        raise SpecError("evaluate", "analyses", unknown, f"expected any of: {', '.join(ANALYSES)}")
+    _check_analyses(analyses)
     fid = resolve_fidelity(fidelity)
-    for name in ("modes", "ipc"):
-        if built is None and name in analyses:
-            raise SpecError(
-                "evaluate", "analyses", name, f"expected a simulated design ({name} needs its model)"
-            )
-    n_runs, n_sample = rec.data.shape[1], rec.data.shape[3]
-    if not 1 <= fid.n_train < n_runs:
-        raise SpecError(
-            "fidelity", "n_train", fid.n_train, f"expected 1 <= n_train < the {n_runs} runs (initial states)"
-        )
-    if fid.delta_t > n_sample:
-        raise SpecError(
-            "fidelity", "delta_t", fid.delta_t, f"expected at most the {n_sample} samples of a period"
-        )
+    _check_recording(rec, fid, analyses, built)
     stage = progress or (lambda name: None)
     morph = rec.morphology
     t0 = time.perf_counter()
@@ -522,29 +582,14 @@ def evaluate_recording(
     stage("ESP and separability")
     groups = channel_groups(rec.channels)
     joints = groups["joints"]
-    esp, sigma = metrics.esp_by_class(data, joints)
-    esp_se = metrics.esp_standard_error(data, joints)
-    forces = groups["force"]
-    sil = metrics.silhouette_by_channel(
-        data,
-        fid.joint_noise_rad,
-        fid.force_noise_N,
-        fid.seed,
-        f_s,
-        joint_channels=joints,
-        force_channels=forces,
-    )
-    simulated = "contact" in rec.diagnostics
-    first = _first_contacts(rec) if simulated else np.zeros(0, dtype=np.int64)
-    collision = _collision_time(first, f_s)
-    precontact, contact_share = math.nan, math.nan
-    if simulated:
-        precontact, contact_share = _precontact_memory(rec, first, curve.mean, fid.delta_t, period)
+    esp, sigma, esp_se, sil = _esp_and_silhouettes(data, fid, f_s, joints, groups["force"])
+    collision, precontact, contact_share = _contact_timing(rec, curve.mean, fid.delta_t)
     if analyses:
         stage("analyses")
     extras = _analyses(analyses, morph, built, rec, joints, fid, collision, ipc)
     seconds_readout = time.perf_counter() - t0 - seconds_more_draws
-    nodes = readout.node_indices(n_sample, fid.delta_t)
+    nodes = readout.node_indices(data.shape[3], fid.delta_t)
+    beak_tip, contact, peak_force = _beak_traces(rec)
     return Evaluation(
         design=morph.name,
         fidelity=fid,
@@ -567,8 +612,8 @@ def evaluate_recording(
         silhouette_force=sil.force.values,
         silhouette_joints=sil.joints,
         posture_xz=_posture(built, rec) if built is not None else np.zeros((0, 0, 2)),
-        beak_tip_xz=rec.diagnostics["beak_tip_m"][:, 0, 0] if simulated else np.zeros((n_class, 0, 2)),
-        contact_trace=rec.diagnostics["contact"][:, 0, 0] if simulated else np.zeros((n_class, 0)),
+        beak_tip_xz=beak_tip,
+        contact_trace=contact,
         mean_trace=data.mean(axis=(1, 2)),
         haptic_memory_precontact=precontact,
         memory_window_contact_fraction=contact_share,
@@ -576,9 +621,7 @@ def evaluate_recording(
         probability_curve=np.asarray(scores.probability_curve),
         information_curve_bits=np.asarray(scores.information_curve_bits),
         noise_enabled=morph.noise.enabled,
-        peak_force_vertical_N=float(rec.diagnostics["force_vertical_peak_N"].max())
-        if simulated
-        else math.nan,
+        peak_force_vertical_N=peak_force,
         washout_periods=washout,
         peak_joint_angle_rad=np.abs(data[..., joints]).max(axis=(0, 1, 2, 3)) if len(joints) else np.zeros(0),
         extras=extras,
