@@ -11,7 +11,10 @@ folder with SQLite storages; evaluation counts, not seconds, measure sample effi
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import math
+import multiprocessing
 import os
 import tempfile
 import time
@@ -130,6 +133,59 @@ def _replay(study: Any, value: Any, budget: int) -> list[float]:
     return [float(t.values[0]) for t in sorted(ostudy.trials, key=lambda t: t.number)]
 
 
+def _stored_grid(grid_study: str) -> tuple[Any, list[Any], int | None]:
+    """A stored grid study (its TOML), its trials in trial order and the count of its stored
+    results this code would not give (None: none stored; a stale grid: one warning line)."""
+    from codesign.search.analysis import check_stale, load_results
+
+    grid = load_study(grid_study)
+    ostudy, _ = load_results(grid_study)
+    stale = check_stale(ostudy, grid)  # a stored grid of another evaluation: one warning
+    n_stale = None if stale is None else stale.n_stale
+    grid_trials = sorted(ostudy.get_trials(deepcopy=False), key=lambda t: t.number)
+    return grid, grid_trials, n_stale
+
+
+def _new_grid(tmp: Path, levels: int, fidelity: str) -> tuple[Any, list[Any]]:
+    """A ``levels`` x ``levels`` grid study of the uniform S-D problem at ``fidelity``, evaluated
+    here (its storage in the current folder), and its trials in trial order."""
+    grid_path = tmp / "grid.toml"
+    grid_path.write_text(_study_text("grid", "grid", levels * levels, 0, levels, fidelity=fidelity))
+    grid = load_study(grid_path)
+    run_worker(grid, n_jobs_readout=-1)
+    return grid, _trials(grid)
+
+
+def _evaluations_to_target(
+    sampler: str, seeds: tuple[int, ...], goal: float, lookup: Any, *, tmp: Path, budget: int, levels: int,
+    fidelity: str, live: bool, value: str,
+) -> dict[str, Any]:  # fmt: skip
+    """One sampler's entry of :func:`sample_efficiency`: for each seed, the evaluations until
+    ``value`` reaches ``goal`` (None: not within ``budget``), live or replayed on ``lookup``;
+    their median and how many reached it. A GP sampler without PyTorch is skipped, saying why."""
+    if sampler == "gp" and importlib.util.find_spec("torch") is None:
+        return {"skipped": "needs PyTorch (pip install 'codesign[gp]')"}
+    reached = []
+    for seed in seeds:
+        path = tmp / f"{sampler}_{seed}.toml"
+        path.write_text(_study_text(f"{sampler}_{seed}", sampler, budget, seed, levels, fidelity=fidelity))
+        study = load_study(path)
+        if live:
+            run_worker(study, n_jobs_readout=-1)
+            vals = _values(_trials(study), value)
+        else:
+            vals = _replay(study, lookup, budget)
+        reached.append(next((i + 1 for i, v in enumerate(vals) if v == v and v >= goal), None))
+    ok = sorted(r for r in reached if r is not None)
+    return {
+        "evaluations_to_target": reached,
+        # A seed that never reached the target counts as the largest (it was None
+        # as soon as one seed missed, although the median was reached).
+        "median": _median(reached),
+        "reached": f"{len(ok)}/{len(reached)}",
+    }
+
+
 def sample_efficiency(
     samplers: tuple[str, ...] = ("tpe", "gp", "cmaes", "random"),
     seeds: tuple[int, ...] = (0, 1),
@@ -161,24 +217,12 @@ def sample_efficiency(
         t0 = time.perf_counter()
         n_stale = None  # stored results of the grid this code would not give (None: none stored)
         if grid_study is not None:
-            from codesign.search.analysis import check_stale, load_results
-
-            grid = load_study(grid_study)
-            ostudy, _ = load_results(grid_study)
-            stale = check_stale(ostudy, grid)  # a stored grid of another evaluation: one warning
-            n_stale = None if stale is None else stale.n_stale
-            grid_trials = sorted(ostudy.get_trials(deepcopy=False), key=lambda t: t.number)
+            grid, grid_trials, n_stale = _stored_grid(grid_study)
             fidelity = grid.fidelity.name
         os.chdir(tmp)
         try:
             if grid_study is None:
-                grid_path = Path(tmp) / "grid.toml"
-                grid_path.write_text(
-                    _study_text("grid", "grid", levels * levels, 0, levels, fidelity=fidelity)
-                )
-                grid = load_study(grid_path)
-                run_worker(grid, n_jobs_readout=-1)
-                grid_trials = _trials(grid)
+                grid, grid_trials = _new_grid(Path(tmp), levels, fidelity)
             grid_values = _values(grid_trials, value)
             best = max(v for v in grid_values if v == v)
             lookup = _lookup(grid, grid_trials, value)
@@ -196,34 +240,11 @@ def sample_efficiency(
                 "budget": budget,
                 "samplers": {},
             }
-            import importlib.util
-
             for sampler in samplers:
-                if sampler == "gp" and importlib.util.find_spec("torch") is None:
-                    out["samplers"][sampler] = {"skipped": "needs PyTorch (pip install 'codesign[gp]')"}
-                    continue
-                reached = []
-                for seed in seeds:
-                    path = Path(tmp) / f"{sampler}_{seed}.toml"
-                    path.write_text(
-                        _study_text(f"{sampler}_{seed}", sampler, budget, seed, levels, fidelity=fidelity)
-                    )
-                    study = load_study(path)
-                    if live:
-                        run_worker(study, n_jobs_readout=-1)
-                        vals = _values(_trials(study), value)
-                    else:
-                        vals = _replay(study, lookup, budget)
-                    hit = next((i + 1 for i, v in enumerate(vals) if v == v and v >= target * best), None)
-                    reached.append(hit)
-                ok = sorted(r for r in reached if r is not None)
-                out["samplers"][sampler] = {
-                    "evaluations_to_target": reached,
-                    # A seed that never reached the target counts as the largest (it was None
-                    # as soon as one seed missed, although the median was reached).
-                    "median": _median(reached),
-                    "reached": f"{len(ok)}/{len(reached)}",
-                }
+                out["samplers"][sampler] = _evaluations_to_target(
+                    sampler, seeds, target * best, lookup, tmp=Path(tmp), budget=budget, levels=levels,
+                    fidelity=fidelity, live=live, value=value,
+                )  # fmt: skip
             return out
         finally:
             os.chdir(old)
@@ -339,6 +360,82 @@ def check_pruning_choices(sampler: str, pruner: str) -> None:
         raise SpecError("--sampler", "sampler", sampler, f"expected one of: {', '.join(PRUNING_SAMPLERS)}")
 
 
+def _grid_goal(grid_study: str, storage: str | None, target: float) -> tuple[Any, int | None, float, float]:
+    """A stored grid study, the count of its stored results this code would not give (None: none
+    stored; a stale grid: one warning line, its target another evaluation's than live runs'),
+    its best objective and ``target`` x that."""
+    from codesign.search.analysis import check_stale, load_results
+
+    grid = load_study(grid_study)
+    ostudy, _ = load_results(grid_study, storage)
+    stale = check_stale(ostudy, grid, storage)
+    grid_values = [t.values[0] for t in ostudy.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))]
+    best = max(grid_values)
+    return grid, None if stale is None else stale.n_stale, best, target * best
+
+
+def _pruning_arms(grid: Any, pruner: str, n_rungs: int, reduction_factor: int) -> dict[str, str]:
+    """The study-file text each arm adds: the grid's own fidelity overrides for both, and
+    ``pruner`` over ``n_rungs`` rungs for ``pruned``."""
+    overrides = "".join(f"{k} = {json.dumps(v)}\n" for k, v in grid.raw.get("fidelity_overrides", {}).items())
+    common = f"[fidelity_overrides]\n{overrides}" if overrides else ""
+    return {
+        "full": common,
+        "pruned": f'{common}[pruner]\nname = "{pruner}"\nn_rungs = {n_rungs}\n'
+        f"reduction_factor = {reduction_factor}\n",
+    }
+
+
+def _clocked_run(study: Any, goal: float, cpu_budget_s: float | None) -> list[tuple[int, str, float]]:
+    """Run ``study`` (the readout in process) until a COMPLETE trial reaches ``goal``, its budget
+    of trials or ``cpu_budget_s`` CPU-seconds is spent; each trial's number, state and CPU-seconds
+    [s] since the start, as it ended."""
+    trace: list[tuple[int, str, float]] = []
+    start = cpu_seconds()
+
+    def clock(s: Any, t: Any) -> None:
+        trace.append((t.number, t.state.name, cpu_seconds() - start))
+        if t.state == TrialState.COMPLETE and t.values[0] >= goal:
+            raise _TargetReached
+        if cpu_budget_s is not None and trace[-1][2] >= cpu_budget_s:
+            raise _TargetReached  # the CPU budget is spent: stop here, not reached
+
+    try:
+        run_worker(study, n_jobs_readout=1, callbacks=(clock,))
+    except _TargetReached:
+        pass
+    return trace
+
+
+def _run_row(
+    seed: int, trace: list[tuple[int, str, float]], trials: list[Any], goal: float
+) -> dict[str, Any]:
+    """One run of :func:`pruning_efficiency`: the CPU-seconds to its first COMPLETE trial on
+    ``goal`` (None: never), its CPU-seconds, trials (all, complete, pruned) and best objective."""
+    values = [t.values[0] for t in trials if t.state == TrialState.COMPLETE]
+    hit = next((c for n, st, c in trace if st == "COMPLETE" and _by_number(trials, n) >= goal), None)
+    return {
+        "seed": seed,
+        "cpu_seconds_to_target": hit,
+        "cpu_seconds": trace[-1][2] if trace else 0.0,
+        "trials": len(trace),
+        "complete": len(values),
+        "pruned": sum(1 for _, st, _ in trace if st == "PRUNED"),
+        "best": max(values) if values else None,
+    }
+
+
+def _add_rung_pairs(rung_pairs: dict[int, tuple[list[float], list[float]]], trials: list[Any]) -> None:
+    """Append, per rung, each COMPLETE trial's score at that rung and its full score."""
+    for t in trials:
+        if t.state != TrialState.COMPLETE:
+            continue
+        for r in TrialRecord.from_trial(t).rung_scores or ():
+            xs, ys = rung_pairs.setdefault(int(r["rung"]), ([], []))
+            xs.append(float(r["value"]))
+            ys.append(float(t.values[0]))
+
+
 def pruning_efficiency(
     grid_study: str = "studies/noise/grid.toml",
     sampler: str = "gp",
@@ -369,25 +466,8 @@ def pruning_efficiency(
     its target another evaluation's than the live runs': one warning line says so.
 
     ``progress`` is called with a short line after each finished run."""
-    from codesign.search.analysis import check_stale, load_results
-
-    grid = load_study(grid_study)
-    ostudy, _ = load_results(grid_study, storage)
-    # A stored grid of another evaluation than the live runs': one warning, and its count.
-    stale = check_stale(ostudy, grid, storage)
-    grid_values = [t.values[0] for t in ostudy.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))]
-    best = max(grid_values)
-    goal = target * best
-    # The grid's own fidelity: its preset and overrides.
-    import json
-
-    overrides = "".join(f"{k} = {json.dumps(v)}\n" for k, v in grid.raw.get("fidelity_overrides", {}).items())
-    common = f"[fidelity_overrides]\n{overrides}" if overrides else ""
-    arms = {
-        "full": common,
-        "pruned": f'{common}[pruner]\nname = "{pruner}"\nn_rungs = {n_rungs}\n'
-        f"reduction_factor = {reduction_factor}\n",
-    }
+    grid, n_stale, best, goal = _grid_goal(grid_study, storage, target)
+    arms = _pruning_arms(grid, pruner, n_rungs, reduction_factor)
     runs: dict[str, list[dict[str, Any]]] = {arm: [] for arm in arms}
     rung_pairs: dict[int, tuple[list[float], list[float]]] = {}
     old = os.getcwd()
@@ -402,46 +482,11 @@ def pruning_efficiency(
                         _study_text(name, sampler, budget, seed, 15, extra=extra, fidelity=grid.fidelity.name)
                     )
                     study = load_study(path)
-                    trace: list[tuple[int, str, float]] = []
-                    start = cpu_seconds()
-
-                    def clock(
-                        s: Any, t: Any, trace: list[tuple[int, str, float]] = trace, start: float = start
-                    ) -> None:
-                        trace.append((t.number, t.state.name, cpu_seconds() - start))
-                        if t.state == TrialState.COMPLETE and t.values[0] >= goal:
-                            raise _TargetReached
-                        if cpu_budget_s is not None and trace[-1][2] >= cpu_budget_s:
-                            raise _TargetReached  # the CPU budget is spent: stop here, not reached
-
-                    try:
-                        run_worker(study, n_jobs_readout=1, callbacks=(clock,))
-                    except _TargetReached:
-                        pass
+                    trace = _clocked_run(study, goal, cpu_budget_s)
                     trials = _trials(study)
-                    values = [t.values[0] for t in trials if t.state == TrialState.COMPLETE]
-                    hit = next(
-                        (c for n, st, c in trace if st == "COMPLETE" and _by_number(trials, n) >= goal), None
-                    )
-                    runs[arm].append(
-                        {
-                            "seed": seed,
-                            "cpu_seconds_to_target": hit,
-                            "cpu_seconds": trace[-1][2] if trace else 0.0,
-                            "trials": len(trace),
-                            "complete": len(values),
-                            "pruned": sum(1 for _, st, _ in trace if st == "PRUNED"),
-                            "best": max(values) if values else None,
-                        }
-                    )
+                    runs[arm].append(_run_row(seed, trace, trials, goal))
                     if study.pruner is not None:
-                        for t in trials:
-                            if t.state != TrialState.COMPLETE:
-                                continue
-                            for r in TrialRecord.from_trial(t).rung_scores or ():
-                                xs, ys = rung_pairs.setdefault(int(r["rung"]), ([], []))
-                                xs.append(float(r["value"]))
-                                ys.append(float(t.values[0]))
+                        _add_rung_pairs(rung_pairs, trials)
                     if progress is not None:
                         progress(f"{arm} seed {seed}: {runs[arm][-1]}")
         finally:
@@ -455,7 +500,7 @@ def pruning_efficiency(
         "grid_study": grid.name,
         "fidelity": grid.fidelity.name,
         "grid_best_objective": best,
-        "grid_stale_trials": None if stale is None else stale.n_stale,
+        "grid_stale_trials": n_stale,
         "target": goal,
         "sampler": sampler,
         "pruner": pruner,
@@ -538,12 +583,70 @@ def _time_storage() -> dict[str, list[float]]:
 def _scaling_worker(study_path: str, url: str, out: str) -> None:
     """One worker process of :func:`worker_scaling`: ``run_worker`` with its storage timed, the
     totals written to ``out`` as JSON."""
-    import json
-
     totals = _time_storage()
     start = cpu_seconds()
     n = run_worker(load_study(study_path), url, n_jobs_readout=1)
     Path(out).write_text(json.dumps({"trials": n, "cpu_seconds": cpu_seconds() - start, "storage": totals}))
+
+
+def _run_workers(k: int, study_path: Path, url: str, outs: list[str]) -> float:
+    """Start ``k`` worker processes (spawned: :func:`_scaling_worker`, one report file of ``outs``
+    each) on the study at ``url`` and wait for them; the wall time [s] from start to the last
+    one done.
+
+    Raises:
+      RuntimeError: a worker failed (the exit codes)."""
+    ctx = multiprocessing.get_context("spawn")
+    procs = [ctx.Process(target=_scaling_worker, args=(str(study_path), url, out)) for out in outs]
+    t0 = time.perf_counter()
+    for proc in procs:
+        proc.start()
+    for proc in procs:
+        proc.join()
+    wall = time.perf_counter() - t0
+    if any(proc.exitcode != 0 for proc in procs):
+        raise RuntimeError(
+            f"a worker of the {k}-worker run failed (exit codes {[p.exitcode for p in procs]})"
+        )
+    return wall
+
+
+def _scaling_row(k: int, study: Any, url: str, outs: list[str], wall: float) -> dict[str, Any]:
+    """The row of ``k`` workers of :func:`worker_scaling` (without its parallel efficiency), from
+    the study's COMPLETE trials at ``url`` and the workers' report files ``outs``."""
+    reports = [json.loads(Path(out).read_text()) for out in outs]
+    ostudy, _ = open_study(study, url)
+    done = ostudy.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    n = len(done)
+    evaluation = [TrialRecord.from_trial(t).seconds_trial or 0.0 for t in done]
+    storage = {kind: sum(r["storage"][kind][0] for r in reports) / max(1, n) for kind in STORAGE_KINDS}
+    # From the first trial's start to the last one's end: the workers' start-up
+    # (imports, opening the storage) is not throughput.
+    ends = [t.datetime_complete for t in done if t.datetime_complete is not None]
+    starts = [t.datetime_start for t in done if t.datetime_start is not None]
+    span = (max(ends) - min(starts)).total_seconds() if ends and starts else wall
+    return {
+        "workers": k,
+        "trials": n,
+        "wall_seconds": wall,
+        "trials_span_seconds": span,
+        "trials_per_hour": 3600.0 * n / span,
+        "seconds_trial_mean": sum(evaluation) / max(1, n),
+        "cpu_seconds_per_trial": sum(r["cpu_seconds"] for r in reports) / max(1, n),
+        "storage_seconds_per_trial": storage,
+        "storage_calls_per_trial": {
+            kind: sum(r["storage"][kind][1] for r in reports) / max(1, n) for kind in STORAGE_KINDS
+        },
+    }
+
+
+def _restore_environment(previous: Mapping[str, str | None]) -> None:
+    """Set each variable back to its ``previous`` value (None: unset)."""
+    for key, value in previous.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
 
 
 def worker_scaling(
@@ -565,9 +668,6 @@ def worker_scaling(
     writes, heartbeats (a thread of its own, beside the trial) and artifact uploads; where these
     grow with K while the evaluation does not, the storage serializes the workers.
     ``progress`` is called with a line after each K."""
-    import json
-    import multiprocessing
-
     from codesign.app.postgres import temporary_postgres
 
     fidelity = resolve_fidelity(fidelity).name  # before the server starts
@@ -586,57 +686,14 @@ def worker_scaling(
                 open_study(study, url)  # the schema and the study, before the workers race to
                 os.environ["CODESIGN_NTHREAD"] = "1"  # inherited by the workers
                 os.environ["CODESIGN_ARTIFACTS"] = str(Path(tmp) / f"artifacts_{k}")
-                ctx = multiprocessing.get_context("spawn")
                 outs = [str(Path(tmp) / f"{name}_{i}.json") for i in range(k)]
-                procs = [ctx.Process(target=_scaling_worker, args=(str(path), url, out)) for out in outs]
-                t0 = time.perf_counter()
-                for proc in procs:
-                    proc.start()
-                for proc in procs:
-                    proc.join()
-                wall = time.perf_counter() - t0
-                if any(proc.exitcode != 0 for proc in procs):
-                    raise RuntimeError(
-                        f"a worker of the {k}-worker run failed (exit codes {[p.exitcode for p in procs]})"
-                    )
-                reports = [json.loads(Path(out).read_text()) for out in outs]
-                ostudy, _ = open_study(study, url)
-                done = ostudy.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
-                n = len(done)
-                evaluation = [TrialRecord.from_trial(t).seconds_trial or 0.0 for t in done]
-                storage = {
-                    kind: sum(r["storage"][kind][0] for r in reports) / max(1, n) for kind in STORAGE_KINDS
-                }
-                # From the first trial's start to the last one's end: the workers' start-up
-                # (imports, opening the storage) is not throughput.
-                ends = [t.datetime_complete for t in done if t.datetime_complete is not None]
-                starts = [t.datetime_start for t in done if t.datetime_start is not None]
-                span = (max(ends) - min(starts)).total_seconds() if ends and starts else wall
-                rows.append(
-                    {
-                        "workers": k,
-                        "trials": n,
-                        "wall_seconds": wall,
-                        "trials_span_seconds": span,
-                        "trials_per_hour": 3600.0 * n / span,
-                        "seconds_trial_mean": sum(evaluation) / max(1, n),
-                        "cpu_seconds_per_trial": sum(r["cpu_seconds"] for r in reports) / max(1, n),
-                        "storage_seconds_per_trial": storage,
-                        "storage_calls_per_trial": {
-                            kind: sum(r["storage"][kind][1] for r in reports) / max(1, n)
-                            for kind in STORAGE_KINDS
-                        },
-                    }
-                )
+                wall = _run_workers(k, path, url, outs)
+                rows.append(_scaling_row(k, study, url, outs, wall))
                 if progress is not None:
-                    progress(f"{k} workers: {n} trials in {wall:.1f} s")
+                    progress(f"{k} workers: {rows[-1]['trials']} trials in {wall:.1f} s")
         finally:
             os.chdir(old)
-            for key, value in previous.items():
-                if value is None:
-                    os.environ.pop(key, None)
-                else:
-                    os.environ[key] = value
+            _restore_environment(previous)
     base = rows[0]["trials_per_hour"] / rows[0]["workers"]
     for row in rows:
         row["parallel_efficiency"] = row["trials_per_hour"] / (row["workers"] * base)
