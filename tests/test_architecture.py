@@ -266,3 +266,36 @@ def test_every_api_name_is_a_name_of_the_package() -> None:
             assert not isinstance(getattr(package, name), __future__._Feature), (
                 f"codesign/{unit}/__init__.py lists the __future__ feature {name} in __all__"
             )
+
+
+#: The most lines of code (not blank, not a comment, after the docstring) a function may have
+#: without a stated reason: a comment starting ``# long:`` on the line above its ``def``.
+MAX_FUNCTION_LINES = 60
+
+
+def _code_lines(node: ast.FunctionDef | ast.AsyncFunctionDef, lines: list[str]) -> int:
+    body = node.body
+    start = body[0].lineno
+    first = body[0]
+    if (
+        isinstance(first, ast.Expr)
+        and isinstance(first.value, ast.Constant)
+        and isinstance(first.value.value, str)
+    ):
+        start = first.end_lineno + 1 if len(body) > 1 and first.end_lineno is not None else body[-1].lineno
+    end = node.end_lineno or start
+    return sum(1 for line in lines[start - 1 : end] if line.strip() and not line.strip().startswith("#"))
+
+
+def test_no_function_is_longer_than_sixty_lines_without_a_reason() -> None:
+    long = []
+    for rel, path, tree in MODULES:
+        lines = path.read_text().splitlines()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                n = _code_lines(node, lines)
+                first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+                reason = lines[first - 2].strip().startswith("# long:") if first >= 2 else False
+                if n > MAX_FUNCTION_LINES and not reason:
+                    long.append(f"{rel}:{node.lineno} {node.name} ({n} lines)")
+    assert not long, "functions over 60 lines of code without a '# long:' reason: " + ", ".join(long)

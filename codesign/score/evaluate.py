@@ -579,11 +579,10 @@ def evaluate_recording(
     stage("ESP and separability")
     groups = channel_groups(rec.channels)
     joints = groups["joints"]
-    esp, sigma, esp_se, sil = _esp_and_silhouettes(data, fid, f_s, joints, groups["force"])
-    collision, precontact, contact_share = _contact_timing(rec, curve.mean, fid.delta_t)
+    state = _state_fields(rec, curve.mean, fid, groups)
     if analyses:
         stage("analyses")
-    extras = _analyses(analyses, morph, built, rec, joints, fid, collision, ipc)
+    extras = _analyses(analyses, morph, built, rec, joints, fid, state["collision_time_s"], ipc)
     every, asked = _registry_scores(ScoreContext(rec, curve, fid.readout), scores, analyses)
     extras.update(asked)
     seconds_readout = time.perf_counter() - t0 - seconds_more_draws
@@ -594,12 +593,7 @@ def evaluate_recording(
         fidelity=fid,
         n_classes=n_class,
         channels=rec.channels,
-        esp_index=esp,
-        esp_index_se=esp_se,
-        silhouette_max=sil.force.value_of_max,
-        silhouette_max_time_s=sil.force.time_of_max,
         chance=metrics.chance_level(n_class),
-        collision_time_s=collision,
         period_s=period,
         seconds_simulation=rec.seconds + seconds_more_draws,
         seconds_readout=seconds_readout,
@@ -607,15 +601,10 @@ def evaluate_recording(
         accuracy_std=curve.std,
         time_s=nodes / f_s,
         sample_time_s=rec.time_s,
-        esp_sigma=sigma,
-        silhouette_force=sil.force.values,
-        silhouette_joints=sil.joints,
         posture_xz=_posture(built, rec) if built is not None else np.zeros((0, 0, 2)),
         beak_tip_xz=beak_tip,
         contact_trace=contact,
         mean_trace=data.mean(axis=(1, 2)),
-        haptic_memory_precontact=precontact,
-        memory_window_contact_fraction=contact_share,
         scores=every,
         probability_curve=np.asarray(scores.probability_curve),
         information_curve_bits=np.asarray(scores.information_curve_bits),
@@ -624,7 +613,32 @@ def evaluate_recording(
         washout_periods=washout,
         peak_joint_angle_rad=np.abs(data[..., joints]).max(axis=(0, 1, 2, 3)) if len(joints) else np.zeros(0),
         extras=extras,
+        **state,
     )
+
+
+def _state_fields(
+    rec: Recording, accuracy_mean: np.ndarray, fid: Fidelity, groups: Mapping[str, Any]
+) -> dict[str, Any]:
+    """The :class:`Evaluation` fields of the recorded state itself: the ESP index and its sigma
+    curve, the silhouettes (force and joints) and, from the contacts, the collision time [s],
+    the accuracy before it and the share of the memory window in contact."""
+    esp, sigma, esp_se, sil = _esp_and_silhouettes(
+        rec.data, fid, rec.morphology.sensors.sampling_rate_Hz, groups["joints"], groups["force"]
+    )
+    collision, precontact, contact_share = _contact_timing(rec, accuracy_mean, fid.delta_t)
+    return {
+        "esp_index": esp,
+        "esp_index_se": esp_se,
+        "esp_sigma": sigma,
+        "silhouette_max": sil.force.value_of_max,
+        "silhouette_max_time_s": sil.force.time_of_max,
+        "silhouette_force": sil.force.values,
+        "silhouette_joints": sil.joints,
+        "collision_time_s": collision,
+        "haptic_memory_precontact": precontact,
+        "memory_window_contact_fraction": contact_share,
+    }
 
 
 def _registry_scores(

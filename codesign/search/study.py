@@ -759,6 +759,32 @@ def _pruner(
                 table[key],
                 f"unknown option for {name}; allowed: {', '.join(allowed)}",
             )
+    _check_prunable(source, name, sampler, objective)
+    eta = read_integer(source, "pruner.reduction_factor", table.get("reduction_factor", 3), low=2, high=10)
+    most = max_rungs(fidelity, eta)
+    if most < 2:
+        raise _fail(
+            source,
+            "pruner",
+            name,
+            f"fidelity {fidelity.name!r} has no cheaper rung (2 initial states, 1 kept period)",
+        )
+    n_rungs = read_integer(source, "pruner.n_rungs", table.get("n_rungs", min(3, most)), low=2)
+    options = {
+        k: read_integer(source, f"pruner.{k}", v, low=0)
+        for k, v in table.items()
+        if k not in ("name", "n_rungs", "reduction_factor")
+    }
+    try:
+        rungs = rung_fidelities(fidelity, n_rungs, eta)
+    except SpecError as exc:
+        raise _fail(source, f"pruner.{exc.field}", exc.value, exc.allowed) from None
+    return Pruner(name, rungs, eta, options)
+
+
+def _check_prunable(source: str, name: str, sampler: str, objective: str) -> None:
+    """Refuse a pruner where a study cannot use one: a multi-objective study, an objective no
+    cheaper rung gives (the IPC, an analysis's score), a sampler that ranks whole generations."""
     if len(OBJECTIVE_KEYS[objective]) > 1:
         raise _fail(
             source, "pruner", name, f"Optuna prunes single-objective studies only; objective = {objective!r}"
@@ -785,26 +811,6 @@ def _pruner(
             name,
             "CMA-ES ranks whole generations and cannot use a pruned trial; use tpe, gp or random",
         )
-    eta = read_integer(source, "pruner.reduction_factor", table.get("reduction_factor", 3), low=2, high=10)
-    most = max_rungs(fidelity, eta)
-    if most < 2:
-        raise _fail(
-            source,
-            "pruner",
-            name,
-            f"fidelity {fidelity.name!r} has no cheaper rung (2 initial states, 1 kept period)",
-        )
-    n_rungs = read_integer(source, "pruner.n_rungs", table.get("n_rungs", min(3, most)), low=2)
-    options = {
-        k: read_integer(source, f"pruner.{k}", v, low=0)
-        for k, v in table.items()
-        if k not in ("name", "n_rungs", "reduction_factor")
-    }
-    try:
-        rungs = rung_fidelities(fidelity, n_rungs, eta)
-    except SpecError as exc:
-        raise _fail(source, f"pruner.{exc.field}", exc.value, exc.allowed) from None
-    return Pruner(name, rungs, eta, options)
 
 
 def _low_corner(p: Parameter) -> Any:
