@@ -57,10 +57,6 @@ __all__ = [
 #: (:func:`evaluation_key`).
 EVALUATION_VERSION = 2  # 2: the foam plate, the MMS101's signal path, the peak at every physics step
 
-#: Every scalar score of an :class:`Evaluation` (each with ``_se``, its standard error, where one is
-#: defined), in the order ``evaluate --json`` and a trial record list them: declared in
-#: :mod:`codesign.score.registry`.
-
 
 @dataclass(frozen=True)
 class Evaluation:
