@@ -82,7 +82,8 @@ class ChannelKind:
     ``[sensors]`` range (low, high) [spec unit] (noise off: ``bits`` over it); ``sensor_model``:
     each channel's ``[noise]`` model [spec unit] (noise on); ``all_or_none``: what a log's header
     must give of its columns and ``what``: its channels in words (the reader's messages);
-    ``traced``: the channels a figure of traces shows."""
+    ``traced``: the channels a figure of traces shows; ``full_scale``: its sensors' range (low,
+    high) [spec unit] a log's sidecar assumes where it gives none."""
 
     name: str
     group: str
@@ -96,6 +97,7 @@ class ChannelKind:
     all_or_none: str
     what: str
     traced: tuple[str, ...]
+    full_scale: tuple[float, float]
 
     def to_data(self, values: ArrayLike) -> NDArray[np.float64]:
         """``values`` in :attr:`spec_unit` converted to the recording's :attr:`unit`."""
@@ -113,8 +115,14 @@ class ChannelKind:
 
     @property
     def resolution_field(self) -> str:
-        """The sidecar field of its sensors' step, e.g. ``joint_resolution_deg``."""
+        """The sidecar field of its sensors' step, e.g. ``joint_resolution_deg`` (also the name of
+        the ``[noise]`` field of the step)."""
         return f"{self.stem}_resolution_{self.spec_unit}"
+
+    @property
+    def range_field(self) -> str:
+        """The ``[noise]`` field of its sensors' range, e.g. ``joint_range_deg``."""
+        return f"{self.stem}_range_{self.spec_unit}"
 
 
 def log_column(channel: str, unit: str) -> str:
@@ -158,6 +166,7 @@ CHANNEL_KINDS: tuple[ChannelKind, ...] = (
         all_or_none="all 17 joints or none",
         what="the 17 joint angles",
         traced=("C2", "C5", "C10", "C18"),
+        full_scale=(-180.0, 180.0),  # a full turn
     ),
     ChannelKind(
         name="beak_force",
@@ -173,6 +182,7 @@ CHANNEL_KINDS: tuple[ChannelKind, ...] = (
         all_or_none="both forces or none",
         what="the 2 forces",
         traced=("force_tangential", "force_vertical"),
+        full_scale=(-40.0, 40.0),  # per axis
     ),
 )
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from codesign.design.channels import channel_groups
+from codesign.design.channels import CHANNEL_KINDS, channel_groups
 from codesign.design.spec import Morphology, deep_merge, morphology_from_dict
 from codesign.robot.logs import RobotLog, Run, motor_fit
 from codesign.serialize import toml_value
@@ -333,10 +333,10 @@ def calibrate(
 
     ``period_s`` is the input's period T [s] and ``phases_s`` the period start of every run of
     ``log`` (as :func:`codesign.robot.logs.to_recording` found them). The quantizer's steps
-    are the sidecar's (``joint_resolution_deg``, ``force_resolution_N``), else the design's."""
+    are the sidecar's (``LogMeta.resolution``), else the design's."""
     meta = log.meta
-    joint_step = math.radians(meta.joint_resolution_deg or design.noise.joint_resolution_deg)
-    force_step = meta.force_resolution_N or design.noise.force_resolution_N
+    joint_step = math.radians(meta.resolution["joint_angles"] or design.noise.joint_resolution_deg)
+    force_step = meta.resolution["beak_force"] or design.noise.force_resolution_N
     estimates, sigma = _sensor_noise(log, joint_step, force_step)
     drift = _force_drift(log, sigma, period_s, list(phases_s))
     if drift is not None:
@@ -356,13 +356,13 @@ def calibrate(
         ),
     ]  # fmt: skip
     sensor_fields: dict[str, object] = {}
-    if meta.joint_resolution_deg is not None:
-        sensor_fields["joint_resolution_deg"] = meta.joint_resolution_deg
-    if meta.force_resolution_N is not None:
-        sensor_fields["force_resolution_N"] = meta.force_resolution_N
+    for kind in CHANNEL_KINDS:
+        step = meta.resolution[kind.name]
+        if step is not None:
+            sensor_fields[kind.resolution_field] = step
     if meta.source.endswith(".toml"):  # a sidecar was read (else the source is the folder)
-        sensor_fields["joint_range_deg"] = list(meta.joint_full_scale_deg)
-        sensor_fields["force_range_N"] = list(meta.force_full_scale_N)
+        for kind in CHANNEL_KINDS:
+            sensor_fields[kind.range_field] = list(meta.full_scale[kind.name])
     return Calibration(tuple(estimates), design.name, len(log.runs), log.files, sensor_fields)
 
 

@@ -349,7 +349,7 @@ def _noise_levels(design: Morphology, channels: tuple[str, ...], log: RobotLog |
     for kind in CHANNEL_KINDS:
         if nz.enabled:
             # The step: the sidecar's where it gives one, else the design's.
-            logged = getattr(log.meta, kind.resolution_field) if log else None
+            logged = log.meta.resolution[kind.name] if log else None
             spec_unit = [math.hypot(r[0], (logged or r[4]) / math.sqrt(12)) for r in kind.sensor_model(nz)]
         else:
             spec_unit = [(hi - lo) / levels / math.sqrt(12) for lo, hi in kind.quantizer_range(s)]

@@ -24,7 +24,7 @@ from __future__ import annotations
 import gzip
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -61,6 +61,7 @@ __all__ = [
     "motor_fit",
     "motor_period_s",
     "read_logs",
+    "sidecar_fields",
     "to_recording",
 ]
 
@@ -94,26 +95,53 @@ _COLUMNS: dict[str, float] = {
     "motor_rad": 1.0,
 }
 
-#: The sidecar's fields (all optional) and what each holds.
-SIDECAR_FIELDS = {
+#: The sidecar's fields of no channel kind (all optional) and what each holds; every kind adds
+#: its range and step (:func:`sidecar_fields`).
+_SIDECAR_FIELDS = {
     "sampling_rate_Hz": "the logger's f_s [Hz] (default: from the time column)",
     "period_s": "the input's period T [s] (default: the design's, else the motor signal's)",
     "period_start_s": "the time [s] of a period's start, the cosine's phase 0 (default: fitted)",
     "washout_periods": "whole periods dropped at the start of every run (default 0)",
     "plates": "the plate labels, in class order (default: labels are class indices 0, 1, ...)",
     "design": "the morphology TOML the robot was built from, relative to the sidecar",
-    "joint_full_scale_deg": "the joint encoders' range [deg] (default [-180, 180])",
-    "force_full_scale_N": "the force sensor's range per axis [N] (default [-40, 40])",
-    "joint_resolution_deg": "the joint encoders' step [deg] (default: the design's)",
-    "force_resolution_N": "the force sensor's step [N] (default: the design's)",
-    "simulated": "a table: the noise the simulator used (written by the exporter; not read)",
 }
+_SIMULATED_FIELD = {"simulated": "a table: the noise the simulator used (written by the exporter; not read)"}
+
+
+def sidecar_fields() -> dict[str, str]:
+    """The sidecar's fields (all optional) and what each holds: those of no channel kind, each
+    kind's full scale (``<stem>_full_scale_<spec unit>``), each kind's step
+    (``<stem>_resolution_<spec unit>``, :data:`codesign.design.channels.CHANNEL_KINDS`) and
+    ``simulated``, in that order."""
+    full_scales = {
+        k.full_scale_field: f"the range of {k.what} [{k.spec_unit}] (default [{k.full_scale[0]:g}, "
+        f"{k.full_scale[1]:g}])"
+        for k in CHANNEL_KINDS
+    }
+    steps = {
+        k.resolution_field: f"the step of {k.what} [{k.spec_unit}] (default: the design's)"
+        for k in CHANNEL_KINDS
+    }
+    return {**_SIDECAR_FIELDS, **full_scales, **steps, **_SIMULATED_FIELD}
+
+
+def _default_full_scale() -> dict[str, tuple[float, float]]:
+    return {k.name: k.full_scale for k in CHANNEL_KINDS}
+
+
+def _default_resolution() -> dict[str, float | None]:
+    return dict.fromkeys((k.name for k in CHANNEL_KINDS), None)
 
 
 @dataclass(frozen=True)
 class LogMeta:
     """The sidecar ``log.toml`` of a folder of logs (every field optional, see
-    :data:`SIDECAR_FIELDS`); ``source`` is its path, or the folder where there is none."""
+    :func:`sidecar_fields`); ``source`` is its path, or the folder where there is none.
+
+    ``full_scale``: each channel kind's sensors' range (low, high) [its spec unit: deg, N], by
+    kind name (default: the kind's :attr:`~codesign.design.channels.ChannelKind.full_scale`);
+    ``resolution``: each kind's sensors' step [spec unit], None where the sidecar gives none
+    (the design's then)."""
 
     source: str
     sampling_rate_Hz: float | None = None
@@ -122,10 +150,8 @@ class LogMeta:
     washout_periods: int = 0
     plates: tuple[str, ...] | None = None
     design: str | None = None
-    joint_full_scale_deg: tuple[float, float] = (-180.0, 180.0)
-    force_full_scale_N: tuple[float, float] = (-40.0, 40.0)
-    joint_resolution_deg: float | None = None
-    force_resolution_N: float | None = None
+    full_scale: Mapping[str, tuple[float, float]] = field(default_factory=_default_full_scale)
+    resolution: Mapping[str, float | None] = field(default_factory=_default_resolution)
 
 
 @dataclass(frozen=True)
@@ -186,11 +212,10 @@ def read_sidecar(path: Path) -> LogMeta:
     """
     source = str(path)
     data = read_toml(path)
-    unknown = sorted(set(data) - set(SIDECAR_FIELDS))
+    fields = sidecar_fields()
+    unknown = sorted(set(data) - set(fields))
     if unknown:
-        raise SpecError(
-            source, unknown[0], data[unknown[0]], f"unknown field; allowed: {', '.join(SIDECAR_FIELDS)}"
-        )
+        raise SpecError(source, unknown[0], data[unknown[0]], f"unknown field; allowed: {', '.join(fields)}")
     meta = LogMeta(source=source)
     changes: dict[str, Any] = {}
     if "sampling_rate_Hz" in data:
@@ -224,14 +249,17 @@ def read_sidecar(path: Path) -> LogMeta:
         if not isinstance(value, str) or not value:
             raise SpecError(source, "design", value, "expected the path of a morphology TOML")
         changes["design"] = str(path.parent / value)
+    full_scale = dict(meta.full_scale)
     for kind in CHANNEL_KINDS:
         key = kind.full_scale_field
         if key in data:
-            changes[key] = _interval(source, key, data[key], kind.spec_unit)
+            full_scale[kind.name] = _interval(source, key, data[key], kind.spec_unit)
+    resolution = dict(meta.resolution)
     for kind in CHANNEL_KINDS:
         key = kind.resolution_field
         if key in data:
-            changes[key] = _positive(source, key, data[key], kind.spec_unit)
+            resolution[kind.name] = _positive(source, key, data[key], kind.spec_unit)
+    changes.update(full_scale=full_scale, resolution=resolution)
     if "simulated" in data and not isinstance(data["simulated"], Mapping):
         raise SpecError(source, "simulated", data["simulated"], "expected a table")
     return replace(meta, **changes)
@@ -474,7 +502,7 @@ def _read_file(path: Path, meta: LogMeta) -> tuple[list[Run], tuple[str, ...], f
     names: list[str] = []
     values: list[FloatArray] = []
     for kind in CHANNEL_KINDS:
-        low, high = kind.to_data(getattr(meta, kind.full_scale_field))
+        low, high = kind.to_data(meta.full_scale[kind.name])
         for c in kind.channels:
             for unit in kind.log_units:
                 name = log_column(c, unit)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -11,12 +12,17 @@ import pytest
 
 from codesign.app.cli import main
 from codesign.design.changes import with_changes
+from codesign.design.channels import CHANNEL_KINDS, ChannelKind, channel_kind
 from codesign.design.spec import default_morphology, load_morphology, morphology_from_dict, read_toml
+from codesign.exceptions import SpecError
+from codesign.robot import export as robot_export
+from codesign.robot import logs as robot_logs
 from codesign.robot.calibrate import calibrate, fragment_toml
 from codesign.robot.export import export_recording
 from codesign.robot.logs import read_logs, to_recording
 from codesign.score.evaluate import SCORE_KEYS, evaluate, evaluate_recording
 from codesign.score.fidelity import apply_fidelity, resolve_fidelity
+from codesign.serialize import dump_toml
 from codesign.sim import noise as noise_model
 from codesign.sim.simulate import acquire
 from tests.conftest import ROOT
@@ -361,3 +367,69 @@ def test_a_750_Hz_export_scores_within_two_standard_errors_of_the_700_Hz_origina
         # time). At 8 substeps learning_information_bits differs by 1.1 SE (1.5686 vs 1.5707 bits,
         # SE 0.0020): the 750 Hz run is also another time step (1 / (750 x 8) s).
         assert abs(a - b) <= 2.0 * se or a == b, (key, a, b, se)
+
+
+def _toy_torque_kind() -> ChannelKind:
+    """A channel kind of no module: a beak torque [Nm], one channel."""
+    return dataclasses.replace(
+        channel_kind("beak_force"),
+        name="beak_torque",
+        group="torque",
+        stem="torque",
+        channels=("torque",),
+        unit="Nm",
+        spec_unit="Nm",
+        log_units=("Nm",),
+        quantizer_range=lambda s: ((-2.0, 2.0),),
+        sensor_model=lambda nz: ((0.01, 0.0, -2.5, 2.5, 0.005),),
+        what="the torque",
+        traced=("torque",),
+        full_scale=(-3.0, 3.0),
+    )
+
+
+def test_a_new_channel_kind_gets_its_sidecar_fields(monkeypatch, tmp_path) -> None:
+    kinds = (*CHANNEL_KINDS, _toy_torque_kind())
+    monkeypatch.setattr(robot_logs, "CHANNEL_KINDS", kinds)
+    monkeypatch.setattr(robot_export, "CHANNEL_KINDS", kinds)
+    fields = list(robot_logs.sidecar_fields())
+    assert fields[6:] == [
+        "joint_full_scale_deg",
+        "force_full_scale_N",
+        "torque_full_scale_Nm",
+        "joint_resolution_deg",
+        "force_resolution_N",
+        "torque_resolution_Nm",
+        "simulated",
+    ]
+    sidecar = tmp_path / "log.toml"
+    # Its defaults where the sidecar gives none.
+    sidecar.write_text("period_s = 1.0\n")
+    meta = robot_logs.read_sidecar(sidecar)
+    assert meta.full_scale == {
+        "joint_angles": (-180.0, 180.0),
+        "beak_force": (-40.0, 40.0),
+        "beak_torque": (-3.0, 3.0),
+    }
+    assert meta.resolution == {"joint_angles": None, "beak_force": None, "beak_torque": None}
+    # The exporter writes its fields (noise on: [noise]; off: the [sensors] quantizer) and the
+    # reader reads them back.
+    morph = default_morphology()
+    ranges = robot_export.log_ranges(morph)
+    assert (ranges["torque_full_scale_Nm"], ranges["torque_resolution_Nm"]) == ([-2.5, 2.5], 0.005)
+    quiet = robot_export.log_ranges(with_changes(morph, {"noise.enabled": False}))
+    assert quiet["torque_full_scale_Nm"] == [-2.0, 2.0]
+    assert quiet["torque_resolution_Nm"] == pytest.approx(4.0 / (2**morph.sensors.bits - 1))
+    sidecar.write_text(dump_toml(ranges))
+    meta = robot_logs.read_sidecar(sidecar)
+    assert (meta.full_scale["beak_torque"], meta.resolution["beak_torque"]) == ((-2.5, 2.5), 0.005)
+    assert meta.full_scale["beak_force"] == tuple(ranges["force_full_scale_N"])
+    # It is validated like every kind's.
+    for text, allowed in (
+        ("torque_full_scale_Nm = [1.0, 5.0]", "expected [min, max] with min < 0 < max [Nm]"),
+        ("torque_resolution_Nm = -0.01", "expected a number > 0 [Nm]"),
+    ):
+        sidecar.write_text(text + "\n")
+        with pytest.raises(SpecError) as err:
+            robot_logs.read_sidecar(sidecar)
+        assert str(err.value) == f"{sidecar}: {text}: {allowed}"
