@@ -419,12 +419,14 @@ def designs_per_hour(
 def _compare_columns(rows: dict[str, list[dict[str, Any]]], n: int) -> dict[str, Any]:
     """The two columns of one preset from their trials' rows (``n`` bodies, each twice): each
     column's :func:`_column` of the first pass with the trials per hour over both passes and the
-    mean seconds of a repeated design, the after/before ratios and the scores table."""
+    mean seconds of a repeated design, how many repeated designs reused a stored result, the
+    after/before ratios and the scores table."""
     out: dict[str, Any] = {}
     for column, r in rows.items():
         out[column] = _column(r[:n])
         out[column]["trials_per_hour_with_repeats"] = 3600.0 * len(r) / sum(x["seconds"] for x in r)
         out[column]["repeat_seconds"] = sum(x["seconds"] for x in r[n:]) / max(1, len(r) - n)
+        out[column]["repeats_reused"] = sum(bool(x["reused"]) for x in r[n:])
     out["ratio_designs_per_hour"] = out["after"]["designs_per_hour"] / out["before"]["designs_per_hour"]
     out["ratio_trials_per_hour_with_repeats"] = (
         out["after"]["trials_per_hour_with_repeats"] / out["before"]["trials_per_hour_with_repeats"]

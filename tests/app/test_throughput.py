@@ -33,8 +33,10 @@ def test_designs_per_hour_measures_both_columns_in_one_run(small_result) -> None
     assert r["ratio_designs_per_hour"] == pytest.approx(
         after["designs_per_hour"] / before["designs_per_hour"]
     )
-    # The repeated design: simulated again before, reused after (no simulation: a fraction of it).
-    assert after["repeat_seconds"] < 0.5 * before["repeat_seconds"]
+    # The repeated designs: simulated again before, reused after. What the reuse saves in time is
+    # the benchmark's result (repeat_seconds), not a unit test's: the cores may be shared.
+    assert before["repeats_reused"] == 0 and after["repeats_reused"] == 1
+    assert after["repeat_seconds"] > 0 and before["repeat_seconds"] > 0
     rows = r["scores"]
     assert [row["metric"] for row in rows] == list(SCORE_CHECK_KEYS)
     assert all(row["washout_before"] == 3 and row["washout_after"] == 2 for row in rows)
@@ -49,7 +51,7 @@ def test_designs_per_hour_tables_show_the_ratio_and_the_scores(small_result) -> 
 def test_saving_switched_off_is_the_before_column() -> None:
     r = designs_per_hour(("quick",), bodies=("high",), overrides=SMALL, adaptive_washout=False, cache=False)
     q = r["quick"]
-    assert q["after"]["washout_periods"] == 3
+    assert q["after"]["washout_periods"] == 3 and q["after"]["repeats_reused"] == 0
     for row in q["scores"]:  # same design, seeds and fidelity: the same numbers
         assert row["before"] == row["after"] or (math.isnan(row["before"]) and math.isnan(row["after"]))
 
