@@ -231,7 +231,8 @@ def sample_efficiency(
                 "grid_study": grid.name if grid_study is not None else None,
                 "value": value,
                 "mode": "live" if live else "tabular",
-                "grid_evaluations": len(grid_values),
+                # complete trials only: a stored grid may also hold an interrupted (FAIL) one
+                "grid_evaluations": sum(1 for t in grid_trials if t.state == TrialState.COMPLETE),
                 "grid_stale_trials": n_stale,
                 "grid_best_objective": best,
                 "grid_points_within_target": sum(1 for v in grid_values if v == v and v >= target * best),

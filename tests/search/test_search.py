@@ -518,6 +518,8 @@ def test_sample_efficiency_replays_a_stored_grid_on_any_value(tmp_path: Path) ->
         tmp_path, 'fidelity = "quick"\nn_trials = 4\n' + TINY + '[sampler]\nname = "grid"\n' + S_AND_D, "g"
     )
     optimize(load_study(grid))
+    ostudy, _ = open_study(load_study(grid))
+    ostudy.add_trial(optuna.trial.create_trial(state=TrialState.FAIL))  # an interrupted trial
     out = sample_efficiency(
         samplers=("random",),
         seeds=(0, 1),
@@ -526,7 +528,6 @@ def test_sample_efficiency_replays_a_stored_grid_on_any_value(tmp_path: Path) ->
         grid_study=str(grid),
         value="information_objective",
     )
-    ostudy, _ = open_study(load_study(grid))
     best = max(
         t.user_attrs["information_objective"] for t in ostudy.get_trials(states=(TrialState.COMPLETE,))
     )
