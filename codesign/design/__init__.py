@@ -19,6 +19,7 @@ from codesign.design.channels import (
     LOG_UNITS,
     SENSOR_CHANNELS,
     ChannelKind,
+    SpecField,
     channel_groups,
     channel_kind,
     channel_names,
@@ -47,6 +48,7 @@ from codesign.design.spec import (
     read_number,
     read_text,
     read_toml,
+    table_fields,
 )
 
 __all__ = [
@@ -66,6 +68,7 @@ __all__ = [
     "Noise",
     "REGION_LAYOUTS",
     "SENSOR_CHANNELS",
+    "SpecField",
     "WASHOUT_PERIODS",
     "changed_spec",
     "channel_groups",
@@ -83,6 +86,7 @@ __all__ = [
     "read_number",
     "read_text",
     "read_toml",
+    "table_fields",
     "with_changes",
     "with_acquisition",
 ]

@@ -19,6 +19,7 @@ brake, encoder, pads; the head with its force sensor), each part sourced or mark
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -26,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from codesign.design.channels import JOINT_NAMES, N_JOINTS, SENSOR_CHANNELS, channel_names
+from codesign.design.channels import CHANNEL_KINDS, JOINT_NAMES, N_JOINTS, channel_names
 from codesign.exceptions import SpecError
 
 __all__ = [
@@ -55,6 +56,7 @@ __all__ = [
     "drop_unchosen",
     "read_number",
     "read_integer",
+    "table_fields",
 ]
 
 
@@ -101,9 +103,8 @@ MAX_PLATE_MASS_KG = 10.0
 #: The adaptive washout's tolerance is a share of the trajectory's scale: 1 would end the washout
 #: after any period whose strobe moved less than the whole swing.
 MAX_WASHOUT_TOLERANCE = 1.0
-#: The force sensor's low-pass (a Butterworth of this order at the physics steps): a sanity bound;
-#: the sinc filters of delta-sigma converters that it stands for are of order 1 ... 5.
-MAX_FORCE_FILTER_ORDER = 8
+#: A sensor's quantizer: at most this many steps over its range (a 24-bit output word).
+MAX_STEPS = 2**24
 
 # Issue 28: every other physical quantity of a spec gets an upper bound that a neck robot of
 # this kind (17 printed vertebrae, one tendon on an AK80-6 motor, an MMS101 at the beak) can
@@ -163,15 +164,8 @@ MAX_CONTACT_STIFFNESS_PER_S2 = 1.0e8
 #: default contact's critical damping (894 1/s).
 MAX_FOAM_DAMPING_NS_PER_M = 1.0e5
 MAX_PAPER_DAMPING_PER_S = 1.0e6
-#: Angle ranges and angle noise [deg]: a turn each way, beyond the +-90 deg joints and the AS5600's
-#: one turn; noise, resolution and drift of the joint angles at most the joints' +-90 deg.
-MAX_ANGLE_RANGE_DEG = 360.0
-MAX_ANGLE_NOISE_DEG = 90.0
-#: Force ranges, noise, resolution and drift [N]: five times the MMS101's 200 N capacity.
-MAX_FORCE_N = 1000.0
-#: Force sensor bandwidth and output rate [Hz]: the fastest physics step (10 kHz x 100 substeps,
-#: 1 MHz) resolves nothing faster.
-MAX_FORCE_RATE_HZ = 1.0e6
+# The bounds of the channel kinds' [sensors] and [noise] fields are the kinds' own
+# (codesign.design.channels: SpecField).
 
 # N_JOINTS and JOINT_NAMES (joint and vertebra names, cranial first: C2 next to the head, C18 at
 # the base) are the joint-angle channels' names of codesign.design.channels, re-exported here.
@@ -215,6 +209,13 @@ FOAM_CLASS_SETS: dict[str, tuple[float, ...]] = {
 FOAM_CLASS_SETS["three"] = FOAM_CLASS_SETS["nine"][0::4]
 
 INTEGRATORS = ("implicitfast", "implicit", "discrete", "Euler", "RK4")
+
+
+def _kind_defaults(table: str) -> dict[str, Any]:
+    """The defaults of every channel kind's fields of ``table`` (``"sensors"``, ``"noise"``), kinds
+    in registry order, each kind's fields in its own order."""
+    return {f.key: f.default_value() for k in CHANNEL_KINDS for f in k.spec_fields(table)}
+
 
 #: Every default, in spec-file layout. ``morphologies/uniform.toml`` mirrors this table.
 DEFAULTS: dict[str, dict[str, Any]] = {
@@ -313,50 +314,19 @@ DEFAULTS: dict[str, dict[str, Any]] = {
         "friction": 0.8,
     },
     "sensors": {
-        "channels": ["joint_angles", "beak_force"],
+        "channels": [k.name for k in CHANNEL_KINDS if k.recorded_by_default],
         "sampling_rate_Hz": 700.0,
         "bits": 12,
-        "joint_angle_range_deg": [-30.0, 30.0],  # quantizer range of every joint channel
-        "force_tangential_range_N": [-50.0, 50.0],
-        "force_vertical_range_N": [-10.0, 150.0],  # impacts of stiff bodies reach ~100 N
+        # Every channel kind's fields (codesign.design.channels: their defaults and sources).
+        **_kind_defaults("sensors"),
     },
     # The robot's sensing and disturbances (codesign.sim.noise). Off, the recording is the paper's
     # idealized simulation: exact channels quantized to [sensors] bits over their ranges.
     "noise": {
         "enabled": True,
         "seed": 0,  # common random numbers: draws depend on (seed, class, initial state, period) only
-        # AS5600 magnetic encoder (ams OSRAM datasheet): 12 bits over a full turn.
-        "joint_resolution_deg": 360.0 / 4096,
-        # Output noise of the AS5600's slow filter 8x (1.1 ms settling, the slowest setting that
-        # settles within one 700 Hz sample); 16x: 0.015, 4x: 0.030, 2x: 0.043 deg RMS.
-        "joint_noise_rms_deg": 0.021,
-        "joint_bias_drift_deg_per_sqrt_s": 0.0,  # random-walk offset; assumption (off)
-        "joint_range_deg": [-180.0, 180.0],  # a full turn
-        # MMS101 force sensor (MinebeaMitsumi datasheet): 0.04 N RMS (Fx, Fy), 0.06 N RMS (Fz).
-        # Tangential taken as Fx, vertical as Fz (assumption: the sensor's z axis near vertical).
-        "force_noise_rms_N": [0.04, 0.06],
-        # The digital output's step is not in the datasheet: assumption, well below the noise.
-        "force_resolution_N": 0.01,
-        "force_bias_drift_N_per_sqrt_s": 0.0,  # assumption (off)
-        "force_range_N": [-40.0, 40.0],  # load rating per force axis (capacity 200 N)
-        # The MMS101's own signal path, at physics-step resolution before it is read at f_s
-        # (codesign.sim.noise.sense_force): the front end saturates, a low-pass filter, a new
-        # output word every 1 / force_output_rate_Hz, the latest word read at each sample.
-        # Front end (MEMS bridges and AFE ICs) full scale: not in the data sheet. Assumption: it
-        # reads up to the sensor's capacity, 200 N (range: the 40 N rating ... the 200 N
-        # capacity); the 24-bit output word at 0.001 N a count (+-8388 N) does not clip first.
-        "force_front_end_range_N": [-200.0, 200.0],
-        # A new output word every 781 us: MMS101 Evakit1 reader written against the data sheet
-        # Rev4.1 and the ForceSensorController communication spec Rev.5 (github.com/XG11/
-        # MMS101EvalKit-for-Mac, README: "The sensor updates every 781 us"); the board reads it
-        # at 1 kHz by default.
-        "force_output_rate_Hz": 1280.0,
-        # The filter is not in the data sheet. Assumption: the AFE's delta-sigma converter with a
-        # sinc3 decimation filter at the output rate, -3 dB at 0.262 x 1280 Hz = 335 Hz (range:
-        # sinc4 0.228 x 1280 = 290 Hz ... sinc1 0.443 x 1280 = 570 Hz), modelled as a Butterworth
-        # low-pass of order 2 (range 1 ... 4; 0: no filter).
-        "force_bandwidth_Hz": 335.0,
-        "force_filter_order": 2,
+        # Every channel kind's sensor model and signal path (codesign.design.channels).
+        **_kind_defaults("noise"),
         # Motor (AK80-6): the paper gives no tracking accuracy. Assumptions, kept as parameters
         # (their sensitivity: studies/noise/motor_sensitivity.toml), linearly interpolated between
         # period boundaries: 1 % RMS of A (0.9 deg at A = 90 deg: a position servo's tracking
@@ -568,14 +538,22 @@ CLASS_DAMPING_KEYS = {"foam": "plate_damping_Ns_per_m", "paper": "contact_dampin
 @dataclass(frozen=True)
 class Sensors:
     """Recorded channels, sampling rate [Hz] and quantization (``bits`` over each channel's
-    declared range; values outside saturate)."""
+    declared range; values outside saturate).
+
+    ``kind_values``: every channel kind's ``[sensors]`` fields (``ChannelKind.sensor_fields``,
+    e.g. each channel's quantizer range [spec unit]), by their TOML key, in file order; see
+    :func:`table_fields` for the table as a file holds it.
+
+    Why a mapping and not one attribute per field: the fields are the channel kinds' data
+    (:mod:`codesign.design.channels`), so that a new kind adds its fields there and nowhere here;
+    attributes generated from the registry would be invisible to a type checker. The values are
+    what the kinds' :class:`~codesign.design.channels.SpecField` forms read: a float, an int, a
+    pair or a tuple of floats. Not part of the hash (a dict); equality compares it."""
 
     channels: tuple[str, ...]
     sampling_rate_Hz: float
     bits: int
-    joint_angle_range_deg: tuple[float, float]
-    force_tangential_range_N: tuple[float, float]
-    force_vertical_range_N: tuple[float, float]
+    kind_values: Mapping[str, Any] = field(hash=False)
 
     @property
     def channel_names(self) -> tuple[str, ...]:
@@ -589,33 +567,21 @@ class Noise:
 
     Sensors: each channel gets a random-walk bias (``*_bias_drift_*_per_sqrt_s``) and white
     noise (RMS), saturates at its range and is quantized to its resolution, in that order, like
-    a real sensor and its ADC. Joint angles [deg in the spec, rad in the data]; the two force
-    components [N], tangential then vertical. Before that, the force passes through the force
-    sensor's own signal path at physics-step resolution: saturation of its front end at
-    ``force_front_end_range_N`` [N], a Butterworth low-pass of ``force_filter_order`` (0: none)
-    with its -3 dB point at ``force_bandwidth_Hz`` [Hz], and a new output word every
-    1 / ``force_output_rate_Hz`` [s], of which each sample at f_s reads the latest. Actuation:
+    a real sensor and its ADC, in its kind's spec unit (deg in the spec, rad in the data for
+    an angle). A kind's sensor may have its own signal path at physics-step resolution before
+    that (:data:`codesign.sim.noise.STEP_SENSORS`). Those fields are the channel kinds'
+    (``ChannelKind.noise_fields``), held in ``kind_values`` by TOML key (a mapping for the
+    reasons :class:`Sensors` gives). Actuation:
     at every period boundary the motor's amplitude (relative RMS), timing [s] and drift [m] take
     new values, linearly interpolated in between (a continuous command). Environment: the
     plate's height [m] changes per period. Every draw depends on ``seed``, the plate class, the
     initial state and the period only (common random numbers), never on the design.
     ``enabled = False``: the paper's idealized sensors (``[sensors]`` bits over their ranges, the
-    exact force, no filter) and an exact input."""
+    exact channels, no signal path) and an exact input."""
 
     enabled: bool
     seed: int
-    joint_resolution_deg: float
-    joint_noise_rms_deg: float
-    joint_bias_drift_deg_per_sqrt_s: float
-    joint_range_deg: tuple[float, float]
-    force_noise_rms_N: tuple[float, float]
-    force_resolution_N: float
-    force_bias_drift_N_per_sqrt_s: float
-    force_range_N: tuple[float, float]
-    force_front_end_range_N: tuple[float, float]
-    force_bandwidth_Hz: float
-    force_filter_order: int
-    force_output_rate_Hz: float
+    kind_values: Mapping[str, Any] = field(hash=False)
     motor_amplitude_rms: float
     motor_timing_rms_s: float
     motor_drift_rms_m: float
@@ -1161,68 +1127,57 @@ def _model_of(key: str) -> str:
 def _sensors(r: _Reader) -> Sensors:
     r.check_keys(list(DEFAULTS["sensors"]))
     ch = r.table["channels"]
-    if (
-        not isinstance(ch, list)
-        or not ch
-        or any(c not in SENSOR_CHANNELS for c in ch)
-        or len(set(ch)) != len(ch)
-    ):
-        raise r.fail(
-            "channels", ch, f"expected a non-empty list of distinct names from: {', '.join(SENSOR_CHANNELS)}"
-        )
+    names = [k.name for k in CHANNEL_KINDS]
+    if not isinstance(ch, list) or not ch or any(c not in names for c in ch) or len(set(ch)) != len(ch):
+        raise r.fail("channels", ch, f"expected a non-empty list of distinct names from: {', '.join(names)}")
     return Sensors(
-        channels=tuple(c for c in SENSOR_CHANNELS if c in ch),
+        channels=tuple(c for c in names if c in ch),
         sampling_rate_Hz=_bounded(r, "sampling_rate_Hz", MAX_SAMPLING_RATE_HZ, "Hz"),
         bits=r.integer("bits", low=1, high=32),
-        joint_angle_range_deg=r.interval("joint_angle_range_deg", bound=MAX_ANGLE_RANGE_DEG, unit="deg"),
-        force_tangential_range_N=r.interval("force_tangential_range_N", bound=MAX_FORCE_N, unit="N"),
-        force_vertical_range_N=r.interval("force_vertical_range_N", bound=MAX_FORCE_N, unit="N"),
+        kind_values=_kind_values(r),
     )
+
+
+def _kind_values(r: _Reader) -> dict[str, Any]:
+    """Every channel kind's fields of the table ``r`` reads (``"sensors"``, ``"noise"``), each
+    checked as its :class:`~codesign.design.channels.SpecField` says: the pairs first (a step
+    is checked against its range), then the other fields in file order, then the steps' counts.
+    Returns them by key in file order (kinds in registry order)."""
+    declared = [(k, f) for k in CHANNEL_KINDS for f in k.spec_fields(r.path)]
+    values: dict[str, Any] = {}
+    for _, f in declared:
+        if f.form == "pair":
+            values[f.key] = r.interval(f.key, bound=f.high, unit=f.unit)
+    for _, f in declared:
+        lo_hi = values.get(f.key)
+        if f.zero_inside and lo_hi is not None and not lo_hi[0] < 0.0 < lo_hi[1]:
+            raise r.fail(f.key, list(lo_hi), "expected min < 0 < max")
+    for kind, f in declared:
+        if f.form == "per_channel":
+            n = len(kind.channels)
+            values[f.key] = r.numbers(
+                f.key, n, f"expected {n} numbers >= 0 [{f.unit}] ({f.labels})", nonnegative=True, high=f.high,
+                unit=f.unit,
+            )  # fmt: skip
+        elif f.form == "number":
+            values[f.key] = _bounded(r, f.key, f.high, f.unit, positive=f.positive)
+        elif f.form == "integer":
+            values[f.key] = r.integer(f.key, low=f.low, high=None if math.isinf(f.high) else int(f.high))
+    for _, f in declared:
+        if f.steps_over is not None:
+            lo, hi = values[f.steps_over]
+            if (hi - lo) / values[f.key] > MAX_STEPS:
+                raise r.fail(f.key, values[f.key], f"expected at most {MAX_STEPS} steps over the range")
+    return {f.key: values[f.key] for _, f in declared}
 
 
 def _noise(r: _Reader) -> Noise:
     r.check_keys(list(DEFAULTS["noise"]))
-    joint_range = r.interval("joint_range_deg", bound=MAX_ANGLE_RANGE_DEG, unit="deg")
-    force_range = r.interval("force_range_N", bound=MAX_FORCE_N, unit="N")
-    front_end_range = r.interval("force_front_end_range_N", bound=MAX_FORCE_N, unit="N")
-    for key, (lo, hi) in (
-        ("joint_range_deg", joint_range),
-        ("force_range_N", force_range),
-        ("force_front_end_range_N", front_end_range),
-    ):
-        if not lo < 0.0 < hi:
-            raise r.fail(key, [lo, hi], "expected min < 0 < max")
-    force_x_rms, force_z_rms = r.numbers(
-        "force_noise_rms_N", 2, "expected 2 numbers >= 0 [N] (tangential, vertical)", nonnegative=True,
-        high=MAX_FORCE_N, unit="N",
-    )  # fmt: skip
-    joint_step = _bounded(r, "joint_resolution_deg", MAX_ANGLE_NOISE_DEG, "deg")
-    force_step = _bounded(r, "force_resolution_N", MAX_FORCE_N, "N")
-    for key, step, (lo, hi), limit in (
-        ("joint_resolution_deg", joint_step, joint_range, 2**24),
-        ("force_resolution_N", force_step, force_range, 2**24),
-    ):
-        if (hi - lo) / step > limit:
-            raise r.fail(key, step, f"expected at most {limit} steps over the range")
+    kind_values = _kind_values(r)
     return Noise(
         enabled=r.boolean("enabled"),
         seed=r.integer("seed", low=0),
-        joint_resolution_deg=joint_step,
-        joint_noise_rms_deg=_bounded(r, "joint_noise_rms_deg", MAX_ANGLE_NOISE_DEG, "deg", positive=False),
-        joint_bias_drift_deg_per_sqrt_s=_bounded(
-            r, "joint_bias_drift_deg_per_sqrt_s", MAX_ANGLE_NOISE_DEG, "deg/sqrt(s)", positive=False
-        ),
-        joint_range_deg=joint_range,
-        force_noise_rms_N=(force_x_rms, force_z_rms),
-        force_resolution_N=force_step,
-        force_bias_drift_N_per_sqrt_s=_bounded(
-            r, "force_bias_drift_N_per_sqrt_s", MAX_FORCE_N, "N/sqrt(s)", positive=False
-        ),
-        force_range_N=force_range,
-        force_front_end_range_N=front_end_range,
-        force_bandwidth_Hz=_bounded(r, "force_bandwidth_Hz", MAX_FORCE_RATE_HZ, "Hz"),
-        force_filter_order=r.integer("force_filter_order", low=0, high=MAX_FORCE_FILTER_ORDER),
-        force_output_rate_Hz=_bounded(r, "force_output_rate_Hz", MAX_FORCE_RATE_HZ, "Hz"),
+        kind_values=kind_values,
         motor_amplitude_rms=r.number("motor_amplitude_rms", low=0.0, high=0.5),
         motor_timing_rms_s=r.number("motor_timing_rms_s", nonnegative=True),
         motor_drift_rms_m=_bounded(r, "motor_drift_rms_m", MAX_DRIFT_M, "m", positive=False),
@@ -1353,6 +1308,19 @@ def _check_consistency(m: Morphology) -> None:
             g.tendon_offset_m,
             "expected less than the shortest link length",
         )
+
+
+def table_fields(section: Any) -> dict[str, Any]:
+    """A section of a :class:`Morphology` (a dataclass: :class:`Geometry`, :class:`Noise`, ...)
+    as its spec table holds its fields: :func:`dataclasses.asdict` (tuples kept), with the
+    channel kinds' fields of ``kind_values`` in its place, at their own keys, in file order."""
+    out: dict[str, Any] = {}
+    for key, value in dataclasses.asdict(section).items():
+        if key == "kind_values":
+            out.update(value)
+        else:
+            out[key] = value
+    return out
 
 
 def default_morphology() -> Morphology:

@@ -2,7 +2,9 @@
 
 What the logs determine, and how (each estimate with its standard error and its source):
 
-- **sensor white noise** per channel group (the 17 joint angles together, each force
+- **sensor white noise** of every channel kind the logs record, in one call
+  (:data:`~codesign.design.channels.CHANNEL_KINDS`; pooled over a kind's channels where its
+  ``[noise]`` holds one value for all, the 17 joint angles; else per channel, each force
   component): from the high-frequency residual, the third difference of every channel at the
   logger's rate. For white noise of variance s^2 it has variance 20 s^2, while the neck's motion
   (a few Hz at 700 Hz) contributes (w dt)^3 of its amplitude, nothing; strikes are outliers,
@@ -17,17 +19,18 @@ What the logs determine, and how (each estimate with its standard error and its 
   interpolated in between; the spread of the fitted knots about each run's mean (their fitting
   noise, from the residual, removed).
 
-Not determined by pecking logs: the joints' bias drift (a slow offset of an encoder cannot be
-told from the neck's own period-to-period change without rests in the log) and the plate's
-height jitter (it acts only through the contact; estimating it needs the model fitted to the
-strikes). They keep the design's values.
+Not determined by pecking logs (nor a kind's bias drift that no estimator here covers): the
+joints' bias drift (a slow offset of an encoder cannot be told from the neck's own
+period-to-period change without rests in the log) and the plate's height jitter (it acts only
+through the contact; estimating it needs the model fitted to the strikes). They keep the
+design's values.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -125,47 +128,46 @@ def _sheppard(rms: float, se: float, step: float) -> tuple[float, float, bool]:
     return value, (se * rms / value if value > 0 else se), resolved
 
 
-def _sensor_noise(
-    log: RobotLog, joint_step_rad: float, force_step_N: float
-) -> tuple[list[Estimate], dict[str, float]]:
-    """White noise of the joint angles (pooled) and of each force component."""
+def _sensor_noise(log: RobotLog, design: Morphology) -> tuple[list[Estimate], dict[str, float]]:
+    """The white noise of every channel kind the log records (:data:`CHANNEL_KINDS`, in their
+    order), each its ``[noise]`` field ``ChannelKind.noise_rms_field``: pooled over the kind's
+    channels where the design holds one value for all (the joint angles), else per channel (each
+    force component). The quantizer's step is the sidecar's (``LogMeta.resolution``), else the
+    design's. Also returns each channel's noise [data unit] by channel name."""
     out: list[Estimate] = []
     sigma: dict[str, float] = {}
-    names = log.channels
+    groups = channel_groups(log.channels)
     n_runs = len(log.runs)
-    joints = channel_groups(names)["joints"]
-    if joints:
-        # Per run, the RMS pooled over the joints (one noise level for all 17 in the model).
+    for kind in CHANNEL_KINDS:
+        picks = groups[kind.group]
+        if not picks:
+            continue
+        step_spec = log.meta.resolution[kind.name] or design.noise.kind_values[kind.resolution_field]
+        step = float(kind.to_data(step_spec))
+        what = kind.white_noise_what.format(rate_Hz=log.sampling_rate_Hz, runs=n_runs)
+        what += f"; step {kind.from_data(step):.4g} {kind.spec_unit} removed (Sheppard)"
+        if isinstance(design.noise.kind_values[kind.noise_rms_field], tuple):
+            values, ses, resolved_all = [], [], True
+            for k in picks:
+                rms, se = _mean_se([white_noise_rms(r.channels[:, k]) for r in log.runs])
+                value, se, resolved = _sheppard(rms, se, step)
+                values.append(kind.from_data(value))
+                ses.append(kind.from_data(se))
+                resolved_all &= resolved
+                sigma[log.channels[k]] = value
+            out.append(Estimate(kind.noise_rms_field, values, ses, kind.spec_unit, what, resolved_all))
+            continue
+        # Per run, the RMS pooled over the channels (one noise level for all in the model).
         per_run = [
-            math.sqrt(np.mean([white_noise_rms(r.channels[:, j]) ** 2 for j in joints])) for r in log.runs
+            math.sqrt(np.mean([white_noise_rms(r.channels[:, j]) ** 2 for j in picks])) for r in log.runs
         ]
         rms, se = _mean_se(per_run)
-        value, se, resolved = _sheppard(rms, se, joint_step_rad)
-        what = (
-            f"third differences of the {len(joints)} joint angles at {log.sampling_rate_Hz:g} Hz, "
-            f"{n_runs} runs, 3-sigma clipped; step {math.degrees(joint_step_rad):.4g} deg removed (Sheppard)"
-        )
+        value, se, resolved = _sheppard(rms, se, step)
         if not resolved:
             what += "; below half the step: an upper bound, not resolved"
-        out.append(
-            Estimate("joint_noise_rms_deg", math.degrees(value), math.degrees(se), "deg", what, resolved)
-        )
-        sigma["joint"] = value
-    forces = channel_groups(names)["force"]
-    if forces:
-        values, ses, resolved_all = [], [], True
-        for k in forces:
-            rms, se = _mean_se([white_noise_rms(r.channels[:, k]) for r in log.runs])
-            value, se, resolved = _sheppard(rms, se, force_step_N)
-            values.append(value)
-            ses.append(se)
-            resolved_all &= resolved
-            sigma[names[k]] = value
-        what = (
-            f"third differences of the tangential and vertical force at {log.sampling_rate_Hz:g} Hz, "
-            f"{n_runs} runs, 3-sigma clipped (strikes cut); step {force_step_N:.4g} N removed (Sheppard)"
-        )
-        out.append(Estimate("force_noise_rms_N", values, ses, "N", what, resolved_all))
+        value_spec, se_spec = kind.from_data(value), kind.from_data(se)
+        out.append(Estimate(kind.noise_rms_field, value_spec, se_spec, kind.spec_unit, what, resolved))
+        sigma.update(dict.fromkeys((log.channels[j] for j in picks), value))
     return out, sigma
 
 
@@ -323,6 +325,19 @@ def _motor(log: RobotLog, morph: Morphology, period_s: float, phases: list[float
     ]
 
 
+#: The kinds whose sensors' bias drift the logs determine, by the kind's name: the force's is 0
+#: off the plate, so its level's change from period to period is the drift.
+_DRIFT_ESTIMATORS: dict[str, Callable[[RobotLog, dict[str, float], float, list[float]], Estimate | None]] = {
+    "beak_force": _force_drift,
+}
+#: Why the other kinds' drift is not determined (a kind of neither table: :data:`_NO_DRIFT_ESTIMATOR`).
+_UNDETERMINED_DRIFT = {
+    "joint_angles": "an encoder's slow offset is not told from the neck's own period-to-period "
+    "change without rests in the log (the design's value)",
+}
+_NO_DRIFT_ESTIMATOR = "no estimate of its drift from pecking logs (the design's value)"
+
+
 def calibrate(
     log: RobotLog,
     design: Morphology,
@@ -335,26 +350,29 @@ def calibrate(
     ``log`` (as :func:`codesign.robot.logs.to_recording` found them). The quantizer's steps
     are the sidecar's (``LogMeta.resolution``), else the design's."""
     meta = log.meta
-    joint_step = math.radians(meta.resolution["joint_angles"] or design.noise.joint_resolution_deg)
-    force_step = meta.resolution["beak_force"] or design.noise.force_resolution_N
-    estimates, sigma = _sensor_noise(log, joint_step, force_step)
-    drift = _force_drift(log, sigma, period_s, list(phases_s))
-    if drift is not None:
-        estimates.append(drift)
+    estimates, sigma = _sensor_noise(log, design)
+    for estimate_drift in _DRIFT_ESTIMATORS.values():  # None where its kind is not recorded
+        drift = estimate_drift(log, sigma, period_s, list(phases_s))
+        if drift is not None:
+            estimates.append(drift)
     estimates += _motor(log, design, period_s, list(phases_s))
     nz = design.noise
     estimates += [
         Estimate(
-            "joint_bias_drift_deg_per_sqrt_s", nz.joint_bias_drift_deg_per_sqrt_s, math.nan, "deg/sqrt(s)",
-            "not determined: an encoder's slow offset is not told from the neck's own period-to-period "
-            "change without rests in the log (the design's value)", False,
-        ),
+            kind.bias_drift_field, nz.kind_values[kind.bias_drift_field], math.nan,
+            f"{kind.spec_unit}/sqrt(s)",
+            "not determined: " + _UNDETERMINED_DRIFT.get(kind.name, _NO_DRIFT_ESTIMATOR), False,
+        )
+        for kind in CHANNEL_KINDS
+        if kind.name not in _DRIFT_ESTIMATORS
+    ]  # fmt: skip
+    estimates.append(
         Estimate(
             "plate_height_rms_m", nz.plate_height_rms_m, math.nan, "m",
             "not determined: the plate's height acts only through the contact; it needs the model fitted "
             "to the strikes (the design's value)", False,
-        ),
-    ]  # fmt: skip
+        )
+    )  # fmt: skip
     sensor_fields: dict[str, object] = {}
     for kind in CHANNEL_KINDS:
         step = meta.resolution[kind.name]

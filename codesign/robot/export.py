@@ -9,14 +9,13 @@ simulator used, the truth a calibration (:mod:`codesign.robot.calibrate`) is che
 
 from __future__ import annotations
 
-import dataclasses
 import io
 from pathlib import Path
 
 import numpy as np
 
 from codesign.design.channels import CHANNEL_KINDS, LOG_UNITS, kind_of_channel, log_column
-from codesign.design.spec import Morphology
+from codesign.design.spec import Morphology, table_fields
 from codesign.robot.logs import PLATE_COLUMN, SIDECAR, TIME_COLUMN
 from codesign.serialize import dump_toml, toml_value
 from codesign.sim import noise as noise_model
@@ -26,11 +25,10 @@ __all__ = ["DESIGN_FILE", "LOG_DIGITS", "export_recording", "log_ranges", "motor
 
 #: The design the logs were simulated from, beside them.
 DESIGN_FILE = "design.toml"
-#: Decimals written per column kind: time [s], joint angles [deg], forces [N] (a channel kind's
-#: ``stem``, :data:`codesign.design.channels.CHANNEL_KINDS`), motor [deg]. The
-#: joint encoders' step is 0.088 deg and the force sensor's 0.01 N: the rounding (at most half
-#: the last decimal) is 1/1800 and 1/200 of a step, far below the noise.
-LOG_DIGITS = {"time": 6, "joint": 4, "force": 4, "motor": 4}
+#: Decimals written per column kind: time [s], each channel kind's (by its ``stem``: its
+#: ``log_digits``, :data:`codesign.design.channels.CHANNEL_KINDS`; joint angles [deg], forces
+#: [N]), motor [deg].
+LOG_DIGITS = {"time": 6, **{k.stem: k.log_digits for k in CHANNEL_KINDS}, "motor": 4}
 
 
 def log_ranges(morph: Morphology) -> dict[str, object]:
@@ -81,9 +79,7 @@ def _sidecar(rec: Recording, plates: list[str]) -> str:
         "design": DESIGN_FILE,
         **log_ranges(morph),
     }
-    truth = {
-        f.name: getattr(morph.noise, f.name) for f in dataclasses.fields(morph.noise)
-    }  # the simulator's [noise]
+    truth = table_fields(morph.noise)  # the simulator's [noise]
     env = morph.environment
     damping = env.class_damping
     lines = [
@@ -106,7 +102,8 @@ def export_recording(rec: Recording, out: str | Path, digits: dict[str, int] | N
     """Write ``rec`` as robot logs into the folder ``out`` (made if missing; the caller stages
     it); returns the paths written: the CSVs, ``log.toml`` and ``design.toml``. ``digits``
     replaces entries of :data:`LOG_DIGITS` (decimals per column kind)."""
-    places = {**LOG_DIGITS, **(digits or {})}
+    # The registry read now, not at import: a kind registered at run time gets its decimals.
+    places = {**LOG_DIGITS, **{k.stem: k.log_digits for k in CHANNEL_KINDS}, **(digits or {})}
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     morph = rec.morphology

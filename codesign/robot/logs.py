@@ -87,13 +87,17 @@ def joint_column(joint: str, unit: str = "deg") -> str:
     return log_column(joint, unit)
 
 
-#: Every column a log may have, with its unit's factor to the recording's unit (rad, N, s).
-_COLUMNS: dict[str, float] = {
-    TIME_COLUMN: 1.0,
-    **{log_column(c, u): LOG_UNITS[u][0] for k in CHANNEL_KINDS for u in k.log_units for c in k.channels},
-    "motor_deg": math.pi / 180,
-    "motor_rad": 1.0,
-}
+def _columns() -> dict[str, float]:
+    """Every column a log may have, with its unit's factor to the recording's unit (rad, N, s):
+    the time, every kind's channels in each of its units (:data:`CHANNEL_KINDS`, read at each
+    call) and the motor."""
+    return {
+        TIME_COLUMN: 1.0,
+        **{log_column(c, u): LOG_UNITS[u][0] for k in CHANNEL_KINDS for u in k.log_units for c in k.channels},
+        "motor_deg": math.pi / 180,
+        "motor_rad": 1.0,
+    }
+
 
 #: The sidecar's fields of no channel kind (all optional) and what each holds; every kind adds
 #: its range and step (:func:`sidecar_fields`).
@@ -283,8 +287,9 @@ def _columns_text(kind: ChannelKind) -> str:
 def _header(source: str, names: list[str], line: int) -> list[str]:
     """Check a header row; returns the column names."""
     seen: set[str] = set()
+    columns = _columns()
     for name in names:
-        if name not in _COLUMNS and name != PLATE_COLUMN:
+        if name not in columns and name != PLATE_COLUMN:
             allowed = (
                 f"unknown column; expected {TIME_COLUMN}, "
                 + "".join(f"{_columns_text(k)}, " for k in CHANNEL_KINDS)
@@ -501,18 +506,19 @@ def _read_file(path: Path, meta: LogMeta) -> tuple[list[Run], tuple[str, ...], f
     rate = _check_time(source, t, lines, meta.sampling_rate_Hz)
     names: list[str] = []
     values: list[FloatArray] = []
+    columns = _columns()
     for kind in CHANNEL_KINDS:
         low, high = kind.to_data(meta.full_scale[kind.name])
         for c in kind.channels:
             for unit in kind.log_units:
                 name = log_column(c, unit)
                 if name in col:
-                    v = _numbers(source, name, col[name], lines) * _COLUMNS[name]
-                    _check_range(source, name, v, lines, low, high, unit, _COLUMNS[name])
+                    v = _numbers(source, name, col[name], lines) * columns[name]
+                    _check_range(source, name, v, lines, low, high, unit, columns[name])
                     names.append(c)
                     values.append(v)
     motor_name = next(m for m in MOTOR_COLUMNS if m in col)
-    motor = _numbers(source, motor_name, col[motor_name], lines) * _COLUMNS[motor_name]
+    motor = _numbers(source, motor_name, col[motor_name], lines) * columns[motor_name]
     plate = _plates(source, col[PLATE_COLUMN], lines, meta.plates)
     data = np.stack(values, axis=1)
     runs = []

@@ -23,7 +23,7 @@ import numpy as np
 
 from codesign.design.changes import with_changes
 from codesign.design.channels import channel_groups
-from codesign.design.spec import JOINT_NAMES, Morphology
+from codesign.design.spec import JOINT_NAMES, Morphology, table_fields
 from codesign.exceptions import SpecError
 from codesign.readout import accuracy as readout
 from codesign.score import metrics
@@ -329,7 +329,7 @@ def evaluation_key(
     fid = resolve_fidelity(fidelity)
     resolved = apply_fidelity(morph, fid)
     design = {
-        f.name: dataclasses.asdict(getattr(resolved, f.name))
+        f.name: table_fields(getattr(resolved, f.name))
         for f in dataclasses.fields(resolved)
         if f.compare and f.name != "name"
     }

@@ -60,6 +60,7 @@ __all__ = [
     "LIGAMENT_REACH",
     "LigamentSpan",
     "SENSOR_LAYOUT",
+    "sensor_layout",
     "CHANNEL_SENSORS",
     "ChannelSensors",
     "NSENSORDATA",
@@ -542,21 +543,24 @@ PROBES: tuple[tuple[str, int], ...] = (
 )
 
 
-def _layout() -> dict[str, tuple[int, int]]:
+def sensor_layout() -> dict[str, tuple[int, int]]:
+    """Sensor rows of every model, in ``sensordata`` order: name -> (start, size); every channel
+    kind's sensors (:data:`CHANNEL_KINDS` and :data:`CHANNEL_SENSORS`, read at each call: a kind
+    registered at run time is laid out like the others), then :data:`PROBES`."""
     rows = [row for kind in CHANNEL_KINDS for row in CHANNEL_SENSORS[kind.name].sensors] + list(PROBES)
     starts = np.cumsum([0] + [n for _, n in rows]).tolist()
     return {name: (start, n) for (name, n), start in zip(rows, starts, strict=False)}
 
 
-#: Sensor rows of every model, in ``sensordata`` order: name -> (start, size).
-SENSOR_LAYOUT: dict[str, tuple[int, int]] = _layout()
+#: :func:`sensor_layout` of the registry at import, and the size of sensordata.
+SENSOR_LAYOUT: dict[str, tuple[int, int]] = sensor_layout()
 NSENSORDATA = sum(n for _, n in SENSOR_LAYOUT.values())
 
 
 def channel_rows(kind: str) -> slice:
     """Where the channels of the kind named ``kind`` lie in sensordata (its last axis)."""
     phys = CHANNEL_SENSORS[kind]
-    start = SENSOR_LAYOUT[phys.sensors[0][0]][0]
+    start = sensor_layout()[phys.sensors[0][0]][0]
     stop = start + sum(n for _, n in phys.sensors)
     first, last, step = phys.pick.indices(stop - start)
     return slice(start + first, start + last, step)
@@ -634,8 +638,9 @@ def build(morph: Morphology) -> BuiltModel:
         else:
             m.pair_solref[m.pair("beak_plate").id] = [-env.contact_stiffness_per_s2, -damping]
         models.append(m)
-    if base_model.nsensordata != NSENSORDATA:
-        raise ModelError(f"internal: sensordata size {base_model.nsensordata} != {NSENSORDATA}")
+    expected = sum(n for _, n in sensor_layout().values())
+    if base_model.nsensordata != expected:
+        raise ModelError(f"internal: sensordata size {base_model.nsensordata} != {expected}")
     return BuiltModel(morph, spec, tuple(models), rope, tuple(rest), tuple(gravity))
 
 

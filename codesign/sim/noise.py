@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from codesign.design.channels import SENSOR_CHANNELS, channel_kind, channel_names, kind_slices
+from codesign.design.channels import CHANNEL_KINDS, channel_kind, channel_names, kind_slices
 from codesign.design.spec import Morphology, Noise
 
 __all__ = [
@@ -210,16 +210,17 @@ def force_sensor(morph: Morphology) -> ForceSensor | None:
         return None
     from scipy import signal  # only where a force is sensed: the CLI's start stays light
 
+    # The beak force's signal-path fields (codesign.design.channels).
+    order: int = nz.kind_values["force_filter_order"]
+    bandwidth_Hz: float = nz.kind_values["force_bandwidth_Hz"]
     rate_Hz = 1.0 / morph.timestep_s
     sos = None
     # A cutoff at or above the physics steps' Nyquist rate removes nothing the simulation can
     # represent (a coarse step, e.g. a log's low f_s): the filter is left out, not refused.
-    if nz.force_filter_order > 0 and nz.force_bandwidth_Hz < rate_Hz / 2:
-        sos = np.asarray(
-            signal.butter(nz.force_filter_order, nz.force_bandwidth_Hz, fs=rate_Hz, output="sos"), dtype=float
-        )
-    lo, hi = nz.force_front_end_range_N
-    steps_per_output = rate_Hz / nz.force_output_rate_Hz
+    if order > 0 and bandwidth_Hz < rate_Hz / 2:
+        sos = np.asarray(signal.butter(order, bandwidth_Hz, fs=rate_Hz, output="sos"), dtype=float)
+    lo, hi = nz.kind_values["force_front_end_range_N"]
+    steps_per_output = rate_Hz / nz.kind_values["force_output_rate_Hz"]
     substeps = morph.acquisition.substeps
     return ForceSensor(np.array([lo, lo]), np.array([hi, hi]), sos, steps_per_output, substeps)
 
@@ -308,19 +309,22 @@ def channel_model(morph: Morphology) -> ChannelModel:
     return ChannelModel(*(arr[:, k].copy() for k in range(5)))
 
 
-#: Noise is drawn for every channel of every kind (17 joint angles, 2 forces), whatever is
-#: recorded. A kind added to the registry adds columns to the draws, so it changes the other
-#: channels' noise; append it last and give it its own stream to keep theirs.
-_N_DRAWN = len(channel_names(SENSOR_CHANNELS))
+# Noise is drawn for every channel of every kind (17 joint angles, 2 forces), whatever is
+# recorded. A kind added to the registry adds columns to the draws, so it changes the other
+# channels' noise; append it last and give it its own stream to keep theirs.
+def _n_drawn() -> int:
+    """How many channels the noise is drawn for: every kind's (:data:`CHANNEL_KINDS`)."""
+    return len(channel_names([k.name for k in CHANNEL_KINDS]))
 
 
 def _all_channel_index(morph: Morphology) -> list[int] | slice:
-    """Index of each recorded channel among all :data:`_N_DRAWN` (17 joints, 2 forces): draws
+    """Index of each recorded channel among all :func:`_n_drawn` (17 joints, 2 forces): draws
     are made for all of them, so that recording fewer channels does not change the others'
     noise. All recorded: ``slice(None)``, which selects them as a view (no copy)."""
-    every = kind_slices(SENSOR_CHANNELS)
-    idx = [i for name in morph.sensors.channels for i in range(_N_DRAWN)[every[name]]]
-    return slice(None) if idx == list(range(_N_DRAWN)) else idx
+    every = kind_slices([k.name for k in CHANNEL_KINDS])
+    n_drawn = _n_drawn()
+    idx = [i for name in morph.sensors.channels for i in range(n_drawn)[every[name]]]
+    return slice(None) if idx == list(range(n_drawn)) else idx
 
 
 def sense(
@@ -344,16 +348,15 @@ def sense(
     out = np.array(raw, dtype=float, copy=True)
     dt = 1.0 / morph.sensors.sampling_rate_Hz
     drifting = bool(np.any(model.bias_drift_per_sqrt_s > 0))
+    n_drawn = _n_drawn()
     for b, (c, n) in enumerate(zip(classes, states, strict=True)):
         for p in range(n_period):
-            z = _rng(nz, _STREAM_SENSOR, c, n, first_period + p).standard_normal((n_sample, _N_DRAWN))[
-                :, pick
-            ]
+            z = _rng(nz, _STREAM_SENSOR, c, n, first_period + p).standard_normal((n_sample, n_drawn))[:, pick]
             z *= model.noise_rms
             out[b, p] += z
         if drifting:
             total = (first_period + n_period) * n_sample
-            walk = np.cumsum(_rng(nz, _STREAM_BIAS, c, n).standard_normal((total, _N_DRAWN))[:, pick], axis=0)
+            walk = np.cumsum(_rng(nz, _STREAM_BIAS, c, n).standard_normal((total, n_drawn))[:, pick], axis=0)
             walk = walk[first_period * n_sample :].reshape(n_period, n_sample, n_ch)
             out[b] += walk * model.bias_drift_per_sqrt_s * np.sqrt(dt)
     # Saturate, then quantize to the nearest level of the channel's step (codes relative to the

@@ -46,7 +46,7 @@ from codesign.design.spec import (
 from codesign.exceptions import ResourceLimitError, SimulationDiverged, SpecError
 from codesign.sim import noise as noise_model
 from codesign.sim.cpus import usable_cpus
-from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build, channel_rows, without_contact
+from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build, channel_rows, sensor_layout, without_contact
 
 __all__ = [
     "DrivenRun",
@@ -260,15 +260,16 @@ def raw_channels(morph: Morphology, sensordata: np.ndarray) -> np.ndarray:
 def _period_peaks(sensordata: np.ndarray, n_period: int) -> np.ndarray:
     """The largest exact vertical beak force [N] of each period over all its physics steps:
     ``sensordata`` (nbatch, n_period x steps per period, nsensordata) -> (nbatch, n_period)."""
-    fz = sensordata[:, :, SENSOR_LAYOUT["contact"][0] + 2]
+    fz = sensordata[:, :, sensor_layout()["contact"][0] + 2]
     peaks: np.ndarray = fz.reshape(fz.shape[0], n_period, -1).max(axis=2).astype(np.float32)
     return peaks
 
 
 def _diagnostics(built: BuiltModel, sensordata: np.ndarray) -> dict[str, np.ndarray]:
-    f, p = SENSOR_LAYOUT["contact_found"][0], SENSOR_LAYOUT["penetration"][0]
-    t, b = SENSOR_LAYOUT["tendon_length"][0], SENSOR_LAYOUT["beak_tip"][0]
-    c0 = SENSOR_LAYOUT["contact"][0]
+    layout = sensor_layout()
+    f, p = layout["contact_found"][0], layout["penetration"][0]
+    t, b = layout["tendon_length"][0], layout["beak_tip"][0]
+    c0 = layout["contact"][0]
     return {
         "contact": sensordata[..., f].astype(np.int8),
         "force_vertical_N": sensordata[..., c0 + 2].astype(np.float32),  # exact, before any sensor

@@ -201,7 +201,9 @@ def test_calibrate_recovers_known_noise_levels(noisy, tmp_path) -> None:
 
     text = fragment_toml(cal, str(out))
     merged = morphology_from_dict({"noise": tomllib.loads(text)["noise"]}, "fragment")
-    assert merged.noise.joint_noise_rms_deg == pytest.approx(TRUTH["joint_noise_rms_deg"], rel=0.05)
+    assert merged.noise.kind_values["joint_noise_rms_deg"] == pytest.approx(
+        TRUTH["joint_noise_rms_deg"], rel=0.05
+    )
     assert "# plate_height_rms_m: not determined" in text
 
 
@@ -219,7 +221,7 @@ def test_the_shipped_example_is_small_and_reads(tmp_path) -> None:
     log = read_logs([EXAMPLE])
     rec = to_recording(log, 700.0).recording
     assert rec.data.shape == (3, 3, 3, 700, 19) and log.plates == ("plate0", "plate1", "plate2")
-    assert load_morphology(EXAMPLE / "design.toml").noise.joint_noise_rms_deg == 0.15
+    assert load_morphology(EXAMPLE / "design.toml").noise.kind_values["joint_noise_rms_deg"] == 0.15
 
 
 def test_simulate_export_csv(tmp_path, capsys) -> None:

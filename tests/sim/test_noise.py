@@ -45,8 +45,9 @@ def test_noise_off_reproduces_the_idealized_acquisition_bit_for_bit() -> None:
 def test_noise_is_on_by_default_with_the_robots_sensors() -> None:
     m = morphology_from_dict({})
     assert m.noise.enabled
-    assert m.noise.joint_resolution_deg == pytest.approx(360 / 4096)
-    assert m.noise.force_noise_rms_N == (0.04, 0.06) and m.noise.force_range_N == (-40.0, 40.0)
+    values = m.noise.kind_values
+    assert values["joint_resolution_deg"] == pytest.approx(360 / 4096)
+    assert values["force_noise_rms_N"] == (0.04, 0.06) and values["force_range_N"] == (-40.0, 40.0)
     rec = acquire(_morph())
     # Joint angles sit on the AS5600's 0.088 deg grid, forces on the 0.01 N grid, within +-40 N.
     codes = np.degrees(rec.data[..., :17]) / (360 / 4096)
@@ -224,10 +225,11 @@ def _recorded_peaks(sensor: noise.ForceSensor | None, width: int, substeps: int 
 
 
 def test_force_sensor_defaults_are_the_mms101_s_with_a_stated_filter() -> None:
-    nz = morphology_from_dict({}).noise
-    assert nz.force_output_rate_Hz == 1280.0  # a new word every 781 us
-    assert (nz.force_bandwidth_Hz, nz.force_filter_order) == (335.0, 2)  # sinc3 at 1280 Hz: 0.262 x 1280
-    assert nz.force_front_end_range_N == (-200.0, 200.0)  # the capacity; the rating is force_range_N
+    nz = morphology_from_dict({}).noise.kind_values
+    assert nz["force_output_rate_Hz"] == 1280.0  # a new word every 781 us
+    # sinc3 at 1280 Hz: 0.262 x 1280
+    assert (nz["force_bandwidth_Hz"], nz["force_filter_order"]) == (335.0, 2)
+    assert nz["force_front_end_range_N"] == (-200.0, 200.0)  # the capacity; the rating is force_range_N
     sensor = noise.force_sensor(morphology_from_dict({}))
     assert sensor is not None and sensor.steps_per_output == pytest.approx(2800 / 1280)  # 4 substeps
     assert sensor.sos is not None and sensor.sos.shape == (1, 6)  # order 2: one section
