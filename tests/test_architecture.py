@@ -7,11 +7,14 @@ Static checks on the source (``ast``), so they fail on the line that breaks a ru
 - no import cycles between modules (imports inside ``if TYPE_CHECKING:`` are types only);
 - no attribute of a private name on another object (``study._storage``, ``trial._trial_id``)
   outside the one Optuna adapter, :mod:`codesign.search.adapter`.
+- a module's ``__all__`` lists exactly the names other codesign modules import from it (its
+  own package's ``__init__`` re-exporting one counts), plus the few of :data:`USER_API`.
 """
 
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -176,12 +179,7 @@ def _package_api(unit: str) -> set[str] | None:
     init = PACKAGE / unit / "__init__.py"
     if not init.exists() or unit == "app":  # the top: nothing below uses it
         return None
-    for node in ast.parse(init.read_text()).body:
-        if isinstance(node, ast.Assign) and any(
-            isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets
-        ):
-            return set(ast.literal_eval(node.value))
-    return set()
+    return set(_module_all(ast.parse(init.read_text())) or ())
 
 
 def _is_module(dotted: str) -> bool:
@@ -266,6 +264,93 @@ def test_every_api_name_is_a_name_of_the_package() -> None:
             assert not isinstance(getattr(package, name), __future__._Feature), (
                 f"codesign/{unit}/__init__.py lists the __future__ feature {name} in __all__"
             )
+
+
+def _dotted(rel: str) -> str:
+    """``sim/model.py`` -> ``codesign.sim.model``; ``sim/__init__.py`` -> ``codesign.sim``."""
+    return ".".join(["codesign", *rel.removesuffix(".py").removesuffix("/__init__").split("/")])
+
+
+def _module_all(tree: ast.Module) -> list[str] | None:
+    """The names of a module's ``__all__`` (``__all__ = [...]`` or ``__all__: list[str] = []``)."""
+    for node in tree.body:
+        target = node.targets[0] if isinstance(node, ast.Assign) else getattr(node, "target", None)
+        if isinstance(target, ast.Name) and target.id == "__all__" and node.value is not None:
+            return list(ast.literal_eval(node.value))
+    return None
+
+
+@functools.cache
+def _imported_from_each_module() -> dict[str, set[str]]:
+    """Module -> the names other codesign modules (the facade included) import from it: ``from m
+    import n``, or ``m.n`` on a module imported whole (``from codesign.readout import accuracy``)."""
+    trees = {_dotted(rel): tree for rel, _, tree in MODULES}
+    trees["codesign"] = ast.parse((PACKAGE / "__init__.py").read_text())
+    used: dict[str, set[str]] = {}
+    for importer, tree in trees.items():
+        whole: dict[str, str] = {}  # local name -> the codesign module it is bound to
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("codesign"):
+                for a in node.names:
+                    if f"{node.module}.{a.name}" in trees:
+                        whole[a.asname or a.name] = f"{node.module}.{a.name}"
+                    elif node.module != importer:
+                        used.setdefault(node.module, set()).add(a.name)
+            elif isinstance(node, ast.Import):
+                whole.update({a.asname: a.name for a in node.names if a.asname and a.name in trees})
+        for node in ast.walk(tree):
+            if (
+                isinstance(node, ast.Attribute)
+                and isinstance(node.value, ast.Name)
+                and node.value.id in whole
+            ):
+                if whole[node.value.id] != importer:
+                    used.setdefault(whole[node.value.id], set()).add(node.attr)
+    return used
+
+
+#: Names a module's ``__all__`` lists although no other codesign module imports them: what the
+#: shipped notebooks and the docs' scripts named beside them import (checked to still do so).
+USER_API = {
+    ("codesign.app.study_plots", "ANALYSIS_HEATMAPS"): "notebooks/heatmaps.ipynb",
+    ("codesign.app.study_plots", "HEATMAP_VALUES"): "notebooks/heatmaps.ipynb",
+    ("codesign.app.study_plots", "draw_heatmap"): "notebooks/heatmaps.ipynb",
+    ("codesign.app.study_plots", "draw_pareto"): "notebooks/pareto_front.ipynb",
+    ("codesign.app.study_plots", "draw_capacity_scatter"): "notebooks/pareto_front.ipynb",
+    ("codesign.app.convergence_bench", "REFERENCE"): "docs/convergence_foam/render.py",
+    ("codesign.app.convergence_bench", "setting_label"): "docs/convergence_foam/render.py",
+    ("codesign.app.convergence_bench", "summarize"): "docs/convergence_foam/render.py",
+    ("codesign.app.convergence_bench", "convergence_study"): "docs/convergence_foam/run.py",
+    ("codesign.app.convergence_bench", "uniform_base"): "docs/convergence_foam/throughput.py",
+    ("codesign.app.hardware.commissioning", "draw_true_body"): "docs/identify/diagnosis/start_posture.py",
+    ("codesign.app.report.investigation", "FORCE_RATING_N"): "docs/noise_grid/grid_stats.py",
+}
+
+
+@pytest.mark.parametrize("rel", [m[0] for m in MODULES if not m[0].endswith("__init__.py")])
+def test_a_module_all_lists_what_other_modules_import(rel: str) -> None:
+    # A module's __all__ is what the other modules may use: a name only its own module (and the
+    # tests) use is its internals and stays out; a name another module imports is in it. The
+    # package __init__ re-exporting a name is a use; USER_API lists the few names kept for users.
+    _, path, tree = next(m for m in MODULES if m[0] == rel)
+    module = _dotted(rel)
+    listed = _module_all(tree)
+    assert listed is not None, f"{path}: no __all__; list the names other modules import (or none: [])"
+    used = _imported_from_each_module().get(module, set())
+    for name in listed:
+        assert name in used or (module, name) in USER_API, (
+            f"{path}: __all__ lists {name}, which no other codesign module imports; drop it from __all__"
+        )
+    for name in sorted(used - set(listed)):
+        raise AssertionError(f"{path}: another codesign module imports {name}, which __all__ does not list")
+
+
+def test_every_user_api_name_is_still_listed_and_used() -> None:
+    for (module, name), user in USER_API.items():
+        rel = module.removeprefix("codesign.").replace(".", "/") + ".py"
+        listed = _module_all(next(tree for r, _, tree in MODULES if r == rel)) or []
+        assert name in listed, f"USER_API: {module} no longer lists {name} in __all__; drop the entry"
+        assert name in (PACKAGE.parent / user).read_text(), f"USER_API: {user} no longer uses {module}.{name}"
 
 
 #: The most lines of code (not blank, not a comment, after the docstring) a function may have

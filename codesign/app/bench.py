@@ -35,11 +35,6 @@ __all__ = [
     "readout_strength",
     "designs_per_hour",
     "designs_per_hour_tables",
-    "STRENGTH_BODIES",
-    "STRENGTH_C",
-    "DESIGNS_STUDY",
-    "DESIGNS_BODIES",
-    "SCORE_CHECK_KEYS",
 ]
 
 #: Bodies of the readout-strength sweep (S [Nm/rad], D [Nms/rad]): flex, proper, rigid and

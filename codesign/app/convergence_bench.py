@@ -40,10 +40,7 @@ from codesign.score.fidelity import resolve_fidelity
 __all__ = [
     "BODIES",
     "CONVERGENCE_SCORES",
-    "RAW_SETTINGS",
     "REFERENCE",
-    "SETTINGS",
-    "Setting",
     "convergence_bench",
     "run_label",
     "convergence_study",

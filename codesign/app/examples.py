@@ -19,7 +19,7 @@ from pathlib import Path, PurePosixPath
 
 from codesign.exceptions import SpecError
 
-__all__ = ["EXAMPLE_FOLDERS", "example_sources", "example_files", "copy_examples"]
+__all__ = ["EXAMPLE_FOLDERS", "copy_examples"]
 
 #: The shipped folders, by the name they have in the repository and in the copy.
 EXAMPLE_FOLDERS = ("morphologies", "studies")

@@ -17,7 +17,7 @@ from codesign.score.evaluate import Evaluation
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["plot_capacity", "write_evaluation_plots", "log_tick_values", "log_ticks"]
+__all__ = ["plot_capacity", "write_evaluation_plots", "log_ticks", "pyplot", "save_figure"]
 
 
 def pyplot() -> Any:

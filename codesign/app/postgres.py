@@ -22,7 +22,7 @@ from pathlib import Path
 
 from codesign.exceptions import SpecError
 
-__all__ = ["postgres_bin", "temporary_postgres"]
+__all__ = ["temporary_postgres"]
 
 _TOOLS = ("initdb", "pg_ctl", "createdb")
 

@@ -30,7 +30,7 @@ from tqdm import tqdm
 
 from codesign.search.optimize import TrialProgress
 
-__all__ = ["Progress", "SearchProgress", "enabled", "is_terminal"]
+__all__ = ["Progress", "SearchProgress"]
 
 
 def enabled() -> bool:

@@ -25,7 +25,7 @@ from codesign.readout import (
     reference_accuracy_curve_counted,
 )
 
-__all__ = ["BENCHMARK_SETTINGS", "EXACT_MAX_ITER", "EXACT_TOL", "benchmark_readout", "synthetic_recordings"]
+__all__: list[str] = []
 
 # The channels of a recording of every kind: the joint angles first, then the beak force's.
 N_JOINT = len(channel_kind("joint_angles").channels)

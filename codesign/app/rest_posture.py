@@ -21,7 +21,7 @@ import numpy as np
 
 from codesign.design.spec import JOINT_NAMES
 
-__all__ = ["Case", "CASES", "RestTable", "command_line", "rest_table", "markdown"]
+__all__ = ["command_line", "rest_table", "markdown"]
 
 #: The masses the model had before issue 24 (undocumented estimates).
 LIGHT_MASSES = {"geometry.link_mass_kg": 0.01, "geometry.head_mass_kg": 0.03}

@@ -34,10 +34,7 @@ from codesign.store.record import OBJECTIVE, TrialRecord
 __all__ = [
     "check_pruning_choices",
     "search_benchmarks",
-    "sample_efficiency",
-    "parallel_efficiency",
     "pruning_efficiency",
-    "cpu_seconds",
     "worker_scaling",
     "worker_scaling_table",
 ]

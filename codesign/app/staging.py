@@ -22,16 +22,7 @@ from pathlib import Path
 
 from codesign.exceptions import SpecError
 
-__all__ = [
-    "PREFIX",
-    "check_output_file",
-    "check_output_folder",
-    "staged",
-    "staged_text",
-    "stale_staging",
-    "clean_stale_staging",
-    "final_path",
-]
+__all__ = ["check_output_file", "check_output_folder", "staged", "staged_text", "final_path"]
 
 #: The name every staging folder starts with.
 PREFIX = ".codesign-staging-"

@@ -27,7 +27,7 @@ import numpy as np
 from codesign.app.report.strikes import FORCE_RATING_N
 from codesign.serialize import json_ready, json_text
 
-__all__ = ["design_strikes", "grid_levels", "run", "strikes_json", "summary"]
+__all__ = ["run", "strikes_json"]
 
 
 def grid_levels(low: float, high: float, levels: int) -> list[float]:

@@ -35,14 +35,11 @@ from codesign.search.relation import CapacityScatter, capacity_scatter
 from codesign.search.study import Study
 
 __all__ = [
-    "HEATMAP_LABELS",
     "HEATMAP_VALUES",
     "ANALYSIS_HEATMAPS",
     "draw_heatmap",
-    "draw_history",
     "draw_pareto",
     "draw_capacity_scatter",
-    "draw_importances",
     "write_study_plots",
 ]
 

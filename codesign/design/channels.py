@@ -39,7 +39,6 @@ __all__ = [
     "LOG_UNITS",
     "N_JOINTS",
     "SENSOR_CHANNELS",
-    "SensorRow",
     "channel_groups",
     "channel_kind",
     "channel_names",

@@ -16,7 +16,15 @@ from typing import Any
 from codesign.design.spec import read_text
 from codesign.exceptions import SpecError
 
-__all__ = ["Sourced", "STATUSES", "read_data_toml", "read_data_text", "sourced", "data_path"]
+__all__ = [
+    "Sourced",
+    "read_data_toml",
+    "read_data_text",
+    "sourced",
+    "data_path",
+    "read_csv_rows",
+    "read_user_file",
+]
 
 #: How far a value can be trusted (see the header of ``data/materials.toml``).
 STATUSES = (

@@ -29,7 +29,7 @@ from codesign.parts.kind import (
 if TYPE_CHECKING:
     from codesign.parts.mapping import Build
 
-__all__ = ["BrakeKind", "BrakeSetting", "DEFAULT_BRAKE", "brake_settings"]
+__all__ = ["BrakeKind", "BrakeSetting", "DEFAULT_BRAKE"]
 
 #: The brake of every joint unless an option names another (data/brakes.toml): the robot's.
 DEFAULT_BRAKE = "mk08"

@@ -12,7 +12,7 @@ from functools import cache
 from codesign.exceptions import SpecError
 from codesign.parts._data import Sourced, data_path, read_data_toml, sourced
 
-__all__ = ["FixedPart", "load_fixed_parts", "load_structure", "PLACES"]
+__all__ = ["load_fixed_parts", "load_structure"]
 
 #: Where a fixed part sits: on every joint's vertebra, on the head, or on the beak (part of the
 #: head, carried by the model's beak geoms, :mod:`codesign.sim.model`, not by

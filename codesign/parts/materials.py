@@ -26,16 +26,7 @@ import numpy as np
 from codesign.exceptions import SpecError
 from codesign.parts._data import Sourced, data_path, read_data_toml, sourced
 
-__all__ = [
-    "Material",
-    "load_materials",
-    "CASTING_KEYS",
-    "fit_source_biases",
-    "neo_hookean_modulus_from_100_Pa",
-    "tan_delta",
-    "sample_moduli_Pa",
-    "sample_tan_delta",
-]
+__all__ = ["Material", "load_materials", "tan_delta", "sample_moduli_Pa", "sample_tan_delta"]
 
 _FILE = "materials.toml"
 _DATASHEET_KEYS = (

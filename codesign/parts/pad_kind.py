@@ -41,20 +41,7 @@ from codesign.parts.pads import (
 if TYPE_CHECKING:
     from codesign.parts.mapping import Build
 
-__all__ = [
-    "PadKind",
-    "PadPart",
-    "MOULD_POLICIES",
-    "SILICONE_DENSITY_KG_PER_M3_PER_SG",
-    "mould_label",
-    "grid_labels",
-    "parse_mould_label",
-    "mould_labels",
-    "check_pads",
-    "casting_plan",
-    "strain_table",
-    "pad_bill_of_materials",
-]
+__all__ = ["PadKind", "PadPart", "mould_label", "parse_mould_label", "mould_labels"]
 
 SILICONE_DENSITY_KG_PER_M3_PER_SG = 1000.0
 

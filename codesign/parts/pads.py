@@ -28,18 +28,11 @@ import numpy as np
 from codesign.parts._data import Sourced, data_path, read_data_toml, sourced
 
 __all__ = [
-    "FIT_TOL",
-    "PadCatalog",
     "PadGeometry",
     "load_pad_catalog",
-    "shape_factor",
-    "compression_modulus_Pa",
-    "pad_pair_stiffness_Nm_per_rad",
-    "pad_tilt_stiffness_Nm_per_rad",
     "joint_pad_stiffness_Nm_per_rad",
     "hysteretic_damping_Nms_per_rad",
     "pad_strain",
-    "candidate_geometries",
     "fits_joint",
     "mould_grid",
 ]

@@ -41,13 +41,7 @@ from codesign.sim.model import ligament_spans
 if TYPE_CHECKING:
     from codesign.parts.mapping import Build
 
-__all__ = [
-    "SpringKind",
-    "SpringPart",
-    "MAX_PARALLEL_SPRINGS",
-    "ligament_pretension_N",
-    "spring_bill_of_materials",
-]
+__all__ = ["SpringKind", "SpringPart", "ligament_pretension_N"]
 
 
 class SpringPart(NamedTuple):

@@ -35,20 +35,11 @@ from codesign.parts._data import (
 
 __all__ = [
     "Spring",
-    "WireProperties",
     "load_wire",
     "load_springs",
-    "spring_rate_N_per_m",
-    "wahl_factor",
-    "shear_stress_Pa",
-    "music_wire_tensile_strength_Pa",
-    "stress_limited_load_N",
     "ligament_length_m",
     "ligament_joint_stiffness_Nm_per_rad",
-    "CustomLimits",
     "load_custom_limits",
-    "initial_tension_range_N",
-    "spring_mass_kg",
     "design_custom_spring",
 ]
 

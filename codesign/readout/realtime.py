@@ -54,18 +54,7 @@ from codesign.readout.settings import (
 )
 from codesign.readout.solver import check_recordings, fit_node_sets
 
-__all__ = [
-    "RealtimeReadout",
-    "StreamInference",
-    "SwitchingResult",
-    "WindowAccuracy",
-    "accuracy_vs_window",
-    "plate_switching",
-    "realtime_accuracy_curve",
-    "switching_labels",
-    "window_nodes",
-    "window_offsets",
-]
+__all__ = ["RealtimeReadout", "accuracy_vs_window", "plate_switching"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

@@ -26,7 +26,6 @@ __all__ = [
     "DEFAULT_INTERVAL_SAMPLES",
     "DEFAULT_N_COMBINATIONS",
     "DEFAULT_READOUT_SETTINGS",
-    "INTERVAL_SAMPLES_WORDS",
     "IntervalSamples",
     "ReadoutSettings",
     "check_delta_t",

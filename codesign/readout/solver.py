@@ -72,23 +72,7 @@ from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.utils.validation import check_is_fitted
 
-__all__ = [
-    "CURVE_DTYPE",
-    "DEFAULT_C",
-    "DEFAULT_MAX_ITER",
-    "DEFAULT_TOL",
-    "NodeSetFit",
-    "SoftmaxReadout",
-    "check_recordings",
-    "check_settings",
-    "fit_node_sets",
-    "kernel_basis",
-    "orthogonal_basis",
-    "softmax",
-    "solve_whitened",
-    "standardization",
-    "true_class_scores",
-]
+__all__ = ["DEFAULT_C", "DEFAULT_MAX_ITER", "DEFAULT_TOL", "check_recordings", "fit_node_sets"]
 
 DEFAULT_C = 1.0  # inverse L2 strength, scikit-learn's convention and default
 DEFAULT_TOL = 1e-4  # L-BFGS gtol in the preconditioned variables (as good as sklearn's 1e-4)

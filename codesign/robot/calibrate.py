@@ -38,14 +38,7 @@ from codesign.design.spec import Morphology, deep_merge, morphology_from_dict
 from codesign.robot.logs import RobotLog, Run, motor_fit
 from codesign.serialize import toml_value
 
-__all__ = [
-    "Calibration",
-    "Estimate",
-    "calibrate",
-    "checked_fragment_toml",
-    "fragment_toml",
-    "white_noise_rms",
-]
+__all__ = ["calibrate", "checked_fragment_toml", "fragment_toml"]
 
 FloatArray = NDArray[np.float64]
 

@@ -22,7 +22,7 @@ from codesign.serialize import dump_toml, toml_value
 from codesign.sim import noise as noise_model
 from codesign.sim.simulate import Recording
 
-__all__ = ["DESIGN_FILE", "LOG_DIGITS", "export_recording", "log_ranges", "motor_command_rad"]
+__all__ = ["export_recording"]
 
 #: The design the logs were simulated from, beside them.
 DESIGN_FILE = "design.toml"

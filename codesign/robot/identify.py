@@ -58,13 +58,8 @@ from codesign.robot.logs import RobotLog, read_logs
 from codesign.serialize import dump_toml
 
 __all__ = [
-    "Estimate",
-    "FitError",
     "Identification",
     "KINDS",
-    "LoggedRun",
-    "Parameter",
-    "MIN_ROWS",
     "ACF_LAGS",
     "identify",
     "measured_toml",

@@ -47,21 +47,15 @@ from codesign.exceptions import SpecError
 from codesign.sim.simulate import Recording
 
 __all__ = [
-    "FORCE_COLUMNS",
-    "LogMeta",
     "LoggedRecording",
-    "MOTOR_COLUMNS",
     "PLATE_COLUMN",
     "RobotLog",
     "Run",
     "SIDECAR",
     "TIME_COLUMN",
-    "joint_column",
     "log_design",
     "motor_fit",
-    "motor_period_s",
     "read_logs",
-    "sidecar_fields",
     "to_recording",
 ]
 

@@ -27,7 +27,6 @@ from codesign.score import ipc
 from codesign.sim import simulate
 
 __all__ = [
-    "IPCResult",
     "IPCSettings",
     "check_ipc_settings",
     "hold_samples_of",
@@ -35,7 +34,6 @@ __all__ = [
     "ipc_settings_from_table",
     "CapacityFigure",
     "capacity_figure_data",
-    "ipc_memory_bytes",
     "ipc_summary",
     "measure_ipc",
 ]

@@ -41,15 +41,7 @@ from codesign.serialize import json_ready
 from codesign.sim.model import BuiltModel, build
 from codesign.sim.simulate import Recording, acquire, acquisition_memory_bytes, check_memory, free_modes
 
-__all__ = [
-    "Evaluation",
-    "SCORE_KEYS",
-    "EVALUATION_VERSION",
-    "evaluate",
-    "evaluate_recording",
-    "evaluation_key",
-    "evaluation_memory_bytes",
-]
+__all__ = ["Evaluation", "SCORE_KEYS", "evaluate", "evaluate_recording", "evaluation_key", "ANALYSES"]
 
 #: The version of what :func:`evaluate` computes from a design and a fidelity: raise it with any
 #: change of the code that changes a stored number (simulation, noise, readout, scores), so that

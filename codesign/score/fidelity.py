@@ -33,12 +33,12 @@ __all__ = [
     "Fidelity",
     "FIDELITIES",
     "ADAPTIVE_WASHOUT_TOLERANCE",
-    "READOUT_FIELDS",
     "apply_fidelity",
     "check_jobs",
     "max_jobs",
     "resolve_fidelity",
     "rung_fidelities",
+    "max_rungs",
 ]
 
 #: The adaptive washout's tolerance that ``codesign bench designs-per-hour`` tries where a

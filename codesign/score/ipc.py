@@ -32,20 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = [
-    "CapacityProfile",
-    "IPC_DEFAULT_SURROGATES",
-    "basis_terms",
-    "capacities",
-    "capacity_profile",
-    "capacity_profiles",
-    "exponent_patterns",
-    "legendre",
-    "product_targets",
-    "profile_bytes",
-    "state_rank",
-    "surrogate_permutations",
-]
+__all__ = ["CapacityProfile", "IPC_DEFAULT_SURROGATES", "capacity_profiles", "profile_bytes"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]

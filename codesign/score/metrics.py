@@ -29,29 +29,17 @@ from codesign.readout import accuracy as readout
 from codesign.readout.accuracy import check_delta_t, information_bits
 
 __all__ = [
-    "FORCE_CHANNELS",
-    "JOINT_CHANNELS",
     "ChannelSilhouette",
-    "JointAccuracy",
     "Scores",
-    "SilhouetteSeries",
     "accuracy_by_joint",
     "chance_level",
     "combine_draws",
-    "effective_rank",
     "esp_by_class",
     "esp_standard_error",
-    "esp_index",
-    "esp_sigma",
     "haptic_memory",
-    "haptic_memory_indices",
-    "information_bits",
-    "learning_performance",
-    "objective",
     "readout_effective_rank",
     "score_curve",
     "silhouette_by_channel",
-    "silhouette_series",
     "spearman",
 ]
 

@@ -22,7 +22,6 @@ from optuna.trial import FrozenTrial, TrialState
 __all__ = [
     "SeededPerTrial",
     "trial_seed",
-    "sequence_index",
     "seeded_grid_sampler",
     "set_trial_user_attr",
     "set_trial_system_attr",

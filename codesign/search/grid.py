@@ -17,7 +17,7 @@ from codesign.exceptions import SpecError
 from codesign.search.optimize import TrialProgress, optimize
 from codesign.search.study import Study
 
-__all__ = ["grid_size", "grid_study", "sweep"]
+__all__ = ["grid_study", "sweep"]
 
 
 def grid_size(study: Study) -> int:

@@ -76,7 +76,6 @@ from codesign.store.record import (
     pruned_at_rung,
 )
 from codesign.store.storage import (
-    RUNS_DIR,
     artifact_store,
     default_url,
     grace_s,
@@ -87,22 +86,15 @@ from codesign.store.storage import (
 )
 
 __all__ = [
-    "default_storage",
     "open_study",
     "run_worker",
-    "retry_later",
     "optimize",
     "best_summary",
     "summary_scores",
-    "SUMMARY_SCORES",
-    "TrialCounts",
-    "trial_counts",
     "TrialProgress",
     "search_space",
     "make_sampler",
-    "make_pruner",
     "suggest",
-    "RUNS_DIR",
 ]
 
 

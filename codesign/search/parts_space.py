@@ -70,14 +70,10 @@ if TYPE_CHECKING:
 __all__ = [
     "SPACES",
     "PART_KINDS",
-    "BRAKE",
-    "REFERENCE_AMPLITUDE_RAD",
     "part_fields",
     "check_part_space",
-    "joint_parts",
     "parts_build",
     "parts_record",
-    "PAD_STRAIN_METRIC",
     "recorded_motion",
     "pad_strain_pct",
 ]

@@ -28,15 +28,7 @@ from scipy import stats
 from codesign.exceptions import SpecError
 from codesign.store.record import TrialRecord
 
-__all__ = [
-    "CAPACITY_MEASURES",
-    "TASK_SCORES",
-    "CapacityRelation",
-    "CapacityScatter",
-    "capacity_relation",
-    "capacity_scatter",
-    "trial_capacities",
-]
+__all__ = ["TASK_SCORES", "CapacityScatter", "capacity_relation", "capacity_scatter", "trial_capacities"]
 
 #: The task scores ranked against the capacity: by their output names, the trial attribute of each.
 TASK_SCORES: dict[str, str] = {

@@ -34,7 +34,7 @@ from optuna.trial import FrozenTrial, TrialState
 from codesign.search.adapter import set_trial_system_attr
 from codesign.store.storage import MAX_RETRIES
 
-__all__ = ["WORKER", "this_process", "tag", "retry_later", "orphans", "retry_orphans"]
+__all__ = ["tag", "retry_later", "retry_orphans"]
 
 #: The system attribute in which a worker names its process on the trial it runs.
 WORKER = "codesign:worker"

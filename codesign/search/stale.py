@@ -32,7 +32,7 @@ from codesign.score.evaluate import evaluation_key
 from codesign.search.study import Study
 from codesign.store.record import EVALUATION_KEY, fail_reason, pruned_at_rung
 
-__all__ = ["StaleReport", "study_evaluation_key", "stale_trials", "warn_stale"]
+__all__ = ["StaleReport", "study_evaluation_key", "warn_stale"]
 
 log = logging.getLogger(__name__)
 

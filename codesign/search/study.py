@@ -74,19 +74,15 @@ from codesign.store import record
 from codesign.store.storage import check_study_name
 
 __all__ = [
-    "ANALYSES",
-    "Constraint",
     "Parameter",
     "PRUNERS",
-    "Pruner",
     "Study",
     "load_study",
-    "OBJECTIVES",
-    "IPC_OBJECTIVES",
     "OBJECTIVE_TERMS",
     "SCORE_NAMES",
     "SAMPLERS",
-    "apply_parameters",
+    "HARDWARE_METRICS",
+    "OBJECTIVE_KEYS",
 ]
 
 #: Constraint metrics the hardware mapping computes (codesign.parts.mapping.buildability): the

@@ -43,13 +43,11 @@ __all__ = [
     "MotorKnots",
     "channel_model",
     "control_sequence",
-    "force_sensor",
     "held_input_sequence",
     "motor_knots",
     "plate_offsets_m",
     "sense",
     "sense_force",
-    "STEP_SENSORS",
     "step_sensors",
 ]
 

@@ -27,7 +27,7 @@ from codesign.sim import noise as noise_model
 from codesign.sim.model import BuiltModel, channel_rows
 from codesign.sim.simulate import MAX_JOINT_SPEED_RAD_S, check_memory, raw_channels
 
-__all__ = ["rest_state", "replay", "replay_memory_bytes"]
+__all__ = ["rest_state", "replay"]
 
 #: What one rollout call's state and sensor buffers may hold [bytes]: the samples per call are
 #: chosen so that nbatch x samples x substeps x (nstate + nsensordata) x 8 B stays below it.

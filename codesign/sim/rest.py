@@ -25,7 +25,7 @@ from codesign.design.spec import JOINT_NAMES, N_JOINTS, Morphology
 from codesign.sim.cpus import usable_cpus
 from codesign.sim.model import build, without_contact
 
-__all__ = ["RestPosture", "rest_posture", "release_position_m"]
+__all__ = ["rest_posture"]
 
 _STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
 

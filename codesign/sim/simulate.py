@@ -49,33 +49,21 @@ from codesign.sim.cpus import usable_cpus
 from codesign.sim.model import SENSOR_LAYOUT, BuiltModel, build, channel_rows, without_contact
 
 __all__ = [
-    "DrivenRun",
     "Recording",
-    "SwitchingRun",
     "acquire",
     "acquire_driven",
     "driven_memory_bytes",
-    "driven_periods",
     "acquire_switching",
     "acquisition_memory_bytes",
     "check_memory",
-    "memory_limit_bytes",
-    "MEMORY_LIMIT_ENV",
     "control_signal",
     "initial_states",
     "simulate_reference",
-    "quantize",
     "raw_channels",
     "summarize",
     "MAX_JOINT_SPEED_RAD_S",
-    "SENSOR_SIZE",
-    "STATE_SIZE",
     "STRIKE_GAP_S",
-    "state_size",
-    "MUJOCO_LOGGER",
-    "route_mujoco_warnings",
-    "MIN_ADAPTIVE_WASHOUT",
-    "washout_converged",
+    "free_modes",
 ]
 
 #: A joint faster than this [rad/s] is a runaway simulation, not a neck.

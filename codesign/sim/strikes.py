@@ -16,7 +16,7 @@ import numpy as np
 
 from codesign.sim.simulate import STRIKE_GAP_S, Recording
 
-__all__ = ["STRIKE_GAP_S", "Strikes", "strikes"]
+__all__ = ["strikes"]
 
 
 class Strikes(NamedTuple):

@@ -26,7 +26,6 @@ from codesign.score import SCORE_KEYS, SCORES, is_score_key, stored_keys
 
 __all__ = [
     "TrialRecord",
-    "EVALUATION_KEYS",
     "LP",
     "HM",
     "OBJECTIVE",
@@ -39,13 +38,9 @@ __all__ = [
     "HM_PRECONTACT",
     "CONTACT_FRACTION",
     "PEAK_FORCE",
-    "FAIL_REASON",
     "PER_JOINT",
     "REALTIME",
     "MODES",
-    "IPC",
-    "IPC_TOTAL",
-    "MEMORY_CAPACITY",
     "HARDWARE_KEYS",
     "HARDWARE_PAD_STRAIN",
     "PAD_STRAIN",
@@ -53,10 +48,7 @@ __all__ = [
     "SECONDS_SIMULATION",
     "WASHOUT_PERIODS",
     "EVALUATION_KEY",
-    "REUSED_TRIAL",
     "fail_reason",
-    "RUNG_SCORES",
-    "PRUNED_AT_RUNG",
     "pruned_at_rung",
 ]
 

@@ -16,7 +16,6 @@ from codesign.exceptions import SpecError
 from codesign.readout import DEFAULT_READOUT_SETTINGS, ReadoutSettings
 from codesign.readout.accuracy import (
     AccuracyCurve,
-    SoftmaxReadout,
     accuracy_curve,
     held_out_combinations,
     multiplex_features,
@@ -24,7 +23,7 @@ from codesign.readout.accuracy import (
     reference_accuracy_curve,
     samples_per_interval,
 )
-from codesign.readout.solver import true_class_scores
+from codesign.readout.solver import SoftmaxReadout, true_class_scores
 
 
 def _blobs(n: int, d: int, n_class: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

@@ -44,10 +44,7 @@ from codesign.robot.protocol import (
 )
 from codesign.serialize import dump_toml
 
-__all__ = [
-    "joint_rows", "bill_of_materials", "parts_list", "mass_table", "csv_columns", "dump_toml",
-    "write_build_sheet", "FILES",
-]  # fmt: skip
+__all__ = ["map_and_write"]
 
 #: What the sheet's bands come from: the samples, or their bands drawn in bounded memory.
 Bands = MonteCarlo | MonteCarloBands

@@ -29,15 +29,7 @@ from codesign.robot.identify import Identification, identify, measured_toml, rea
 from codesign.robot.protocol import COMMISSIONING, ProtocolStep, simulate_protocol
 from codesign.serialize import dump_toml, json_text
 
-__all__ = [
-    "Validation",
-    "draw_true_body",
-    "validate_identification",
-    "write_validation",
-    "COMPARED_SCORES",
-    "TOLERANCE",
-    "VALIDATION_FILES",
-]
+__all__ = ["draw_true_body", "validate_identification", "write_validation", "COMPARED_SCORES"]
 
 #: The goal on each determined joint's stiffness and damping: 10 %.
 TOLERANCE = 0.10

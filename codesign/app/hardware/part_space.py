@@ -46,16 +46,7 @@ import numpy as np
 
 from codesign.serialize import json_ready
 
-__all__ = [
-    "compare",
-    "summary",
-    "merge",
-    "brake_mass_sensitivity",
-    "part_space_pads",
-    "main",
-    "STUDIES",
-    "SIDES",
-]
+__all__: list[str] = []
 
 #: The searches: (a) S-D, (a'') S-D constrained to buildable designs, (b) part space.
 STUDIES = {

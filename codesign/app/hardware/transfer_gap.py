@@ -24,17 +24,7 @@ from codesign.score.registry import score
 from codesign.search.study import OBJECTIVE_KEYS
 from codesign.serialize import json_ready
 
-__all__ = [
-    "TransferGap",
-    "GapPlotData",
-    "transfer_gap",
-    "gap_plot_data",
-    "SCORES",
-    "PLOTTED",
-    "objective_scores",
-    "transfer_gap_memory_bytes",
-    "check_transfer_gap_memory",
-]
+__all__ = ["GapPlotData", "transfer_gap", "objective_scores", "map_and_measure"]
 
 #: The scores compared, by their names in the output, and the evaluation attribute of each: LP,
 #: HM, LP x HM (``lp_x_hm``), its information companion (``info_lp_x_hm``), all dimensionless in

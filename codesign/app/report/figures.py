@@ -14,7 +14,7 @@ import numpy as np
 from codesign.app.plotting import log_ticks, pyplot
 from codesign.app.report.claims import Claim
 
-__all__ = ["FIGURES", "draw"]
+__all__ = ["draw"]
 
 
 def _map(

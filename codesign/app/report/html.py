@@ -34,7 +34,7 @@ from codesign.app.report.results import SETTING_FOLDERS, SETTING_TITLES, SETTING
 from codesign.app.staging import staged
 from codesign.store.storage import redact_url
 
-__all__ = ["claim_entries", "describe_setting", "write_report", "stale_trials"]
+__all__ = ["claim_entries", "write_report"]
 
 _CSS = """
 body { font-family: system-ui, sans-serif; max-width: 1400px; margin: 2em auto; color: #222; }

@@ -53,7 +53,7 @@ from codesign.store.record import (
     WASHOUT_PERIODS,
 )
 
-__all__ = ["FORCE_RATING_N", "SATURATED", "findings"]
+__all__ = ["FORCE_RATING_N", "findings"]
 
 #: LP x HM at or above which a design counts as saturated (no room left to rank designs).
 SATURATED = 0.999

@@ -26,7 +26,6 @@ from codesign.store.record import TrialRecord, fail_reason
 from codesign.store.storage import artifact_store, default_url, read_storage
 
 __all__ = [
-    "OTHER_SETTING",
     "PAPER_SETTING",
     "REALISTIC",
     "ROLES",
@@ -36,7 +35,6 @@ __all__ = [
     "SETTING_TITLES",
     "StudyResults",
     "load_study_results",
-    "role_of",
     "setting_of",
 ]
 

@@ -22,8 +22,6 @@ __all__ = [
     "FORCE_CAPACITY_N",
     "FORCE_RATING_N",
     "PEAK_FORCE_RESOLUTION",
-    "Strikes",
-    "first_strikes",
     "peak_vertical_force_N",
     "row_period_s",
     "row_strikes",
