@@ -55,6 +55,9 @@ plugins:
             members_order: source
             docstring_style: google
             heading_level: 2
+            # The docstrings' Sphinx roles (:func:`x`) as cross-references (run from the repository root)
+            extensions:
+              - docs/sphinx_roles.py:SphinxRoles
 
 nav:
   - Home: index.md

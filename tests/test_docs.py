@@ -5,6 +5,7 @@
 - every relative link of README.md and of docs/**/*.md points to a file that exists, and a link
   of a docs page stays inside docs/ (MkDocs serves nothing else);
 - every page of docs/ is in mkdocs.yml's nav, and every page the nav names exists.
+- the API pages' Griffe extension (docs/sphinx_roles.py) leaves no Sphinx role (``:func:`x```) as text.
 
 CI also builds the site with ``mkdocs build --strict``, which checks the anchors as well.
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -116,3 +118,36 @@ def test_the_checks_catch_a_planted_broken_link(tmp_path: Path) -> None:
     )
     found = [line.split(": ", 1)[1] for line in broken_links(page, tmp_path / "docs", tmp_path)]
     assert found == ["no_such.md: no such file", "../outside.md: outside docs/"]
+
+
+def _sphinx_roles() -> Any:
+    """docs/sphinx_roles.py as a module (mkdocs.yml loads it by its path, not as a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("sphinx_roles", DOCS / "sphinx_roles.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_api_pages_turn_each_sphinx_role_into_a_cross_reference() -> None:
+    griffe = pytest.importorskip("griffe")  # the docs extra (mkdocstrings' loader)
+    roles = _sphinx_roles()
+    fidelity = griffe.load("codesign.score.fidelity", search_paths=[ROOT])
+    text = ":func:`~codesign.sim.simulate.acquire`, :data:`READOUT_FIELDS` and :class:`numpy.ndarray`"
+    assert roles.crossrefs(text, fidelity) == (
+        '<autoref identifier="codesign.sim.simulate.acquire" optional><code>acquire</code></autoref>, '
+        '<autoref identifier="codesign.score.fidelity.READOUT_FIELDS" optional><code>READOUT_FIELDS</code></autoref>'
+        ' and <autoref identifier="numpy.ndarray" optional><code>numpy.ndarray</code></autoref>'
+    )
+    package = griffe.load(
+        "codesign", search_paths=[ROOT], extensions=griffe.load_extensions(roles.SphinxRoles)
+    )
+    left = [
+        f"{obj.path}: {match[0]}"
+        for obj in roles.objects(package)
+        if obj.docstring is not None
+        for match in roles.ROLE.finditer(obj.docstring.value)
+    ]
+    assert not left, "roles left as text on the API pages: " + ", ".join(left[:5])
