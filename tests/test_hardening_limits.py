@@ -5,7 +5,6 @@ capped at the CPUs."""
 from __future__ import annotations
 
 import os
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -31,6 +30,33 @@ from codesign.sim.simulate import (
 from tests.conftest import ROOT
 
 
+@pytest.fixture
+def mujoco_calls(monkeypatch: pytest.MonkeyPatch) -> list[str]:
+    """What the code under test asks MuJoCo for: a model compiled, its data allocated, a rollout.
+    Each is recorded and refused, so an empty list after a refusal proves that the refusal came
+    before any model was built or simulated (what "at once" means, whatever the machine's load)."""
+    calls: list[str] = []
+
+    def refuse(name: str) -> object:
+        def call(*args: object, **kwargs: object) -> None:
+            calls.append(name)
+            raise AssertionError(f"{name} before the refusal")
+
+        return call
+
+    monkeypatch.setattr(mujoco.MjSpec, "compile", refuse("MjSpec.compile"))
+    monkeypatch.setattr(mujoco, "MjData", refuse("MjData"))
+    monkeypatch.setattr("mujoco.rollout.Rollout", refuse("Rollout"))
+    return calls
+
+
+def test_the_mujoco_guard_sees_a_simulation(mujoco_calls: list[str]) -> None:
+    # The check the refusals below rely on: a simulation that starts is seen at its first step.
+    with pytest.raises(AssertionError, match="MjSpec.compile before the refusal"):
+        acquire(default_morphology(), n_initial_states=1, n_periods=1)
+    assert mujoco_calls == ["MjSpec.compile"]
+
+
 def test_simulate_over_the_memory_limit_is_one_line_and_exit_2(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -46,21 +72,20 @@ def test_simulate_over_the_memory_limit_is_one_line_and_exit_2(
 
 
 def test_100000_periods_are_refused_before_anything_is_allocated(
-    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], mujoco_calls: list[str]
 ) -> None:
     # Issue 16's case: it grew without limit (about 21 GB of output on a 23 GB machine). Since
     # issue 28 the spec's cap of 1000 periods refuses it first; within the caps, the memory.
     monkeypatch.setenv(MEMORY_LIMIT_ENV, str(16 * 10**9))
-    t0 = time.perf_counter()
     tracemalloc.start()
     code = main(["simulate", "--periods", "100000"])
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    assert code == 2 and time.perf_counter() - t0 < 10 and peak < 50 * 10**6
+    assert code == 2 and mujoco_calls == [] and peak < 50 * 10**6
     assert capsys.readouterr().err == (
         "codesign: error: --periods: periods = 100000: expected an integer >= 1 and <= 1000\n"
     )
-    assert main(["simulate", "--periods", "1000", "--initial-states", "1000"]) == 2
+    assert main(["simulate", "--periods", "1000", "--initial-states", "1000"]) == 2 and mujoco_calls == []
     err = capsys.readouterr().err
     assert "needs about 5.02 TB of memory (9000 trajectories x 1000 periods" in err
     assert err.endswith(f"the limit is 16 GB ({MEMORY_LIMIT_ENV})\n")
@@ -208,18 +233,20 @@ def test_cli_numbers_are_finite(argv: list[str], capsys: pytest.CaptureFixture[s
 
 
 def test_a_billion_transfer_gap_samples_are_refused_at_once_and_nothing_written(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    mujoco_calls: list[str],
 ) -> None:
     # The issue's case: it printed nothing, grew to 23.4 GB and was killed by the OOM killer.
     monkeypatch.setenv(MEMORY_LIMIT_ENV, str(16 * 10**9))
     out = tmp_path / "gap"
-    t0 = time.perf_counter()
     tracemalloc.start()
     code = main(["transfer-gap", str(ROOT / "morphologies/paper_best.toml"), "--out", str(out),
                  "--samples", "1000000000"])  # fmt: skip
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    assert code == 2 and time.perf_counter() - t0 < 10 and peak < 50 * 10**6
+    assert code == 2 and mujoco_calls == [] and peak < 50 * 10**6
     assert capsys.readouterr().err == (
         "codesign: error: the transfer gap needs about 1.5 TB of memory (1000000000 Monte Carlo "
         f"samples' scores); the limit is 16 GB ({MEMORY_LIMIT_ENV})\n"
@@ -317,13 +344,12 @@ def test_build_sheet_bands_over_the_memory_limit_are_one_line_and_nothing_writte
     ],
 )  # fmt: skip
 def test_the_options_respect_the_spec_s_caps(
-    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    argv: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], mujoco_calls: list[str]
 ) -> None:
-    t0 = time.perf_counter()
     out = tmp_path / "out"
     extra = ["--out", str(out)] if argv[0] == "simulate" else ["--plots", str(out)]
     assert main([*argv, *extra]) == 2
-    assert time.perf_counter() - t0 < 10
+    assert mujoco_calls == []  # refused before a model was built, not by a simulation failing
     assert capsys.readouterr() == ("", f"codesign: error: {message}\n")
     assert not out.exists()
 
