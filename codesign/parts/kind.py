@@ -119,8 +119,8 @@ def _is_zero(x: Any) -> bool:
 @dataclass(frozen=True)
 class PartChoice:
     """One kind's part at one joint: ``fields`` are its columns of the build sheet's joint row
-    (JSON ready, units in the names: ``pad_diameter_m``, ``brake_torque_Nm``), readable as
-    attributes of :class:`codesign.parts.mapping.JointBuild`; ``contribution`` what it gives the
+    (JSON ready, units in the names: ``pad_diameter_m``, ``brake_torque_Nm``), read by kind from
+    :attr:`codesign.parts.mapping.JointBuild.parts`; ``contribution`` what it gives the
     joint; ``mass_kg`` what it weighs on the joint's vertebra; ``flags`` every limit it misses;
     ``errors_pct`` the per cent misses of its own targets beyond S and D (a ligament's rate),
     counted in the build's worst error; ``part`` the part object itself (a
@@ -234,7 +234,7 @@ Sampler = tuple[int, Callable[[int], Contribution]]
 @runtime_checkable
 class PartKind(Protocol):
     """One kind of part. ``name`` keys it in :attr:`JointBuild.parts`; ``mass_name`` names its
-    column of the mass table (``pads`` gives ``pads_g`` and :attr:`PartMasses.pads_kg`);
+    column of the mass table (``pads`` gives ``pads_g`` and ``PartMasses.kinds_kg["pads"]``);
     ``csv_names`` gives each of its row keys that lacks its unit the CSV column with it;
     ``parameters`` are the part-space study parameters it answers (``"silicone":
     "categorical"``), ``parameter_groups`` which of them give a joint one of its parts (a

@@ -156,10 +156,9 @@ class JointBuild:
     the brakes' equivalent at ``amplitude_rad``), their errors in per cent of the target, the
     motion's equivalent amplitude and peak angle [rad], ``flags`` naming every limit missed, and
     the peak angle of the as-built neck's own motion (``as_built_peak_angle_rad``; NaN until
-    :func:`check_strain_as_built`). The package reads a part's columns explicitly
-    (``j.parts["brake"].fields["brake_torque_Nm"]``); for a reader (the tests, a notebook) they
-    also read as attributes (``j.material``, ``j.brake_torque_Nm``), and a kind's name gives its
-    part object (``j.spring``: the :class:`~codesign.parts.springs.Spring`, None without one)."""
+    :func:`check_strain_as_built`). A part's columns are read by its kind
+    (``j.parts["brake"].fields["brake_torque_Nm"]``), and so is the part object
+    (``j.parts["spring"].part``: the :class:`~codesign.parts.springs.Spring`, None without one)."""
 
     joint: str
     region: str
@@ -174,15 +173,6 @@ class JointBuild:
     parts: Mapping[str, PartChoice]
     flags: tuple[str, ...] = ()
     as_built_peak_angle_rad: float = math.nan
-
-    def __getattr__(self, name: str) -> Any:
-        parts = self.__dict__.get("parts", {})
-        for choice in parts.values():
-            if name in choice.fields:
-                return choice.fields[name]
-        if name in parts:
-            return parts[name].part
-        raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r} (nor has any of its parts)")
 
     @property
     def reachable(self) -> bool:
@@ -567,8 +557,8 @@ def monte_carlo_bands(
 class PartMasses:
     """What the parts of each joint weigh (17,) [kg], cranial first: ``kinds_kg`` each kind's
     parts by its :attr:`PartKind.mass_name` (the brake where set to a torque > 0, the two
-    silicone pads' volume x specific gravity, the springs' wire), readable as attributes
-    (``brake_kg``, ``pads_kg``, ``springs_kg``); the fixed parts of every joint (encoder board,
+    silicone pads' volume x specific gravity, the springs' wire: ``kinds_kg["pads"]``); the
+    fixed parts of every joint (encoder board,
     magnet: ``data/electronics.toml``); ``head_kg`` what the head carries (the beak's force
     sensor). ``structure_kg`` (17,) is the vertebra's own structure and ``head_structure_kg``
     the head's (``data/structure.toml``; the beak's mass is not in it: the model carries the
@@ -582,12 +572,6 @@ class PartMasses:
     structure_kg: np.ndarray
     head_structure_kg: float
     sources: dict[str, str]
-
-    def __getattr__(self, name: str) -> Any:
-        kinds = self.__dict__.get("kinds_kg", {})
-        if name.endswith("_kg") and name[:-3] in kinds:
-            return kinds[name[:-3]]
-        raise AttributeError(f"{type(self).__name__!r} has no attribute {name!r}")
 
     @property
     def columns(self) -> dict[str, np.ndarray]:

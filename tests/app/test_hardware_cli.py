@@ -228,7 +228,7 @@ def test_buildable_study_records_the_hardware_constraint_and_builds_its_best(tmp
     t = ostudy.trials[0]
     checked = check_strain_as_built(map_design(study.morphology(t.params)))
     assert t.user_attrs["hardware_pad_strain_pct"] == pytest.approx(
-        100.0 * max(j.as_built_pad_strain for j in checked.joints)
+        100.0 * max(j.parts["pad"].fields["as_built_pad_strain"] for j in checked.joints)
     )
     feasible = [t for t in ostudy.trials if max(t.user_attrs["constraint_violations"]) <= 0.0]
     if feasible:

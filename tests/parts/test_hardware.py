@@ -15,6 +15,13 @@ from codesign.exceptions import SpecError
 from codesign.parts import brakes, materials, pads, springs
 from codesign.parts.mapping import as_built_dict, given_motion, map_design, monte_carlo
 
+
+def pad_shape(j) -> tuple[float, float, float]:
+    """A joint's pad as its sheet gives it: diameter, thickness and offset [m]."""
+    fields = j.parts["pad"].fields
+    return fields["pad_diameter_m"], fields["pad_thickness_m"], fields["pad_offset_m"]
+
+
 # --------------------------------------------------------------------------- pads
 
 
@@ -203,10 +210,14 @@ def test_the_build_sheets_ligament_geometry_is_the_built_models():
         measured.append((before, after, height))
     build_sheet = map_design(morph, given_motion(morph, 0.1))
     for j, (before, after, height) in zip(build_sheet.joints, measured, strict=True):
-        assert j.ligament
-        assert j.ligament_joint_stiffness == pytest.approx(
+        assert j.parts["spring"].fields["ligament"]
+        assert j.parts["spring"].fields["ligament_joint_stiffness"] == pytest.approx(
             springs.ligament_joint_stiffness_Nm_per_rad(
-                j.predicted_ligament_N_per_m, j.pretension_N, before, after, height
+                j.parts["spring"].fields["predicted_ligament_N_per_m"],
+                j.parts["spring"].fields["pretension_N"],
+                before,
+                after,
+                height,
             ),
             rel=1e-9,
         ), j.joint
@@ -288,21 +299,21 @@ def test_mapping_predictions_follow_the_formulas(fixed_value_build):
     lib = materials.load_materials()
     w = 2 * math.pi / b.morphology.input.period_s
     for j in b.joints:
-        m = lib[j.material]
-        k = pads.joint_pad_stiffness_Nm_per_rad(
-            m.nominal_modulus_Pa, j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m
-        )
+        m = lib[j.parts["pad"].fields["material"]]
+        k = pads.joint_pad_stiffness_Nm_per_rad(m.nominal_modulus_Pa, *pad_shape(j))
         assert j.predicted_stiffness == pytest.approx(k)
         assert j.stiffness_error == pytest.approx(100 * (k - 0.633) / 0.633)
         c_pad = k * materials.tan_delta(m, 1.0) / w
-        assert j.pad_damping == pytest.approx(c_pad)
-        assert j.brake_torque_Nm == pytest.approx((0.0935 - c_pad) * math.pi * w * 0.1 / 4)
+        assert j.parts["pad"].fields["pad_damping"] == pytest.approx(c_pad)
+        assert j.parts["brake"].fields["brake_torque_Nm"] == pytest.approx(
+            (0.0935 - c_pad) * math.pi * w * 0.1 / 4
+        )
         assert j.predicted_damping == pytest.approx(0.0935)
-        assert j.reachable and not j.ligament
+        assert j.reachable and not j.parts["spring"].fields["ligament"]
     assert b.unreachable == []
     # One material for the one region, one mould geometry for the neck (policy "shared").
-    assert len({j.material for j in b.joints}) == 1
-    assert len({(j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m) for j in b.joints}) == 1
+    assert len({j.parts["pad"].fields["material"] for j in b.joints}) == 1
+    assert len({pad_shape(j) for j in b.joints}) == 1
 
 
 def test_unreachable_targets_are_flagged():
@@ -312,7 +323,7 @@ def test_unreachable_targets_are_flagged():
     b = map_design(morph, given_motion(morph, 0.1))
     assert b.unreachable == list(JOINT_NAMES)
     j = b.joints[0]
-    assert j.brake_torque_Nm == 0.0  # the pad alone damps more than asked
+    assert j.parts["brake"].fields["brake_torque_Nm"] == 0.0  # the pad alone damps more than asked
     assert any(f.startswith("stiffness off by") for f in j.flags)
     assert any("the pad alone damps more" in f for f in j.flags)
 
@@ -321,13 +332,11 @@ def test_mapping_can_be_confined_to_named_pads(fixed_value_build):
     from codesign.parts.mapping import mould_label
 
     morph = fixed_value_build.morphology
-    free = {
-        mould_label(j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m) for j in fixed_value_build.joints
-    }
+    free = {mould_label(*pad_shape(j)) for j in fixed_value_build.joints}
     other = "d4_t10_r6"
     assert other not in free  # the free choice is another pad: confining it changes the build
     b = map_design(morph, given_motion(morph, 0.1), pads=[other])
-    assert {mould_label(j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m) for j in b.joints} == {other}
+    assert {mould_label(*pad_shape(j)) for j in b.joints} == {other}
     assert b.max_error_pct > fixed_value_build.max_error_pct
     # Two named pads: the mapping chooses between them only, and takes the better one.
     both = map_design(morph, given_motion(morph, 0.1), pads=[other, *free])
@@ -359,7 +368,7 @@ def _one_stream_monte_carlo(build, n_samples: int, seed: int):
     library = materials.load_materials()
     _, tol = springs.load_wire()
     w = build.motion.omega_rad_per_s
-    used = sorted({j.material for j in build.joints})
+    used = sorted({j.parts["pad"].fields["material"] for j in build.joints})
     modulus = {m: materials.sample_moduli_Pa(library[m], rng, n_samples) for m in used}
     loss = {m: materials.sample_tan_delta(library[m], w / (2 * math.pi), rng, n_samples) for m in used}
     s_brake = build.brake.setting_spread
@@ -370,13 +379,17 @@ def _one_stream_monte_carlo(build, n_samples: int, seed: int):
     pad_c = np.empty_like(stiff)
     for k, j in enumerate(build.joints):
         stiff[:, k] = pads.joint_pad_stiffness_Nm_per_rad(
-            modulus[j.material], j.pad_diameter_m, j.pad_thickness_m, j.pad_offset_m
+            modulus[j.parts["pad"].fields["material"]], *pad_shape(j)
         )
-        pad_c[:, k] = pads.hysteretic_damping_Nms_per_rad(stiff[:, k], loss[j.material], w)
-    tau = brake_factor * np.array([j.brake_torque_Nm for j in build.joints])
+        pad_c[:, k] = pads.hysteretic_damping_Nms_per_rad(
+            stiff[:, k], loss[j.parts["pad"].fields["material"]], w
+        )
+    tau = brake_factor * np.array([j.parts["brake"].fields["brake_torque_Nm"] for j in build.joints])
     amp = np.array([j.amplitude_rad for j in build.joints])
     damping = pad_c + brakes.brake_equivalent_damping_Nms_per_rad(tau, w, amp)
-    lig = rate_factor * np.array([j.predicted_ligament_N_per_m for j in build.joints])
+    lig = rate_factor * np.array(
+        [j.parts["spring"].fields["predicted_ligament_N_per_m"] for j in build.joints]
+    )
     return MonteCarlo(seed, stiff, pad_c, tau, damping, lig)
 
 
@@ -389,7 +402,9 @@ def two_material_build():
 
     morph = load_morphology(ROOT / "morphologies/paper_best.toml")
     build = map_design(morph, given_motion(morph, 0.1))
-    assert len({j.material for j in build.joints}) == 2 and all(j.ligament for j in build.joints)
+    assert len({j.parts["pad"].fields["material"] for j in build.joints}) == 2 and all(
+        j.parts["spring"].fields["ligament"] for j in build.joints
+    )
     return build
 
 
@@ -441,8 +456,8 @@ def test_paper_best_maps_softer_cranial_than_caudal_with_springs_stiffer_toward_
     lib = materials.load_materials()
     cranial, caudal = lib[b.region_material["cranial"]], lib[b.region_material["caudal"]]
     assert cranial.nominal_modulus_Pa < caudal.nominal_modulus_Pa
-    rates = [j.predicted_ligament_N_per_m for j in b.joints]
-    assert rates[-1] > rates[0] and all(j.spring_part for j in b.joints)
+    rates = [j.parts["spring"].fields["predicted_ligament_N_per_m"] for j in b.joints]
+    assert rates[-1] > rates[0] and all(j.parts["spring"].fields["spring_part"] for j in b.joints)
     assert b.motion.how.startswith("measured")
     assert np.all(b.motion.equivalent_amplitude_rad > 0)
 
@@ -464,9 +479,9 @@ def test_the_default_masses_are_the_default_design_as_built(paper_best_motion):
     assert morph.raw == default_morphology().raw | {"name": morph.name}
     b = map_design(morph, motion)
     pm = part_masses(b)
-    assert np.all(pm.brake_kg > 0)  # every joint of the default design has its brake set
+    assert np.all(pm.kinds_kg["brake"] > 0)  # every joint of the default design has its brake set
     spec = DEFAULTS["geometry"]
-    assert spec["link_mass_kg"] == pytest.approx(pm.vertebra_kg - pm.springs_kg, abs=1e-3)
+    assert spec["link_mass_kg"] == pytest.approx(pm.vertebra_kg - pm.kinds_kg["springs"], abs=1e-3)
     assert spec["head_mass_kg"] == pytest.approx(pm.head_as_built_kg, abs=1e-3)
     uniform = load_morphology(ROOT / "morphologies/uniform.toml").geometry
     assert (
@@ -485,14 +500,20 @@ def test_the_default_masses_are_the_default_design_as_built(paper_best_motion):
 def test_as_built_spec_is_valid_and_carries_the_brakes(fixed_value_build):
     b = fixed_value_build
     as_built = morphology_from_dict(as_built_dict(b), "as_built.toml")
-    assert as_built.joints.friction_Nm == pytest.approx([j.brake_torque_Nm for j in b.joints])
+    assert as_built.joints.friction_Nm == pytest.approx(
+        [j.parts["brake"].fields["brake_torque_Nm"] for j in b.joints]
+    )
     assert as_built.joints.stiffness_Nm_per_rad == pytest.approx([j.predicted_stiffness for j in b.joints])
-    assert as_built.joints.damping_Nms_per_rad == pytest.approx([j.pad_damping for j in b.joints])
+    assert as_built.joints.damping_Nms_per_rad == pytest.approx(
+        [j.parts["pad"].fields["pad_damping"] for j in b.joints]
+    )
     from codesign.sim.model import build
 
     model = build(as_built).models[0]
     dofs = [model.jnt_dofadr[model.joint(n).id] for n in JOINT_NAMES]
-    assert model.dof_frictionloss[dofs] == pytest.approx([j.brake_torque_Nm for j in b.joints])
+    assert model.dof_frictionloss[dofs] == pytest.approx(
+        [j.parts["brake"].fields["brake_torque_Nm"] for j in b.joints]
+    )
 
 
 def test_spec_friction_and_listed_ligament_fields():

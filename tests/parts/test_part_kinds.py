@@ -141,13 +141,13 @@ def test_a_kind_registered_in_a_test_appears_in_the_build_and_the_sheet(with_tor
     build = map_design(morph, motion)
     j = build.joints[0]
     assert list(j.parts) == ["pad", "brake", "spring", "torsion"]
-    assert j.torsion_rate == 0.01
+    assert j.parts["torsion"].fields["torsion_rate"] == 0.01
     # its stiffness adds to the pad's, in the prediction and in the design as built
     assert j.predicted_stiffness == pytest.approx(j.parts["pad"].contribution.stiffness_Nm_per_rad + 0.01)
     built = as_built_changes(build)["joints"]["stiffness_Nm_per_rad"]
     assert built[0] == pytest.approx(j.predicted_stiffness)
     pm = part_masses(build)
-    assert pm.torsion_springs_kg == pytest.approx(np.full(N_JOINTS, 0.002))
+    assert pm.kinds_kg["torsion_springs"] == pytest.approx(np.full(N_JOINTS, 0.002))
     assert "torsion_springs" in pm.sources
     rows = joint_rows(build)
     assert rows[0]["torsion_rate"] == 0.01
@@ -164,12 +164,12 @@ def test_the_monte_carlo_of_the_kinds_is_the_stream_it_always_was():
     morph = morphology_from_dict({"name": "fixed"})
     build = map_design(morph, given_motion(morph, 0.1))
     chunk = next(monte_carlo_chunks(build, 20, seed=3))
-    used = len({j.material for j in build.joints})
+    used = len({j.parts["pad"].fields["material"] for j in build.joints})
     rng = np.random.default_rng(3)
     rng.uniform(size=2 * used * 20)  # the pads' section
     factor = rng.uniform(1 - build.brake.setting_spread, 1 + build.brake.setting_spread, size=(20, N_JOINTS))
     assert chunk.brake_torque_Nm == pytest.approx(
-        factor * np.array([j.brake_torque_Nm for j in build.joints])
+        factor * np.array([j.parts["brake"].fields["brake_torque_Nm"] for j in build.joints])
     )
 
 

@@ -124,10 +124,12 @@ def test_paper_best_springs_are_all_within_tolerance_custom_where_stock_misses(p
     b = paper_best_build
     assert not [j.joint for j in b.joints if any("ligament" in f or "spring" in f for f in j.flags)]
     for j in b.joints:
-        assert abs(j.ligament_error) <= b.tolerance_pct
-        assert j.spring is not None
-        assert j.spring_custom == j.spring_part.startswith("custom")
-    custom = [j.joint for j in b.joints if j.spring_custom]
+        assert abs(j.parts["spring"].fields["ligament_error"]) <= b.tolerance_pct
+        assert j.parts["spring"].part is not None
+        assert j.parts["spring"].fields["spring_custom"] == j.parts["spring"].fields[
+            "spring_part"
+        ].startswith("custom")
+    custom = [j.joint for j in b.joints if j.parts["spring"].fields["spring_custom"]]
     assert custom and set(custom) <= {"C11", "C12", "C13", "C14", "C15", "C16", "C17"}
 
 
@@ -183,16 +185,22 @@ def test_as_built_vertebrae_carry_the_parts(paper_best_build):
     pm = part_masses(b)
     k = JOINT_NAMES.index("C18")
     j = b.joints[k]
-    volume = 2 * math.pi * j.pad_diameter_m**2 / 4 * j.pad_thickness_m  # two discs [m^3]
-    sg = load_materials()[j.material].get("specific_gravity")
-    assert pm.pads_kg[k] == pytest.approx(volume * 1000.0 * sg) and pm.pads_kg[k] > 0
+    volume = (
+        2
+        * math.pi
+        * j.parts["pad"].fields["pad_diameter_m"] ** 2
+        / 4
+        * j.parts["pad"].fields["pad_thickness_m"]
+    )  # two discs [m^3]
+    sg = load_materials()[j.parts["pad"].fields["material"]].get("specific_gravity")
+    assert pm.kinds_kg["pads"][k] == pytest.approx(volume * 1000.0 * sg) and pm.kinds_kg["pads"][k] > 0
     electronics = sum(p.quantity * p.mass_kg for p in load_fixed_parts() if p.per == "joint")
     brake = load_brakes()["mk08"].mass_kg
     expected = (
-        pm.pads_kg
-        + pm.springs_kg
+        pm.kinds_kg["pads"]
+        + pm.kinds_kg["springs"]
         + electronics
-        + np.where([j.brake_torque_Nm > 0 for j in b.joints], brake, 0)
+        + np.where([j.parts["brake"].fields["brake_torque_Nm"] > 0 for j in b.joints], brake, 0)
     )
     assert pm.joint_kg == pytest.approx(expected)
     # The vertebra as built is its structure (structure.toml) plus its parts, the head its
@@ -312,29 +320,37 @@ def test_pads_past_the_strain_limit_at_the_as_built_motion_are_flagged_and_on_th
 ):
     b = paper_best_build  # mapped at 0.1 rad: every pad well inside the limit
     limit = load_pad_catalog().max_strain
-    assert b.unreachable == [] and max(j.pad_strain for j in b.joints) <= limit
+    assert b.unreachable == [] and max(j.parts["pad"].fields["pad_strain"] for j in b.joints) <= limit
     # The neck as built moves further at two joints (a motion given here: no simulation).
     peak = np.full(len(JOINT_NAMES), 0.1)
     peak[[3, 4]] = [0.45, 0.6]  # C5, C6 [rad]
     as_built = dataclasses.replace(b.motion, peak_angle_rad=peak, how="as built (given)")
     checked = check_strain_as_built(b, as_built)
-    ratio = np.array([j.pad_offset_m / j.pad_thickness_m for j in b.joints])
+    ratio = np.array(
+        [j.parts["pad"].fields["pad_offset_m"] / j.parts["pad"].fields["pad_thickness_m"] for j in b.joints]
+    )
     expected = ratio * peak
     assert [j.as_built_peak_angle_rad for j in checked.joints] == pytest.approx(peak)
-    assert [j.as_built_pad_strain for j in checked.joints] == pytest.approx(expected)
-    assert [j.pad_strain for j in checked.joints] == [j.pad_strain for j in b.joints]  # target's kept
+    assert [j.parts["pad"].fields["as_built_pad_strain"] for j in checked.joints] == pytest.approx(expected)
+    assert [j.parts["pad"].fields["pad_strain"] for j in checked.joints] == [
+        j.parts["pad"].fields["pad_strain"] for j in b.joints
+    ]  # target's kept
     over = [j for j, x in zip(JOINT_NAMES, expected, strict=True) if x > limit]
     assert over == ["C5", "C6"] and checked.strained_as_built == over and checked.unreachable == over
     for k in (3, 4):
         assert checked.joints[k].flags == (f"pad strain {100 * expected[k]:.1f} % as built > 30 %",)
     # The parts are the same; a re-check replaces the flag (here: clears it).
-    assert [j.pad_thickness_m for j in checked.joints] == [j.pad_thickness_m for j in b.joints]
+    assert [j.parts["pad"].fields["pad_thickness_m"] for j in checked.joints] == [
+        j.parts["pad"].fields["pad_thickness_m"] for j in b.joints
+    ]
     assert check_strain_as_built(checked, b.motion).unreachable == []
     # On the sheet: both strains per joint, the note, the CSV columns, the JSON summary.
     write_build_sheet(checked, tmp_path)
     table = list(csv.DictReader(io.StringIO((tmp_path / "build_sheet.csv").read_text())))
     assert [float(r["as_built_pad_strain_1"]) for r in table] == pytest.approx(expected, abs=1e-6)
-    assert [float(r["pad_strain_1"]) for r in table] == pytest.approx([j.pad_strain for j in b.joints])
+    assert [float(r["pad_strain_1"]) for r in table] == pytest.approx(
+        [j.parts["pad"].fields["pad_strain"] for j in b.joints]
+    )
     assert [r["joint"] for r in table if r["reachable"] == "False"] == over
     md = (tmp_path / "build_sheet.md").read_text()
     assert "| strain % | strain as built % | brake [Nm] |" in md  # the pads' columns, then the brake's

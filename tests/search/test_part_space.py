@@ -162,8 +162,8 @@ def test_a_trial_is_the_as_built_design_of_its_parts_and_maps_back_unflagged(tmp
     assert build.unreachable == []
     back = map_design(build.morphology, build.motion, materials=["dragon_skin_10", "mold_star_30"])
     assert back.unreachable == [] and back.max_error_pct < 1.0
-    assert [j.brake_torque_Nm for j in back.joints] == pytest.approx(
-        [j.brake_torque_Nm for j in build.joints]
+    assert [j.parts["brake"].fields["brake_torque_Nm"] for j in back.joints] == pytest.approx(
+        [j.parts["brake"].fields["brake_torque_Nm"] for j in build.joints]
     )
 
 
@@ -186,7 +186,10 @@ def test_stock_springs_side_by_side_set_the_ligament_rates(tmp_path: Path) -> No
     assert rates[:4] == pytest.approx(2 * rate)
     assert rates[4:] == pytest.approx(6000.0, rel=0.05)  # the made-to-order springs' own rates
     record = study.build({**CHOSEN, "cranial_springs": "Lee EIM 025A 01 x2", "caudal_spring": 6000.0})
-    assert all(j.spring_custom for j in record.joints[4:]) and not record.joints[0].spring_custom
+    assert (
+        all(j.parts["spring"].fields["spring_custom"] for j in record.joints[4:])
+        and not record.joints[0].parts["spring"].fields["spring_custom"]
+    )
 
 
 def _optimize(path: Path, storage: str):
@@ -369,8 +372,8 @@ def test_the_monte_carlo_is_centred_on_the_nominal_build(tmp_path: Path) -> None
     mc = monte_carlo(build, 4000, seed=0)
     nominal = {
         "stiffness": [j.predicted_stiffness for j in build.joints],
-        "pad_damping": [j.pad_damping for j in build.joints],
-        "brake_torque_Nm": [j.brake_torque_Nm for j in build.joints],
+        "pad_damping": [j.parts["pad"].fields["pad_damping"] for j in build.joints],
+        "brake_torque_Nm": [j.parts["brake"].fields["brake_torque_Nm"] for j in build.joints],
     }
     for name, values in nominal.items():
         assert np.median(getattr(mc, name), axis=0) == pytest.approx(values, rel=0.03), name
