@@ -338,9 +338,8 @@ def test_a_module_all_lists_what_other_modules_import(rel: str) -> None:
     assert listed is not None, f"{path}: no __all__; list the names other modules import (or none: [])"
     used = _imported_from_each_module().get(module, set())
     for name in listed:
-        assert name in used or (module, name) in USER_API, (
-            f"{path}: __all__ lists {name}, which no other codesign module imports; drop it from __all__"
-        )
+        if name not in used and (module, name) not in USER_API:
+            raise AssertionError(f"{path}: __all__ lists {name}, which no other codesign module imports")
     for name in sorted(used - set(listed)):
         raise AssertionError(f"{path}: another codesign module imports {name}, which __all__ does not list")
 

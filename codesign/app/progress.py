@@ -38,7 +38,7 @@ def enabled() -> bool:
     return logging.getLogger("codesign").getEffectiveLevel() <= logging.WARNING
 
 
-def is_terminal(stream: IO[str]) -> bool:
+def _is_terminal(stream: IO[str]) -> bool:
     """Whether ``stream`` is a terminal (a closed or odd stream is not)."""
     try:
         return bool(stream.isatty())
@@ -68,7 +68,7 @@ class Progress:
         self.on = on = enabled()
         self.lines = lines and on
         self.bar: Any = None
-        if on and is_terminal(self.stream):
+        if on and _is_terminal(self.stream):
             fmt = None if total is not None else "{desc} [{elapsed}]"
             self.bar = tqdm(
                 total=total, desc=desc, unit=unit, file=self.stream, dynamic_ncols=True, bar_format=fmt

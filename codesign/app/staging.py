@@ -67,7 +67,7 @@ def stale_staging(parent: str | Path) -> list[Path]:
     return sorted(stale)
 
 
-def clean_stale_staging(parent: str | Path) -> list[Path]:
+def _clean_stale_staging(parent: str | Path) -> list[Path]:
     """Remove :func:`stale_staging` folders of ``parent``; returns the ones removed."""
     stale = stale_staging(parent)
     for path in stale:
@@ -111,9 +111,9 @@ def staged(out: str | Path) -> Iterator[Path]:
     remove them when it raises. Stale staging folders beside (and in) ``out`` are removed first."""
     out = Path(out)
     where = _staging_parent(out)
-    clean_stale_staging(where)
+    _clean_stale_staging(where)
     if out.is_dir() and where != out:
-        clean_stale_staging(out)
+        _clean_stale_staging(out)
     stage = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{_host()}-{os.getpid()}-", dir=where))
     try:
         yield stage

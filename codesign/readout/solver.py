@@ -11,7 +11,7 @@ Public interface
   n_channel)``, standardized with training statistics (:func:`standardization`), each
   warm-started from the previous one; returns a :class:`NodeSetFit` (test predictions, the
   true-class probability and cross-entropy on test labels, optionally the coefficients).
-- :func:`check_settings` (``C``, ``tol``, ``max_iter`` of :class:`SoftmaxReadout`, checked at
+- :func:`_check_settings` (``C``, ``tol``, ``max_iter`` of :class:`SoftmaxReadout`, checked at
   ``fit`` as scikit-learn does; the readout calls take a
   :class:`codesign.readout.settings.ReadoutSettings`, checked when it is made) and
   :func:`check_recordings` (the ``(n_class, n_initial_state, n_period, n_sample, n_channel)``
@@ -95,7 +95,7 @@ IntArray = NDArray[np.int64]
 # Checks every entry point runs
 
 
-def check_settings(c: float, tol: float, max_iter: int) -> None:
+def _check_settings(c: float, tol: float, max_iter: int) -> None:
     """Refuse solver settings that cannot work: ``C`` and ``tol`` positive finite numbers,
     ``max_iter`` an integer >= 1 (``ValueError`` naming the setting)."""
     if not (isinstance(c, int | float) and math.isfinite(c) and c > 0):
@@ -278,7 +278,7 @@ class SoftmaxReadout(ClassifierMixin, BaseEstimator):
         ``coef_init (n_class, n_feature)`` and ``intercept_init (n_class,)`` warm-start the
         solver, e.g. from the model of the previous interval (pad new features with zeros).
         """
-        check_settings(self.C, self.tol, self.max_iter)
+        _check_settings(self.C, self.tol, self.max_iter)
         x = np.asarray(X, dtype=float)
         if x.ndim != 2:
             raise ValueError(f"X has shape {x.shape}: expected (n_sample, n_feature)")

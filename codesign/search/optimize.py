@@ -98,7 +98,7 @@ __all__ = [
 ]
 
 
-def default_storage(study: Study) -> str:
+def _default_storage(study: Study) -> str:
     """``sqlite:///runs/<name>/study.db``, its folder made."""
     return default_url(study.name, create=True)
 
@@ -136,7 +136,7 @@ def make_sampler(study: Study) -> optuna.samplers.BaseSampler:
     return SeededPerTrial(samplers[study.sampler], seed)
 
 
-def make_pruner(study: Study) -> optuna.pruners.BasePruner:
+def _make_pruner(study: Study) -> optuna.pruners.BasePruner:
     """Optuna's pruner of the study's ``[pruner]`` (:class:`codesign.search.study.Pruner`) on its
     rung steps (1, eta, eta^2, ...): successive halving from resource 1 with the study's reduction
     factor, Hyperband from 1 to the top rung's step, or the median rule; ``NopPruner`` without one."""
@@ -160,14 +160,14 @@ def open_study(
 ) -> tuple[optuna.Study, str]:
     """Create or load the Optuna study (same name, same storage); ``announce`` logs (INFO) the
     storage and how many trials it holds (a worker and a reopening leave that to the opener)."""
-    url = storage_url or default_storage(study)
+    url = storage_url or _default_storage(study)
     storage = open_storage(url)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     ostudy = optuna.create_study(
         study_name=study.name,
         storage=storage,
         sampler=make_sampler(study),
-        pruner=make_pruner(study),
+        pruner=_make_pruner(study),
         directions=study.directions,
         load_if_exists=True,
     )
@@ -798,7 +798,7 @@ def optimize(
     ``progress`` gets each finished trial of this process's worker; ``counted`` how much of the
     budget the stored trials use (at most ``n_trials``), before the workers start and after they
     end, so that a resumed or finished study's bar starts at its stored count."""
-    url = storage_url or default_storage(study)
+    url = storage_url or _default_storage(study)
     ostudy, _ = open_study(study, url)  # create it once before workers race to
     trials = ostudy.get_trials(deepcopy=False)
     stale = warn_stale(study, trials, redact_url(url), resuming=True)

@@ -103,13 +103,13 @@ def _mujoco_warning(message: str) -> None:
     MUJOCO_LOGGER.warning("MuJoCo: %s", message)
 
 
-def route_mujoco_warnings() -> None:
+def _route_mujoco_warnings() -> None:
     """Send MuJoCo's warnings to :data:`MUJOCO_LOGGER` (unless the program set its own handler)."""
     if mujoco.get_mju_user_warning() is None:
         mujoco.set_mju_user_warning(_mujoco_warning)
 
 
-route_mujoco_warnings()
+_route_mujoco_warnings()
 
 
 @dataclass(frozen=True)

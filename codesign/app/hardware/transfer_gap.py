@@ -50,7 +50,7 @@ def transfer_gap_memory_bytes(n_samples: int) -> int:
     return n_samples * _BYTES_PER_SAMPLE
 
 
-def check_transfer_gap_memory(n_samples: int) -> None:
+def _check_transfer_gap_memory(n_samples: int) -> None:
     """Refuse a transfer gap of ``n_samples`` whose estimate is above the memory limit.
 
     Raises:
@@ -143,7 +143,7 @@ def transfer_gap(
       CodesignError: the target or the nominal as-built design cannot be simulated (a sample
         that fails is recorded in ``failures`` instead).
     """
-    check_transfer_gap_memory(n_samples)
+    _check_transfer_gap_memory(n_samples)
     return _measure(build, fidelity, n_samples, seed, objective, measured)
 
 
@@ -287,7 +287,7 @@ def map_and_measure(
     from codesign.parts.mapping import given_motion, map_design
     from codesign.parts.springs import load_springs
 
-    check_transfer_gap_memory(n_samples)  # before the mapping's simulation
+    _check_transfer_gap_memory(n_samples)  # before the mapping's simulation
     if build is None:
         catalogue = load_springs(springs)
         motion = None if amplitude_rad is None else given_motion(morph, amplitude_rad)

@@ -92,7 +92,7 @@ def claim_entries(
     return out
 
 
-def describe_setting(setting: str, results: Sequence[StudyResults]) -> str:
+def _describe_setting(setting: str, results: Sequence[StudyResults]) -> str:
     """What a setting's studies ran with, read from them: the noise their trials recorded and
     their base's contact model (the one sentence per setting the report shows)."""
     mine = [r for r in results if r.setting == setting]
@@ -198,7 +198,7 @@ def _introduction(settings: Sequence[str], results: Sequence[StudyResults]) -> l
         "twice, on the studies of each setting alone, and shown side by side:</p><ul>",
     ]
     for s in settings:
-        parts.append(f"<li><b>{e(SETTING_TITLES[s])}</b>: {e(describe_setting(s, results))}</li>")
+        parts.append(f"<li><b>{e(SETTING_TITLES[s])}</b>: {e(_describe_setting(s, results))}</li>")
     return parts
 
 
