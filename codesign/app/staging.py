@@ -22,16 +22,7 @@ from pathlib import Path
 
 from codesign.exceptions import SpecError
 
-__all__ = [
-    "PREFIX",
-    "check_output_file",
-    "check_output_folder",
-    "staged",
-    "staged_text",
-    "stale_staging",
-    "clean_stale_staging",
-    "final_path",
-]
+__all__ = ["check_output_file", "check_output_folder", "staged", "staged_text", "final_path"]
 
 #: The name every staging folder starts with.
 PREFIX = ".codesign-staging-"
@@ -76,7 +67,7 @@ def stale_staging(parent: str | Path) -> list[Path]:
     return sorted(stale)
 
 
-def clean_stale_staging(parent: str | Path) -> list[Path]:
+def _clean_stale_staging(parent: str | Path) -> list[Path]:
     """Remove :func:`stale_staging` folders of ``parent``; returns the ones removed."""
     stale = stale_staging(parent)
     for path in stale:
@@ -120,9 +111,9 @@ def staged(out: str | Path) -> Iterator[Path]:
     remove them when it raises. Stale staging folders beside (and in) ``out`` are removed first."""
     out = Path(out)
     where = _staging_parent(out)
-    clean_stale_staging(where)
+    _clean_stale_staging(where)
     if out.is_dir() and where != out:
-        clean_stale_staging(out)
+        _clean_stale_staging(out)
     stage = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{_host()}-{os.getpid()}-", dir=where))
     try:
         yield stage

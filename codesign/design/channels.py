@@ -42,7 +42,6 @@ __all__ = [
     "LOG_UNITS",
     "N_JOINTS",
     "SENSOR_CHANNELS",
-    "SensorRow",
     "SpecField",
     "channel_groups",
     "channel_kind",
