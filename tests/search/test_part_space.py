@@ -475,3 +475,21 @@ def test_the_comparison_merges_runs_of_separate_seeds_and_refuses_a_repeat(tmp_p
         "expected a folder holding part_space.json"
     )
     assert not (tmp_path / "none").exists()
+
+
+def test_the_brake_mass_sensitivity_changes_what_the_vertebrae_weigh() -> None:
+    # The brake's mass sits on each joint's brake choice (what the as-built vertebra carries),
+    # not only on the library's brake: setting the latter alone changed nothing (issue 24's
+    # rerun gave the same LP x HM at 5, 15 and 25 g).
+    from codesign.app.hardware.part_space import with_brake_mass
+    from codesign.design.spec import default_morphology
+    from codesign.parts.mapping import given_motion, map_design, part_masses
+
+    morph = default_morphology()
+    build = map_design(morph, given_motion(morph, 0.1))
+    fitted = np.array([j.parts["brake"].fields["brake_torque_Nm"] > 0 for j in build.joints])
+    assert fitted.any()
+    base = part_masses(build).vertebra_kg
+    heavier = with_brake_mass(build, build.brake.mass_kg + 0.010)
+    assert heavier.brake.mass_kg == pytest.approx(build.brake.mass_kg + 0.010)
+    np.testing.assert_allclose(part_masses(heavier).vertebra_kg - base, np.where(fitted, 0.010, 0.0), atol=1e-12)

@@ -193,6 +193,21 @@ def _closest(study: Any, url: str) -> dict[str, Any] | None:
     }
 
 
+def with_brake_mass(build: Any, mass_kg: float) -> Any:
+    """``build`` with every brake weighing ``mass_kg`` [kg]: the library's brake and each joint's
+    brake choice, whose mass is what the as-built vertebra carries (a joint without a brake,
+    torque 0, stays without its mass)."""
+    joints = []
+    for j in build.joints:
+        brake = j.parts["brake"]
+        fitted = brake.fields["brake_torque_Nm"] > 0
+        parts = {**j.parts, "brake": dataclasses.replace(brake, mass_kg=mass_kg if fitted else 0.0)}
+        joints.append(dataclasses.replace(j, parts=parts))
+    return dataclasses.replace(
+        build, joints=tuple(joints), brake=dataclasses.replace(build.brake, mass_kg=mass_kg)
+    )
+
+
 def brake_mass_sensitivity(
     root: Path, masses_kg: tuple[float, ...] = (0.005, 0.015, 0.025), fidelity: str = "quick"
 ) -> list[dict[str, Any]]:
@@ -207,7 +222,7 @@ def brake_mass_sensitivity(
     build = map_design(morph)
     rows = []
     for m in masses_kg:
-        b = dataclasses.replace(build, brake=dataclasses.replace(build.brake, mass_kg=m))
+        b = with_brake_mass(build, m)
         try:
             ev = evaluate(as_built_morphology(b), fidelity)
         except CodesignError as exc:  # e.g. the ligaments cannot carry the heavier neck
