@@ -492,4 +492,6 @@ def test_the_brake_mass_sensitivity_changes_what_the_vertebrae_weigh() -> None:
     base = part_masses(build).vertebra_kg
     heavier = with_brake_mass(build, build.brake.mass_kg + 0.010)
     assert heavier.brake.mass_kg == pytest.approx(build.brake.mass_kg + 0.010)
-    np.testing.assert_allclose(part_masses(heavier).vertebra_kg - base, np.where(fitted, 0.010, 0.0), atol=1e-12)
+    np.testing.assert_allclose(
+        part_masses(heavier).vertebra_kg - base, np.where(fitted, 0.010, 0.0), atol=1e-12
+    )
