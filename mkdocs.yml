@@ -77,6 +77,7 @@ nav:
   - Measurements:
       - Overview: measurements/index.md
       - Paper reproduction: reproduction/README.md
+      - Reproduction verdicts: reproduction/VERDICTS.md
       - Reproduction provenance: reproduction/PROVENANCE.md
       - Stored trials: reproduction/stored/README.md
       - Does the evaluation rank designs?: measurements/ranking.md

@@ -29,4 +29,5 @@ done
 "$CODESIGN" report "${STUDIES[@]}" --out runs/paper_report
 "$PYTHON" docs/reproduction/provenance.py "${STUDIES[@]}" > runs/paper_report/PROVENANCE.md
 cp runs/paper_report/claims.json runs/paper_report/report.html runs/paper_report/PROVENANCE.md docs/reproduction/
-echo "docs/reproduction/: claims.json, report.html, PROVENANCE.md"
+"$PYTHON" docs/reproduction/verdicts.py docs/reproduction/claims.json > docs/reproduction/VERDICTS.md
+echo "docs/reproduction/: claims.json, report.html, PROVENANCE.md, VERDICTS.md"

@@ -453,6 +453,25 @@ def test_every_claim_is_listed_even_without_its_study() -> None:
     assert paper[0].reason == "needs the input_grid study (studies/paper/ideal/)"
 
 
+def test_a_study_that_has_not_finished_its_budget_feeds_no_claim() -> None:
+    # A sweep still running (or cut short) holds part of its grid: a claim from it would be
+    # measured on the designs that happened to run first.
+    grid = grid_results(lambda speed, s, d: 0.9 if 45 <= speed <= 90 else 0.5)
+    n = len(grid.rows)
+    done, running = grid._replace(n_budget=n), grid._replace(n_budget=n + 5)
+    assert done.finished and not running.finished and grid.finished  # no study file: no budget
+    assert C.evaluate_claims([done])[0].verdict != "not evaluated"
+    cut = C.evaluate_claims([running])
+    assert [c.verdict for c in cut[:3]] == ["not evaluated"] * 3
+    assert (
+        cut[0].reason
+        == f"needs the input_grid study (studies/paper/; paper_input_grid has {n} of its {n + 5} trials)"
+    )
+    assert cut[3].reason == "needs the bodies study (studies/paper/)"  # another study's claim: as before
+    failed = grid._replace(rows=grid.rows[:-2], n_failed=2, n_budget=n)  # diverged designs end a trial
+    assert failed.finished
+
+
 def test_each_setting_measures_its_own_studies() -> None:
     def lp(speed: float, s: float, d: float) -> float:
         return 0.9 if 45 <= speed <= 90 else 0.5

@@ -830,8 +830,16 @@ def claim_8(rts: Sequence[StudyResults]) -> Claim:
 def evaluate_claims(results: Sequence[StudyResults], setting: str = REALISTIC) -> list[Claim]:
     """Every claim in ``setting`` from whichever paper studies of that setting are given (by
     role; :attr:`StudyResults.setting`); missing ones are "not evaluated", never dropped, their
-    reason naming where that setting's studies are."""
-    mine = [r for r in results if r.setting == setting]
+    reason naming where that setting's studies are. A study that has not finished its budget
+    (:attr:`StudyResults.finished`: still running, or cut short) feeds no claim either: its
+    claims are "not evaluated", their reason saying how many of its trials are stored."""
+    given = [r for r in results if r.setting == setting]
+    mine = [r for r in given if r.finished]
+    unfinished = {
+        r.role: f"{r.name} has {len(r.rows) + r.n_failed} of its {r.n_budget} trials"
+        for r in given
+        if not r.finished
+    }
     by = {r.role: r for r in mine}
     g = by.get
     claims = [
@@ -845,9 +853,13 @@ def evaluate_claims(results: Sequence[StudyResults], setting: str = REALISTIC) -
         claim_8([r for r in mine if r.role == "realtime"]),
     ]
     folder = SETTING_FOLDERS.get(setting, "")
+
+    def missing(reason: str) -> str:
+        # the roles a "needs the ... study" reason names, where that study is unfinished
+        short = "".join(f"; {why}" for role, why in unfinished.items() if role in reason)
+        return f"{reason} ({folder}{short})"
+
     return [
-        c._replace(
-            setting=setting, reason=f"{c.reason} ({folder})" if c.verdict == "not evaluated" else c.reason
-        )
+        c._replace(setting=setting, reason=missing(c.reason) if c.verdict == "not evaluated" else c.reason)
         for c in claims
     ]

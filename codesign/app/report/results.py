@@ -119,7 +119,9 @@ class StudyResults(NamedTuple):
     ``base`` its study file's base design (spec file layout, defaults filled in, the study's
     ``base_changes`` applied; empty without a study file) and ``presets`` what each preset of a
     categorical parameter sets (parameter -> choice -> spec tables; empty without a study
-    file): what a report sentence about the study's design reads its numbers from."""
+    file): what a report sentence about the study's design reads its numbers from; ``n_budget``
+    its study file's trial budget (None: no study file), so that a study still running or cut
+    short is told from a finished one (:attr:`finished`)."""
 
     name: str
     role: str
@@ -131,6 +133,13 @@ class StudyResults(NamedTuple):
     setting: str = REALISTIC
     base: Mapping[str, Any] | None = None
     presets: Mapping[str, Mapping[str, Any]] | None = None
+    n_budget: int | None = None
+
+    @property
+    def finished(self) -> bool:
+        """Whether every trial of its budget ended (complete, or failed with a reason such as a
+        diverged simulation); True without a study file (no budget to compare with)."""
+        return self.n_budget is None or len(self.rows) + self.n_failed >= self.n_budget
 
     def where(self, **params: Any) -> list[Row]:
         """Rows whose parameters equal every given value (floats to 1e-9 relative)."""
@@ -211,6 +220,7 @@ def load_study_results(ref: str, storage: str | None = None) -> StudyResults:
         [default_noise if n is None else bool(n) for n in noise],
         base.get("environment", {}).get("contact_model"),
     )
+    budget = study.n_trials if study is not None else None
     return StudyResults(
-        ostudy.study_name, role, fidelity, rows, failed, seconds, n_stale, setting, base, presets
+        ostudy.study_name, role, fidelity, rows, failed, seconds, n_stale, setting, base, presets, budget
     )
