@@ -3,6 +3,7 @@ a new kind, registered in the registry and the model's sensor table only, end to
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 import mujoco
@@ -103,6 +104,53 @@ def test_every_kind_reads_the_spec() -> None:
         assert len(kind.quantizer_range(morph.sensors)) == len(kind.channels)
         assert len(kind.sensor_model(morph.noise)) == len(kind.channels)
         assert set(kind.traced) <= set(kind.channels)
+
+
+def _spec_field_problems(kinds: tuple[ChannelKind, ...]) -> list[str]:
+    """What is wrong with the kinds' ``[sensors]`` / ``[noise]`` fields: a TOML key two kinds
+    declare, or that a section's own field holds (``table_fields`` and the evaluation key would
+    merge them silently), a ``steps_over`` naming no pair of its table, and a kind without the
+    four standard ``[noise]`` fields that ``sensor_rows`` and ``codesign logs calibrate`` read."""
+    problems = []
+    for table, section in (("sensors", spec_module.Sensors), ("noise", spec_module.Noise)):
+        common = {f.name for f in dataclasses.fields(section)} - {"kind_values"}
+        fields = [f for k in kinds for f in k.spec_fields(table)]
+        keys = [f.key for f in fields]
+        problems += [
+            f"{table}.{key}: declared twice" for key in sorted({k for k in keys if keys.count(k) > 1})
+        ]
+        problems += [f"{table}.{key}: a field of the table itself" for key in sorted(common & set(keys))]
+        pairs = {f.key for f in fields if f.form == "pair"}
+        problems += [
+            f"{table}.{f.key}: steps over no pair" for f in fields if f.steps_over not in (None, *pairs)
+        ]
+    for k in kinds:
+        noise_keys = {f.key for f in k.noise_fields}
+        standard = (k.noise_rms_field, k.bias_drift_field, k.range_field, k.resolution_field)
+        problems += [f"{k.name}: no [noise] {key}" for key in standard if key not in noise_keys]
+    return problems
+
+
+def test_every_kind_s_spec_fields_are_distinct_and_hold_its_sensor_model() -> None:
+    assert _spec_field_problems(CHANNEL_KINDS) == []
+    assert _spec_field_problems((*CHANNEL_KINDS, TENSION)) == []  # the toy kind below
+    # A kind that reuses a key, shadows a common field and lacks its standard fields is caught.
+    joints = CHANNEL_KINDS[0]
+    bad = dataclasses.replace(
+        joints,
+        name="bad",
+        stem="bad",
+        sensor_fields=(),
+        noise_fields=(SpecField("joint_noise_rms_deg", 0.1, "number"), SpecField("seed", 1, "integer")),
+    )
+    assert _spec_field_problems((*CHANNEL_KINDS, bad)) == [
+        "noise.joint_noise_rms_deg: declared twice",
+        "noise.seed: a field of the table itself",
+        "bad: no [noise] bad_noise_rms_deg",
+        "bad: no [noise] bad_bias_drift_deg_per_sqrt_s",
+        "bad: no [noise] bad_range_deg",
+        "bad: no [noise] bad_resolution_deg",
+    ]
 
 
 def test_every_kind_is_measured_in_the_model() -> None:
