@@ -1310,8 +1310,10 @@ def _check_consistency(m: Morphology) -> None:
 
 def table_fields(section: Any) -> dict[str, Any]:
     """A section of a :class:`Morphology` (a dataclass: :class:`Geometry`, :class:`Noise`, ...)
-    as its spec table holds its fields: :func:`dataclasses.asdict` (tuples kept), with the
-    channel kinds' fields of ``kind_values`` in its place, at their own keys, in file order."""
+    as a flat table: :func:`dataclasses.asdict` (tuples kept), with the channel kinds' fields of
+    ``kind_values`` in its place, at their own keys, in file order. For :class:`Sensors` and
+    :class:`Noise` that is their spec table's keys; other sections keep their dataclass field
+    names, which may differ from the TOML keys (``joints.regions``, the plate's class damping)."""
     out: dict[str, Any] = {}
     for key, value in dataclasses.asdict(section).items():
         if key == "kind_values":
