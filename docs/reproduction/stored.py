@@ -80,8 +80,10 @@ def pack(study_files: list[str]) -> list[str]:
         if ids:
             target = STORED / f"{name}.series.tar.gz"
             part = target.with_suffix(".part")
-            with tarfile.open(part, "w:gz") as tar:
-                for i in ids:
+            # gzip's header without a time and the members in a fixed order: packing the same
+            # trials again writes the same bytes (tarfile's "w:gz" stamps the current time)
+            with gzip.GzipFile(part, "wb", mtime=0) as gz, tarfile.open(fileobj=gz, mode="w") as tar:
+                for i in sorted(ids):
                     path = ROOT / "runs" / name / "artifacts" / i
                     if path.is_file():
                         info = tar.gettarinfo(str(path), arcname=i)
