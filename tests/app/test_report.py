@@ -547,6 +547,9 @@ def test_report_from_tiny_stored_studies(tmp_path: Path) -> None:
         assert saved[k]["paper_setting"]["studies"] == ["paper_bodies_ideal"]
         assert saved[k]["realistic"]["studies"] == ["paper_bodies"]
     assert saved[0]["verdict_realistic"] == saved[0]["verdict_paper_setting"] == "not evaluated"
+    for name in settings:  # claim 5 without an input grid says which half it did not check
+        reason = saved[4][name]["reason"]
+        assert "not checked (no finished input_grid study)" in reason and "nan" not in reason
     assert saved[0]["paper_setting"]["reason"].endswith("(studies/paper/ideal/)")
     html = (out / "report.html").read_text()
     assert html.count("data:image/png;base64,") == 4 and "Claim 8" in html

@@ -486,10 +486,16 @@ def claim_5(bodies: StudyResults | None, grid: StudyResults | None) -> Claim:
     pj_r = rigid.attrs.get(PER_JOINT, {}).get(HM)
     head_f = float(np.mean(pj_f[:4])) if pj_f else float("nan")
     head_r = float(np.mean(pj_r[:4])) if pj_r else float("nan")
+    # Without a finished input grid its half of check (b) is not made, and the reason says so
+    # (rather than comparing two NaN means).
+    grid_text = (
+        f"grid mean HM flexible {grid_flex:.3f} > rigid {grid_rigid:.3f}"
+        if grid is not None
+        else "the input grid's flexible against rigid mean HM not checked (no finished input_grid study)"
+    )
     checks = {
         f"flex HM {hm_f:.3f} above chance {chance:.3f}": hm_f - chance >= _margin(flex, None, HM),
-        f"flex HM {hm_f:.3f} above rigid {hm_r:.3f}, and grid mean HM flexible {grid_flex:.3f} "
-        f"> rigid {grid_rigid:.3f}": (
+        f"flex HM {hm_f:.3f} above rigid {hm_r:.3f}, and {grid_text}": (
             hm_f - hm_r >= _margin(flex, rigid, HM) and (grid is None or grid_flex > grid_rigid)
         ),
         f"flex: mean joint silhouette cranial {dur_c:.3f} vs caudal {dur_k:.3f}; "
