@@ -1,5 +1,8 @@
 """Write the provenance of the published reproduction (Markdown on stdout): the commit, the
-commands, and per study its trials and wall time as recorded in its storage.
+commands, and per study its trials and wall time as recorded in its storage. A trial that was
+interrupted (FAIL without a recorded reason: its worker was stopped or its machine shut down, and
+the resumed sweep ran its grid point again) is counted apart and its time left out of the
+compute, since its span runs to when the resume marked it, not to the end of any work.
 
 Usage: python docs/reproduction/provenance.py STUDY.toml ...
 """
@@ -14,6 +17,7 @@ import sys
 from optuna.trial import TrialState
 
 from codesign.search.analysis import load_results
+from codesign.store import fail_reason
 
 
 def _commit() -> str:
@@ -32,7 +36,9 @@ def main(paths: list[str]) -> None:
     total_compute = 0.0
     for path in paths:
         ostudy, study = load_results(path, None)
-        trials = [t for t in ostudy.get_trials(deepcopy=False) if t.datetime_complete and t.datetime_start]
+        ended = [t for t in ostudy.get_trials(deepcopy=False) if t.datetime_complete and t.datetime_start]
+        interrupted = [t for t in ended if t.state == TrialState.FAIL and fail_reason(t) is None]
+        trials = [t for t in ended if t not in interrupted]
         done = [t for t in trials if t.state == TrialState.COMPLETE]
         compute = sum((t.datetime_complete - t.datetime_start).total_seconds() for t in trials)
         span = (
@@ -41,9 +47,10 @@ def main(paths: list[str]) -> None:
         last = max(t.datetime_complete for t in trials)
         total_compute += compute
         fidelity = done[0].user_attrs.get("fidelity", {}).get("name", "?") if done else "?"
+        again = f" ({len(interrupted)} interrupted, run again)" if interrupted else ""
         cells = [
             f"`{path}`",
-            f"{len(done)} of {len(trials)}",
+            f"{len(done)} of {len(trials)}{again}",
             fidelity,
             f"{span / 60:.1f}",
             f"{compute / 60:.1f}",
@@ -55,8 +62,10 @@ def main(paths: list[str]) -> None:
     print(f"- machine: {platform.machine()}, Python {platform.python_version()}")
     print("- command: `docs/reproduction/reproduce.sh` (the sweeps below, then `codesign report` on them)")
     print(f"- compute, summed over trials: {total_compute / 60:.1f} min\n")
-    print("Wall time per study as recorded by its trials (first start to last end; trials that")
-    print("ran while other jobs shared the cores take longer):\n")
+    print("Wall time per study as recorded by its trials (first start to last end, so a study")
+    print("resumed in a later sitting spans the pause; trials that ran while other jobs shared the")
+    print("cores take longer). Complete trials of the trials that ended (a recorded failure counts;")
+    print("an interrupted trial, run again on the resume, is named apart and not in the compute):\n")
     print("| study | complete trials | fidelity | wall time [min] | trial time summed [min] | last trial |")
     print("|---|---|---|---|---|---|")
     print("\n".join(rows))

@@ -745,3 +745,29 @@ def test_log_tick_values_are_1_2_5_on_short_axes_and_decades_on_long_ones() -> N
     assert log_tick_values(0.3, 0.45) == [0.3, 0.4] and log_tick_values(1.0, 1.01) == [1.0, 1.01]
     with pytest.raises(ValueError, match="expected 0 < low < high"):
         log_tick_values(0.0, 1.0)
+
+
+def test_provenance_counts_an_interrupted_trial_apart(tmp_path: Path) -> None:
+    """docs/reproduction/provenance.py: a trial interrupted by a shut-down machine (FAIL without a
+    reason; the resume ran its point again) is named apart and left out of the compute, whose
+    span would run to the resume; a recorded failure (a reason) is one of the ended trials."""
+    import optuna
+    from optuna.trial import TrialState
+
+    from codesign.store.record import FAIL_REASON
+
+    path = study_file(tmp_path, "n_trials = 1\n" + TINY + '[sampler]\nname = "grid"\n' + PRESETS)
+    assert run_worker(load_study(path)) == 1
+    ostudy = optuna.load_study(study_name="s", storage="sqlite:///runs/s/study.db")
+    interrupted = ostudy.ask()
+    ostudy.tell(interrupted, state=TrialState.FAIL)
+    diverged = ostudy.ask()
+    diverged.set_user_attr(FAIL_REASON, "diverged")
+    ostudy.tell(diverged, state=TrialState.FAIL)
+    script = ROOT / "docs/reproduction/provenance.py"
+    result = subprocess.run(
+        [sys.executable, str(script), str(path)], capture_output=True, text=True, cwd=tmp_path, env=this_checkout()
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    row = next(line for line in result.stdout.splitlines() if line.startswith(f"| `{path}`"))
+    assert "| 1 of 2 (1 interrupted, run again) |" in row
